@@ -1,0 +1,85 @@
+//! The item catalog file `catalog.toml`: one `[[item]]` per tagged item with `epc`,
+//! `dims_m = [a, b, c]` (metres) and an optional `name`.
+
+use super::error::{ScanError, read_text, write_bytes};
+use super::fields::{Doc, parse_toml};
+use crate::catalog::{BoxDims, Catalog, CatalogItem, Epc};
+use std::path::Path;
+
+/// Reads `catalog.toml`.
+pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
+    let text = read_text(path, "item catalog")?;
+    let value = parse_toml(path, &text)?;
+    let doc = Doc::new(path, &value);
+    let mut catalog = Catalog::new();
+    let Some(items) = doc.get("item") else {
+        return Ok(catalog);
+    };
+    let items = items
+        .as_array()
+        .ok_or_else(|| doc.err("item", items, "expected [[item]] tables"))?;
+    for (i, item) in items.iter().enumerate() {
+        let name = format!("item[{i}]");
+        if !item.is_object() {
+            return Err(doc.err(&name, item, "expected a table"));
+        }
+        let sub = Doc::new(path, item);
+        let prefixed = |e: ScanError| match e {
+            ScanError::Field {
+                path,
+                field,
+                value,
+                reason,
+            } => ScanError::Field {
+                path,
+                field: format!("{name}.{field}"),
+                value,
+                reason,
+            },
+            other => other,
+        };
+        let epc = Epc(sub.str("epc").map_err(prefixed)?.to_owned());
+        let sides = sub.array::<3>("dims_m").map_err(prefixed)?;
+        let dims = BoxDims::new(sides).ok_or_else(|| {
+            ScanError::field(
+                path,
+                format!("{name}.dims_m"),
+                format!("{sides:?}"),
+                "every side must be positive",
+            )
+        })?;
+        let item_name = sub.str_opt("name").map_err(prefixed)?.map(str::to_owned);
+        if catalog
+            .insert(CatalogItem {
+                epc: epc.clone(),
+                dims,
+                name: item_name,
+            })
+            .is_some()
+        {
+            return Err(ScanError::field(
+                path,
+                format!("{name}.epc"),
+                &epc.0,
+                "duplicate EPC",
+            ));
+        }
+    }
+    Ok(catalog)
+}
+
+/// Writes `catalog.toml`.
+pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
+    let mut out = String::from("# Tagged items: EPC and bounding-box sides in metres.\n");
+    for item in catalog.iter() {
+        let [a, b, c] = item.dims.sides();
+        out.push_str(&format!(
+            "\n[[item]]\nepc = {:?}\ndims_m = [{a}, {b}, {c}]\n",
+            item.epc.0
+        ));
+        if let Some(n) = &item.name {
+            out.push_str(&format!("name = {n:?}\n"));
+        }
+    }
+    write_bytes(path, out.as_bytes())
+}

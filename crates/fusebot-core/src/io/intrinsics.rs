@@ -1,0 +1,60 @@
+//! Camera intrinsics files in RealSense's `rs2_intrinsics` naming:
+//! `{"width", "height", "fx", "fy", "ppx", "ppy", "model"?, "coeffs"?}` (pixels).
+
+use super::error::{ScanError, read_text, write_bytes};
+use super::fields::{Doc, parse_json};
+use crate::geometry::Intrinsics;
+use std::path::Path;
+
+/// Reads `intrinsics.json`.
+pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, ScanError> {
+    let text = read_text(path, "camera intrinsics (rs2_intrinsics JSON)")?;
+    let value = parse_json(path, &text)?;
+    let doc = Doc::new(path, &value);
+    let width = doc.usize("width")?;
+    let height = doc.usize("height")?;
+    if width == 0 || height == 0 {
+        return Err(doc.err(
+            if width == 0 { "width" } else { "height" },
+            0,
+            "must be at least 1 pixel",
+        ));
+    }
+    let fx = doc.f64("fx")?;
+    let fy = doc.f64("fy")?;
+    for (name, f) in [("fx", fx), ("fy", fy)] {
+        if f <= 0.0 {
+            return Err(doc.err(name, f, "focal length must be positive"));
+        }
+    }
+    let ppx = doc.f64("ppx")?;
+    let ppy = doc.f64("ppy")?;
+    let model = doc.str_opt("model")?.unwrap_or("none").to_owned();
+    let coeffs = if doc.get("coeffs").is_some() {
+        doc.array::<5>("coeffs")?
+    } else {
+        [0.0; 5]
+    };
+    Ok(Intrinsics {
+        width,
+        height,
+        fx,
+        fy,
+        ppx,
+        ppy,
+        model,
+        coeffs,
+    })
+}
+
+/// Writes `intrinsics.json`.
+pub fn write_intrinsics(path: &Path, k: &Intrinsics) -> Result<(), ScanError> {
+    let doc = serde_json::json!({
+        "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "ppx": k.ppx, "ppy": k.ppy,
+        "model": k.model, "coeffs": k.coeffs,
+    });
+    write_bytes(
+        path,
+        serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
+    )
+}

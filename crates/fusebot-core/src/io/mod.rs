@@ -1,0 +1,20 @@
+//! File formats: the scan directory (the path to real robots) and the outputs.
+//! Every reader returns [`ScanError`], which names the file, field and value at fault.
+
+pub mod catalog;
+pub mod error;
+pub mod fields;
+pub mod grid_file;
+pub mod intrinsics;
+pub mod npy;
+pub mod png_image;
+pub mod pose;
+pub mod rfid_csv;
+pub mod scan;
+pub mod scan_config;
+pub mod tags;
+
+pub use error::ScanError;
+pub use scan::{FrameFiles, Scan, ScanContents, write_scan};
+pub use scan_config::{ScanConfig, TargetSpec};
+pub use tags::{TagDocument, TagRecord, UnlocalizedTag};

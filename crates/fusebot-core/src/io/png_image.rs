@@ -1,0 +1,287 @@
+//! PNG images: 16-bit depth, 8/16-bit label images, 8-bit RGB.
+
+use super::error::{ScanError, read_bytes, write_bytes};
+use crate::image::{DepthImage, RgbImage};
+use png::{BitDepth, ColorType};
+use std::io::Cursor;
+use std::path::Path;
+
+/// A decoded PNG's pixels in the file's own layout (16-bit samples as native `u16`).
+struct Decoded {
+    width: usize,
+    height: usize,
+    color: ColorType,
+    depth: BitDepth,
+    bytes: Vec<u8>,
+}
+
+fn decode(path: &Path, what: &str, expand: bool) -> Result<Decoded, ScanError> {
+    let data = read_bytes(path, what)?;
+    let mut decoder = png::Decoder::new(Cursor::new(data));
+    if expand {
+        decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    }
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| ScanError::syntax(path, format!("invalid PNG: {e}")))?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| ScanError::syntax(path, "PNG image too large"))?;
+    let mut bytes = vec![0u8; size];
+    let frame = reader
+        .next_frame(&mut bytes)
+        .map_err(|e| ScanError::syntax(path, format!("invalid PNG: {e}")))?;
+    bytes.truncate(frame.buffer_size());
+    Ok(Decoded {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        color: frame.color_type,
+        depth: frame.bit_depth,
+        bytes,
+    })
+}
+
+fn bit_depth_number(d: BitDepth) -> u8 {
+    match d {
+        BitDepth::One => 1,
+        BitDepth::Two => 2,
+        BitDepth::Four => 4,
+        BitDepth::Eight => 8,
+        BitDepth::Sixteen => 16,
+    }
+}
+
+fn color_name(c: ColorType) -> &'static str {
+    match c {
+        ColorType::Grayscale => "grayscale",
+        ColorType::Rgb => "rgb",
+        ColorType::Indexed => "indexed",
+        ColorType::GrayscaleAlpha => "grayscale+alpha",
+        ColorType::Rgba => "rgba",
+    }
+}
+
+/// Reads a 16-bit greyscale PNG of raw values (big-endian in the file).
+pub fn read_gray16(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode(path, what, false)?;
+    if d.color != ColorType::Grayscale {
+        return Err(ScanError::field(
+            path,
+            "color_type",
+            color_name(d.color),
+            format!("{what} must be a single-channel greyscale PNG"),
+        ));
+    }
+    if d.depth != BitDepth::Sixteen {
+        return Err(ScanError::field(
+            path,
+            "bit_depth",
+            bit_depth_number(d.depth),
+            format!("{what} must be a 16-bit PNG"),
+        ));
+    }
+    let values = d
+        .bytes
+        .chunks_exact(2)
+        .map(|c| u16::from_be_bytes([c[0], c[1]]))
+        .collect();
+    Ok((d.width, d.height, values))
+}
+
+/// Reads a 16-bit depth PNG and scales it to metres (`value · depth_scale`; 0 stays "no reading").
+pub fn read_depth_png(path: &Path, depth_scale: f64) -> Result<DepthImage, ScanError> {
+    let (w, h, raw) = read_gray16(path, "depth image")?;
+    let data = raw
+        .iter()
+        .map(|&v| (v as f64 * depth_scale) as f32)
+        .collect();
+    Ok(DepthImage::new(w, h, data).expect("decoded size matches"))
+}
+
+/// Reads a label image (8- or 16-bit greyscale; 0 = background).
+pub fn read_labels_png(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode(path, what, false)?;
+    if d.color != ColorType::Grayscale {
+        return Err(ScanError::field(
+            path,
+            "color_type",
+            color_name(d.color),
+            format!("{what} must be a greyscale label PNG"),
+        ));
+    }
+    let labels = match d.depth {
+        BitDepth::Sixteen => d
+            .bytes
+            .chunks_exact(2)
+            .map(|c| u16::from_be_bytes([c[0], c[1]]))
+            .collect(),
+        BitDepth::Eight => d.bytes.iter().map(|&b| b as u16).collect(),
+        other => {
+            return Err(ScanError::field(
+                path,
+                "bit_depth",
+                bit_depth_number(other),
+                format!("{what} must be an 8- or 16-bit PNG"),
+            ));
+        }
+    };
+    Ok((d.width, d.height, labels))
+}
+
+/// Reads a colour PNG as 8-bit RGB (palette and greyscale are expanded, alpha dropped, 16-bit
+/// samples reduced to 8).
+pub fn read_rgb_png(path: &Path) -> Result<RgbImage, ScanError> {
+    let d = decode(path, "colour image", true)?;
+    let px = d.width * d.height;
+    let rgb: Vec<u8> = match d.color {
+        ColorType::Rgb => d.bytes,
+        ColorType::Rgba => d
+            .bytes
+            .chunks_exact(4)
+            .flat_map(|c| [c[0], c[1], c[2]])
+            .collect(),
+        ColorType::Grayscale => d.bytes.iter().flat_map(|&g| [g, g, g]).collect(),
+        ColorType::GrayscaleAlpha => d
+            .bytes
+            .chunks_exact(2)
+            .flat_map(|c| [c[0], c[0], c[0]])
+            .collect(),
+        ColorType::Indexed => {
+            return Err(ScanError::field(
+                path,
+                "color_type",
+                "indexed",
+                "palette could not be expanded",
+            ));
+        }
+    };
+    if rgb.len() != 3 * px {
+        return Err(ScanError::syntax(
+            path,
+            "PNG pixel data has an unexpected size",
+        ));
+    }
+    Ok(RgbImage::new(d.width, d.height, rgb).expect("size checked"))
+}
+
+fn encode(
+    width: usize,
+    height: usize,
+    color: ColorType,
+    depth: BitDepth,
+    data: &[u8],
+) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, width as u32, height as u32);
+        enc.set_color(color);
+        enc.set_depth(depth);
+        enc.set_compression(png::Compression::Fast);
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(data)?;
+        writer.finish()?;
+    }
+    Ok(out)
+}
+
+fn write_encoded(path: &Path, r: Result<Vec<u8>, png::EncodingError>) -> Result<(), ScanError> {
+    let bytes = r.map_err(|e| ScanError::syntax(path, format!("cannot encode PNG: {e}")))?;
+    write_bytes(path, &bytes)
+}
+
+/// Writes a 16-bit greyscale PNG of raw values.
+pub fn write_gray16(
+    path: &Path,
+    width: usize,
+    height: usize,
+    values: &[u16],
+) -> Result<(), ScanError> {
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
+    write_encoded(
+        path,
+        encode(
+            width,
+            height,
+            ColorType::Grayscale,
+            BitDepth::Sixteen,
+            &bytes,
+        ),
+    )
+}
+
+/// Writes a depth image as a 16-bit PNG in units of `depth_scale` metres (values are rounded;
+/// depths beyond the 16-bit range and non-finite values become 0, "no reading").
+pub fn write_depth_png(path: &Path, depth: &DepthImage, depth_scale: f64) -> Result<(), ScanError> {
+    let raw: Vec<u16> = depth
+        .as_slice()
+        .iter()
+        .map(|&d| {
+            let v = (d as f64 / depth_scale).round();
+            if DepthImage::is_valid(d) && v <= u16::MAX as f64 {
+                v as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    write_gray16(path, depth.width(), depth.height(), &raw)
+}
+
+/// Writes an 8-bit RGB PNG.
+pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<(), ScanError> {
+    write_encoded(
+        path,
+        encode(
+            image.width(),
+            image.height(),
+            ColorType::Rgb,
+            BitDepth::Eight,
+            image.as_bytes(),
+        ),
+    )
+}
+
+/// Writes an 8-bit greyscale PNG.
+pub fn write_gray8(
+    path: &Path,
+    width: usize,
+    height: usize,
+    values: &[u8],
+) -> Result<(), ScanError> {
+    write_encoded(
+        path,
+        encode(width, height, ColorType::Grayscale, BitDepth::Eight, values),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn depth_round_trips_in_millimetres() {
+        let dir = std::env::temp_dir().join(format!("fusebot-png-{}", std::process::id()));
+        let p = dir.join("d.png");
+        let depth = DepthImage::new(3, 2, vec![0.0, 0.5, 1.234, 65.535, 0.001, f32::NAN]).unwrap();
+        write_depth_png(&p, &depth, 0.001).unwrap();
+        let back = read_depth_png(&p, 0.001).unwrap();
+        let want = [0.0, 0.5, 1.234, 65.535, 0.001, 0.0];
+        for (a, b) in back.as_slice().iter().zip(want) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn eight_bit_depth_is_rejected_by_name() {
+        let dir = std::env::temp_dir().join(format!("fusebot-png8-{}", std::process::id()));
+        let p = dir.join("d.png");
+        write_gray8(&p, 2, 2, &[1, 2, 3, 4]).unwrap();
+        let err = read_depth_png(&p, 0.001).unwrap_err().to_string();
+        assert!(
+            err.contains("bit_depth") && err.contains('8') && err.contains("d.png"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
+}

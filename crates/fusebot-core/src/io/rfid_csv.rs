@@ -1,0 +1,239 @@
+//! `rfid.csv`: raw RFID reads, one per row, with a header row.
+//!
+//! Required columns: `epc, antenna_x, antenna_y, antenna_z` (world frame, metres) and either
+//! `range_m` (time-of-flight range, metres) or `phase_rad, frequency_hz` (wrapped phase,
+//! radians; carrier, hertz). Optional: `rssi_dbm, timestamp_s`. Columns may come in any order;
+//! unknown columns are ignored. A row whose `range_m` is empty is read as a phase read, so one
+//! file may hold both kinds.
+
+use super::error::{ScanError, read_text, write_bytes};
+use crate::catalog::Epc;
+use crate::rf::{Measurement, RfidRead};
+use nalgebra::Point3;
+use std::path::Path;
+
+/// Splits one CSV line into fields (double-quoted fields may contain commas and `""`).
+fn split_line(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            _ => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out.into_iter().map(|s| s.trim().to_owned()).collect()
+}
+
+/// Reads `rfid.csv`.
+pub fn read_rfid_csv(path: &Path) -> Result<Vec<RfidRead>, ScanError> {
+    let text = read_text(path, "RFID reads (rfid.csv)")?;
+    parse_rfid_csv(path, &text)
+}
+
+/// Parses the text of an `rfid.csv`; `path` is used in errors only.
+pub fn parse_rfid_csv(path: &Path, text: &str) -> Result<Vec<RfidRead>, ScanError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        return Err(ScanError::field(
+            path,
+            "header",
+            "<empty file>",
+            "expected a header row naming the columns",
+        ));
+    };
+    let header: Vec<String> = split_line(header.trim_start_matches('\u{feff}'));
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let need = |name: &str| {
+        col(name).ok_or_else(|| {
+            ScanError::field(
+                path,
+                "header",
+                header.join(","),
+                format!("required column `{name}` is missing"),
+            )
+        })
+    };
+    let (epc, ax, ay, az) = (
+        need("epc")?,
+        need("antenna_x")?,
+        need("antenna_y")?,
+        need("antenna_z")?,
+    );
+    let (range, phase, freq) = (col("range_m"), col("phase_rad"), col("frequency_hz"));
+    if range.is_none() && (phase.is_none() || freq.is_none()) {
+        return Err(ScanError::field(
+            path,
+            "header",
+            header.join(","),
+            "need a `range_m` column, or both `phase_rad` and `frequency_hz`",
+        ));
+    }
+    let (rssi, time) = (col("rssi_dbm"), col("timestamp_s"));
+    let mut reads = Vec::new();
+    for (i, line) in lines {
+        let lineno = i + 1;
+        let fields = split_line(line);
+        let at = |c: usize| fields.get(c).map(String::as_str).unwrap_or("");
+        let bad = |c: usize, reason: &str| {
+            ScanError::field(
+                path,
+                format!("line {lineno}, column {}", header[c]),
+                format!("{:?}", at(c)),
+                reason.to_owned(),
+            )
+        };
+        let number = |c: usize| -> Result<f64, ScanError> {
+            at(c)
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(c, "expected a finite number"))
+        };
+        let optional = |c: Option<usize>| -> Result<Option<f64>, ScanError> {
+            match c {
+                Some(c) if !at(c).is_empty() => number(c).map(Some),
+                _ => Ok(None),
+            }
+        };
+        if at(epc).is_empty() {
+            return Err(bad(epc, "the EPC is empty"));
+        }
+        let antenna = Point3::new(number(ax)?, number(ay)?, number(az)?);
+        let measurement = match range.filter(|&c| !at(c).is_empty()) {
+            Some(c) => {
+                let r = number(c)?;
+                if r < 0.0 {
+                    return Err(bad(c, "a range cannot be negative"));
+                }
+                Measurement::Range { range_m: r }
+            }
+            None => match (phase, freq) {
+                (Some(p), Some(f)) => {
+                    let frequency_hz = number(f)?;
+                    if frequency_hz <= 0.0 {
+                        return Err(bad(f, "the frequency must be positive"));
+                    }
+                    Measurement::Phase {
+                        phase_rad: number(p)?,
+                        frequency_hz,
+                    }
+                }
+                _ => {
+                    return Err(bad(
+                        range.unwrap_or(epc),
+                        "the row has no range_m and the file has no phase columns",
+                    ));
+                }
+            },
+        };
+        reads.push(RfidRead {
+            epc: Epc(at(epc).to_owned()),
+            antenna_world: antenna,
+            measurement,
+            rssi_dbm: optional(rssi)?,
+            timestamp_s: optional(time)?,
+        });
+    }
+    Ok(reads)
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map(|v| v.to_string()).unwrap_or_default()
+}
+
+/// The CSV text of a list of reads, with every column (empty where a read has no value).
+pub fn rfid_csv_text(reads: &[RfidRead]) -> String {
+    let mut out = String::from(
+        "epc,antenna_x,antenna_y,antenna_z,range_m,phase_rad,frequency_hz,rssi_dbm,timestamp_s\n",
+    );
+    for r in reads {
+        let a = r.antenna_world;
+        let (range, phase, freq) = match r.measurement {
+            Measurement::Range { range_m } => (Some(range_m), None, None),
+            Measurement::Phase {
+                phase_rad,
+                frequency_hz,
+            } => (None, Some(phase_rad), Some(frequency_hz)),
+        };
+        let epc = if r.epc.0.contains([',', '"']) {
+            format!("\"{}\"", r.epc.0.replace('"', "\"\""))
+        } else {
+            r.epc.0.clone()
+        };
+        out.push_str(&format!(
+            "{epc},{},{},{},{},{},{},{},{}\n",
+            a.x,
+            a.y,
+            a.z,
+            opt(range),
+            opt(phase),
+            opt(freq),
+            opt(r.rssi_dbm),
+            opt(r.timestamp_s)
+        ));
+    }
+    out
+}
+
+/// Writes `rfid.csv`.
+pub fn write_rfid_csv(path: &Path, reads: &[RfidRead]) -> Result<(), ScanError> {
+    write_bytes(path, rfid_csv_text(reads).as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_both_kinds() {
+        let reads = vec![
+            RfidRead {
+                epc: Epc("E2,00".into()),
+                antenna_world: Point3::new(0.1, -0.2, 0.35),
+                measurement: Measurement::Range { range_m: 0.4 },
+                rssi_dbm: Some(-55.5),
+                timestamp_s: None,
+            },
+            RfidRead {
+                epc: Epc("E3".into()),
+                antenna_world: Point3::new(0.0, 0.0, 0.35),
+                measurement: Measurement::Phase {
+                    phase_rad: 1.25,
+                    frequency_hz: 915e6,
+                },
+                rssi_dbm: None,
+                timestamp_s: Some(2.0),
+            },
+        ];
+        let back = parse_rfid_csv(Path::new("rfid.csv"), &rfid_csv_text(&reads)).unwrap();
+        assert_eq!(back, reads);
+    }
+
+    #[test]
+    fn unknown_columns_are_ignored_and_bad_cells_are_named() {
+        let ok = "antenna_z,epc,antenna_x,antenna_y,range_m,gain\n0.35,A,0,0,0.3,9\n";
+        assert_eq!(parse_rfid_csv(Path::new("rfid.csv"), ok).unwrap().len(), 1);
+        let bad = "epc,antenna_x,antenna_y,antenna_z,range_m\nA,0,0,0.35,0.3\nB,0,zero,0.35,0.3\n";
+        let e = parse_rfid_csv(Path::new("rfid.csv"), bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 3") && e.contains("antenna_y") && e.contains("zero"),
+            "{e}"
+        );
+        let missing = "epc,antenna_x,antenna_y,antenna_z\nA,0,0,0\n";
+        assert!(parse_rfid_csv(Path::new("rfid.csv"), missing).is_err());
+    }
+}

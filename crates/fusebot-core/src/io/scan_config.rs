@@ -1,0 +1,192 @@
+//! `scan.toml`: the workspace, the camera's depth units and range, and the target.
+//!
+//! ```toml
+//! [workspace]
+//! min = [-0.5, -0.5, 0.0]    # world frame, metres
+//! max = [0.5, 0.5, 0.5]
+//! resolution = 0.025         # voxel edge, metres (default 0.025)
+//!
+//! [camera]
+//! depth_scale = 0.001        # metres per unit of a 16-bit depth PNG (default 0.001)
+//! max_range = 2.0            # metres; readings beyond mark free space only (default 2.0)
+//!
+//! [target]
+//! dims_m = [0.10, 0.06, 0.04]  # bounding-box sides, metres
+//! epc = "E200..."              # optional: the target is tagged
+//! ```
+
+use super::error::{ScanError, read_text, write_bytes};
+use super::fields::{Doc, parse_toml};
+use crate::catalog::{BoxDims, Epc};
+use crate::grid::{GridError, GridSpec};
+use std::path::Path;
+
+/// Default voxel edge (the paper's), metres.
+pub const DEFAULT_RESOLUTION: f64 = 0.025;
+/// Default depth units: millimetres (RealSense D4xx).
+pub const DEFAULT_DEPTH_SCALE: f64 = 0.001;
+/// Default maximum sensor range, metres.
+pub const DEFAULT_MAX_RANGE: f64 = 2.0;
+
+/// What the robot is looking for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetSpec {
+    /// The target's bounding box.
+    pub dims: BoxDims,
+    /// The target's own tag, when it is tagged.
+    pub epc: Option<Epc>,
+}
+
+/// The contents of `scan.toml`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanConfig {
+    /// The voxel grid over the workspace.
+    pub workspace: GridSpec,
+    /// Metres per unit of a 16-bit depth PNG.
+    pub depth_scale: f64,
+    /// Maximum usable depth reading, metres.
+    pub max_range: f64,
+    /// The target, when the file names one.
+    pub target: Option<TargetSpec>,
+    /// The whole document, for sections read by other modules (e.g. vision settings).
+    pub raw: serde_json::Value,
+}
+
+/// Reads `scan.toml`.
+pub fn read_scan_config(path: &Path) -> Result<ScanConfig, ScanError> {
+    let text = read_text(path, "scan description (scan.toml)")?;
+    let value = parse_toml(path, &text)?;
+    let doc = Doc::new(path, &value);
+    let ws = doc.table("workspace")?.ok_or_else(|| {
+        doc.err(
+            "workspace",
+            "<missing>",
+            "a [workspace] table with min and max is required",
+        )
+    })?;
+    let min = ws.array::<3>("min")?;
+    let max = ws.array::<3>("max")?;
+    let resolution = ws.f64_or("resolution", DEFAULT_RESOLUTION)?;
+    let workspace = GridSpec::from_bounds(min, max, resolution).map_err(|e| match e {
+        GridError::Resolution(r) => ws.err("resolution", r, "must be a positive number of metres"),
+        GridError::Empty { axis, min: lo, max: hi } => {
+            ws.err("min", format!("{min:?}"), format!("min must be below max on every axis; axis {axis} has min {lo} >= max {hi} (max = {max:?})"))
+        }
+        other => ws.err("resolution", resolution, other.to_string()),
+    })?;
+    let (depth_scale, max_range) = match doc.table("camera")? {
+        Some(cam) => (
+            cam.positive_or("depth_scale", DEFAULT_DEPTH_SCALE)?,
+            cam.positive_or("max_range", DEFAULT_MAX_RANGE)?,
+        ),
+        None => (DEFAULT_DEPTH_SCALE, DEFAULT_MAX_RANGE),
+    };
+    let target = match doc.table("target")? {
+        None => None,
+        Some(t) => {
+            let sides = t.array::<3>("dims_m")?;
+            let dims = BoxDims::new(sides).ok_or_else(|| {
+                t.err(
+                    "dims_m",
+                    format!("{sides:?}"),
+                    "every side must be positive",
+                )
+            })?;
+            let epc = t
+                .str_opt("epc")?
+                .filter(|s| !s.is_empty())
+                .map(|s| Epc(s.to_owned()));
+            Some(TargetSpec { dims, epc })
+        }
+    };
+    Ok(ScanConfig {
+        workspace,
+        depth_scale,
+        max_range,
+        target,
+        raw: value,
+    })
+}
+
+/// The TOML text of a scan description (only the fields this module knows).
+pub fn scan_config_toml(c: &ScanConfig) -> String {
+    let ws = &c.workspace;
+    let (min, max) = (ws.min(), ws.max());
+    let mut s = format!(
+        "[workspace]\nmin = [{}, {}, {}]\nmax = [{}, {}, {}]\nresolution = {}\n\n[camera]\ndepth_scale = {}\nmax_range = {}\n",
+        min[0],
+        min[1],
+        min[2],
+        max[0],
+        max[1],
+        max[2],
+        ws.resolution(),
+        c.depth_scale,
+        c.max_range
+    );
+    if let Some(t) = &c.target {
+        let [a, b, d] = t.dims.sides();
+        s.push_str(&format!("\n[target]\ndims_m = [{a}, {b}, {d}]\n"));
+        if let Some(e) = &t.epc {
+            s.push_str(&format!("epc = {:?}\n", e.0));
+        }
+    }
+    s
+}
+
+/// Writes `scan.toml`.
+pub fn write_scan_config(path: &Path, c: &ScanConfig) -> Result<(), ScanError> {
+    write_bytes(path, scan_config_toml(c).as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<ScanConfig, ScanError> {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("fusebot-cfg-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("scan.toml");
+        std::fs::write(&p, text).unwrap();
+        let r = read_scan_config(&p);
+        std::fs::remove_dir_all(&dir).ok();
+        r
+    }
+
+    #[test]
+    fn defaults_apply() {
+        let c = parse("[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 0.5]\n").unwrap();
+        assert_eq!(c.workspace.shape(), [40, 40, 20]);
+        assert_eq!((c.depth_scale, c.max_range), (0.001, 2.0));
+        assert!(c.target.is_none());
+    }
+
+    #[test]
+    fn empty_workspace_and_zero_resolution_are_named() {
+        let e = parse("[workspace]\nmin = [0, 0, 1]\nmax = [1, 1, 0.5]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("workspace.min") && e.contains("scan.toml"),
+            "{e}"
+        );
+        let e = parse("[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 0.5]\nresolution = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("workspace.resolution"), "{e}");
+        let e = parse("[workspace]\nmin = [0, 0, nan]\nmax = [1, 1, 0.5]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("workspace.min[2]"), "{e}");
+    }
+
+    #[test]
+    fn round_trips() {
+        let c = parse("[workspace]\nmin = [-0.5, -0.5, 0]\nmax = [0.5, 0.5, 0.3]\nresolution = 0.02\n[target]\ndims_m = [0.1, 0.05, 0.04]\nepc = \"E9\"\n").unwrap();
+        let back = parse(&scan_config_toml(&c)).unwrap();
+        assert_eq!(back.workspace, c.workspace);
+        assert_eq!(back.target, c.target);
+    }
+}
