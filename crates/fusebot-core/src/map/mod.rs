@@ -1,14 +1,8 @@
-//! The visual uncertainty map.
-#![allow(missing_docs)]
-use crate::grid::{Grid, GridSpec};
-pub struct VisibilityMap {
-    spec: GridSpec,
-}
-impl VisibilityMap {
-    pub fn new(spec: GridSpec) -> Self {
-        Self { spec }
-    }
-    pub fn uncertainty(&self) -> Grid<f32> {
-        Grid::filled(self.spec, 1.0)
-    }
-}
+//! The visual uncertainty map `C` (paper §IV-A): which voxels of the workspace the camera has
+//! observed, from depth frames taken at known poses.
+
+mod raycast;
+mod visibility;
+
+pub use raycast::{SegmentEnd, trace_segment};
+pub use visibility::{IntegrationStats, LogOddsParams, VisibilityMap, VoxelClass};

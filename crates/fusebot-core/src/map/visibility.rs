@@ -1,0 +1,333 @@
+//! The visibility map: per voxel, never observed, observed free, or observed surface.
+//!
+//! Each valid depth pixel is a ray from the camera centre to its 3D point. The voxels the ray
+//! passes through are observed free and the voxel holding the point is observed surface, with
+//! OctoMap's `insertPointCloud` semantics: within one frame every voxel is updated at most once
+//! and a voxel that is both an end point and traversed counts as surface ("occupied wins"); a
+//! point farther than `max_range` from the camera marks free space along the first `max_range`
+//! metres only. Across frames the evidence is fused with OctoMap's default log-odds update
+//! (hit +0.85, miss −0.41, clamped to [−2, 3.5]; surface when the log-odds is ≥ 0), so a map
+//! built here classifies voxels as an OctoMap built from the same frames would. A voxel once
+//! observed stays observed.
+
+use super::raycast::{SegmentEnd, trace_segment};
+use crate::grid::{Grid, GridSpec};
+use crate::image::DepthImage;
+use crate::observation::Observation;
+use rayon::prelude::*;
+
+/// The class of a voxel, as saved by `fusebot map` (`uint8`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum VoxelClass {
+    /// Never observed: `C = 1` (above the table).
+    Unobserved = 0,
+    /// Observed free space.
+    Free = 1,
+    /// Observed surface (a depth end point).
+    Surface = 2,
+}
+
+/// The log-odds update of one observation, OctoMap's defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogOddsParams {
+    /// Added for an end point (log-odds of 0.7).
+    pub hit: f32,
+    /// Added for a traversed voxel (log-odds of 0.4).
+    pub miss: f32,
+    /// Lower clamp (log-odds of 0.1192).
+    pub clamp_min: f32,
+    /// Upper clamp (log-odds of 0.971).
+    pub clamp_max: f32,
+}
+
+fn logit(p: f64) -> f32 {
+    (p / (1.0 - p)).ln() as f32
+}
+
+impl Default for LogOddsParams {
+    fn default() -> Self {
+        Self {
+            hit: logit(0.7),
+            miss: logit(0.4),
+            clamp_min: logit(0.1192),
+            clamp_max: logit(0.971),
+        }
+    }
+}
+
+/// What integrating one frame did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct IntegrationStats {
+    /// Pixels with a valid depth reading.
+    pub rays: usize,
+    /// Rays longer than `max_range`, truncated to free space.
+    pub truncated: usize,
+    /// Distinct voxels marked surface in this frame.
+    pub surface_voxels: usize,
+    /// Distinct voxels marked free (and not surface) in this frame.
+    pub free_voxels: usize,
+}
+
+/// The 3D visibility map over a workspace grid.
+#[derive(Debug, Clone)]
+pub struct VisibilityMap {
+    spec: GridSpec,
+    params: LogOddsParams,
+    /// Log-odds of occupancy; meaningful only where `observed`.
+    log_odds: Vec<f32>,
+    observed: Vec<bool>,
+}
+
+/// One bit per voxel.
+#[derive(Debug, Clone)]
+struct BitSet(Vec<u64>);
+
+impl BitSet {
+    fn new(n: usize) -> Self {
+        Self(vec![0; n.div_ceil(64)])
+    }
+    #[inline]
+    fn set(&mut self, i: usize) {
+        self.0[i >> 6] |= 1u64 << (i & 63);
+    }
+    fn union(mut self, other: &Self) -> Self {
+        for (a, b) in self.0.iter_mut().zip(&other.0) {
+            *a |= *b;
+        }
+        self
+    }
+}
+
+/// Free and surface marks of one frame.
+#[derive(Debug, Clone)]
+struct FrameMarks {
+    free: BitSet,
+    hit: BitSet,
+    rays: usize,
+    truncated: usize,
+}
+
+impl FrameMarks {
+    fn new(n: usize) -> Self {
+        Self {
+            free: BitSet::new(n),
+            hit: BitSet::new(n),
+            rays: 0,
+            truncated: 0,
+        }
+    }
+    fn merge(mut self, other: Self) -> Self {
+        self.free = self.free.union(&other.free);
+        self.hit = self.hit.union(&other.hit);
+        self.rays += other.rays;
+        self.truncated += other.truncated;
+        self
+    }
+}
+
+/// Image rows per parallel task.
+const ROWS_PER_TASK: usize = 16;
+
+impl VisibilityMap {
+    /// An empty map: every voxel unobserved.
+    pub fn new(spec: GridSpec) -> Self {
+        Self::with_params(spec, LogOddsParams::default())
+    }
+
+    /// An empty map with a custom log-odds update.
+    pub fn with_params(spec: GridSpec, params: LogOddsParams) -> Self {
+        Self {
+            spec,
+            params,
+            log_odds: vec![0.0; spec.len()],
+            observed: vec![false; spec.len()],
+        }
+    }
+
+    /// The grid.
+    pub fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// Integrates one depth frame taken from `obs.pose`; points farther than `max_range` metres
+    /// from the camera centre only clear space. Uses the current rayon pool (run inside a
+    /// one-thread pool for single-threaded timing).
+    pub fn integrate(&mut self, obs: &Observation, max_range: f64) -> IntegrationStats {
+        let marks = self.trace_frame(obs, max_range);
+        self.apply(marks)
+    }
+
+    /// Integrates a point cloud (world frame, metres) seen from `origin`, as OctoMap's
+    /// `insertPointCloud(cloud, origin, max_range)`.
+    pub fn integrate_points(
+        &mut self,
+        origin: [f64; 3],
+        points: &[[f64; 3]],
+        max_range: f64,
+    ) -> IntegrationStats {
+        let n = self.spec.len();
+        let marks = points
+            .par_chunks(4096)
+            .fold(
+                || FrameMarks::new(n),
+                |mut m, chunk| {
+                    for p in chunk {
+                        self.trace_point(origin, *p, max_range, &mut m);
+                    }
+                    m
+                },
+            )
+            .reduce(|| FrameMarks::new(n), FrameMarks::merge);
+        self.apply(marks)
+    }
+
+    fn trace_frame(&self, obs: &Observation, max_range: f64) -> FrameMarks {
+        let n = self.spec.len();
+        let depth: &DepthImage = &obs.depth;
+        let k = &obs.intrinsics;
+        let iso = obs.pose.isometry();
+        let r = iso.rotation.to_rotation_matrix();
+        let r = r.matrix();
+        let t = iso.translation.vector;
+        let origin = [t.x, t.y, t.z];
+        let (w, h) = (depth.width(), depth.height());
+        // Camera-frame ray of pixel (u, v) at unit depth is (a_u, b_v, 1); its world direction is
+        // a_u·R₀ + b_v·R₁ + R₂ with Rᵢ the rotation's columns.
+        let a: Vec<f64> = (0..w).map(|u| (u as f64 - k.ppx) / k.fx).collect();
+        let c0 = [r[(0, 0)], r[(1, 0)], r[(2, 0)]];
+        let c1 = [r[(0, 1)], r[(1, 1)], r[(2, 1)]];
+        let c2 = [r[(0, 2)], r[(1, 2)], r[(2, 2)]];
+        let rows: Vec<usize> = (0..h).step_by(ROWS_PER_TASK).collect();
+        rows.par_iter()
+            .fold(
+                || FrameMarks::new(n),
+                |mut m, &row0| {
+                    for v in row0..(row0 + ROWS_PER_TASK).min(h) {
+                        let b = (v as f64 - k.ppy) / k.fy;
+                        let base = [b * c1[0] + c2[0], b * c1[1] + c2[1], b * c1[2] + c2[2]];
+                        let line = &depth.as_slice()[v * w..(v + 1) * w];
+                        for (u, &d) in line.iter().enumerate() {
+                            if !DepthImage::is_valid(d) {
+                                continue;
+                            }
+                            let d = d as f64;
+                            let au = a[u];
+                            let p = [
+                                origin[0] + d * (au * c0[0] + base[0]),
+                                origin[1] + d * (au * c0[1] + base[1]),
+                                origin[2] + d * (au * c0[2] + base[2]),
+                            ];
+                            self.trace_point(origin, p, max_range, &mut m);
+                        }
+                    }
+                    m
+                },
+            )
+            .reduce(|| FrameMarks::new(n), FrameMarks::merge)
+    }
+
+    #[inline]
+    fn trace_point(&self, origin: [f64; 3], p: [f64; 3], max_range: f64, m: &mut FrameMarks) {
+        let dv = [p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]];
+        let len = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+        if !len.is_finite() {
+            return;
+        }
+        m.rays += 1;
+        let free = &mut m.free;
+        if len <= max_range {
+            if let SegmentEnd::InGrid(i) = trace_segment(&self.spec, origin, p, |i| free.set(i)) {
+                m.hit.set(i);
+            }
+        } else {
+            m.truncated += 1;
+            let s = max_range / len;
+            let end = [
+                origin[0] + dv[0] * s,
+                origin[1] + dv[1] * s,
+                origin[2] + dv[2] * s,
+            ];
+            trace_segment(&self.spec, origin, end, |i| free.set(i));
+        }
+    }
+
+    fn apply(&mut self, marks: FrameMarks) -> IntegrationStats {
+        let p = self.params;
+        let mut stats = IntegrationStats {
+            rays: marks.rays,
+            truncated: marks.truncated,
+            ..Default::default()
+        };
+        for (w, (&hw, &fw)) in marks.hit.0.iter().zip(&marks.free.0).enumerate() {
+            let any = hw | fw;
+            if any == 0 {
+                continue;
+            }
+            for bit in 0..64 {
+                let i = (w << 6) | bit;
+                if i >= self.log_odds.len() || any >> bit & 1 == 0 {
+                    continue;
+                }
+                let lo = &mut self.log_odds[i];
+                if hw >> bit & 1 == 1 {
+                    *lo = (*lo + p.hit).min(p.clamp_max);
+                    stats.surface_voxels += 1;
+                } else {
+                    *lo = (*lo + p.miss).max(p.clamp_min);
+                    stats.free_voxels += 1;
+                }
+                self.observed[i] = true;
+            }
+        }
+        stats
+    }
+
+    /// The class of the voxel with this flat index.
+    pub fn class_at(&self, flat: usize) -> VoxelClass {
+        if !self.observed[flat] {
+            VoxelClass::Unobserved
+        } else if self.log_odds[flat] >= 0.0 {
+            VoxelClass::Surface
+        } else {
+            VoxelClass::Free
+        }
+    }
+
+    /// Every voxel's class as `uint8` (0 unobserved, 1 free, 2 surface).
+    pub fn classes(&self) -> Grid<u8> {
+        let data = (0..self.spec.len())
+            .map(|i| self.class_at(i) as u8)
+            .collect();
+        Grid::from_vec(self.spec, data).expect("one class per voxel")
+    }
+
+    /// The visual uncertainty `C`: 1 for a voxel never observed whose centre is at or above the
+    /// table (z ≥ 0), 0 otherwise.
+    pub fn uncertainty(&self) -> Grid<f32> {
+        let spec = self.spec;
+        let [_, _, nz] = spec.shape();
+        let below: Vec<bool> = (0..nz)
+            .map(|iz| spec.min()[2] + (iz as f64 + 0.5) * spec.resolution() < 0.0)
+            .collect();
+        let data = (0..spec.len())
+            .map(|i| {
+                if !self.observed[i] && !below[i % nz] {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Grid::from_vec(spec, data).expect("one value per voxel")
+    }
+
+    /// How many voxels are in each class: `[unobserved, free, surface]`.
+    pub fn class_counts(&self) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for i in 0..self.spec.len() {
+            c[self.class_at(i) as usize] += 1;
+        }
+        c
+    }
+}
