@@ -66,14 +66,12 @@ impl Distribution {
 
     /// The most probable voxel and its probability (the first in C order on ties).
     pub fn argmax(&self) -> (VoxelIndex, f32) {
-        let (i, p) = self
-            .grid
-            .as_slice()
-            .iter()
-            .enumerate()
-            .fold((0, f32::NEG_INFINITY), |best, (i, &p)| {
+        let (i, p) = self.grid.as_slice().iter().enumerate().fold(
+            (0, f32::NEG_INFINITY),
+            |best, (i, &p)| {
                 if p > best.1 { (i, p) } else { best }
-            });
+            },
+        );
         (self.grid.spec().unflat(i), p)
     }
 
