@@ -1,6 +1,93 @@
-//! `fusebot distribution`.
+//! `fusebot distribution SCAN --out p.npy`: the target's 3D occupancy distribution.
+
+use super::scan_map::{map_scan, scan_tags};
+use crate::exit::BadInput;
+use fusebot_core::io::grid_file::write_grid;
+use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::occupancy::{DistributionMode, compute_distribution};
+use fusebot_core::viz::value_picture;
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `fusebot distribution`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
-pub fn run(_a: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not implemented yet")
+pub struct Args {
+    /// The scan directory (needs `[target] dims_m` in scan.toml).
+    pub scan: PathBuf,
+    /// Output `.npy` (float32, shape (nx, ny, nz), sums to 1); a JSON sidecar with the same stem is written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write a PNG picture of the distribution here.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+}
+
+/// Runs `fusebot distribution`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let m = map_scan(&a.scan)?;
+    let scan_toml = m.scan.root.join("scan.toml");
+    let target = m.scan.config.target.clone().ok_or_else(|| {
+        fusebot_core::io::ScanError::field(
+            &scan_toml,
+            "target.dims_m",
+            "<missing>",
+            "the distribution needs the target's size: add [target] dims_m = [a, b, c]",
+        )
+    })?;
+    let (tags, source) = scan_tags(&m.scan)?;
+    let t = Instant::now();
+    let c = m.map.uncertainty();
+    let (d, report) = compute_distribution(&c, &tags, &m.scan.catalog, &target)
+        .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
+    let dist_s = t.elapsed().as_secs_f64();
+    let (best, p) = d.argmax();
+    let centre = d.grid().spec().centre(best);
+    let mode = match &report.mode {
+        DistributionMode::Untagged => json!("untagged"),
+        DistributionMode::TaggedTarget(e) => json!({"tagged_target": e.0}),
+    };
+    let skipped: Vec<_> = report
+        .skipped
+        .iter()
+        .map(|s| json!({"epc": s.epc.0, "reason": s.reason}))
+        .collect();
+    for s in &report.skipped {
+        eprintln!("fusebot: warning: tag {} not used: {}", s.epc, s.reason);
+    }
+    let side = write_grid(
+        &a.out,
+        d.grid(),
+        json!({
+            "kind": "distribution",
+            "mode": mode,
+            "tag_source": source.name(),
+            "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>(),
+            "skipped": skipped,
+            "argmax": {"voxel": [best.ix, best.iy, best.iz], "centre": [centre.x, centre.y, centre.z], "p": p},
+        }),
+    )?;
+    if let Some(png) = &a.png {
+        write_rgb_png(
+            png,
+            &value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None),
+        )?;
+    }
+    println!(
+        "distribution: {} frames, {} tags ({}), {} RF kernels, mode {}; most likely voxel {:?} at ({:.3}, {:.3}, {:.3}) m with p = {:.5}; integration {:.1} ms, distribution {:.1} ms",
+        m.scan.frames.len(),
+        tags.len(),
+        source.name(),
+        report.kernels.len(),
+        mode,
+        [best.ix, best.iy, best.iz],
+        centre.x,
+        centre.y,
+        centre.z,
+        p,
+        m.integrate_s * 1e3,
+        dist_s * 1e3
+    );
+    println!("wrote {} and {}", a.out.display(), side.display());
+    Ok(())
 }

@@ -6,6 +6,7 @@ pub mod demo;
 pub mod distribution;
 pub mod example;
 pub mod map;
+pub mod scan_map;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.
 #[derive(Debug, Parser)]

@@ -17,7 +17,7 @@ pub fn sidecar_path(npy_path: &Path) -> PathBuf {
 pub fn sidecar_json(spec: &GridSpec, extra: serde_json::Value) -> serde_json::Value {
     let mut doc = serde_json::json!({
         "min": spec.min(),
-        "max": spec.max(),
+        "max": spec.max().map(|x| (x * 1e9).round() / 1e9),
         "resolution": spec.resolution(),
         "shape": spec.shape(),
         "order": "C",

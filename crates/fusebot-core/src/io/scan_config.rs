@@ -111,7 +111,9 @@ pub fn read_scan_config(path: &Path) -> Result<ScanConfig, ScanError> {
 /// The TOML text of a scan description (only the fields this module knows).
 pub fn scan_config_toml(c: &ScanConfig) -> String {
     let ws = &c.workspace;
-    let (min, max) = (ws.min(), ws.max());
+    // Printed to the nanometre: min + n·res carries float noise (0.30000000000000004).
+    let nm = |x: f64| (x * 1e9).round() / 1e9;
+    let (min, max) = (ws.min().map(nm), ws.max().map(nm));
     let mut s = format!(
         "[workspace]\nmin = [{}, {}, {}]\nmax = [{}, {}, {}]\nresolution = {}\n\n[camera]\ndepth_scale = {}\nmax_range = {}\n",
         min[0],

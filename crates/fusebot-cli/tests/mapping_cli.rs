@@ -1,0 +1,203 @@
+//! The mapping commands, driven as a user would: through the binary and the scan directory.
+
+use fusebot_core::io::npy::{self, NpyData};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn fusebot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fusebot"))
+        .args(args)
+        .output()
+        .expect("run fusebot")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "fusebot-cli-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn example(name: &str) -> PathBuf {
+    let root = temp_dir(name);
+    let scan = root.join("scan");
+    let out = fusebot(&["example", "--out", scan.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    scan
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn map_writes_uint8_classes_with_a_sidecar() {
+    let scan = example("map");
+    let out = scan.parent().unwrap().join("vis.npy");
+    let png = scan.parent().unwrap().join("vis.png");
+    let r = fusebot(&["map", s(&scan), "--out", s(&out), "--png", s(&png)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let a = npy::read(&out).unwrap();
+    assert_eq!(a.shape, vec![32, 24, 12]);
+    let NpyData::U8(v) = a.data else {
+        panic!("expected uint8")
+    };
+    let counts = [0u8, 1, 2].map(|c| v.iter().filter(|&&x| x == c).count());
+    assert!(counts.iter().all(|&n| n > 0), "{counts:?}");
+    assert_eq!(counts.iter().sum::<usize>(), v.len());
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(side["shape"], serde_json::json!([32, 24, 12]));
+    assert_eq!(side["resolution"], serde_json::json!(0.025));
+    assert_eq!(side["min"], serde_json::json!([-0.4, -0.3, 0.0]));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn distribution_sums_to_one_and_render_map_draws_it() {
+    let scan = example("dist");
+    let dir = scan.parent().unwrap();
+    let out = dir.join("p.npy");
+    let r = fusebot(&["distribution", s(&scan), "--out", s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let a = npy::read(&out).unwrap();
+    let NpyData::F32(v) = a.data else {
+        panic!("expected float32")
+    };
+    let sum: f64 = v.iter().map(|&p| p as f64).sum();
+    assert!((sum - 1.0).abs() < 1e-5, "{sum}");
+    assert!(v.iter().all(|&p| p >= 0.0));
+    let pic = dir.join("p.png");
+    let r = fusebot(&["render-map", s(&out), "--out", s(&pic)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(std::fs::read(&pic).unwrap().starts_with(b"\x89PNG"));
+}
+
+/// Runs `fusebot map` on a broken scan and checks: exit code 2, the message names `file` and
+/// `field`, and nothing panicked.
+fn assert_bad_input(scan: &Path, file: &str, field: &str) {
+    let out = scan.parent().unwrap().join("vis.npy");
+    let r = fusebot(&["map", s(scan), "--out", s(&out)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains(file), "message should name {file}: {err}");
+    assert!(err.contains(field), "message should name {field}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "no output on bad input");
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let scan = example("missing");
+    std::fs::remove_file(scan.join("intrinsics.json")).unwrap();
+    assert_bad_input(&scan, "intrinsics.json", "missing");
+    let r = fusebot(&["map", "/nonexistent/scan", "--out", "/tmp/x.npy"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("/nonexistent/scan"));
+}
+
+#[test]
+fn an_eight_bit_depth_png_is_rejected() {
+    let scan = example("bitdepth");
+    fusebot_core::io::png_image::write_gray8(
+        &scan.join("frames/003.depth.png"),
+        320,
+        240,
+        &vec![100u8; 320 * 240],
+    )
+    .unwrap();
+    assert_bad_input(&scan, "003.depth.png", "bit_depth");
+}
+
+#[test]
+fn nan_in_a_pose_is_named() {
+    let scan = example("nan");
+    std::fs::write(
+        scan.join("frames/002.pose.json"),
+        r#"{"translation": [0.1, NaN, 0.5], "rotation_xyzw": [1, 0, 0, 0]}"#,
+    )
+    .unwrap();
+    assert_bad_input(&scan, "002.pose.json", "translation[1]");
+}
+
+#[test]
+fn intrinsics_that_disagree_with_the_image_are_named() {
+    let scan = example("size");
+    let path = scan.join("intrinsics.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("\"width\": 320", "\"width\": 640");
+    std::fs::write(&path, text).unwrap();
+    assert_bad_input(&scan, "intrinsics.json", "width");
+}
+
+#[test]
+fn an_empty_workspace_and_a_zero_resolution_are_named() {
+    let scan = example("workspace");
+    let path = scan.join("scan.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replace("max = [0.4, 0.3, 0.3]", "max = [0.4, -0.3, 0.3]"),
+    )
+    .unwrap();
+    assert_bad_input(&scan, "scan.toml", "workspace.min");
+    std::fs::write(&path, text.replace("resolution = 0.025", "resolution = 0")).unwrap();
+    assert_bad_input(&scan, "scan.toml", "workspace.resolution");
+}
+
+#[test]
+fn a_depth_image_without_a_pose_is_named() {
+    let scan = example("nopose");
+    std::fs::remove_file(scan.join("frames/004.pose.json")).unwrap();
+    assert_bad_input(&scan, "004.pose.json", "missing");
+}
+
+#[test]
+fn a_float_depth_npy_frame_is_read_in_metres() {
+    let scan = example("npy");
+    let png = scan.join("frames/000.depth.png");
+    let (w, h, raw) = fusebot_core::io::png_image::read_gray16(&png, "depth").unwrap();
+    let metres: Vec<f32> = raw.iter().map(|&v| v as f32 * 0.001).collect();
+    npy::write(&scan.join("frames/000.depth.npy"), &[h, w], &metres).unwrap();
+    std::fs::remove_file(&png).unwrap();
+    let dir = scan.parent().unwrap();
+    let (a, b) = (dir.join("a.npy"), dir.join("b.npy"));
+    assert!(fusebot(&["map", s(&scan), "--out", s(&a)]).status.success());
+    // Same map as from the PNG it was made from.
+    let orig = example("npy-orig");
+    assert!(fusebot(&["map", s(&orig), "--out", s(&b)]).status.success());
+    assert_eq!(npy::read(&a).unwrap(), npy::read(&b).unwrap());
+}
+
+#[test]
+fn distribution_without_a_target_names_the_field() {
+    let scan = example("notarget");
+    let path = scan.join("scan.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let cut = text.find("[target]").unwrap();
+    std::fs::write(&path, &text[..cut]).unwrap();
+    let r = fusebot(&[
+        "distribution",
+        s(&scan),
+        "--out",
+        s(&scan.parent().unwrap().join("p.npy")),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("scan.toml") && err.contains("target.dims_m"),
+        "{err}"
+    );
+}
