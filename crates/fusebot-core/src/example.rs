@@ -174,8 +174,17 @@ pub fn square_scan(x: [f64; 2], y: [f64; 2], z: f64, k: usize) -> Vec<PointWorld
     out
 }
 
-/// Builds the example scan. `seed` drives the RFID noise only; the scene is fixed.
+/// Builds the example scan with a 320×240 camera. `seed` drives the RFID noise only; the scene
+/// is fixed.
 pub fn example_scan(seed: u64) -> ExampleScan {
+    example_scan_with(
+        seed,
+        &Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5),
+    )
+}
+
+/// Builds the example scan seen through `intrinsics`.
+pub fn example_scan_with(seed: u64, intrinsics: &Intrinsics) -> ExampleScan {
     let grey = |g: u8| [g, g.saturating_sub(10), g.saturating_sub(25)];
     let mut boxes = vec![
         // Pile 1 around (-0.15, 0): the red target lies at the bottom, covered by two boxes.
@@ -209,11 +218,10 @@ pub fn example_scan(seed: u64) -> ExampleScan {
         }),
         raw: serde_json::Value::Null,
     };
-    let intrinsics = Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5);
     let centres = square_scan([-0.2, 0.2], [-0.15, 0.15], 0.55, 3);
     let observations = centres
         .iter()
-        .map(|c| scene.render(&intrinsics, &CameraPose::looking_down(c.coords)))
+        .map(|c| scene.render(intrinsics, &CameraPose::looking_down(c.coords)))
         .collect();
     let mut catalog = Catalog::new();
     let model = ReaderModel::default();

@@ -1,7 +1,7 @@
 //! `fusebot demo`: the main job until the benchmark lands. Writes the example scan, builds the
 //! visibility map and the occupancy distribution, and draws both.
 
-use super::example::write_example;
+use super::example::{CameraChoice, write_example};
 use std::path::PathBuf;
 
 /// Arguments of `fusebot demo`.
@@ -19,7 +19,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         std::fs::remove_dir_all(&scan)
             .map_err(|e| anyhow::anyhow!("{}: cannot replace: {e}", scan.display()))?;
     }
-    let n = write_example(&scan, 0)?;
+    let n = write_example(&scan, 0, CameraChoice::Small, 0.025)?;
     println!(
         "wrote an example scan with {n} frames to {}",
         scan.display()

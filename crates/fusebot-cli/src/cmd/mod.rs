@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod demo;
 pub mod distribution;
 pub mod example;
+pub mod export_points;
 pub mod map;
 pub mod scan_map;
 
@@ -26,6 +27,8 @@ enum Command {
     RenderMap(map::RenderArgs),
     /// Write a small synthetic example scan (boxes on a table seen from a square scan).
     Example(example::Args),
+    /// Write each frame's depth pixels as world-frame points (for comparing with other mappers).
+    ExportPoints(export_points::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
 }
@@ -38,5 +41,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RenderMap(a) => map::render(a),
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::ExportPoints(a) => export_points::run(a),
     }
 }

@@ -22,97 +22,156 @@ pub fn trace_segment(
     spec: &GridSpec,
     origin: [f64; 3],
     end: [f64; 3],
-    mut visit: impl FnMut(usize),
+    visit: impl FnMut(usize),
 ) -> SegmentEnd {
-    let min = spec.min();
-    let inv_res = 1.0 / spec.resolution();
-    let shape = spec.shape();
-    // Grid units: one voxel = 1.
-    let o = [
-        (origin[0] - min[0]) * inv_res,
-        (origin[1] - min[1]) * inv_res,
-        (origin[2] - min[2]) * inv_res,
-    ];
-    let e = [
-        (end[0] - min[0]) * inv_res,
-        (end[1] - min[1]) * inv_res,
-        (end[2] - min[2]) * inv_res,
-    ];
-    let n = [shape[0] as f64, shape[1] as f64, shape[2] as f64];
-    let inside = |p: &[f64; 3]| (0..3).all(|a| p[a] >= 0.0 && p[a] < n[a]);
-    let end_state = if inside(&e) {
-        SegmentEnd::InGrid((e[0] as usize * shape[1] + e[1] as usize) * shape[2] + e[2] as usize)
-    } else {
-        SegmentEnd::Outside
-    };
-    let d = [e[0] - o[0], e[1] - o[1], e[2] - o[2]];
-    // Clip the parameter interval [0, 1] to the grid box.
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for a in 0..3 {
-        if d[a] == 0.0 {
-            if o[a] < 0.0 || o[a] >= n[a] {
-                return end_state;
-            }
+    let g = GridUnits::new(spec);
+    let o = g.to_units(origin);
+    let e = g.to_units(end);
+    g.trace(o, e, visit)
+}
+
+/// A grid's geometry in voxel units, precomputed for tracing many rays.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GridUnits {
+    min: [f64; 3],
+    inv_res: f64,
+    n: [f64; 3],
+    shape: [usize; 3],
+    strides: [i64; 3],
+}
+
+impl GridUnits {
+    pub(crate) fn new(spec: &GridSpec) -> Self {
+        let shape = spec.shape();
+        Self {
+            min: spec.min(),
+            inv_res: 1.0 / spec.resolution(),
+            n: shape.map(|s| s as f64),
+            shape,
+            strides: [(shape[1] * shape[2]) as i64, shape[2] as i64, 1],
+        }
+    }
+
+    /// A world point (metres) in voxel units: voxel `i` spans `[i, i + 1)` on each axis.
+    #[inline]
+    pub(crate) fn to_units(&self, p: [f64; 3]) -> [f64; 3] {
+        [
+            (p[0] - self.min[0]) * self.inv_res,
+            (p[1] - self.min[1]) * self.inv_res,
+            (p[2] - self.min[2]) * self.inv_res,
+        ]
+    }
+
+    /// Traces `o → e` given in voxel units.
+    #[inline]
+    pub(crate) fn trace(
+        &self,
+        o: [f64; 3],
+        e: [f64; 3],
+        mut visit: impl FnMut(usize),
+    ) -> SegmentEnd {
+        let n = self.n;
+        let shape = self.shape;
+        let inside = (0..3).all(|a| e[a] >= 0.0 && e[a] < n[a]);
+        let end_state = if inside {
+            SegmentEnd::InGrid(
+                (e[0] as usize * shape[1] + e[1] as usize) * shape[2] + e[2] as usize,
+            )
         } else {
-            let inv = 1.0 / d[a];
-            let (mut lo, mut hi) = ((0.0 - o[a]) * inv, (n[a] - o[a]) * inv);
-            if lo > hi {
-                std::mem::swap(&mut lo, &mut hi);
-            }
-            t0 = t0.max(lo);
-            t1 = t1.min(hi);
-        }
-    }
-    if t0 >= t1 {
-        return end_state;
-    }
-    // The voxel where the clipped segment starts.
-    let mut idx = [0i64; 3];
-    let mut step = [0i64; 3];
-    let mut t_max = [f64::INFINITY; 3];
-    let mut t_delta = [f64::INFINITY; 3];
-    for a in 0..3 {
-        let p = o[a] + t0 * d[a];
-        let mut i = p.floor() as i64;
-        // On the entry face, floor can land just outside; the voxel is the one the ray enters.
-        if d[a] < 0.0 && p == p.floor() && t0 > 0.0 {
-            i -= 1;
-        }
-        idx[a] = i.clamp(0, shape[a] as i64 - 1);
-        if d[a] > 0.0 {
-            step[a] = 1;
-            t_max[a] = ((idx[a] + 1) as f64 - o[a]) / d[a];
-            t_delta[a] = 1.0 / d[a];
-        } else if d[a] < 0.0 {
-            step[a] = -1;
-            t_max[a] = (idx[a] as f64 - o[a]) / d[a];
-            t_delta[a] = -1.0 / d[a];
-        }
-    }
-    let strides = [(shape[1] * shape[2]) as i64, shape[2] as i64, 1i64];
-    let mut flat = idx[0] * strides[0] + idx[1] * strides[1] + idx[2];
-    let limits = [shape[0] as i64, shape[1] as i64, shape[2] as i64];
-    loop {
-        // OctoMap's choice of axis, including its tie-breaking.
-        let a = if t_max[0] < t_max[1] {
-            if t_max[0] < t_max[2] { 0 } else { 2 }
-        } else if t_max[1] < t_max[2] {
-            1
-        } else {
-            2
+            SegmentEnd::Outside
         };
-        let t_exit = t_max[a];
-        if t_exit > 1.0 {
-            // The segment ends inside this voxel: it is the end voxel, not traversed.
+        let d = [e[0] - o[0], e[1] - o[1], e[2] - o[2]];
+        let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+        // Clip the parameter interval [0, 1] to the grid box (slabs; a zero component gives
+        // ±inf or NaN bounds, handled by the explicit check).
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for a in 0..3 {
+            if d[a] == 0.0 {
+                if o[a] < 0.0 || o[a] >= n[a] {
+                    return end_state;
+                }
+            } else {
+                let (lo, hi) = if inv[a] > 0.0 {
+                    (-o[a] * inv[a], (n[a] - o[a]) * inv[a])
+                } else {
+                    ((n[a] - o[a]) * inv[a], -o[a] * inv[a])
+                };
+                t0 = t0.max(lo);
+                t1 = t1.min(hi);
+            }
+        }
+        if t0 >= t1 {
             return end_state;
         }
-        visit(flat as usize);
-        idx[a] += step[a];
-        if idx[a] < 0 || idx[a] >= limits[a] {
-            return end_state;
+        let mut idx = [0i64; 3];
+        let mut step = [0i64; 3];
+        let mut t_max = [f64::INFINITY; 3];
+        let mut t_delta = [f64::INFINITY; 3];
+        let mut stop = [0i64; 3];
+        for a in 0..3 {
+            let p = o[a] + t0 * d[a];
+            let mut i = p.floor() as i64;
+            // On an integer boundary while moving down, the ray is already in the lower voxel.
+            if d[a] < 0.0 && p == p.floor() && t0 > 0.0 {
+                i -= 1;
+            }
+            idx[a] = i.clamp(0, shape[a] as i64 - 1);
+            if d[a] > 0.0 {
+                step[a] = 1;
+                stop[a] = shape[a] as i64;
+                t_max[a] = ((idx[a] + 1) as f64 - o[a]) * inv[a];
+                t_delta[a] = inv[a];
+            } else if d[a] < 0.0 {
+                step[a] = -1;
+                stop[a] = -1;
+                t_max[a] = (idx[a] as f64 - o[a]) * inv[a];
+                t_delta[a] = -inv[a];
+            } else {
+                stop[a] = i64::MIN;
+            }
         }
-        flat += step[a] * strides[a];
-        t_max[a] += t_delta[a];
+        let [sx, sy, _] = self.strides;
+        let mut flat = idx[0] * sx + idx[1] * sy + idx[2];
+        let (mut ix, mut iy, mut iz) = (idx[0], idx[1], idx[2]);
+        let (mut tx, mut ty, mut tz) = (t_max[0], t_max[1], t_max[2]);
+        let (dfx, dfy, dfz) = (step[0] * sx, step[1] * sy, step[2]);
+        loop {
+            // OctoMap's choice of axis, including its tie-breaking toward z.
+            if tx < ty && tx < tz {
+                if tx > 1.0 {
+                    return end_state;
+                }
+                visit(flat as usize);
+                ix += step[0];
+                if ix == stop[0] {
+                    return end_state;
+                }
+                flat += dfx;
+                tx += t_delta[0];
+            } else if ty < tz && !(tx < ty) {
+                if ty > 1.0 {
+                    return end_state;
+                }
+                visit(flat as usize);
+                iy += step[1];
+                if iy == stop[1] {
+                    return end_state;
+                }
+                flat += dfy;
+                ty += t_delta[1];
+            } else {
+                if tz > 1.0 {
+                    return end_state;
+                }
+                visit(flat as usize);
+                iz += step[2];
+                if iz == stop[2] {
+                    return end_state;
+                }
+                flat += dfz;
+                tz += t_delta[2];
+            }
+        }
     }
 }
 

@@ -10,7 +10,7 @@
 //! built here classifies voxels as an OctoMap built from the same frames would. A voxel once
 //! observed stays observed.
 
-use super::raycast::{SegmentEnd, trace_segment};
+use super::raycast::{GridUnits, SegmentEnd};
 use crate::grid::{Grid, GridSpec};
 use crate::image::DepthImage;
 use crate::observation::Observation;
@@ -126,6 +126,32 @@ impl FrameMarks {
     }
 }
 
+/// Traces one ray `o → p` (voxel units) into the frame's marks; a ray longer than
+/// `range_units` clears space along its first `range_units` only.
+#[inline]
+fn trace_point(g: &GridUnits, o: [f64; 3], p: [f64; 3], range_units: f64, m: &mut FrameMarks) {
+    let dv = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+    let len = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+    if !len.is_finite() {
+        return;
+    }
+    m.rays += 1;
+    let free = &mut m.free;
+    if len <= range_units {
+        if let SegmentEnd::InGrid(i) = g.trace(o, p, |i| free.set(i)) {
+            m.hit.set(i);
+        }
+    } else {
+        m.truncated += 1;
+        let s = range_units / len;
+        g.trace(
+            o,
+            [o[0] + dv[0] * s, o[1] + dv[1] * s, o[2] + dv[2] * s],
+            |i| free.set(i),
+        );
+    }
+}
+
 /// Image rows per parallel task.
 const ROWS_PER_TASK: usize = 16;
 
@@ -167,13 +193,16 @@ impl VisibilityMap {
         max_range: f64,
     ) -> IntegrationStats {
         let n = self.spec.len();
+        let g = GridUnits::new(&self.spec);
+        let o = g.to_units(origin);
+        let range_units = max_range / self.spec.resolution();
         let marks = points
             .par_chunks(4096)
             .fold(
                 || FrameMarks::new(n),
                 |mut m, chunk| {
                     for p in chunk {
-                        self.trace_point(origin, *p, max_range, &mut m);
+                        trace_point(&g, o, g.to_units(*p), range_units, &mut m);
                     }
                     m
                 },
@@ -190,14 +219,30 @@ impl VisibilityMap {
         let r = iso.rotation.to_rotation_matrix();
         let r = r.matrix();
         let t = iso.translation.vector;
-        let origin = [t.x, t.y, t.z];
+        let g = GridUnits::new(&self.spec);
+        let o = g.to_units([t.x, t.y, t.z]);
+        let inv_res = 1.0 / self.spec.resolution();
+        let range_units = max_range * inv_res;
         let (w, h) = (depth.width(), depth.height());
         // Camera-frame ray of pixel (u, v) at unit depth is (a_u, b_v, 1); its world direction is
         // a_u·R₀ + b_v·R₁ + R₂ with Rᵢ the rotation's columns.
         let a: Vec<f64> = (0..w).map(|u| (u as f64 - k.ppx) / k.fx).collect();
-        let c0 = [r[(0, 0)], r[(1, 0)], r[(2, 0)]];
-        let c1 = [r[(0, 1)], r[(1, 1)], r[(2, 1)]];
-        let c2 = [r[(0, 2)], r[(1, 2)], r[(2, 2)]];
+        // Directions in voxel units per metre of depth.
+        let c0 = [
+            r[(0, 0)] * inv_res,
+            r[(1, 0)] * inv_res,
+            r[(2, 0)] * inv_res,
+        ];
+        let c1 = [
+            r[(0, 1)] * inv_res,
+            r[(1, 1)] * inv_res,
+            r[(2, 1)] * inv_res,
+        ];
+        let c2 = [
+            r[(0, 2)] * inv_res,
+            r[(1, 2)] * inv_res,
+            r[(2, 2)] * inv_res,
+        ];
         let rows: Vec<usize> = (0..h).step_by(ROWS_PER_TASK).collect();
         rows.par_iter()
             .fold(
@@ -214,42 +259,17 @@ impl VisibilityMap {
                             let d = d as f64;
                             let au = a[u];
                             let p = [
-                                origin[0] + d * (au * c0[0] + base[0]),
-                                origin[1] + d * (au * c0[1] + base[1]),
-                                origin[2] + d * (au * c0[2] + base[2]),
+                                o[0] + d * (au * c0[0] + base[0]),
+                                o[1] + d * (au * c0[1] + base[1]),
+                                o[2] + d * (au * c0[2] + base[2]),
                             ];
-                            self.trace_point(origin, p, max_range, &mut m);
+                            trace_point(&g, o, p, range_units, &mut m);
                         }
                     }
                     m
                 },
             )
             .reduce(|| FrameMarks::new(n), FrameMarks::merge)
-    }
-
-    #[inline]
-    fn trace_point(&self, origin: [f64; 3], p: [f64; 3], max_range: f64, m: &mut FrameMarks) {
-        let dv = [p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]];
-        let len = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
-        if !len.is_finite() {
-            return;
-        }
-        m.rays += 1;
-        let free = &mut m.free;
-        if len <= max_range {
-            if let SegmentEnd::InGrid(i) = trace_segment(&self.spec, origin, p, |i| free.set(i)) {
-                m.hit.set(i);
-            }
-        } else {
-            m.truncated += 1;
-            let s = max_range / len;
-            let end = [
-                origin[0] + dv[0] * s,
-                origin[1] + dv[1] * s,
-                origin[2] + dv[2] * s,
-            ];
-            trace_segment(&self.spec, origin, end, |i| free.set(i));
-        }
     }
 
     fn apply(&mut self, marks: FrameMarks) -> IntegrationStats {
