@@ -25,8 +25,8 @@ pub fn trace_segment(
     visit: impl FnMut(usize),
 ) -> SegmentEnd {
     let g = GridUnits::new(spec);
-    let o = g.to_units(origin);
-    let e = g.to_units(end);
+    let o = g.units_of(origin);
+    let e = g.units_of(end);
     g.trace(o, e, visit)
 }
 
@@ -54,7 +54,7 @@ impl GridUnits {
 
     /// A world point (metres) in voxel units: voxel `i` spans `[i, i + 1)` on each axis.
     #[inline]
-    pub(crate) fn to_units(&self, p: [f64; 3]) -> [f64; 3] {
+    pub(crate) fn units_of(&self, p: [f64; 3]) -> [f64; 3] {
         [
             (p[0] - self.min[0]) * self.inv_res,
             (p[1] - self.min[1]) * self.inv_res,
@@ -148,7 +148,7 @@ impl GridUnits {
                 }
                 flat += dfx;
                 tx += t_delta[0];
-            } else if ty < tz && !(tx < ty) {
+            } else if ty < tz && ty <= tx {
                 if ty > 1.0 {
                     return end_state;
                 }

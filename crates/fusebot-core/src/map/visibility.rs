@@ -194,7 +194,7 @@ impl VisibilityMap {
     ) -> IntegrationStats {
         let n = self.spec.len();
         let g = GridUnits::new(&self.spec);
-        let o = g.to_units(origin);
+        let o = g.units_of(origin);
         let range_units = max_range / self.spec.resolution();
         let marks = points
             .par_chunks(4096)
@@ -202,7 +202,7 @@ impl VisibilityMap {
                 || FrameMarks::new(n),
                 |mut m, chunk| {
                     for p in chunk {
-                        trace_point(&g, o, g.to_units(*p), range_units, &mut m);
+                        trace_point(&g, o, g.units_of(*p), range_units, &mut m);
                     }
                     m
                 },
@@ -220,7 +220,7 @@ impl VisibilityMap {
         let r = r.matrix();
         let t = iso.translation.vector;
         let g = GridUnits::new(&self.spec);
-        let o = g.to_units([t.x, t.y, t.z]);
+        let o = g.units_of([t.x, t.y, t.z]);
         let inv_res = 1.0 / self.spec.resolution();
         let range_units = max_range * inv_res;
         let (w, h) = (depth.width(), depth.height());

@@ -123,33 +123,32 @@ pub fn compute_distribution(
     target: &TargetSpec,
 ) -> Result<(Distribution, DistributionReport), DistributionError> {
     let mut skipped = Vec::new();
-    if let Some(epc) = &target.epc {
-        if let Some(tag) = tags.iter().find(|t| &t.epc == epc) {
-            let kernel = RfKernel::new(tag.position, &target.dims);
-            let mut w = Grid::filled(*uncertainty.spec(), 0f32);
-            kernel.add_to(&mut w, -1.0);
-            match Distribution::from_weights(w) {
-                Ok(d) => {
-                    let others = tags.iter().filter(|t| &t.epc != epc).map(|t| SkippedTag {
-                        epc: t.epc.clone(),
-                        reason: "the target is tagged and localized: other tags are not needed"
-                            .into(),
-                    });
-                    let report = DistributionReport {
-                        mode: DistributionMode::TaggedTarget(epc.clone()),
-                        kernels: Vec::new(),
-                        skipped: others.collect(),
-                        method: None,
-                    };
-                    return Ok((d, report));
-                }
-                Err(_) => skipped.push(SkippedTag {
-                    epc: epc.clone(),
-                    reason:
-                        "the target's tag is too far outside the workspace; using the untagged case"
-                            .into(),
-                }),
+    if let Some(epc) = &target.epc
+        && let Some(tag) = tags.iter().find(|t| &t.epc == epc)
+    {
+        let kernel = RfKernel::new(tag.position, &target.dims);
+        let mut w = Grid::filled(*uncertainty.spec(), 0f32);
+        kernel.add_to(&mut w, -1.0);
+        match Distribution::from_weights(w) {
+            Ok(d) => {
+                let others = tags.iter().filter(|t| &t.epc != epc).map(|t| SkippedTag {
+                    epc: t.epc.clone(),
+                    reason: "the target is tagged and localized: other tags are not needed".into(),
+                });
+                let report = DistributionReport {
+                    mode: DistributionMode::TaggedTarget(epc.clone()),
+                    kernels: Vec::new(),
+                    skipped: others.collect(),
+                    method: None,
+                };
+                return Ok((d, report));
             }
+            Err(_) => skipped.push(SkippedTag {
+                epc: epc.clone(),
+                reason:
+                    "the target's tag is too far outside the workspace; using the untagged case"
+                        .into(),
+            }),
         }
     }
     let mut u = uncertainty.clone();
