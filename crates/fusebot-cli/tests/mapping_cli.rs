@@ -201,3 +201,17 @@ fn distribution_without_a_target_names_the_field() {
         "{err}"
     );
 }
+
+#[test]
+fn render_map_on_a_scan_draws_map_and_distribution() {
+    let scan = example("render-scan");
+    let out = scan.parent().unwrap().join("pictures");
+    let r = fusebot(&["render-map", s(&scan), "--out", s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in ["vis.png", "p.png"] {
+        assert!(
+            std::fs::read(out.join(f)).unwrap().starts_with(b"\x89PNG"),
+            "{f}"
+        );
+    }
+}

@@ -54,9 +54,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// Arguments of `fusebot render-map`.
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
-    /// A grid written by `fusebot map` (uint8) or `fusebot distribution` (float32), with its JSON sidecar.
+    /// A grid written by `fusebot map` (uint8) or `fusebot distribution` (float32), with its JSON
+    /// sidecar; or a scan directory, whose map and distribution are computed and both drawn.
     pub grid: PathBuf,
-    /// Output PNG.
+    /// Output PNG; for a scan directory, an output directory receiving `vis.png` and `p.png`.
     #[arg(long)]
     pub out: PathBuf,
     /// World y (metres) of the vertical slice; default: through the maximum (distributions) or the middle (maps).
@@ -66,6 +67,9 @@ pub struct RenderArgs {
 
 /// Runs `fusebot render-map`.
 pub fn render(a: RenderArgs) -> anyhow::Result<()> {
+    if a.grid.is_dir() {
+        return render_scan(&a);
+    }
     let spec: GridSpec = read_sidecar(&sidecar_path(&a.grid))?;
     let arr = npy::read(&a.grid)?;
     if arr.shape != spec.shape() {
@@ -125,5 +129,32 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
     };
     write_rgb_png(&a.out, &picture)?;
     println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// `render-map SCAN --out DIR`: the scan's map and distribution, drawn into `DIR`.
+fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
+    let m = map_scan(&a.grid)?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| BadInput(format!("{}: cannot create: {e}", a.out.display())))?;
+    let vis = a.out.join("vis.png");
+    write_rgb_png(
+        &vis,
+        &class_picture(&m.map.classes(), "VISIBILITY MAP", None),
+    )?;
+    println!("wrote {}", vis.display());
+    if let Some(target) = &m.scan.config.target {
+        let (tags, _) = super::scan_map::scan_tags(&m.scan)?;
+        let (d, _) = fusebot_core::occupancy::compute_distribution(
+            &m.map.uncertainty(),
+            &tags,
+            &m.scan.catalog,
+            target,
+        )
+        .map_err(|e| BadInput(format!("{}: {e}", a.grid.display())))?;
+        let p = a.out.join("p.png");
+        write_rgb_png(&p, &value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None))?;
+        println!("wrote {}", p.display());
+    }
     Ok(())
 }
