@@ -1,8 +1,12 @@
-//! RFID: raw reads, the reader's measurement model and localized tags.
+//! RFID: raw reads, the reader's measurement model, localization of tags from reads, and the
+//! localization accuracy protocol.
 
+pub mod accuracy;
+pub mod localize;
 pub mod model;
 pub mod reads;
 
+pub use localize::{LocalizeError, LocalizeParams, Method, localize_all, localize_tag};
 pub use reads::{Measurement, RfidRead};
 
 use crate::catalog::Epc;
