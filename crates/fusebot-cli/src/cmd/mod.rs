@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod demo;
 pub mod distribution;
 pub mod example;
+pub mod localize;
 pub mod map;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.
@@ -27,6 +28,10 @@ enum Command {
     Example(example::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
+    /// Localize the RFID tags of a scan: SCAN/rfid.csv -> tags.json (world frame, metres).
+    Localize(localize::Args),
+    /// Measure RFID localization accuracy on random tags under a square scan (median, p90 error).
+    LocalizeAccuracy(localize::AccuracyArgs),
 }
 
 /// Runs the parsed command.
@@ -37,5 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RenderMap(a) => map::render(a),
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Localize(a) => localize::run(a),
+        Command::LocalizeAccuracy(a) => localize::run_accuracy_cmd(a),
     }
 }

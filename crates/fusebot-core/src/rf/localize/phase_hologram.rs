@@ -204,13 +204,96 @@ impl PhaseSet {
     }
 }
 
+/// The reads in single precision for the coarse grid: coordinates relative to an origin,
+/// wavenumbers and phases in turns.
+struct CoarseReads {
+    origin: Vector3<f64>,
+    ax: Vec<f32>,
+    ay: Vec<f32>,
+    az: Vec<f32>,
+    /// `2 f / c`, turns per metre of antenna-to-tag distance.
+    k_turns: Vec<f32>,
+    /// `φ / 2π`, turns.
+    phase_turns: Vec<f32>,
+    starts: Vec<usize>,
+    re: Vec<f32>,
+    im: Vec<f32>,
+}
+
+/// Adding and subtracting 1.5 · 2²³ rounds an `f32` of magnitude below 2²² to the nearest
+/// integer with plain arithmetic (which vectorizes, unlike `round`).
+const ROUND_MAGIC: f32 = 12_582_912.0;
+
+impl CoarseReads {
+    fn new(set: &PhaseSet, origin: Vector3<f64>) -> Self {
+        let rel: Vec<Vector3<f64>> = set.antennas.iter().map(|a| a - origin).collect();
+        let n = set.len();
+        Self {
+            origin,
+            ax: rel.iter().map(|a| a.x as f32).collect(),
+            ay: rel.iter().map(|a| a.y as f32).collect(),
+            az: rel.iter().map(|a| a.z as f32).collect(),
+            k_turns: set.wavenumber.iter().map(|k| (k / TAU) as f32).collect(),
+            phase_turns: set.phase.iter().map(|p| (p / TAU) as f32).collect(),
+            starts: set.starts.clone(),
+            re: vec![0.0; n],
+            im: vec![0.0; n],
+        }
+    }
+
+    /// [`PhaseSet::hologram`] in single precision with a polynomial sine and cosine (absolute
+    /// error below 1e-4 per term): for ranking grid points only.
+    fn hologram(&mut self, x: &Vector3<f64>) -> f64 {
+        let p = x - self.origin;
+        let (px, py, pz) = (p.x as f32, p.y as f32, p.z as f32);
+        let reads = self
+            .ax
+            .iter()
+            .zip(&self.ay)
+            .zip(&self.az)
+            .zip(&self.k_turns)
+            .zip(&self.phase_turns);
+        for ((re, im), ((((ax, ay), az), k), ph)) in
+            self.re.iter_mut().zip(self.im.iter_mut()).zip(reads)
+        {
+            let (dx, dy, dz) = (px - ax, py - ay, pz - az);
+            let d = (dx * dx + dy * dy + dz * dz).sqrt();
+            let t = ph - k * d;
+            let t = t - ((t + ROUND_MAGIC) - ROUND_MAGIC);
+            // Half angle h = π t in [−π/2, π/2]; Taylor polynomials, then double angle.
+            let h = std::f32::consts::PI * t;
+            let h2 = h * h;
+            let sh = h
+                * (1.0
+                    + h2 * (-1.0 / 6.0
+                        + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362_880.0)))));
+            let ch =
+                1.0 + h2 * (-0.5 + h2 * (1.0 / 24.0 + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40_320.0))));
+            *re = 1.0 - 2.0 * sh * sh;
+            *im = 2.0 * sh * ch;
+        }
+        let mut total = 0.0f64;
+        let mut norm = 0.0f64;
+        for w in self.starts.windows(2) {
+            let re: f32 = self.re[w[0]..w[1]].iter().sum();
+            let im: f32 = self.im[w[0]..w[1]].iter().sum();
+            total += f64::from(re * re + im * im);
+            norm += ((w[1] - w[0]) * (w[1] - w[0])) as f64;
+        }
+        if norm > 0.0 { total / norm } else { 0.0 }
+    }
+}
+
 /// The coarse grid's peaks: positions of the `n` largest hologram values at least
-/// `min_separation` apart, strongest first.
+/// 1.5 grid steps apart, strongest first. The grid covers the workspace box with cell
+/// centres at most `step` apart.
 fn coarse_peaks(set: &PhaseSet, ws: &GridSpec, step: f64, n: usize) -> Vec<(Vector3<f64>, f64)> {
     let (lo, hi) = (ws.min(), ws.max());
     let counts: Vec<usize> = (0..3)
         .map(|k| (((hi[k] - lo[k]) / step).ceil() as usize).clamp(1, 400))
         .collect();
+    let centre = Vector3::from_fn(|k, _| 0.5 * (lo[k] + hi[k]));
+    let mut fast = CoarseReads::new(set, centre);
     let mut values = Vec::with_capacity(counts[0] * counts[1] * counts[2]);
     for ix in 0..counts[0] {
         for iy in 0..counts[1] {
@@ -219,7 +302,7 @@ fn coarse_peaks(set: &PhaseSet, ws: &GridSpec, step: f64, n: usize) -> Vec<(Vect
                 let x = Vector3::from_fn(|k, _| {
                     lo[k] + (idx[k] as f64 + 0.5) * (hi[k] - lo[k]) / counts[k] as f64
                 });
-                values.push((x, set.hologram(&x)));
+                values.push((x, fast.hologram(&x)));
             }
         }
     }
@@ -311,4 +394,38 @@ pub fn solve(
         residual_rms_m: rms_rad * set.mean_wavelength() / (4.0 * PI),
         method: Method::Phase,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::catalog::Epc;
+    use crate::rf::accuracy::square_scan;
+    use crate::rf::model::ReaderModel;
+    use nalgebra::Point3;
+    use rand::SeedableRng;
+
+    #[test]
+    fn fast_hologram_agrees_with_the_exact_one() {
+        let model = ReaderModel::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let offsets = model.draw_phase_offsets(&mut rng);
+        let tag = Point3::new(0.1, -0.05, 0.1);
+        let stops = square_scan([0.0, 0.0], 0.4, 0.35, 50);
+        let reads = model.phase_reads(&Epc("P".into()), &tag, &stops, 8, &offsets, 0.1, &mut rng);
+        let (set, dropped) = PhaseSet::new(&reads);
+        assert_eq!((set.len(), set.channels(), dropped), (400, 50, 0));
+        let mut fast = CoarseReads::new(&set, Vector3::new(0.0, 0.0, 0.1));
+        let mut max_err: f64 = 0.0;
+        for i in 0..200 {
+            let x = Vector3::new(
+                -0.5 + 0.005 * i as f64,
+                0.3 - 0.003 * i as f64,
+                0.001 * i as f64,
+            );
+            max_err = max_err.max((fast.hologram(&x) - set.hologram(&x)).abs());
+        }
+        assert!(max_err < 1e-3, "{max_err}");
+        assert!(set.hologram(&tag.coords) > 0.9);
+    }
 }
