@@ -62,8 +62,14 @@ pub struct AccuracyArgs {
 
 fn describe(r: &AccuracyReport) -> String {
     let row = |name: &str, s: &fusebot_core::rf::accuracy::ErrorStats| {
+        let failures: Vec<String> = s.failures.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        let failures = if failures.is_empty() {
+            String::new()
+        } else {
+            format!(" (not localized: {})", failures.join(", "))
+        };
         format!(
-            "  {name:<17} {:>4} tags, {:>4} localized: median {:.2} cm, p90 {:.2} cm, max {:.2} cm\n",
+            "  {name:<17} {:>4} tags, {:>4} localized: median {:.2} cm, p90 {:.2} cm, max {:.2} cm{failures}\n",
             s.tags,
             s.localized,
             100.0 * s.median_m,

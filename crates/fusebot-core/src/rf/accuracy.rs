@@ -15,6 +15,7 @@ use crate::geometry::PointWorld;
 use crate::grid::GridSpec;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// The protocol's geometry and size. Every default is stated on its field.
@@ -99,12 +100,15 @@ pub struct ErrorStats {
     pub p90_m: f64,
     /// Largest 3D error, metres.
     pub max_m: f64,
+    /// Why the other tags were not localized: [`super::LocalizeError::kind`] → count.
+    pub failures: BTreeMap<&'static str, usize>,
 }
 
 impl ErrorStats {
-    fn of(tags: usize, mut errors: Vec<f64>) -> Self {
+    fn of(tags: usize, mut errors: Vec<f64>, failures: BTreeMap<&'static str, usize>) -> Self {
         errors.sort_by(f64::total_cmp);
         Self {
+            failures,
             tags,
             localized: errors.len(),
             median_m: percentile(&errors, 50.0),
@@ -148,6 +152,7 @@ pub fn run_accuracy(
     let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
     let (mut under, mut outside) = (Vec::new(), Vec::new());
     let (mut n_under, mut n_outside) = (0, 0);
+    let (mut f_under, mut f_outside) = (BTreeMap::new(), BTreeMap::new());
     let mut busy = 0.0;
     let half = 0.5 * protocol.scan_side_m;
     for i in 0..protocol.tags {
@@ -176,20 +181,21 @@ pub fn run_accuracy(
         let result = localize_tag(&reads, &workspace, params);
         busy += t0.elapsed().as_secs_f64();
         let is_under = (tag.x - centre[0]).abs() <= half && (tag.y - centre[1]).abs() <= half;
-        let (count, errors) = if is_under {
-            (&mut n_under, &mut under)
+        let (count, errors, failures) = if is_under {
+            (&mut n_under, &mut under, &mut f_under)
         } else {
-            (&mut n_outside, &mut outside)
+            (&mut n_outside, &mut outside, &mut f_outside)
         };
         *count += 1;
-        if let Ok(s) = result {
-            errors.push((s.position - tag).norm());
+        match result {
+            Ok(s) => errors.push((s.position - tag).norm()),
+            Err(e) => *failures.entry(e.kind()).or_insert(0) += 1,
         }
     }
     AccuracyReport {
         method,
-        under_footprint: ErrorStats::of(n_under, under),
-        outside_footprint: ErrorStats::of(n_outside, outside),
+        under_footprint: ErrorStats::of(n_under, under, f_under),
+        outside_footprint: ErrorStats::of(n_outside, outside, f_outside),
         seconds_per_tag: busy / protocol.tags.max(1) as f64,
     }
 }

@@ -184,6 +184,23 @@ pub enum LocalizeError {
     },
 }
 
+impl LocalizeError {
+    /// A short name of the failure, without its numbers (`"too few reads"`,
+    /// `"degenerate geometry"`, `"residual too large"`, `"too many outliers"`,
+    /// `"outside workspace"`, `"ill-conditioned"`, `"invalid parameters"`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::TooFewReads { .. } => "too few reads",
+            Self::DegenerateGeometry { .. } => "degenerate geometry",
+            Self::ResidualTooLarge { .. } => "residual too large",
+            Self::TooManyOutliers { .. } => "too many outliers",
+            Self::OutsideWorkspace { .. } => "outside workspace",
+            Self::IllConditioned { .. } => "ill-conditioned",
+            Self::InvalidParams { .. } => "invalid parameters",
+        }
+    }
+}
+
 /// One tag's fit: what `tags.json` reports for it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
