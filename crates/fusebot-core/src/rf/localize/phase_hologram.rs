@@ -36,8 +36,9 @@ use std::f64::consts::{PI, TAU};
 /// Settings of the phase path. Every default is stated on its field.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhaseParams {
-    /// Step of the coarse hologram grid, metres; smaller than the hologram's main lobe
-    /// (about a quarter wavelength across, ~8 cm at 915 MHz). Default 0.04.
+    /// Step of the coarse hologram grid, metres; it must be finer than the hologram's main
+    /// lobe (4 cm works on the accuracy protocol's geometry at 902–928 MHz). The step grows
+    /// when the workspace would need more than [`MAX_COARSE_CELLS`] cells. Default 0.04.
     pub coarse_step_m: f64,
     /// How many coarse peaks are refined. Default 4.
     pub candidates: usize,
@@ -64,6 +65,10 @@ impl Default for PhaseParams {
         }
     }
 }
+
+/// The most cells the coarse grid may have (about 100 ms of hologram on one core); a larger
+/// workspace gets a proportionally coarser grid.
+pub const MAX_COARSE_CELLS: usize = 100_000;
 
 /// Reads of one tag grouped by channel, as flat arrays (channel `c` owns
 /// `starts[c]..starts[c + 1]`).
@@ -289,8 +294,10 @@ impl CoarseReads {
 /// centres at most `step` apart.
 fn coarse_peaks(set: &PhaseSet, ws: &GridSpec, step: f64, n: usize) -> Vec<(Vector3<f64>, f64)> {
     let (lo, hi) = (ws.min(), ws.max());
+    let volume: f64 = (0..3).map(|k| (hi[k] - lo[k]).max(step)).product();
+    let step = step.max((volume / MAX_COARSE_CELLS as f64).cbrt());
     let counts: Vec<usize> = (0..3)
-        .map(|k| (((hi[k] - lo[k]) / step).ceil() as usize).clamp(1, 400))
+        .map(|k| (((hi[k] - lo[k]) / step).ceil() as usize).clamp(1, MAX_COARSE_CELLS))
         .collect();
     let centre = Vector3::from_fn(|k, _| 0.5 * (lo[k] + hi[k]));
     let mut fast = CoarseReads::new(set, centre);

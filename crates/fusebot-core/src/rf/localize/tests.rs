@@ -367,6 +367,74 @@ fn covariance_matches_the_scatter_of_repeated_fits() {
     assert!((0.5..2.0).contains(&ratio), "{ratio}");
 }
 
+#[test]
+fn phases_wrapped_any_way_give_the_same_position() {
+    let tag = Point3::new(0.12, 0.03, 0.07);
+    let reads = phase_reads(&ReaderModel::default(), &tag, 17);
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let shifted: Vec<RfidRead> = reads
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            if let Measurement::Phase { phase_rad, .. } = &mut r.measurement {
+                *phase_rad += std::f64::consts::TAU * rng.random_range(-3i32..=3) as f64;
+            }
+            r
+        })
+        .collect();
+    let p = LocalizeParams::default();
+    let a = localize_tag(&reads, &workspace(), &p).unwrap();
+    let b = localize_tag(&shifted, &workspace(), &p).unwrap();
+    assert!((a.position - b.position).norm() < 1e-9);
+    assert!((a.position - tag).norm() < 0.01, "{}", a.position);
+}
+
+#[test]
+fn single_frequency_phases_still_localize() {
+    // Every read on one carrier: one channel, one offset, 50 reads.
+    let d = ReaderModel::default();
+    let model = ReaderModel {
+        phase: PhaseNoise {
+            channels_hz: vec![915.25e6],
+            ..d.phase.clone()
+        },
+        ..d
+    };
+    let tag = Point3::new(-0.08, 0.1, 0.05);
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let offsets = model.draw_phase_offsets(&mut rng);
+    let reads = model.phase_reads(&Epc("P".into()), &tag, &scan(), 1, &offsets, 0.1, &mut rng);
+    let s = localize_tag(&reads, &workspace(), &LocalizeParams::default()).unwrap();
+    assert!((s.position - tag).norm() < 0.02, "{}", s.position);
+}
+
+#[test]
+fn jittered_scan_plane_still_resolves_below_antenna() {
+    let tall = GridSpec::from_bounds([-0.5, -0.5, 0.0], [0.5, 0.5, 0.7], 0.025).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let antennas: Vec<PointWorld> = scan()
+        .into_iter()
+        .map(|a| a + nalgebra::Vector3::new(0.0, 0.0, rng.random_range(-0.005..0.005)))
+        .collect();
+    for _ in 0..30 {
+        let tag = Point3::new(
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(0.0..0.2),
+        );
+        let reads =
+            ReaderModel::default().range_reads(&Epc("A".into()), &tag, &antennas, 0.1, &mut rng);
+        let s = localize_tag(&reads, &tall, &LocalizeParams::default()).unwrap();
+        assert!(s.position.z < 0.35, "{} for {}", s.position, tag);
+        assert!(
+            (s.position - tag).norm() < 0.06,
+            "{} for {}",
+            s.position,
+            tag
+        );
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
 
@@ -401,6 +469,22 @@ proptest! {
             prop_assert!(e < 0.08, "error {} m", e);
             prop_assert!(in_workspace(&workspace(), &t.estimate.position, 0.05));
         }
+    }
+
+    #[test]
+    fn random_scans_recover_noiseless_phase_tags(
+        seed in any::<u64>(), tx in -0.45f64..0.45, ty in -0.45f64..0.45, tz in 0.0f64..0.2,
+        cx in -0.15f64..0.15, cy in -0.15f64..0.15, side in 0.3f64..0.5, stops in 30usize..60,
+    ) {
+        let tag = Point3::new(tx, ty, tz);
+        let antennas = square_scan([cx, cy], side, 0.35, stops);
+        let model = noiseless_model();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let offsets = model.draw_phase_offsets(&mut rng);
+        let reads = model.phase_reads(&Epc("P".into()), &tag, &antennas, 8, &offsets, 0.1, &mut rng);
+        let s = localize_tag(&reads, &workspace(), &LocalizeParams::default())
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert!((s.position - tag).norm() < 1e-4, "{} vs {}", s.position, tag);
     }
 
     #[test]
