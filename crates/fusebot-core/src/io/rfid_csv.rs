@@ -236,4 +236,47 @@ mod tests {
         let missing = "epc,antenna_x,antenna_y,antenna_z\nA,0,0,0\n";
         assert!(parse_rfid_csv(Path::new("rfid.csv"), missing).is_err());
     }
+
+    #[test]
+    fn phase_files_crlf_and_comments_parse() {
+        let text = "# reader export\r\nepc,antenna_x,antenna_y,antenna_z,phase_rad,frequency_hz\r\n\r\nA,0.1,0,0.35,7.0,902750000\r\n";
+        let reads = parse_rfid_csv(Path::new("rfid.csv"), text).unwrap();
+        assert_eq!(reads.len(), 1);
+        assert_eq!(
+            reads[0].measurement,
+            Measurement::Phase {
+                phase_rad: 7.0,
+                frequency_hz: 902.75e6
+            }
+        );
+        assert_eq!(reads[0].rssi_dbm, None);
+    }
+
+    #[test]
+    fn bad_phase_rows_name_line_and_column() {
+        let err = |text: &str| {
+            parse_rfid_csv(Path::new("rfid.csv"), text)
+                .unwrap_err()
+                .to_string()
+        };
+        let head = "epc,antenna_x,antenna_y,antenna_z,phase_rad,frequency_hz\n";
+        let e = err(&format!(
+            "{head}A,0,0,0.35,1.0,915e6\nA,0,0,0.35,nan,915e6\n"
+        ));
+        assert!(e.contains("line 3, column phase_rad"), "{e}");
+        let e = err(&format!("{head}A,0,0,0.35,1.0,-915e6\n"));
+        assert!(
+            e.contains("line 2, column frequency_hz") && e.contains("positive"),
+            "{e}"
+        );
+        let e = err(&format!("{head}A,0,0\n"));
+        assert!(e.contains("line 2, column antenna_z"), "{e}");
+        let e = err("antenna_x,antenna_y,antenna_z,range_m\n0,0,0,1\n");
+        assert!(e.contains("`epc` is missing"), "{e}");
+        let e = err("epc,antenna_x,antenna_y,antenna_z,range_m\nA,0,0,0.35,-0.1\n");
+        assert!(
+            e.contains("line 2, column range_m") && e.contains("negative"),
+            "{e}"
+        );
+    }
 }

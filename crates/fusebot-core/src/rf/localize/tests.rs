@@ -242,6 +242,25 @@ fn inconsistent_ranges_are_not_given_a_position() {
 }
 
 #[test]
+fn noise_beyond_the_model_gives_residual_too_large() {
+    // Gaussian range noise of 10 cm (the model's is 1.5 cm): a fit exists but explains
+    // nothing, so no position is reported.
+    let tag = Point3::new(0.0, 0.05, 0.1);
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let noise = Normal::new(0.0, 0.10).unwrap();
+    let reads: Vec<RfidRead> = scan()
+        .iter()
+        .map(|a| range_read("A", *a, ((a - tag).norm() + noise.sample(&mut rng)).abs()))
+        .collect();
+    let e = localize_tag(&reads, &workspace(), &LocalizeParams::default()).unwrap_err();
+    assert!(
+        matches!(e, LocalizeError::ResidualTooLarge { unit: "m", .. }),
+        "{e}"
+    );
+    assert!(e.to_string().starts_with("residual too large"));
+}
+
+#[test]
 fn garbage_reads_do_not_panic() {
     let ws = workspace();
     let p = LocalizeParams::default();
