@@ -6,6 +6,7 @@ pub mod demo;
 pub mod distribution;
 pub mod example;
 pub mod export_points;
+pub mod localize;
 pub mod map;
 pub mod scan_map;
 
@@ -31,6 +32,10 @@ enum Command {
     ExportPoints(export_points::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
+    /// Localize the RFID tags of a scan: SCAN/rfid.csv -> tags.json (world frame, metres).
+    Localize(localize::Args),
+    /// Measure RFID localization accuracy on random tags under a square scan (median, p90 error).
+    LocalizeAccuracy(localize::AccuracyArgs),
 }
 
 /// Runs the parsed command.
@@ -42,5 +47,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
         Command::ExportPoints(a) => export_points::run(a),
+        Command::Localize(a) => localize::run(a),
+        Command::LocalizeAccuracy(a) => localize::run_accuracy_cmd(a),
     }
 }
