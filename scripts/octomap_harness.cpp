@@ -21,6 +21,7 @@
 #include <octomap/octomap.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -186,6 +187,13 @@ int main(int argc, char** argv) {
   long long n_all = 0, agree_all = 0, n_z = 0, agree_z = 0, bad_ours = 0;
   std::map<long, std::array<long long, 2>> by_iz;  // iz -> (voxels, disagreements)
   long shown = 0;
+  // Per (ours, octomap) class pair: the index bounding box of its disagreeing voxels.
+  long bb[3][3][6];
+  for (auto& r : bb)
+    for (auto& c : r) {
+      c[0] = c[2] = c[4] = 1L << 40;
+      c[1] = c[3] = c[5] = -1;
+    }
   for (long ix = 0; ix < nx; ++ix) {
     for (long iy = 0; iy < ny; ++iy) {
       for (long iz = 0; iz < nz; ++iz) {
@@ -209,6 +217,14 @@ int main(int argc, char** argv) {
         auto& layer = by_iz[iz];
         ++layer[0];
         layer[1] += !ok;
+        if (!ok) {
+          long* b = bb[us][om];
+          const long i3[3] = {ix, iy, iz};
+          for (int a = 0; a < 3; ++a) {
+            b[2 * a] = std::min(b[2 * a], i3[a]);
+            b[2 * a + 1] = std::max(b[2 * a + 1], i3[a]);
+          }
+        }
         if (!ok && shown < show) {
           ++shown;
           std::printf("  disagree (%ld, %ld, %ld) centre (%.4f, %.4f, %.4f): ours %s, octomap %s",
@@ -235,6 +251,16 @@ int main(int argc, char** argv) {
     for (auto& kv : by_iz)
       if (kv.second[1]) std::printf(" %ld: %lld/%lld;", kv.first, kv.second[1], kv.second[0]);
     std::printf("\n");
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        if (r == c || conf[r][c] == 0) continue;
+        const long* b = bb[r][c];
+        std::printf("  ours %s / octomap %s: %lld voxels in ix %ld..%ld, iy %ld..%ld, iz %ld..%ld"
+                    " (faces x %.4f..%.4f, y %.4f..%.4f, z %.4f..%.4f m)\n",
+                    kClass[r], kClass[c], conf[r][c], b[0], b[1], b[2], b[3], b[4], b[5],
+                    mn[0] + b[0] * res, mn[0] + (b[1] + 1) * res, mn[1] + b[2] * res,
+                    mn[1] + (b[3] + 1) * res, mn[2] + b[4] * res, mn[2] + (b[5] + 1) * res);
+      }
   }
 
   std::printf("@ frames %d\n", frames);

@@ -215,3 +215,83 @@ fn render_map_on_a_scan_draws_map_and_distribution() {
         );
     }
 }
+
+fn sidecar(npy_path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(npy_path.with_extension("json")).unwrap())
+        .unwrap()
+}
+
+#[test]
+fn distribution_localizes_rfid_csv_unless_tags_json_is_asked_for() {
+    let scan = example("tagsource");
+    let dir = scan.parent().unwrap();
+    let p = dir.join("p.npy");
+    assert!(
+        fusebot(&["distribution", s(&scan), "--out", s(&p)])
+            .status
+            .success()
+    );
+    let side = sidecar(&p);
+    assert_eq!(side["tag_source"], "rfid.csv");
+    assert_eq!(side["kernels"].as_array().unwrap().len(), 3);
+    // A tags.json with a single tag is used only with --use-tags-json.
+    std::fs::write(
+        scan.join("tags.json"),
+        r#"{"tags": [{"epc": "E200001", "position": [-0.24, 0.08, 0.04]}]}"#,
+    )
+    .unwrap();
+    assert!(
+        fusebot(&["distribution", s(&scan), "--out", s(&p)])
+            .status
+            .success()
+    );
+    assert_eq!(sidecar(&p)["tag_source"], "rfid.csv");
+    assert!(
+        fusebot(&["distribution", s(&scan), "--out", s(&p), "--use-tags-json"])
+            .status
+            .success()
+    );
+    let side = sidecar(&p);
+    assert_eq!(side["tag_source"], "tags.json");
+    assert_eq!(side["kernels"], serde_json::json!(["E200001"]));
+}
+
+#[test]
+fn the_tagged_pile_loses_probability_to_the_untagged_one() {
+    // The example buries the target in pile 1 (x < 0); pile 2 (x > 0) holds the tagged boxes.
+    let scan = example("piles");
+    let dir = scan.parent().unwrap();
+    let with = dir.join("with.npy");
+    assert!(
+        fusebot(&["distribution", s(&scan), "--out", s(&with)])
+            .status
+            .success()
+    );
+    std::fs::remove_file(scan.join("rfid.csv")).unwrap();
+    let without = dir.join("without.npy");
+    assert!(
+        fusebot(&["distribution", s(&scan), "--out", s(&without)])
+            .status
+            .success()
+    );
+    // Pile 2 spans x in [0.10, 0.30] m, y in [-0.04, 0.20] m: voxels ix 20..28, iy 10..20 of the
+    // (32, 24, 12) grid whose min is (-0.4, -0.3, 0).
+    let pile2 = |p: &Path| {
+        let NpyData::F32(v) = npy::read(p).unwrap().data else {
+            panic!()
+        };
+        let in_pile =
+            |i: usize| (20..28).contains(&(i / (24 * 12))) && (10..20).contains(&(i / 12 % 24));
+        v.iter()
+            .enumerate()
+            .filter(|(i, _)| in_pile(*i))
+            .map(|(_, &x)| x as f64)
+            .sum::<f64>()
+    };
+    assert!(
+        pile2(&with) < 0.5 * pile2(&without),
+        "{} vs {}",
+        pile2(&with),
+        pile2(&without)
+    );
+}

@@ -33,6 +33,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         scan,
         out: a.out.join("p.npy"),
         png: Some(a.out.join("p.png")),
+        use_tags_json: false,
     })?;
     println!(
         "pictures: {} and {}",

@@ -21,6 +21,9 @@ pub struct Args {
     /// Also write a PNG picture of the distribution here.
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// Use an existing tags.json instead of localizing rfid.csv.
+    #[arg(long)]
+    pub use_tags_json: bool,
 }
 
 /// Runs `fusebot distribution`.
@@ -35,7 +38,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "the distribution needs the target's size: add [target] dims_m = [a, b, c]",
         )
     })?;
-    let (tags, source) = scan_tags(&m.scan)?;
+    let (tags, source) = scan_tags(&m.scan, a.use_tags_json)?;
     let t = Instant::now();
     let c = m.map.uncertainty();
     let (d, report) = compute_distribution(&c, &tags, &m.scan.catalog, &target)

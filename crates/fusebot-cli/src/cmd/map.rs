@@ -144,7 +144,7 @@ fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
     )?;
     println!("wrote {}", vis.display());
     if let Some(target) = &m.scan.config.target {
-        let (tags, _) = super::scan_map::scan_tags(&m.scan)?;
+        let (tags, _) = super::scan_map::scan_tags(&m.scan, false)?;
         let (d, _) = fusebot_core::occupancy::compute_distribution(
             &m.map.uncertainty(),
             &tags,

@@ -2,8 +2,10 @@
 
 use anyhow::Context;
 use fusebot_core::io::Scan;
+use fusebot_core::io::rfid_csv::read_rfid_csv;
 use fusebot_core::map::VisibilityMap;
 use fusebot_core::rf::TagEstimate;
+use fusebot_core::rf::{LocalizeParams, localize_all};
 use std::path::Path;
 use std::time::Instant;
 
@@ -41,8 +43,10 @@ pub fn map_scan(dir: &Path) -> anyhow::Result<MappedScan> {
 
 /// Where the tag positions came from.
 pub enum TagSource {
-    /// No tags.json (and no localizer input).
+    /// Neither rfid.csv nor tags.json.
     None,
+    /// Localized now from rfid.csv.
+    RfidCsv,
     /// Read from tags.json.
     TagsJson,
 }
@@ -52,15 +56,41 @@ impl TagSource {
     pub fn name(&self) -> &'static str {
         match self {
             Self::None => "none",
+            Self::RfidCsv => "rfid.csv",
             Self::TagsJson => "tags.json",
         }
     }
 }
 
-/// The localized tags of a scan: from `tags.json` when present.
-pub fn scan_tags(scan: &Scan) -> anyhow::Result<(Vec<TagEstimate>, TagSource)> {
-    match scan.read_tags().context("reading the localized tags")? {
-        Some(doc) => Ok((doc.estimates(), TagSource::TagsJson)),
+/// The localized tags of a scan: localized from `rfid.csv` when present, else read from
+/// `tags.json`; with `prefer_tags_json`, an existing `tags.json` wins over `rfid.csv`. Tags
+/// that could not be localized are reported on stderr.
+pub fn scan_tags(
+    scan: &Scan,
+    prefer_tags_json: bool,
+) -> anyhow::Result<(Vec<TagEstimate>, TagSource)> {
+    let from_json = |scan: &Scan| -> anyhow::Result<Option<Vec<TagEstimate>>> {
+        Ok(scan
+            .read_tags()
+            .context("reading the localized tags")?
+            .map(|doc| doc.estimates()))
+    };
+    if prefer_tags_json && let Some(tags) = from_json(scan)? {
+        return Ok((tags, TagSource::TagsJson));
+    }
+    if let Some(csv) = scan.rfid_csv() {
+        let reads = read_rfid_csv(&csv)?;
+        let doc = localize_all(&reads, &scan.config.workspace, &LocalizeParams::default());
+        for u in &doc.unlocalized {
+            eprintln!(
+                "fusebot: warning: tag {} not localized: {}",
+                u.epc, u.reason
+            );
+        }
+        return Ok((doc.estimates(), TagSource::RfidCsv));
+    }
+    match from_json(scan)? {
+        Some(tags) => Ok((tags, TagSource::TagsJson)),
         None => Ok((Vec::new(), TagSource::None)),
     }
 }
