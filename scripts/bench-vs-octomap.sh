@@ -137,7 +137,7 @@ for R in $RESOLUTIONS; do
     for v in "${ms_mt[@]}" "${ms_st[@]}"; do
         [[ -n "$v" ]] || die "no 'integration X ms' in the output of fusebot map (see $TMP/map-*-$tag.log)"
     done
-    head -n 1 "$TMP/map-mt-$tag.log"
+    echo "fusebot (last multi-threaded run): $(head -n 1 "$TMP/map-mt-$tag.log")"
     # The grid fusebot wrote must be the one we derived from scan.toml.
     if command -v jq >/dev/null; then
         shape=$(jq -r '.shape | map(tostring) | join(" ")' "${vis%.npy}.json")
@@ -177,10 +177,10 @@ for R in $RESOLUTIONS; do
     agree_z=$(harness_value "$best_log" agreement_z_ge_0)
     voxels=$(harness_value "$best_log" voxels)
     read -r line < <(awk -v R="$R" -v f="$frames" -v om="$om_best" -v st="$st_best" -v mt="$mt_best" \
-        -v a="$agree" -v az="$agree_z" -v nx="$NX" -v ny="$NY" -v nz="$NZ" -v vox="$voxels" '
+        -v a="$agree" -v az="$agree_z" -v g="${NX}x${NY}x${NZ}" -v vox="$voxels" '
         BEGIN {
-            printf "%-6s %3dx%3dx%3d %8d  %9.1f %7.1f  %9.1f %7.1f %6.1fx  %9.1f %7.1f %6.1fx  %9.4f%% %9.4f%%\n",
-                R, nx, ny, nz, vox, om, om / f, st, st / f, om / st, mt, mt / f, om / mt, 100 * a, 100 * az
+            printf "%-6s %-11s %8d  %9.1f %7.1f  %9.1f %7.1f %6.1fx  %9.1f %7.1f %6.1fx  %9.4f%% %9.4f%%\n",
+                R, g, vox, om, om / f, st, st / f, om / st, mt, mt / f, om / mt, 100 * a, 100 * az
         }')
     SUMMARY+=("$line")
     echo "best of $RUNS: octomap ${om_best} ms (runs: ${om_total[*]}); fusebot 1 thread ${st_best} ms (runs: ${ms_st[*]}); fusebot all threads ${mt_best} ms (runs: ${ms_mt[*]})"

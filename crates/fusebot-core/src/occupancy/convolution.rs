@@ -20,9 +20,10 @@ pub enum Method {
     Fft,
 }
 
-/// Direct work per FFT work unit at which both take about the same time (measured with
-/// `cargo bench -p fusebot-core --bench mapping`).
-const DIRECT_PER_FFT_UNIT: f64 = 6.0;
+/// Direct work (taps × voxels) per FFT work unit (padded voxels × log2 of that) at which both
+/// take about the same time. Measured with `cargo bench -p fusebot-core --bench mapping --
+/// convolution` (2026-12-14): direct ≈ 0.25–0.5 ns per tap·voxel, FFT ≈ 1.2–1.7 ns per unit.
+const DIRECT_PER_FFT_UNIT: f64 = 5.0;
 
 /// The method [`convolve`] would pick for this grid shape and kernel.
 pub fn choose(shape: [usize; 3], kernel: &Kernel3) -> Method {
