@@ -137,16 +137,26 @@ fn distribution_10_tags_all_threads(bencher: Bencher, resolution: f64) {
 fn convolution_direct_1_thread(bencher: Bencher, (resolution, longest): (f64, f64)) {
     let (map, _, _, _) = distribution_inputs(resolution);
     let c = map.uncertainty();
-    let k = fusebot_core::occupancy::target_kernel(&BoxDims::new([longest, 0.08, 0.05]).unwrap(), resolution);
+    let k = fusebot_core::occupancy::target_kernel(
+        &BoxDims::new([longest, 0.08, 0.05]).unwrap(),
+        resolution,
+    );
     let pool = single_thread();
-    bencher.bench_local(|| pool.install(|| fusebot_core::occupancy::convolution::convolve_direct(&c, &k)));
+    bencher.bench_local(|| {
+        pool.install(|| fusebot_core::occupancy::convolution::convolve_direct(&c, &k))
+    });
 }
 
 #[divan::bench(args = [(0.025, 0.12), (0.025, 0.3), (0.01, 0.12), (0.01, 0.3)])]
 fn convolution_fft_1_thread(bencher: Bencher, (resolution, longest): (f64, f64)) {
     let (map, _, _, _) = distribution_inputs(resolution);
     let c = map.uncertainty();
-    let k = fusebot_core::occupancy::target_kernel(&BoxDims::new([longest, 0.08, 0.05]).unwrap(), resolution);
+    let k = fusebot_core::occupancy::target_kernel(
+        &BoxDims::new([longest, 0.08, 0.05]).unwrap(),
+        resolution,
+    );
     let pool = single_thread();
-    bencher.bench_local(|| pool.install(|| fusebot_core::occupancy::convolution::convolve_fft(&c, &k)));
+    bencher.bench_local(|| {
+        pool.install(|| fusebot_core::occupancy::convolution::convolve_fft(&c, &k))
+    });
 }

@@ -185,22 +185,39 @@ pub fn example_scan(seed: u64) -> ExampleScan {
 
 /// Builds the example scan seen through `intrinsics`.
 pub fn example_scan_with(seed: u64, intrinsics: &Intrinsics) -> ExampleScan {
+    // The layout is shifted off the voxel lattice (by millimetres): faces lying exactly on voxel
+    // faces make any two mappers' rounding disagree about which voxel a point falls in.
+    let shift = |x: f64, y: f64, z: f64| {
+        [
+            x + 0.0031,
+            y + 0.0019,
+            if z > 0.0 { z + 0.0013 } else { 0.0 },
+        ]
+    };
+    let shifted = |x: f64, y: f64, z: f64| Point3::from(shift(x, y, z));
+    let at = |lo: [f64; 3], hi: [f64; 3], color: [u8; 3]| {
+        SceneBox::from_corners(
+            shift(lo[0], lo[1], lo[2]),
+            shift(hi[0], hi[1], hi[2]),
+            color,
+        )
+    };
     let grey = |g: u8| [g, g.saturating_sub(10), g.saturating_sub(25)];
     let mut boxes = vec![
         // Pile 1 around (-0.15, 0): the red target lies at the bottom, covered by two boxes.
-        SceneBox::from_corners([-0.22, -0.05, 0.0], [-0.10, 0.03, 0.05], [200, 20, 20]),
-        SceneBox::from_corners([-0.26, -0.09, 0.05], [-0.06, 0.07, 0.09], grey(170)),
-        SceneBox::from_corners([-0.20, -0.04, 0.09], [-0.12, 0.04, 0.15], grey(140)),
-        SceneBox::from_corners([-0.30, 0.08, 0.0], [-0.18, 0.18, 0.08], grey(190)),
-        SceneBox::from_corners([-0.05, -0.12, 0.0], [0.02, 0.00, 0.07], grey(120)),
+        at([-0.22, -0.05, 0.0], [-0.10, 0.03, 0.05], [200, 20, 20]),
+        at([-0.26, -0.09, 0.05], [-0.06, 0.07, 0.09], grey(170)),
+        at([-0.20, -0.04, 0.09], [-0.12, 0.04, 0.15], grey(140)),
+        at([-0.30, 0.08, 0.0], [-0.18, 0.18, 0.08], grey(190)),
+        at([-0.05, -0.12, 0.0], [0.02, 0.00, 0.07], grey(120)),
         // Pile 2 around (0.2, 0.05): tagged boxes.
-        SceneBox::from_corners([0.12, -0.04, 0.0], [0.30, 0.10, 0.06], grey(150)),
-        SceneBox::from_corners([0.15, -0.02, 0.06], [0.27, 0.08, 0.12], grey(110)),
-        SceneBox::from_corners([0.10, 0.12, 0.0], [0.22, 0.20, 0.10], grey(180)),
+        at([0.12, -0.04, 0.0], [0.30, 0.10, 0.06], grey(150)),
+        at([0.15, -0.02, 0.06], [0.27, 0.08, 0.12], grey(110)),
+        at([0.10, 0.12, 0.0], [0.22, 0.20, 0.10], grey(180)),
     ];
-    boxes[3].tag = Some((Epc("E200001".into()), Point3::new(-0.24, 0.08, 0.04)));
-    boxes[5].tag = Some((Epc("E200002".into()), Point3::new(0.21, -0.04, 0.03)));
-    boxes[6].tag = Some((Epc("E200003".into()), Point3::new(0.21, 0.03, 0.12)));
+    boxes[3].tag = Some((Epc("E200001".into()), shifted(-0.24, 0.08, 0.04)));
+    boxes[5].tag = Some((Epc("E200002".into()), shifted(0.21, -0.04, 0.03)));
+    boxes[6].tag = Some((Epc("E200003".into()), shifted(0.21, 0.03, 0.12)));
     let scene = BoxScene {
         boxes,
         target: Some(0),
@@ -218,7 +235,7 @@ pub fn example_scan_with(seed: u64, intrinsics: &Intrinsics) -> ExampleScan {
         }),
         raw: serde_json::Value::Null,
     };
-    let centres = square_scan([-0.2, 0.2], [-0.15, 0.15], 0.55, 3);
+    let centres = square_scan([-0.2, 0.2], [-0.15, 0.15], 0.5537, 3);
     let observations = centres
         .iter()
         .map(|c| scene.render(intrinsics, &CameraPose::looking_down(c.coords)))
@@ -226,7 +243,7 @@ pub fn example_scan_with(seed: u64, intrinsics: &Intrinsics) -> ExampleScan {
     let mut catalog = Catalog::new();
     let model = ReaderModel::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let antennas = square_scan([-0.2, 0.2], [-0.15, 0.15], 0.55, 7);
+    let antennas = square_scan([-0.2, 0.2], [-0.15, 0.15], 0.5537, 7);
     let mut reads = Vec::new();
     for b in &scene.boxes {
         if let Some((epc, pos)) = &b.tag {
