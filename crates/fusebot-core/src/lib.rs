@@ -29,6 +29,7 @@ pub mod io;
 pub mod map;
 pub mod observation;
 pub mod occupancy;
+pub mod policy;
 pub mod rf;
 pub mod viz;
 

@@ -1,0 +1,180 @@
+//! Eq. 1: `s_i = Σ_{(x,y) ∈ m_i} Σ_{z ≤ z_mi} γ^{(z_mi − z)/res} · P(x, y, z)`.
+//!
+//! A mask is projected to voxel columns through its pixels' depth points (world frame, with the
+//! camera pose): every valid pixel's 3D point names the column `(ix, iy)` it stands on and the
+//! voxel layer of the surface there. `z_mi` is the highest such layer over the mask (the top of
+//! the object as seen). Each column under the mask counts once; the sum over z runs from the
+//! bottom of the grid up to `z_mi`, discounted by `γ` per voxel below the top.
+
+use crate::DepthImage;
+use crate::observation::Observation;
+use crate::occupancy::Distribution;
+use std::collections::BTreeMap;
+
+/// The paper's discount per voxel below the mask's top (§V, footnote 4).
+pub const DEFAULT_GAMMA: f64 = 0.95;
+
+/// One mask's score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskScore {
+    /// The mask's label in the label image (1..).
+    pub label: u16,
+    /// `s_i`, a probability mass (≤ 1).
+    pub score: f64,
+    /// `z_mi`: the voxel layer of the mask's highest surface point, `None` when no pixel of the
+    /// mask projects into the grid.
+    pub top_layer: Option<usize>,
+    /// Distinct voxel columns under the mask.
+    pub columns: usize,
+    /// Pixels of the mask.
+    pub pixels: usize,
+}
+
+/// Scores every mask of a label image (row-major, `width × height` of `obs.depth`, 0 =
+/// background) against the distribution. Returns the masks in increasing label order; labels
+/// without any pixel are omitted. Panics if `labels.len()` differs from the depth image's size.
+pub fn mask_scores(
+    labels: &[u16],
+    obs: &Observation,
+    dist: &Distribution,
+    gamma: f64,
+) -> Vec<MaskScore> {
+    let depth = &obs.depth;
+    assert_eq!(
+        labels.len(),
+        depth.width() * depth.height(),
+        "label image size must match the depth image"
+    );
+    let grid = dist.grid();
+    let spec = *grid.spec();
+    let [nx, ny, nz] = spec.shape();
+    struct Acc {
+        pixels: usize,
+        columns: std::collections::BTreeSet<(usize, usize)>,
+        top: Option<usize>,
+    }
+    let mut acc: BTreeMap<u16, Acc> = BTreeMap::new();
+    for v in 0..depth.height() {
+        for u in 0..depth.width() {
+            let label = labels[v * depth.width() + u];
+            if label == 0 {
+                continue;
+            }
+            let a = acc.entry(label).or_insert_with(|| Acc {
+                pixels: 0,
+                columns: Default::default(),
+                top: None,
+            });
+            a.pixels += 1;
+            let d = depth.at(u, v);
+            if !DepthImage::is_valid(d) {
+                continue;
+            }
+            let p = obs
+                .pose
+                .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+            let f = |axis: usize| ((p[axis] - spec.min()[axis]) / spec.resolution()).floor();
+            let (fx, fy, fz) = (f(0), f(1), f(2));
+            if fx < 0.0 || fy < 0.0 || fx >= nx as f64 || fy >= ny as f64 {
+                continue;
+            }
+            a.columns.insert((fx as usize, fy as usize));
+            // A surface above the grid counts as the grid's top layer; below it, as layer 0.
+            let layer = fz.clamp(0.0, (nz - 1) as f64) as usize;
+            a.top = Some(a.top.map_or(layer, |t: usize| t.max(layer)));
+        }
+    }
+    let p = grid.as_slice();
+    acc.into_iter()
+        .map(|(label, a)| {
+            let score = match a.top {
+                None => 0.0,
+                Some(top) => a
+                    .columns
+                    .iter()
+                    .map(|&(ix, iy)| {
+                        let base = (ix * ny + iy) * nz;
+                        (0..=top)
+                            .map(|iz| gamma.powi((top - iz) as i32) * p[base + iz] as f64)
+                            .sum::<f64>()
+                    })
+                    .sum(),
+            };
+            MaskScore {
+                label,
+                score,
+                top_layer: a.top,
+                columns: a.columns.len(),
+                pixels: a.pixels,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::example::{BoxScene, SceneBox};
+    use crate::grid::{Grid, GridSpec, VoxelIndex};
+    use crate::{CameraPose, Intrinsics};
+    use nalgebra::Vector3;
+
+    /// A 10 cm box seen from 1 m; every pixel on the box is label 1, on the table label 2.
+    fn scene() -> (Observation, Vec<u16>, GridSpec) {
+        let spec = GridSpec::from_bounds([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], 0.025).unwrap();
+        let b = SceneBox::from_corners([-0.05, -0.05, 0.0], [0.05, 0.05, 0.0625], [1, 1, 1]);
+        let obs = BoxScene {
+            boxes: vec![b],
+            target: None,
+        }
+        .render(
+            &Intrinsics::pinhole(160, 120, 150.0, 150.0, 79.5, 59.5),
+            &CameraPose::looking_down(Vector3::new(0.0, 0.0, 1.0)),
+        );
+        let labels = obs
+            .depth
+            .as_slice()
+            .iter()
+            .map(|&d| if d < 0.99 { 1 } else { 2 })
+            .collect();
+        (obs, labels, spec)
+    }
+
+    #[test]
+    fn discounted_column_sums_match_eq_1() {
+        let (obs, labels, spec) = scene();
+        // All mass in one voxel under the box centre, two layers below its top (layer 2).
+        let mut w = Grid::filled(spec, 0f32);
+        *w.get_mut(VoxelIndex {
+            ix: 8,
+            iy: 8,
+            iz: 0,
+        }) = 1.0;
+        let dist = Distribution::from_weights(w).unwrap();
+        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA);
+        assert_eq!(s.len(), 2);
+        let boxed = &s[0];
+        assert_eq!(boxed.top_layer, Some(2));
+        assert_eq!(boxed.columns, 16, "a 10 cm box covers 4 × 4 columns");
+        assert!(
+            (boxed.score - 0.95f64.powi(2)).abs() < 1e-6,
+            "{}",
+            boxed.score
+        );
+        assert_eq!(s[1].score, 0.0, "the table mask has none of the mass");
+    }
+
+    #[test]
+    fn mass_above_the_top_does_not_count() {
+        let (obs, labels, spec) = scene();
+        let mut w = Grid::filled(spec, 0f32);
+        *w.get_mut(VoxelIndex {
+            ix: 8,
+            iy: 8,
+            iz: 5,
+        }) = 1.0;
+        let dist = Distribution::from_weights(w).unwrap();
+        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA);
+        assert_eq!(s[0].score, 0.0);
+    }
+}
