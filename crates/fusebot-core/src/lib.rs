@@ -30,6 +30,7 @@ pub mod map;
 pub mod observation;
 pub mod occupancy;
 pub mod rf;
+pub mod vision;
 
 pub use catalog::{BoxDims, Catalog, CatalogItem, Epc};
 pub use geometry::{CameraPose, Intrinsics, Meters, Pixel, PointWorld};
