@@ -10,7 +10,15 @@
 
 pub mod error;
 pub mod ggcnn;
+pub mod grasp;
 pub mod npz;
+pub mod scene;
+pub mod segment;
 
 pub use error::VisionError;
 pub use ggcnn::{GgCnn, RawOutput, locate_weights};
+pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
+pub use segment::{
+    DepthSegmenter, InstanceMasks, MaskSource, SegmentParams, Segmenter, TablePlane,
+    read_external_masks, segment_frame,
+};

@@ -1,0 +1,513 @@
+//! Per-pixel top-down grasp maps for a whole frame: quality, angle and gripper opening.
+//!
+//! Two models produce the same [`GraspMaps`]:
+//! - [`GraspModel::GgCnn`]: the network of [`crate::vision::ggcnn`] run on overlapping
+//!   300×300 windows with GG-CNN's own pre-processing (holes in-painted, minus the window mean,
+//!   clipped to ±1) and post-processing (angle = atan2(sin, cos)/2, width × 150 px, Gaussian
+//!   blur σ = 2 px on quality and angle, σ = 1 px on width).
+//! - [`GraspModel::Analytic`]: a fallback that needs no weights, scoring a parallel-jaw grasp
+//!   from depth alone (both fingers clear, item narrower than the opening, flat contact).
+//!
+//! Angle convention (GG-CNN's): θ in (−π/2, π/2] radians is the direction of the jaws'
+//! closing axis in the image, counter-clockwise from the +u axis as seen on screen, i.e. the
+//! unit vector `(cos θ, −sin θ)` in `(u, v)` pixel coordinates. Widths are in pixels.
+
+use super::error::VisionError;
+use super::ggcnn::{GgCnn, WINDOW};
+use crate::geometry::{CameraPose, Intrinsics};
+use crate::image::DepthImage;
+use crate::observation::Observation;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Which model produced a set of grasp maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum GraspModel {
+    /// GG-CNN with the Cornell weights.
+    GgCnn,
+    /// The analytic depth-only fallback.
+    Analytic,
+}
+
+impl GraspModel {
+    /// A short lower-case name: `"ggcnn"` or `"analytic"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GgCnn => "ggcnn",
+            Self::Analytic => "analytic",
+        }
+    }
+}
+
+impl std::fmt::Display for GraspModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Grasp maps over a whole frame, row-major `(v, u)`, the size of the depth image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspMaps {
+    /// Image width, pixels.
+    pub image_width: usize,
+    /// Image height, pixels.
+    pub image_height: usize,
+    /// Grasp quality in [0, 1] (GG-CNN's may stray slightly outside); 0 where depth is missing.
+    pub quality: Vec<f32>,
+    /// Closing-axis angle θ, radians (see the module docs for the convention).
+    pub angle: Vec<f32>,
+    /// Gripper opening, pixels.
+    pub width: Vec<f32>,
+    /// The model that produced the maps.
+    pub model: GraspModel,
+}
+
+/// One grasp: where, how good, at which angle and opening.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grasp {
+    /// Image column of the grasp centre, pixels.
+    pub u: usize,
+    /// Image row of the grasp centre, pixels.
+    pub v: usize,
+    /// Quality at that pixel.
+    pub quality: f32,
+    /// Closing-axis angle, radians.
+    pub angle: f32,
+    /// Opening, pixels.
+    pub width: f32,
+}
+
+impl GraspMaps {
+    /// The grasp at pixel `(u, v)`. Panics outside the image.
+    pub fn at(&self, u: usize, v: usize) -> Grasp {
+        assert!(u < self.image_width && v < self.image_height);
+        let i = v * self.image_width + u;
+        Grasp {
+            u,
+            v,
+            quality: self.quality[i],
+            angle: self.angle[i],
+            width: self.width[i],
+        }
+    }
+
+    /// The highest-quality grasp among the pixels where `keep(index)` holds (index =
+    /// `v · width + u`); the first such pixel in row-major order wins ties. `None` when no pixel
+    /// is kept.
+    pub fn best_where(&self, keep: impl Fn(usize) -> bool) -> Option<Grasp> {
+        let mut best: Option<usize> = None;
+        for (i, &q) in self.quality.iter().enumerate() {
+            if keep(i) && best.is_none_or(|b| q > self.quality[b]) {
+                best = Some(i);
+            }
+        }
+        best.map(|i| self.at(i % self.image_width, i / self.image_width))
+    }
+}
+
+/// Fills pixels without a reading (0) from their neighbours, ring by ring from the edge of each
+/// hole inwards: every pass gives each empty pixel that touches filled pixels (8-neighbourhood)
+/// their mean. Deterministic; an image with no reading at all stays all zero.
+pub fn inpaint(depth: &DepthImage) -> DepthImage {
+    let (w, h) = (depth.width(), depth.height());
+    let mut cur: Vec<f32> = depth
+        .as_slice()
+        .iter()
+        .map(|&d| if DepthImage::is_valid(d) { d } else { 0.0 })
+        .collect();
+    let mut holes: Vec<usize> = (0..w * h).filter(|&i| cur[i] == 0.0).collect();
+    if holes.len() == w * h {
+        return DepthImage::empty(w, h);
+    }
+    while !holes.is_empty() {
+        let fills: Vec<(usize, f32)> = holes
+            .iter()
+            .filter_map(|&i| {
+                let (u, v) = ((i % w) as isize, (i / w) as isize);
+                let (mut sum, mut n) = (0.0f32, 0u32);
+                for dv in -1..=1 {
+                    for du in -1..=1 {
+                        let (x, y) = (u + du, v + dv);
+                        if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+                            let d = cur[y as usize * w + x as usize];
+                            if d > 0.0 {
+                                sum += d;
+                                n += 1;
+                            }
+                        }
+                    }
+                }
+                (n > 0).then(|| (i, sum / n as f32))
+            })
+            .collect();
+        for &(i, d) in &fills {
+            cur[i] = d;
+        }
+        holes.retain(|&i| cur[i] == 0.0);
+    }
+    DepthImage::new(w, h, cur).expect("same size")
+}
+
+/// GG-CNN's input for the 300×300 window whose top-left pixel is `(u0, v0)` of an in-painted
+/// depth image (metres): the window minus its mean, clipped to [−1, 1]. Pixels of the window
+/// outside the image repeat the nearest edge pixel.
+pub fn normalize_window(depth: &DepthImage, u0: isize, v0: isize) -> Vec<f32> {
+    let (w, h) = (depth.width() as isize, depth.height() as isize);
+    let mut x: Vec<f32> = (0..WINDOW as isize)
+        .flat_map(|dv| (0..WINDOW as isize).map(move |du| (du, dv)))
+        .map(|(du, dv)| {
+            let u = (u0 + du).clamp(0, w - 1) as usize;
+            let v = (v0 + dv).clamp(0, h - 1) as usize;
+            depth.at(u, v)
+        })
+        .collect();
+    let mean = (x.iter().map(|&d| d as f64).sum::<f64>() / x.len() as f64) as f32;
+    for d in &mut x {
+        *d = (*d - mean).clamp(-1.0, 1.0);
+    }
+    x
+}
+
+/// Top-left offsets along one image axis of `len` pixels for 300-pixel windows that overlap by
+/// at least 60 pixels and cover the axis; a single window at 0 when `len ≤ 300` (the window
+/// then extends past the image by edge repetition).
+pub fn window_origins(len: usize) -> Vec<isize> {
+    if len <= WINDOW {
+        return vec![0];
+    }
+    let span = len - WINDOW;
+    let n = 1 + span.div_ceil(WINDOW - 60);
+    (0..n)
+        .map(|k| ((k * span) as f64 / (n - 1) as f64).round() as isize)
+        .collect()
+}
+
+/// Separable Gaussian blur of a row-major `w × h` map, σ in pixels, kernel radius ⌈4σ⌉, edges
+/// repeated (scikit-image's `gaussian` with `mode="nearest"`, as GG-CNN uses).
+pub fn gaussian_blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let r = (4.0 * sigma).ceil() as isize;
+    let mut k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f32 = k.iter().sum();
+    k.iter_mut().for_each(|x| *x /= total);
+    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
+    let mut tmp = vec![0.0f32; w * h];
+    tmp.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, out) in row.iter_mut().enumerate() {
+            *out = k
+                .iter()
+                .enumerate()
+                .map(|(j, kw)| kw * data[v * w + clamp(u as isize + j as isize - r, w)])
+                .sum();
+        }
+    });
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, o) in row.iter_mut().enumerate() {
+            *o = k
+                .iter()
+                .enumerate()
+                .map(|(j, kw)| kw * tmp[clamp(v as isize + j as isize - r, h) * w + u])
+                .sum();
+        }
+    });
+    out
+}
+
+/// Runs GG-CNN over a whole depth frame (metres).
+///
+/// The frame is in-painted once, then covered by overlapping 300×300 windows
+/// ([`window_origins`]: 3 × 2 windows for 640×480), each normalized by its own mean. The raw
+/// outputs are blended with weights that fall linearly from a window's centre to its border,
+/// so every pixel is dominated by the windows in which it sits most centrally, then
+/// post-processed as GG-CNN does. Quality is set to 0 where the frame has no reading.
+pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, VisionError> {
+    let (w, h) = (depth.width(), depth.height());
+    let filled = inpaint(depth);
+    let mut acc = [
+        vec![0.0f32; w * h],
+        vec![0.0; w * h],
+        vec![0.0; w * h],
+        vec![0.0; w * h],
+    ];
+    let mut weight_sum = vec![0.0f32; w * h];
+    let tent = |i: usize| (i.min(WINDOW - 1 - i) + 1) as f32;
+    for &v0 in &window_origins(h) {
+        for &u0 in &window_origins(w) {
+            let out = net.forward(&normalize_window(&filled, u0, v0))?;
+            let maps = [&out.pos, &out.cos, &out.sin, &out.width];
+            for dv in 0..WINDOW {
+                let v = v0 as usize + dv;
+                if v >= h {
+                    break;
+                }
+                for du in 0..WINDOW {
+                    let u = u0 as usize + du;
+                    if u >= w {
+                        break;
+                    }
+                    let wt = tent(du) * tent(dv);
+                    let (src, dst) = (dv * WINDOW + du, v * w + u);
+                    for (a, m) in acc.iter_mut().zip(maps) {
+                        a[dst] += wt * m[src];
+                    }
+                    weight_sum[dst] += wt;
+                }
+            }
+        }
+    }
+    let [pos, cos, sin, width] = acc.map(|a| {
+        a.iter()
+            .zip(&weight_sum)
+            .map(|(x, s)| x / s)
+            .collect::<Vec<f32>>()
+    });
+    let angle: Vec<f32> = sin
+        .iter()
+        .zip(&cos)
+        .map(|(s, c)| s.atan2(*c) / 2.0)
+        .collect();
+    let width: Vec<f32> = width.iter().map(|x| x * 150.0).collect();
+    let mut quality = gaussian_blur(&pos, w, h, 2.0);
+    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
+        if !DepthImage::is_valid(d) {
+            *q = 0.0;
+        }
+    }
+    Ok(GraspMaps {
+        image_width: w,
+        image_height: h,
+        quality,
+        angle: gaussian_blur(&angle, w, h, 2.0),
+        width: gaussian_blur(&width, w, h, 1.0),
+        model: GraspModel::GgCnn,
+    })
+}
+
+/// Settings of the analytic grasp model. Lengths in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyticParams {
+    /// Largest jaw opening (Robotiq 2F-85: 0.085 m).
+    pub max_opening: f64,
+    /// Clearance kept between each finger and the item when the jaws open, metres.
+    pub margin: f64,
+    /// Finger pad thickness along the closing axis, metres.
+    pub finger_thickness: f64,
+    /// How far below the grasped surface the fingers must reach, metres.
+    pub grasp_depth: f64,
+    /// A drop in height of at least this much, along the closing axis, ends the item, metres.
+    pub edge_drop: f64,
+    /// Pixels lower than this above the table are never grasp centres, metres.
+    pub min_height: f64,
+    /// Number of closing-axis angles tried over [0, π).
+    pub angles: usize,
+    /// Height spread (standard deviation over 5×5 pixels) at which flatness drops to e^(−1/2).
+    pub flatness_sigma: f64,
+}
+
+impl Default for AnalyticParams {
+    fn default() -> Self {
+        Self {
+            max_opening: 0.085,
+            margin: 0.005,
+            finger_thickness: 0.01,
+            grasp_depth: 0.02,
+            edge_drop: 0.01,
+            min_height: 0.005,
+            angles: 8,
+            flatness_sigma: 0.004,
+        }
+    }
+}
+
+/// Heights above the table (world z, metres) of every pixel with a reading; NaN elsewhere.
+pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -> Vec<f32> {
+    let w = depth.width();
+    depth
+        .as_slice()
+        .iter()
+        .enumerate()
+        .map(|(i, &d)| {
+            if !DepthImage::is_valid(d) {
+                return f32::NAN;
+            }
+            let p = intrinsics.deproject((i % w) as f64, (i / w) as f64, d as f64);
+            pose.camera_to_world(&p).z as f32
+        })
+        .collect()
+}
+
+/// The analytic top-down parallel-jaw grasp maps of one frame.
+///
+/// For each pixel at least `min_height` above the table and each of `angles` closing axes,
+/// the item's extent is found by walking from the pixel both ways along the axis until the
+/// surface drops by `edge_drop`. The jaws, centred on the pixel, must open to the farther edge
+/// plus `margin` on both sides, within `max_opening`; then the quality is the product of
+/// - clearance: the worse side's fraction of finger-pad samples lying `grasp_depth` below the
+///   centre (or without a reading),
+/// - centring: 1 − ½·|e₁ − e₂|/(e₁ + e₂) for edge distances e₁, e₂,
+/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over 5×5 pixels.
+///
+/// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
+/// from the depth at the pixel and the focal length `fx`. Quality 0 means no grasp.
+pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspMaps {
+    let depth = &obs.depth;
+    let (w, h) = (depth.width(), depth.height());
+    let z = heights(depth, &obs.intrinsics, &obs.pose);
+    let fx = obs.intrinsics.fx;
+    let axes: Vec<(f32, f64, f64)> = (0..params.angles.max(1))
+        .map(|k| {
+            let theta = std::f64::consts::PI * k as f64 / params.angles.max(1) as f64;
+            // Wrap into GG-CNN's (−π/2, π/2].
+            let wrapped = if theta > std::f64::consts::FRAC_PI_2 {
+                theta - std::f64::consts::PI
+            } else {
+                theta
+            };
+            (wrapped as f32, theta.cos(), -theta.sin())
+        })
+        .collect();
+    let sample = |u: f64, v: f64| -> Option<f32> {
+        let (ui, vi) = (u.round(), v.round());
+        if ui < 0.0 || vi < 0.0 || ui >= w as f64 || vi >= h as f64 {
+            return None;
+        }
+        Some(z[vi as usize * w + ui as usize])
+    };
+    let mut quality = vec![0.0f32; w * h];
+    let mut angle = vec![0.0f32; w * h];
+    let mut width = vec![0.0f32; w * h];
+    quality
+        .par_chunks_mut(w)
+        .zip(angle.par_chunks_mut(w))
+        .zip(width.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(v, ((q_row, a_row), w_row))| {
+            for u in 0..w {
+                let h0 = z[v * w + u];
+                if !(h0 >= params.min_height as f32) {
+                    continue;
+                }
+                let px_per_m = fx / depth.at(u, v) as f64;
+                let flat = flatness(&z, w, h, u, v, params.flatness_sigma);
+                let max_half_px = params.max_opening / 2.0 * px_per_m;
+                let margin_px = params.margin * px_per_m;
+                let finger_px = (params.finger_thickness * px_per_m).max(1.0);
+                let (uf, vf) = (u as f64, v as f64);
+                for &(theta, du, dv) in &axes {
+                    let edge = |sign: f64| -> Option<f64> {
+                        let mut t = 1.0;
+                        while t + margin_px <= max_half_px {
+                            match sample(uf + sign * t * du, vf + sign * t * dv) {
+                                None => return Some(t),
+                                Some(s) if s.is_nan() || s < h0 - params.edge_drop as f32 => {
+                                    return Some(t);
+                                }
+                                Some(_) => t += 1.0,
+                            }
+                        }
+                        None
+                    };
+                    let (Some(e1), Some(e2)) = (edge(1.0), edge(-1.0)) else {
+                        continue;
+                    };
+                    let half = e1.max(e2) + margin_px;
+                    if half > max_half_px {
+                        continue;
+                    }
+                    let clear = |sign: f64| -> f64 {
+                        let steps = finger_px.ceil() as usize + 1;
+                        let ok = (0..steps)
+                            .filter(|&j| {
+                                let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
+                                match sample(uf + sign * t * du, vf + sign * t * dv) {
+                                    None => true,
+                                    Some(s) => s.is_nan() || s <= h0 - params.grasp_depth as f32,
+                                }
+                            })
+                            .count();
+                        ok as f64 / steps as f64
+                    };
+                    let clearance = clear(1.0).min(clear(-1.0));
+                    let centring = 1.0 - 0.5 * (e1 - e2).abs() / (e1 + e2);
+                    let q = (clearance * centring * flat) as f32;
+                    if q > q_row[u] {
+                        q_row[u] = q;
+                        a_row[u] = theta;
+                        w_row[u] = (2.0 * half) as f32;
+                    }
+                }
+            }
+        });
+    GraspMaps {
+        image_width: w,
+        image_height: h,
+        quality,
+        angle,
+        width,
+        model: GraspModel::Analytic,
+    }
+}
+
+/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the 5×5 pixels
+/// around (u, v).
+fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, sigma: f64) -> f64 {
+    let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
+    for y in v.saturating_sub(2)..(v + 3).min(h) {
+        for x in u.saturating_sub(2)..(u + 3).min(w) {
+            let s = z[y * w + x];
+            if !s.is_nan() {
+                n += 1.0;
+                sum += s as f64;
+                sum2 += (s as f64) * (s as f64);
+            }
+        }
+    }
+    let var = (sum2 / n - (sum / n).powi(2)).max(0.0);
+    (-0.5 * var / (sigma * sigma)).exp()
+}
+
+/// A grasp-map source: GG-CNN when its weights are available, else the analytic model.
+#[derive(Debug)]
+pub enum GraspEstimator {
+    /// GG-CNN with loaded weights.
+    GgCnn(Box<GgCnn>),
+    /// The analytic model.
+    Analytic(AnalyticParams),
+}
+
+impl GraspEstimator {
+    /// GG-CNN from the weights found by [`crate::vision::ggcnn::locate_weights`]
+    /// (`explicit` first), or the analytic model when no search path holds weights. An
+    /// explicit path or `FUSEBOT_MODELS` naming a place without weights is an error, not a
+    /// silent fallback.
+    pub fn from_models(explicit: Option<&Path>) -> Result<Self, VisionError> {
+        match super::ggcnn::locate_weights(explicit)? {
+            Some(file) => Ok(Self::GgCnn(Box::new(GgCnn::load(&file)?))),
+            None => Ok(Self::Analytic(AnalyticParams::default())),
+        }
+    }
+
+    /// The model this estimator runs.
+    pub fn model(&self) -> GraspModel {
+        match self {
+            Self::GgCnn(_) => GraspModel::GgCnn,
+            Self::Analytic(_) => GraspModel::Analytic,
+        }
+    }
+
+    /// The grasp maps of one frame (checks that the depth image matches the intrinsics).
+    pub fn grasp_maps(&self, obs: &Observation) -> Result<GraspMaps, VisionError> {
+        let k = &obs.intrinsics;
+        let found = (obs.depth.width(), obs.depth.height());
+        if found != (k.width, k.height) {
+            return Err(VisionError::size("depth image", (k.width, k.height), found));
+        }
+        match self {
+            Self::GgCnn(net) => ggcnn_grasp_maps(net, &obs.depth),
+            Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
+        }
+    }
+}

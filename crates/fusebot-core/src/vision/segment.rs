@@ -1,0 +1,819 @@
+//! Instance segmentation of one RGB-D frame into object masks.
+//!
+//! [`Segmenter`] is the seam for other segmenters (a learned one, say). [`DepthSegmenter`]
+//! works from depth alone:
+//! 1. every pixel is lifted to the world frame with the intrinsics and `T_world_camera`;
+//! 2. the table plane is the pose's z = 0, checked by a RANSAC plane fit over the pixels near
+//!    it: when the fit finds a well-supported, nearly horizontal plane, heights are measured
+//!    from the fitted plane instead (this absorbs small pose and calibration errors);
+//! 3. pixels higher than `min_height` above the table are foreground;
+//! 4. neighbouring foreground pixels are separated where depth jumps (occluding edges, items of
+//!    different heights touching) and at concave creases of the surface normal (where two
+//!    items meet at the same depth);
+//! 5. 4-connected components of what remains are the instances; components smaller than
+//!    `min_area` pixels merge into the neighbour they share the longest border with, or are
+//!    dropped when they touch none.
+//!
+//! [`segment_frame`] prefers an external label image `frames/NNN.masks.png` when a scan has
+//! one (0 = background, 1..N = instances, 8- or 16-bit: the WISDOM dataset's layout).
+
+use super::error::VisionError;
+use crate::image::DepthImage;
+use crate::io::FrameFiles;
+use crate::io::png_image::read_labels_png;
+use crate::observation::Observation;
+use rand::{Rng, SeedableRng};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Instance masks of one frame as a label image, row-major `(v, u)`: 0 = background,
+/// 1..=count = instances.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InstanceMasks {
+    width: usize,
+    height: usize,
+    labels: Vec<u16>,
+    count: usize,
+}
+
+impl InstanceMasks {
+    /// Wraps a label image. Labels are renumbered 1..=N in increasing order of their original
+    /// values, so gaps in the numbering disappear. Fails when `labels.len() != width · height`.
+    pub fn from_labels(width: usize, height: usize, labels: Vec<u16>) -> Result<Self, VisionError> {
+        if labels.len() != width * height {
+            return Err(VisionError::size(
+                "label image",
+                (width, height),
+                (labels.len(), 1),
+            ));
+        }
+        let mut present = vec![false; u16::MAX as usize + 1];
+        for &l in &labels {
+            present[l as usize] = true;
+        }
+        let mut map = vec![0u16; u16::MAX as usize + 1];
+        let mut count = 0usize;
+        for (l, &p) in present.iter().enumerate().skip(1) {
+            if p {
+                count += 1;
+                map[l] = count as u16;
+            }
+        }
+        let labels = labels.into_iter().map(|l| map[l as usize]).collect();
+        Ok(Self {
+            width,
+            height,
+            labels,
+            count,
+        })
+    }
+
+    /// No instances.
+    pub fn empty(width: usize, height: usize) -> Self {
+        Self {
+            width,
+            height,
+            labels: vec![0; width * height],
+            count: 0,
+        }
+    }
+
+    /// Width, pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height, pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The number of instances N.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The row-major label image.
+    pub fn labels(&self) -> &[u16] {
+        &self.labels
+    }
+
+    /// The label at column `u`, row `v` (0 = background). Panics outside the image.
+    pub fn label_at(&self, u: usize, v: usize) -> u16 {
+        self.labels[v * self.width + u]
+    }
+
+    /// The pixel count of each instance; element `i` is label `i + 1`.
+    pub fn areas(&self) -> Vec<usize> {
+        let mut a = vec![0; self.count];
+        for &l in &self.labels {
+            if l > 0 {
+                a[l as usize - 1] += 1;
+            }
+        }
+        a
+    }
+
+    /// The row-major pixel indices (`v · width + u`) of instance `label` (1-based).
+    pub fn pixels(&self, label: u16) -> Vec<usize> {
+        (0..self.labels.len())
+            .filter(|&i| label > 0 && self.labels[i] == label)
+            .collect()
+    }
+
+    /// The boolean mask of instance `label` (1-based), row-major.
+    pub fn mask(&self, label: u16) -> Vec<bool> {
+        self.labels
+            .iter()
+            .map(|&l| label > 0 && l == label)
+            .collect()
+    }
+}
+
+/// Anything that turns a frame into instance masks.
+pub trait Segmenter {
+    /// The masks of one frame; the image size is the depth image's.
+    fn segment(&self, obs: &Observation) -> Result<InstanceMasks, VisionError>;
+}
+
+/// Settings of [`DepthSegmenter`]. Lengths in metres, angles in radians, areas in pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentParams {
+    /// Pixels higher than this above the table are foreground, metres.
+    pub min_height: f64,
+    /// Neighbours whose depths differ by more than `max(depth_jump, depth_jump_ratio · depth)`
+    /// are separated, metres.
+    pub depth_jump: f64,
+    /// The depth-proportional part of the jump threshold (noise grows with depth).
+    pub depth_jump_ratio: f64,
+    /// Concave creases sharper than this separate neighbours, radians.
+    pub crease_angle: f64,
+    /// Half-baseline of the finite differences for surface normals, pixels.
+    pub normal_step: usize,
+    /// Components below this many pixels merge into a neighbour or are dropped.
+    pub min_area: usize,
+    /// RANSAC: pixels within this distance of z = 0 are plane candidates, metres.
+    pub plane_band: f64,
+    /// RANSAC: inlier distance, metres.
+    pub plane_inlier: f64,
+    /// RANSAC: hypotheses tried.
+    pub plane_iterations: usize,
+    /// RANSAC: a fitted plane is used only if tilted less than this from horizontal, radians.
+    pub plane_max_tilt: f64,
+    /// RANSAC: a fitted plane is used only if this fraction of the candidates are inliers.
+    pub plane_min_support: f64,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self {
+            min_height: 0.008,
+            depth_jump: 0.01,
+            depth_jump_ratio: 0.015,
+            crease_angle: 40f64.to_radians(),
+            normal_step: 4,
+            min_area: 100,
+            plane_band: 0.02,
+            plane_inlier: 0.004,
+            plane_iterations: 100,
+            plane_max_tilt: 10f64.to_radians(),
+            plane_min_support: 0.5,
+        }
+    }
+}
+
+/// The table plane used for foreground extraction: heights are `normal · p + offset` for a
+/// world point `p` (metres), `normal` a unit vector with positive z.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TablePlane {
+    /// Unit normal, world frame.
+    pub normal: [f64; 3],
+    /// Offset, metres.
+    pub offset: f64,
+    /// Whether RANSAC confirmed and refined the plane (`false`: the pose's z = 0 was used).
+    pub fitted: bool,
+}
+
+impl TablePlane {
+    /// The pose's table, z = 0.
+    pub fn from_pose() -> Self {
+        Self {
+            normal: [0.0, 0.0, 1.0],
+            offset: 0.0,
+            fitted: false,
+        }
+    }
+
+    fn height(&self, p: &[f32; 3]) -> f32 {
+        (self.normal[0] * p[0] as f64
+            + self.normal[1] * p[1] as f64
+            + self.normal[2] * p[2] as f64
+            + self.offset) as f32
+    }
+}
+
+/// The depth-only segmenter described in the module docs.
+#[derive(Debug, Clone, Default)]
+pub struct DepthSegmenter {
+    /// Its settings.
+    pub params: SegmentParams,
+}
+
+impl Segmenter for DepthSegmenter {
+    fn segment(&self, obs: &Observation) -> Result<InstanceMasks, VisionError> {
+        self.segment_with_plane(obs).map(|(m, _)| m)
+    }
+}
+
+/// A plane through three points as (unit normal with z ≥ 0, offset), or `None` if degenerate.
+fn plane_through(a: &[f32; 3], b: &[f32; 3], c: &[f32; 3]) -> Option<([f64; 3], f64)> {
+    let d1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]].map(|x| x as f64);
+    let d2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]].map(|x| x as f64);
+    let mut n = [
+        d1[1] * d2[2] - d1[2] * d2[1],
+        d1[2] * d2[0] - d1[0] * d2[2],
+        d1[0] * d2[1] - d1[1] * d2[0],
+    ];
+    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    if len < 1e-12 {
+        return None;
+    }
+    let sign = if n[2] < 0.0 { -1.0 } else { 1.0 };
+    n = n.map(|x| sign * x / len);
+    let offset = -(n[0] * a[0] as f64 + n[1] * a[1] as f64 + n[2] * a[2] as f64);
+    Some((n, offset))
+}
+
+/// Least-squares plane z = αx + βy + γ through `points`, as (unit normal, offset).
+fn refine_plane(points: &[[f32; 3]]) -> Option<([f64; 3], f64)> {
+    let m = nalgebra::DMatrix::from_fn(points.len(), 3, |r, c| match c {
+        0 => points[r][0] as f64,
+        1 => points[r][1] as f64,
+        _ => 1.0,
+    });
+    let z = nalgebra::DVector::from_fn(points.len(), |r, _| points[r][2] as f64);
+    let sol = m.svd(true, true).solve(&z, 1e-12).ok()?;
+    let (a, b, g) = (sol[0], sol[1], sol[2]);
+    let len = (a * a + b * b + 1.0).sqrt();
+    Some(([-a / len, -b / len, 1.0 / len], -g / len))
+}
+
+impl DepthSegmenter {
+    /// A segmenter with the given settings.
+    pub fn new(params: SegmentParams) -> Self {
+        Self { params }
+    }
+
+    /// The world-frame point of every pixel (metres), NaN where there is no reading.
+    fn world_points(obs: &Observation) -> Vec<[f32; 3]> {
+        let (w, k) = (obs.depth.width(), &obs.intrinsics);
+        let iso = obs.pose.isometry();
+        let r = iso.rotation.to_rotation_matrix();
+        let r = r.matrix();
+        let t = iso.translation.vector;
+        obs.depth
+            .as_slice()
+            .iter()
+            .enumerate()
+            .map(|(i, &d)| {
+                if !DepthImage::is_valid(d) {
+                    return [f32::NAN; 3];
+                }
+                let d = d as f64;
+                let x = ((i % w) as f64 - k.ppx) / k.fx * d;
+                let y = ((i / w) as f64 - k.ppy) / k.fy * d;
+                std::array::from_fn(|a| {
+                    (r[(a, 0)] * x + r[(a, 1)] * y + r[(a, 2)] * d + t[a]) as f32
+                })
+            })
+            .collect()
+    }
+
+    /// The table plane: the pose's z = 0, or the RANSAC fit over pixels near it when the fit is
+    /// well supported and nearly horizontal. Deterministic (fixed seed).
+    pub fn table_plane(&self, points: &[[f32; 3]]) -> TablePlane {
+        let p = &self.params;
+        let band = p.plane_band as f32;
+        // Every 4th candidate keeps the fit cheap; a table spans thousands of pixels.
+        let candidates: Vec<[f32; 3]> = points
+            .iter()
+            .filter(|q| q[2].abs() < band)
+            .step_by(4)
+            .copied()
+            .collect();
+        if candidates.len() < 50 {
+            return TablePlane::from_pose();
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x7ab1e);
+        let inlier = p.plane_inlier as f32;
+        let mut best: Option<(usize, [f64; 3], f64)> = None;
+        for _ in 0..p.plane_iterations {
+            let pick = [(); 3].map(|_| candidates[rng.random_range(0..candidates.len())]);
+            let Some((n, d)) = plane_through(&pick[0], &pick[1], &pick[2]) else {
+                continue;
+            };
+            if n[2] < p.plane_max_tilt.cos() {
+                continue;
+            }
+            let plane = TablePlane {
+                normal: n,
+                offset: d,
+                fitted: true,
+            };
+            let count = candidates
+                .iter()
+                .filter(|q| plane.height(q).abs() < inlier)
+                .count();
+            if best.is_none_or(|(c, _, _)| count > c) {
+                best = Some((count, n, d));
+            }
+        }
+        let Some((count, n, d)) = best else {
+            return TablePlane::from_pose();
+        };
+        if (count as f64) < p.plane_min_support * candidates.len() as f64 {
+            return TablePlane::from_pose();
+        }
+        let rough = TablePlane {
+            normal: n,
+            offset: d,
+            fitted: true,
+        };
+        let inliers: Vec<[f32; 3]> = candidates
+            .iter()
+            .filter(|q| rough.height(q).abs() < inlier)
+            .copied()
+            .collect();
+        match refine_plane(&inliers) {
+            Some((normal, offset)) if normal[2] >= p.plane_max_tilt.cos() => TablePlane {
+                normal,
+                offset,
+                fitted: true,
+            },
+            _ => rough,
+        }
+    }
+
+    /// Segments a frame and also returns the table plane it used.
+    pub fn segment_with_plane(
+        &self,
+        obs: &Observation,
+    ) -> Result<(InstanceMasks, TablePlane), VisionError> {
+        let p = &self.params;
+        let (w, h) = (obs.depth.width(), obs.depth.height());
+        let k = &obs.intrinsics;
+        if (w, h) != (k.width, k.height) {
+            return Err(VisionError::size(
+                "depth image",
+                (k.width, k.height),
+                (w, h),
+            ));
+        }
+        let points = Self::world_points(obs);
+        let plane = self.table_plane(&points);
+        let depth = obs.depth.as_slice();
+        let min_height = p.min_height as f32;
+        let fg: Vec<bool> = points
+            .iter()
+            .map(|q| !q[0].is_nan() && plane.height(q) > min_height)
+            .collect();
+        if !fg.iter().any(|&f| f) {
+            return Ok((InstanceMasks::empty(w, h), plane));
+        }
+        let (jump, ratio) = (p.depth_jump as f32, p.depth_jump_ratio as f32);
+        let jumps = |a: usize, b: usize| {
+            let (da, db) = (depth[a], depth[b]);
+            (da - db).abs() > jump.max(ratio * da.min(db))
+        };
+        let normals = self.normals(&points, &fg, w, h, &jumps);
+        let s = p.normal_step;
+        let cos_crease = p.crease_angle.cos() as f32;
+        // Whether the edge between two neighbouring foreground pixels is a concave crease, judged
+        // from the normals `s` pixels beyond each of them (their difference windows do not
+        // overlap the edge).
+        let crease = |a_side: Option<usize>, b_side: Option<usize>| -> bool {
+            let (Some(i), Some(j)) = (a_side, b_side) else {
+                return false;
+            };
+            let (ni, nj) = (normals[i], normals[j]);
+            if ni[0].is_nan() || nj[0].is_nan() {
+                return false;
+            }
+            let dot = ni[0] * nj[0] + ni[1] * nj[1] + ni[2] * nj[2];
+            if dot > cos_crease {
+                return false;
+            }
+            let (pi, pj) = (points[i], points[j]);
+            let convexity: f32 = (0..3).map(|c| (ni[c] - nj[c]) * (pi[c] - pj[c])).sum();
+            convexity <= 0.0
+        };
+        // joined_right[i]: pixel i and its right neighbour belong together; joined_down likewise.
+        let mut joined_right = vec![false; w * h];
+        let mut joined_down = vec![false; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                if !fg[i] {
+                    continue;
+                }
+                if u + 1 < w && fg[i + 1] && !jumps(i, i + 1) {
+                    let a = (u >= s).then(|| i - s);
+                    let b = (u + 1 + s < w).then(|| i + 1 + s);
+                    joined_right[i] = !crease(a.filter(|&x| fg[x]), b.filter(|&x| fg[x]));
+                }
+                if v + 1 < h && fg[i + w] && !jumps(i, i + w) {
+                    let a = (v >= s).then(|| i - s * w);
+                    let b = (v + 1 + s < h).then(|| i + (1 + s) * w);
+                    joined_down[i] = !crease(a.filter(|&x| fg[x]), b.filter(|&x| fg[x]));
+                }
+            }
+        }
+        let mut comp = vec![u32::MAX; w * h];
+        let mut areas: Vec<usize> = Vec::new();
+        let mut stack = Vec::new();
+        for start in 0..w * h {
+            if !fg[start] || comp[start] != u32::MAX {
+                continue;
+            }
+            let id = areas.len() as u32;
+            comp[start] = id;
+            stack.push(start);
+            let mut area = 0;
+            while let Some(i) = stack.pop() {
+                area += 1;
+                let (u, v) = (i % w, i / w);
+                let mut visit = |j: usize, joined: bool| {
+                    if joined && comp[j] == u32::MAX {
+                        comp[j] = id;
+                        stack.push(j);
+                    }
+                };
+                if u + 1 < w {
+                    visit(i + 1, joined_right[i]);
+                }
+                if u > 0 {
+                    visit(i - 1, joined_right[i - 1]);
+                }
+                if v + 1 < h {
+                    visit(i + w, joined_down[i]);
+                }
+                if v > 0 {
+                    visit(i - w, joined_down[i - w]);
+                }
+            }
+            areas.push(area);
+        }
+        let owner = merge_small(&comp, &fg, &areas, w, h, p.min_area);
+        let mut labels_of: HashMap<u32, u16> = HashMap::new();
+        let mut labels = vec![0u16; w * h];
+        for (i, &c) in comp.iter().enumerate() {
+            if c == u32::MAX {
+                continue;
+            }
+            let Some(root) = owner[c as usize] else {
+                continue;
+            };
+            let next = labels_of.len() + 1;
+            let Ok(next) = u16::try_from(next) else {
+                continue;
+            };
+            labels[i] = *labels_of.entry(root).or_insert(next);
+        }
+        let count = labels_of.len();
+        Ok((
+            InstanceMasks {
+                width: w,
+                height: h,
+                labels,
+                count,
+            },
+            plane,
+        ))
+    }
+
+    /// Unit surface normals (world frame, towards the camera) from central differences over
+    /// ±`normal_step` pixels; NaN where a difference would cross a depth jump or leave the
+    /// foreground.
+    fn normals(
+        &self,
+        points: &[[f32; 3]],
+        fg: &[bool],
+        w: usize,
+        h: usize,
+        jumps: &dyn Fn(usize, usize) -> bool,
+    ) -> Vec<[f32; 3]> {
+        let s = self.params.normal_step.max(1);
+        let mut n = vec![[f32::NAN; 3]; w * h];
+        for v in s..h.saturating_sub(s) {
+            for u in s..w.saturating_sub(s) {
+                let i = v * w + u;
+                if !fg[i] {
+                    continue;
+                }
+                let (l, r, t, b) = (i - s, i + s, i - s * w, i + s * w);
+                if [l, r, t, b].iter().any(|&j| !fg[j] || jumps(i, j)) {
+                    continue;
+                }
+                let dx: [f32; 3] = std::array::from_fn(|c| points[r][c] - points[l][c]);
+                let dy: [f32; 3] = std::array::from_fn(|c| points[b][c] - points[t][c]);
+                let c = [
+                    dx[1] * dy[2] - dx[2] * dy[1],
+                    dx[2] * dy[0] - dx[0] * dy[2],
+                    dx[0] * dy[1] - dx[1] * dy[0],
+                ];
+                let len = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+                if len > 0.0 {
+                    // Orient towards the camera: with image x right and y down, dx × dy points
+                    // away from the camera for a surface facing it.
+                    n[i] = c.map(|x| -x / len);
+                }
+            }
+        }
+        n
+    }
+}
+
+/// Merges components below `min_area` pixels into the neighbouring component with which they
+/// share the longest border (smallest first), or drops them when they touch none. Returns,
+/// for each component, the component it ends up in, or `None` when dropped.
+fn merge_small(
+    comp: &[u32],
+    fg: &[bool],
+    areas: &[usize],
+    w: usize,
+    h: usize,
+    min_area: usize,
+) -> Vec<Option<u32>> {
+    let n = areas.len();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut area = areas.to_vec();
+    let mut border: Vec<HashMap<u32, usize>> = vec![HashMap::new(); n];
+    let small = |c: u32| areas[c as usize] < min_area;
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if !fg[i] {
+                continue;
+            }
+            for j in [(u + 1 < w).then(|| i + 1), (v + 1 < h).then(|| i + w)]
+                .into_iter()
+                .flatten()
+            {
+                let (a, b) = (comp[i], comp[j]);
+                if fg[j] && a != b && (small(a) || small(b)) {
+                    *border[a as usize].entry(b).or_default() += 1;
+                    *border[b as usize].entry(a).or_default() += 1;
+                }
+            }
+        }
+    }
+    fn find(parent: &mut [u32], mut c: u32) -> u32 {
+        while parent[c as usize] != c {
+            let g = parent[parent[c as usize] as usize];
+            parent[c as usize] = g;
+            c = g;
+        }
+        c
+    }
+    let mut dropped = vec![false; n];
+    let mut order: Vec<u32> = (0..n as u32).filter(|&c| small(c)).collect();
+    order.sort_by_key(|&c| (areas[c as usize], c));
+    for c in order {
+        let root = find(&mut parent, c);
+        if area[root as usize] >= min_area {
+            continue;
+        }
+        let mut totals: HashMap<u32, usize> = HashMap::new();
+        for (&other, &len) in &border[c as usize] {
+            let r = find(&mut parent, other);
+            if r != root && !dropped[r as usize] {
+                *totals.entry(r).or_default() += len;
+            }
+        }
+        // Longest border wins; the lower id breaks ties, for determinism.
+        match totals
+            .into_iter()
+            .max_by_key(|&(r, len)| (len, std::cmp::Reverse(r)))
+        {
+            Some((target, _)) => {
+                parent[root as usize] = target;
+                area[target as usize] += area[root as usize];
+            }
+            None => dropped[root as usize] = true,
+        }
+    }
+    (0..n as u32)
+        .map(|c| {
+            let r = find(&mut parent, c);
+            (!dropped[r as usize] && area[r as usize] >= min_area).then_some(r)
+        })
+        .collect()
+}
+
+/// Where a frame's masks came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MaskSource {
+    /// The scan's own label image.
+    External(PathBuf),
+    /// The segmenter passed in.
+    Segmenter,
+}
+
+/// Reads an external label image (8- or 16-bit greyscale PNG, 0 = background, 1..N =
+/// instances) and checks that it is `width × height` pixels.
+pub fn read_external_masks(
+    path: &Path,
+    width: usize,
+    height: usize,
+) -> Result<InstanceMasks, VisionError> {
+    let (w, h, labels) = read_labels_png(path, "instance masks")?;
+    if (w, h) != (width, height) {
+        return Err(VisionError::size(
+            path.display().to_string(),
+            (width, height),
+            (w, h),
+        ));
+    }
+    InstanceMasks::from_labels(w, h, labels)
+}
+
+/// The masks of one frame of a scan: its `frames/NNN.masks.png` when present, else
+/// `segmenter`'s output on `obs` (the frame's loaded observation).
+pub fn segment_frame(
+    frame: &FrameFiles,
+    obs: &Observation,
+    segmenter: &dyn Segmenter,
+) -> Result<(InstanceMasks, MaskSource), VisionError> {
+    match &frame.masks {
+        Some(path) => Ok((
+            read_external_masks(path, obs.depth.width(), obs.depth.height())?,
+            MaskSource::External(path.clone()),
+        )),
+        None => Ok((segmenter.segment(obs)?, MaskSource::Segmenter)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{CameraPose, Intrinsics};
+    use crate::vision::scene::{WorldBox, render_boxes};
+    use nalgebra::{Point3, Vector3};
+
+    fn camera() -> (Intrinsics, CameraPose) {
+        (
+            Intrinsics::d415_default(),
+            CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7)),
+        )
+    }
+
+    /// The label under the top-face centre of a box.
+    fn label_under(masks: &InstanceMasks, obs: &Observation, b: &WorldBox) -> u16 {
+        let centre = Point3::new(
+            (b.min[0] + b.max[0]) / 2.0,
+            (b.min[1] + b.max[1]) / 2.0,
+            b.max[2],
+        );
+        let (u, v) = obs
+            .intrinsics
+            .project(&obs.pose.world_to_camera(&centre))
+            .unwrap();
+        masks.label_at(u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn separated_boxes_give_one_mask_each() {
+        let (k, pose) = camera();
+        let boxes = [
+            WorldBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
+            WorldBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
+            WorldBox::on_table(0.17, 0.1, [0.05, 0.12, 0.02], [200, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let (masks, plane) = DepthSegmenter::default().segment_with_plane(&obs).unwrap();
+        assert!(
+            plane.fitted,
+            "the table fills most of the view: RANSAC must confirm it"
+        );
+        assert_eq!(masks.count(), boxes.len(), "areas {:?}", masks.areas());
+        let mut seen: Vec<u16> = boxes.iter().map(|b| label_under(&masks, &obs, b)).collect();
+        seen.sort();
+        assert_eq!(seen, vec![1, 2, 3, 4]);
+        // Each mask covers its box's top face: compare with the projected top area.
+        for b in &boxes {
+            let l = label_under(&masks, &obs, b);
+            let area = masks.areas()[l as usize - 1] as f64;
+            let d = 0.7 - b.max[2];
+            let top = (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]) * (615.0 / d).powi(2);
+            assert!(
+                area > 0.9 * top && area < 1.6 * top,
+                "area {area} vs top {top}"
+            );
+        }
+    }
+
+    #[test]
+    fn touching_boxes_of_different_heights_are_split() {
+        let (k, pose) = camera();
+        let boxes = [
+            WorldBox::on_table(-0.04, 0.0, [0.08, 0.08, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.04, 0.0, [0.08, 0.08, 0.08], [30, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(masks.count(), 2, "areas {:?}", masks.areas());
+        let (a, b) = (
+            label_under(&masks, &obs, &boxes[0]),
+            label_under(&masks, &obs, &boxes[1]),
+        );
+        assert!(a > 0 && b > 0 && a != b);
+    }
+
+    #[test]
+    fn all_zero_depth_gives_no_masks() {
+        let (k, pose) = camera();
+        let obs = Observation {
+            depth: DepthImage::empty(k.width, k.height),
+            color: None,
+            intrinsics: k,
+            pose,
+        };
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(masks.count(), 0);
+        assert!(masks.labels().iter().all(|&l| l == 0));
+    }
+
+    #[test]
+    fn a_table_offset_in_the_pose_is_absorbed_by_ransac() {
+        let (k, _) = camera();
+        // The camera really is 12 mm higher than its pose says: the table appears at z = −12 mm.
+        let true_pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.712));
+        let told_pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7));
+        let boxes = [WorldBox::on_table(
+            0.0,
+            0.0,
+            [0.06, 0.06, 0.015],
+            [200, 30, 30],
+        )];
+        let mut obs = render_boxes(&k, &true_pose, &boxes);
+        obs.pose = told_pose;
+        let (masks, plane) = DepthSegmenter::default().segment_with_plane(&obs).unwrap();
+        assert!(plane.fitted);
+        assert!(
+            (plane.offset - 0.012).abs() < 1e-3,
+            "offset {}",
+            plane.offset
+        );
+        assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
+    }
+
+    #[test]
+    fn fragments_below_min_area_are_dropped() {
+        let (k, pose) = camera();
+        // An 8 mm × 8 mm box covers about 55 pixels of top and a sliver of side wall at this
+        // range: below the 100-pixel minimum.
+        let boxes = [
+            WorldBox::on_table(-0.1, 0.0, [0.008, 0.008, 0.03], [200, 30, 30]),
+            WorldBox::on_table(0.1, 0.0, [0.05, 0.05, 0.03], [30, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
+        assert_eq!(label_under(&masks, &obs, &boxes[0]), 0);
+    }
+
+    #[test]
+    fn external_masks_replace_the_segmenter_and_are_renumbered() {
+        let (k, pose) = camera();
+        let obs = render_boxes(&k, &pose, &[]);
+        let dir = std::env::temp_dir().join(format!("fusebot-masks-{}", std::process::id()));
+        let path = dir.join("000.masks.png");
+        let mut labels = vec![0u16; k.width * k.height];
+        labels[10] = 7;
+        labels[20] = 300;
+        crate::io::png_image::write_gray16(&path, k.width, k.height, &labels).unwrap();
+        let frame = FrameFiles {
+            index: 0,
+            depth: crate::io::scan::DepthFile::Npy(dir.join("000.depth.npy")),
+            pose: dir.join("000.pose.json"),
+            color: None,
+            masks: Some(path.clone()),
+        };
+        let (masks, source) = segment_frame(&frame, &obs, &DepthSegmenter::default()).unwrap();
+        assert_eq!(source, MaskSource::External(path.clone()));
+        assert_eq!(masks.count(), 2);
+        assert_eq!((masks.labels()[10], masks.labels()[20]), (1, 2));
+        // A label image of the wrong size names the file and both sizes.
+        let small = dir.join("small.masks.png");
+        crate::io::png_image::write_gray8(&small, 4, 3, &[0; 12]).unwrap();
+        let err = read_external_masks(&small, 640, 480)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("small.masks.png") && err.contains("4×3") && err.contains("640×480"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
+}
