@@ -625,7 +625,7 @@ pub fn locate_weights(explicit: Option<&Path>) -> Result<Option<PathBuf>, Vision
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A direct (textbook) transposed convolution, the definition the phase split must match.

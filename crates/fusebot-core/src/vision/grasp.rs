@@ -305,6 +305,14 @@ pub struct AnalyticParams {
     pub angles: usize,
     /// Height spread (standard deviation over 5×5 pixels) at which flatness drops to e^(−1/2).
     pub flatness_sigma: f64,
+    /// Width of the finger pads across the closing axis, metres.
+    pub pad_width: f64,
+    /// Parallel lines sampled across the pads.
+    pub pad_lines: usize,
+    /// Spread of the item's edge distance across the pads, averaged over the two sides, at
+    /// which the face-parallelism factor drops to e^(−1), metres: faces square to the closing
+    /// axis score 1.
+    pub face_tolerance: f64,
 }
 
 impl Default for AnalyticParams {
@@ -318,6 +326,9 @@ impl Default for AnalyticParams {
             min_height: 0.005,
             angles: 8,
             flatness_sigma: 0.004,
+            pad_width: 0.02,
+            pad_lines: 5,
+            face_tolerance: 0.003,
         }
     }
 }
@@ -342,12 +353,18 @@ pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -
 /// The analytic top-down parallel-jaw grasp maps of one frame.
 ///
 /// For each pixel at least `min_height` above the table and each of `angles` closing axes,
-/// the item's extent is found by walking from the pixel both ways along the axis until the
-/// surface drops by `edge_drop`. The jaws, centred on the pixel, must open to the farther edge
-/// plus `margin` on both sides, within `max_opening`; then the quality is the product of
-/// - clearance: the worse side's fraction of finger-pad samples lying `grasp_depth` below the
-///   centre (or without a reading),
-/// - centring: 1 − ½·|e₁ − e₂|/(e₁ + e₂) for edge distances e₁, e₂,
+/// `pad_lines` lines parallel to the axis are laid across the finger pads (`pad_width`). On
+/// each line that starts on the item (within `edge_drop` of the centre's height), the item's
+/// extent is found by walking both ways until the surface drops by `edge_drop`. The jaws,
+/// centred on the pixel, must open to the farthest edge plus `margin` on both sides, within
+/// `max_opening`; then the quality is the product of
+/// - clearance: the worse side's fraction of finger-footprint samples lying `grasp_depth`
+///   below the centre (or without a reading),
+/// - centring: 1 − ½·|e₁ − e₂|/(e₁ + e₂) for the farthest edge distances e₁, e₂,
+/// - contact: the fraction of pad lines that start on the item,
+/// - faces: exp(−(r₁ + r₂) / (2·face_tolerance)) for the spreads r₁, r₂ of the edge distances
+///   across the pads on each side (0 for faces square to the axis; a corner or a diagonal
+///   grasp spreads them),
 /// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over 5×5 pixels.
 ///
 /// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
@@ -396,43 +413,82 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                 let margin_px = params.margin * px_per_m;
                 let finger_px = (params.finger_thickness * px_per_m).max(1.0);
                 let (uf, vf) = (u as f64, v as f64);
+                let pad_px = params.pad_width * px_per_m;
+                let tol_px = params.face_tolerance * px_per_m;
+                let lines = params.pad_lines.max(1);
                 for &(theta, du, dv) in &axes {
-                    let edge = |sign: f64| -> Option<f64> {
+                    // Parallel lines across the finger pads, offset along the perpendicular.
+                    let starts: Vec<(f64, f64)> = (0..lines)
+                        .map(|j| {
+                            let o = if lines == 1 {
+                                0.0
+                            } else {
+                                (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
+                            };
+                            (uf - o * dv, vf + o * du)
+                        })
+                        .collect();
+                    let on_item = |s: Option<f32>| {
+                        s.is_some_and(|s| !s.is_nan() && s >= h0 - params.edge_drop as f32)
+                    };
+                    // Distance from a line's start to where the item ends, along ±axis.
+                    let edge = |(su, sv): (f64, f64), sign: f64| -> Option<f64> {
                         let mut t = 1.0;
                         while t + margin_px <= max_half_px {
-                            match sample(uf + sign * t * du, vf + sign * t * dv) {
-                                None => return Some(t),
-                                Some(s) if s.is_nan() || s < h0 - params.edge_drop as f32 => {
-                                    return Some(t);
-                                }
-                                Some(_) => t += 1.0,
+                            if !on_item(sample(su + sign * t * du, sv + sign * t * dv)) {
+                                return Some(t);
                             }
+                            t += 1.0;
                         }
                         None
                     };
-                    let (Some(e1), Some(e2)) = (edge(1.0), edge(-1.0)) else {
+                    let mut contact = 0usize;
+                    let (mut e1, mut e2) = ([f64::MAX, 0.0f64], [f64::MAX, 0.0f64]);
+                    let mut too_wide = false;
+                    for &(su, sv) in &starts {
+                        if !on_item(sample(su, sv)) {
+                            continue;
+                        }
+                        contact += 1;
+                        match (edge((su, sv), 1.0), edge((su, sv), -1.0)) {
+                            (Some(a), Some(b)) => {
+                                e1 = [e1[0].min(a), e1[1].max(a)];
+                                e2 = [e2[0].min(b), e2[1].max(b)];
+                            }
+                            _ => too_wide = true,
+                        }
+                    }
+                    if too_wide || contact == 0 {
                         continue;
-                    };
-                    let half = e1.max(e2) + margin_px;
+                    }
+                    let half = e1[1].max(e2[1]) + margin_px;
                     if half > max_half_px {
                         continue;
                     }
                     let clear = |sign: f64| -> f64 {
                         let steps = finger_px.ceil() as usize + 1;
-                        let ok = (0..steps)
-                            .filter(|&j| {
+                        let mut ok = 0usize;
+                        for &(su, sv) in &starts {
+                            for j in 0..steps {
                                 let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
-                                match sample(uf + sign * t * du, vf + sign * t * dv) {
-                                    None => true,
-                                    Some(s) => s.is_nan() || s <= h0 - params.grasp_depth as f32,
+                                match sample(su + sign * t * du, sv + sign * t * dv) {
+                                    None => ok += 1,
+                                    Some(s)
+                                        if s.is_nan() || s <= h0 - params.grasp_depth as f32 =>
+                                    {
+                                        ok += 1
+                                    }
+                                    Some(_) => {}
                                 }
-                            })
-                            .count();
-                        ok as f64 / steps as f64
+                            }
+                        }
+                        ok as f64 / (steps * starts.len()) as f64
                     };
                     let clearance = clear(1.0).min(clear(-1.0));
-                    let centring = 1.0 - 0.5 * (e1 - e2).abs() / (e1 + e2);
-                    let q = (clearance * centring * flat) as f32;
+                    let centring = 1.0 - 0.5 * (e1[1] - e2[1]).abs() / (e1[1] + e2[1]);
+                    let contact = contact as f64 / lines as f64;
+                    let faces = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+                    let q = (clearance * centring * flat * contact * faces) as f32;
                     if q > q_row[u] {
                         q_row[u] = q;
                         a_row[u] = theta;
@@ -509,5 +565,175 @@ impl GraspEstimator {
             Self::GgCnn(net) => ggcnn_grasp_maps(net, &obs.depth),
             Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{CameraPose, Intrinsics};
+    use crate::vision::scene::{WorldBox, render_boxes};
+    use nalgebra::{Point3, Vector3};
+
+    fn scene(boxes: &[WorldBox]) -> Observation {
+        render_boxes(
+            &Intrinsics::d415_default(),
+            &CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7)),
+            boxes,
+        )
+    }
+
+    fn pixel_of(obs: &Observation, x: f64, y: f64, z: f64) -> (usize, usize) {
+        let (u, v) = obs
+            .intrinsics
+            .project(&obs.pose.world_to_camera(&Point3::new(x, y, z)))
+            .unwrap();
+        (u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn windows_cover_a_d415_frame_with_overlap() {
+        assert_eq!(window_origins(640), vec![0, 170, 340]);
+        assert_eq!(window_origins(480), vec![0, 180]);
+        assert_eq!(window_origins(300), vec![0]);
+        assert_eq!(window_origins(120), vec![0]);
+        for len in [301, 541, 800, 1280] {
+            let o = window_origins(len);
+            assert_eq!(*o.last().unwrap() as usize + WINDOW, len);
+            assert!(o.windows(2).all(|p| p[1] - p[0] <= (WINDOW - 60) as isize));
+        }
+    }
+
+    #[test]
+    fn blur_keeps_constants_and_mass() {
+        let flat = gaussian_blur(&[2.5; 50 * 40], 50, 40, 2.0);
+        assert!(flat.iter().all(|x| (x - 2.5).abs() < 1e-5));
+        let mut spike = vec![0.0f32; 41 * 41];
+        spike[20 * 41 + 20] = 1.0;
+        let b = gaussian_blur(&spike, 41, 41, 2.0);
+        assert!((b.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        assert!(b[20 * 41 + 20] > b[20 * 41 + 22] && b[20 * 41 + 22] > b[20 * 41 + 24]);
+    }
+
+    #[test]
+    fn inpainting_fills_holes_from_their_border() {
+        let mut d = DepthImage::new(5, 5, vec![0.5; 25]).unwrap();
+        for i in [6, 7, 8, 11, 12, 13, 16, 17, 18] {
+            d.as_mut_slice()[i] = 0.0;
+        }
+        d.as_mut_slice()[0] = 0.7;
+        let f = inpaint(&d);
+        assert!(f.as_slice().iter().all(|&x| x > 0.49 && x < 0.71));
+        assert!(
+            inpaint(&DepthImage::empty(4, 4))
+                .as_slice()
+                .iter()
+                .all(|&x| x == 0.0)
+        );
+    }
+
+    #[test]
+    fn normalized_window_has_zero_mean_and_is_clipped() {
+        let mut d = DepthImage::new(310, 305, vec![0.6; 310 * 305]).unwrap();
+        d.set(5, 5, 3.0);
+        let x = normalize_window(&d, 0, 0);
+        assert_eq!(x.len(), WINDOW * WINDOW);
+        assert!(x.iter().all(|v| v.abs() <= 1.0));
+        assert_eq!(x[5 * WINDOW + 5], 1.0);
+    }
+
+    #[test]
+    fn analytic_grasp_is_best_at_the_centre_of_a_graspable_box_across_its_narrow_side() {
+        // 4 cm along x (image u), 12 cm along y: the jaws must close along u (θ ≈ 0).
+        let b = WorldBox::on_table(0.02, 0.03, [0.04, 0.12, 0.05], [200, 30, 30]);
+        let obs = scene(&[b]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        assert_eq!(maps.model, GraspModel::Analytic);
+        let best = maps.best_where(|_| true).unwrap();
+        let (cu, cv) = pixel_of(&obs, 0.02, 0.03, 0.05);
+        assert!(best.quality > 0.8, "{best:?}");
+        assert!(best.u.abs_diff(cu) <= 2, "{best:?} vs centre ({cu}, {cv})");
+        assert!(best.angle.abs() < 0.2, "{best:?}");
+        // Opening: the 4 cm side plus 5 mm each side, at 615/0.65 pixels per metre.
+        let want = 0.05 * 615.0 / 0.65;
+        assert!(
+            (best.width - want as f32).abs() < 4.0,
+            "{best:?}, want {want}"
+        );
+        // The table is never a grasp.
+        let (tu, tv) = pixel_of(&obs, -0.2, -0.15, 0.0);
+        assert_eq!(maps.at(tu, tv).quality, 0.0);
+    }
+
+    #[test]
+    fn analytic_model_refuses_items_wider_than_the_gripper() {
+        let obs = scene(&[WorldBox::on_table(
+            0.0,
+            0.0,
+            [0.12, 0.12, 0.05],
+            [200, 30, 30],
+        )]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let (u, v) = pixel_of(&obs, 0.0, 0.0, 0.05);
+        assert_eq!(maps.at(u, v).quality, 0.0);
+    }
+
+    #[test]
+    fn analytic_model_needs_room_for_the_fingers() {
+        // Two 4 cm boxes 3 mm apart: no room for a 10 mm finger between them.
+        let obs = scene(&[
+            WorldBox::on_table(-0.0215, 0.0, [0.04, 0.04, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.0215, 0.0, [0.04, 0.04, 0.05], [30, 200, 30]),
+        ]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let (u, v) = pixel_of(&obs, -0.0215, 0.0, 0.05);
+        let g = maps.at(u, v);
+        // Closing along u would put a finger in the gap; only the free v direction remains.
+        assert!(g.quality > 0.8, "{g:?}");
+        assert!(
+            (g.angle.abs() - std::f32::consts::FRAC_PI_2).abs() < 0.2,
+            "{g:?}"
+        );
+    }
+
+    #[test]
+    fn ggcnn_maps_cover_the_whole_frame() {
+        let Some((net, _)) = crate::vision::ggcnn::tests::reference_model() else {
+            return;
+        };
+        let b = WorldBox::on_table(0.0, 0.0, [0.05, 0.1, 0.05], [200, 30, 30]);
+        let mut obs = scene(&[b]);
+        obs.depth.set(3, 3, 0.0);
+        let est = GraspEstimator::GgCnn(Box::new(net));
+        let maps = est.grasp_maps(&obs).unwrap();
+        assert_eq!(maps.model, GraspModel::GgCnn);
+        assert_eq!((maps.image_width, maps.image_height), (640, 480));
+        assert_eq!(maps.quality.len(), 640 * 480);
+        assert!(
+            maps.quality
+                .iter()
+                .chain(&maps.angle)
+                .chain(&maps.width)
+                .all(|x| x.is_finite())
+        );
+        assert_eq!(maps.at(3, 3).quality, 0.0);
+        assert!(
+            maps.angle
+                .iter()
+                .all(|a| a.abs() <= std::f32::consts::FRAC_PI_2 + 1e-4)
+        );
+        // GG-CNN rates the isolated box higher than the empty table far from it.
+        let (cu, cv) = pixel_of(&obs, 0.0, 0.0, 0.05);
+        let on_box = maps.at(cu, cv).quality;
+        let table = maps.at(40, 40).quality;
+        assert!(on_box > table, "box {on_box} vs table {table}");
+    }
+
+    #[test]
+    fn an_explicit_models_path_without_weights_is_an_error() {
+        let err = GraspEstimator::from_models(Some(Path::new("/nonexistent/models")))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/nonexistent/models"), "{err}");
     }
 }
