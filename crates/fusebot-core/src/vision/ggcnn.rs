@@ -175,7 +175,10 @@ impl Layer {
             spec.kernel,
             spec.stride,
         );
-        assert_eq!(cout % MR, 0, "output channels must be a multiple of {MR}");
+        assert!(
+            cout.is_multiple_of(MR),
+            "output channels must be a multiple of {MR}"
+        );
         let w = |o: usize, i: usize, ky: usize, kx: usize| match spec.kind {
             Kind::Conv => weight[((o * cin + i) * k + ky) * k + kx],
             Kind::Transposed { .. } => weight[((i * cout + o) * k + ky) * k + kx],
@@ -350,7 +353,7 @@ fn gemm_avx2_fma(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f
 
 #[inline(always)]
 fn gemm_body<const FMA: bool>(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32]) {
-    assert!(m % MR == 0 && np % NR == 0);
+    assert!(m.is_multiple_of(MR) && np.is_multiple_of(NR));
     assert!(a.len() >= m * k && b.len() >= k * np && c.len() >= m * np);
     for r0 in (0..m).step_by(MR) {
         let rows: [&[f32]; MR] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);

@@ -404,7 +404,7 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
         .for_each(|(v, ((q_row, a_row), w_row))| {
             for u in 0..w {
                 let h0 = z[v * w + u];
-                if !(h0 >= params.min_height as f32) {
+                if h0.is_nan() || h0 < params.min_height as f32 {
                     continue;
                 }
                 let px_per_m = fx / depth.at(u, v) as f64;

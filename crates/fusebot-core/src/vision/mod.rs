@@ -8,6 +8,8 @@
 //!
 //! Images are row-major `(v, u)`; depth is metres; angles are radians.
 
+pub mod config;
+pub mod detect;
 pub mod error;
 pub mod ggcnn;
 pub mod grasp;
@@ -15,6 +17,8 @@ pub mod npz;
 pub mod scene;
 pub mod segment;
 
+pub use config::VisionSettings;
+pub use detect::{TargetColor, TargetDetection, detect_target};
 pub use error::VisionError;
 pub use ggcnn::{GgCnn, RawOutput, locate_weights};
 pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
