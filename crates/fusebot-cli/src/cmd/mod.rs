@@ -5,7 +5,10 @@ use clap::{Parser, Subcommand};
 pub mod demo;
 pub mod distribution;
 pub mod example;
+pub mod ggcnn;
+pub mod grasp_map;
 pub mod map;
+pub mod segment;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.
 #[derive(Debug, Parser)]
@@ -27,6 +30,12 @@ enum Command {
     Example(example::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
+    /// Instance masks of one frame as a 16-bit label PNG (external frames/NNN.masks.png first).
+    Segment(segment::Args),
+    /// Grasp quality, angle and opening maps of one frame (GG-CNN, or the analytic fallback).
+    GraspMap(grasp_map::Args),
+    /// Run the raw GG-CNN network on a normalized 300×300 float32 .npy.
+    Ggcnn(ggcnn::Args),
 }
 
 /// Runs the parsed command.
@@ -37,5 +46,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RenderMap(a) => map::render(a),
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Segment(a) => segment::run(a),
+        Command::GraspMap(a) => grasp_map::run(a),
+        Command::Ggcnn(a) => ggcnn::run(a),
     }
 }

@@ -85,3 +85,9 @@ pub fn render_boxes(intrinsics: &Intrinsics, pose: &CameraPose, boxes: &[WorldBo
         pose: *pose,
     }
 }
+
+/// A camera at `centre_world` (metres) looking straight down, as
+/// [`CameraPose::looking_down`], for callers without nalgebra.
+pub fn camera_above(centre_world: [f64; 3]) -> CameraPose {
+    CameraPose::looking_down(Vector3::from(centre_world))
+}

@@ -1,0 +1,67 @@
+//! `fusebot ggcnn`: the raw GG-CNN network on one normalized 300×300 array, for checking
+//! against other runtimes.
+
+use super::segment::input_error;
+use crate::exit::BadInput;
+use fusebot_core::io::npy;
+use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, locate_weights};
+use std::path::PathBuf;
+
+/// Arguments of `fusebot ggcnn`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A float32 .npy of shape (300, 300) or (1, 1, 300, 300): depth in metres minus its mean,
+    /// clipped to ±1.
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Where to write pos.npy, cos.npy, sin.npy and width.npy (float32, 300×300).
+    #[arg(long)]
+    pub out_dir: PathBuf,
+    /// The models directory or the weights file (default: $FUSEBOT_MODELS, then
+    /// ../shared/models).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+}
+
+/// Runs `fusebot ggcnn`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let weights = locate_weights(a.models.as_deref())
+        .map_err(input_error)?
+        .ok_or_else(|| {
+            BadInput("no GG-CNN weights found: pass --models or set FUSEBOT_MODELS".to_owned())
+        })?;
+    let net = GgCnn::load(&weights).map_err(input_error)?;
+    let array = npy::read(&a.input)?;
+    let shape_ok =
+        matches!(array.shape.as_slice(), [h, w] | [1, 1, h, w] if *h == WINDOW && *w == WINDOW);
+    if !shape_ok {
+        return Err(BadInput(format!(
+            "{}: shape {:?}, expected (300, 300) or (1, 1, 300, 300)",
+            a.input.display(),
+            array.shape
+        ))
+        .into());
+    }
+    let input = array
+        .to_f32()
+        .ok_or_else(|| BadInput(format!("{}: expected a float32 array", a.input.display())))?;
+    let out = net.forward(&input).map_err(input_error)?;
+    for (name, values) in [
+        ("pos", &out.pos),
+        ("cos", &out.cos),
+        ("sin", &out.sin),
+        ("width", &out.width),
+    ] {
+        npy::write(
+            &a.out_dir.join(format!("{name}.npy")),
+            &[WINDOW, WINDOW],
+            values,
+        )?;
+    }
+    println!(
+        "GG-CNN ({}) → {}/{{pos,cos,sin,width}}.npy",
+        weights.display(),
+        a.out_dir.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,116 @@
+//! `fusebot grasp-map`: per-pixel grasp quality, angle and opening of one frame.
+
+use super::segment::{find_frame, input_error};
+use fusebot_core::io::Scan;
+use fusebot_core::io::npy;
+use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator, GraspMaps};
+use fusebot_core::{DepthImage, RgbImage};
+use std::path::PathBuf;
+
+/// Arguments of `fusebot grasp-map`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scan directory.
+    pub scan: PathBuf,
+    /// The frame number NNN.
+    #[arg(long)]
+    pub frame: u32,
+    /// Where to write quality.npy, angle.npy, width.npy (float32, height × width) and
+    /// overlay.png.
+    #[arg(long)]
+    pub out_dir: PathBuf,
+    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
+    /// ../shared/models; the analytic model runs when none holds weights).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Use the analytic model even when GG-CNN weights are available.
+    #[arg(long)]
+    pub analytic: bool,
+}
+
+/// Runs `fusebot grasp-map`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let scan = Scan::open(&a.scan)?;
+    let frame = find_frame(&scan, a.frame)?;
+    let obs = scan.observation(frame)?;
+    let estimator = if a.analytic {
+        GraspEstimator::Analytic(AnalyticParams::default())
+    } else {
+        GraspEstimator::from_models(a.models.as_deref()).map_err(input_error)?
+    };
+    match &estimator {
+        GraspEstimator::GgCnn(net) => {
+            eprintln!("grasp model: ggcnn (weights {})", net.source().display())
+        }
+        GraspEstimator::Analytic(_) if a.analytic => {
+            eprintln!("grasp model: analytic (asked for with --analytic)")
+        }
+        GraspEstimator::Analytic(_) => eprintln!(
+            "grasp model: analytic (no GG-CNN weights found: pass --models or set FUSEBOT_MODELS)"
+        ),
+    }
+    let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
+    let shape = [maps.image_height, maps.image_width];
+    npy::write(&a.out_dir.join("quality.npy"), &shape, &maps.quality)?;
+    npy::write(&a.out_dir.join("angle.npy"), &shape, &maps.angle)?;
+    npy::write(&a.out_dir.join("width.npy"), &shape, &maps.width)?;
+    write_rgb_png(&a.out_dir.join("overlay.png"), &overlay(&obs.depth, &maps))?;
+    match maps.best_where(|_| true) {
+        Some(g) => println!(
+            "frame {:03} ({}): best grasp at (u {}, v {}) quality {:.3}, angle {:.3} rad, width {:.1} px; wrote {}",
+            frame.index,
+            maps.model,
+            g.u,
+            g.v,
+            g.quality,
+            g.angle,
+            g.width,
+            a.out_dir.display()
+        ),
+        None => println!("frame {:03} ({}): empty image", frame.index, maps.model),
+    }
+    Ok(())
+}
+
+/// Depth as grey (near = bright) with quality blended in red, and the best grasp drawn as a
+/// green segment along its closing axis, as long as its opening.
+fn overlay(depth: &DepthImage, maps: &GraspMaps) -> RgbImage {
+    let (w, h) = (maps.image_width, maps.image_height);
+    let valid: Vec<f32> = depth
+        .as_slice()
+        .iter()
+        .copied()
+        .filter(|&d| DepthImage::is_valid(d))
+        .collect();
+    let lo = valid.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = valid.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let span = (hi - lo).max(1e-6);
+    let mut img = RgbImage::black(w, h);
+    for v in 0..h {
+        for u in 0..w {
+            let d = depth.at(u, v);
+            let grey = if DepthImage::is_valid(d) {
+                40.0 + 180.0 * (hi - d) / span
+            } else {
+                0.0
+            };
+            let q = maps.quality[v * w + u].clamp(0.0, 1.0);
+            let mix = |c: f32| (grey * (1.0 - q) + c * q).round() as u8;
+            img.set(u, v, [mix(255.0), mix(0.0), mix(0.0)]);
+        }
+    }
+    if let Some(g) = maps.best_where(|_| true) {
+        let (du, dv) = (g.angle.cos(), -g.angle.sin());
+        let half = (g.width / 2.0).max(3.0);
+        let steps = (2.0 * half).ceil() as i32;
+        for s in -steps..=steps {
+            let t = s as f32 / 2.0;
+            let (x, y) = (g.u as f32 + t * du, g.v as f32 + t * dv);
+            if x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h {
+                img.set(x as usize, y as usize, [0, 255, 0]);
+            }
+        }
+    }
+    img
+}
