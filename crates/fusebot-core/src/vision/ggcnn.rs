@@ -67,7 +67,7 @@ enum Kind {
 }
 
 /// The kernel taps shared by a set of output pixels and the weights over them as a matrix
-/// `[out_channels × (in_channels · taps_y · taps_x)]`.
+/// `[out_channels × (in_channels · taps_y · taps_x)]`, stored packed for [`gemm`].
 struct Phase {
     taps_y: Vec<usize>,
     taps_x: Vec<usize>,
@@ -207,7 +207,7 @@ impl Layer {
                 Phase {
                     taps_y,
                     taps_x,
-                    matrix,
+                    matrix: pack_rows(&matrix, cout, kk),
                 }
             })
             .collect();
@@ -255,9 +255,9 @@ impl Layer {
         let cout = self.out_channels;
         let mut data = vec![0.0f32; out_h * cout * out_w];
         data.par_chunks_mut(cout * out_w).enumerate().for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(cols, product, xs), (y, out_row)| {
-                self.forward_row(input, y, out_w, out_row, cols, product, xs)
+            || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+            |(cols, product, xs, panel), (y, out_row)| {
+                self.forward_row(input, y, out_w, out_row, cols, product, xs, panel)
             },
         );
         Features {
@@ -279,6 +279,7 @@ impl Layer {
         cols: &mut Vec<f32>,
         product: &mut Vec<f32>,
         xs: &mut Vec<usize>,
+        panel: &mut Vec<f32>,
     ) {
         let s = self.stride;
         let (phase_y, phase_x_count) = match self.kind {
@@ -299,28 +300,76 @@ impl Layer {
             }
             let np = xs.len().div_ceil(NR) * NR;
             let kk = self.in_channels * phase.taps_y.len() * phase.taps_x.len();
-            cols.clear();
+            // Every entry of the first xs.len() columns is written below (value or zero); the
+            // padding columns only feed products that are never stored.
             cols.resize(kk * np, 0.0);
+            // Column j of this phase reads input column `offset + j · step` for a tap kx:
+            // strided for a convolution, contiguous for a transposed one (whose phase columns
+            // are s apart in the output and consecutive in the input).
+            let (step, x0) = match self.kind {
+                Kind::Conv => (s as isize, 0isize),
+                Kind::Transposed { .. } => (1, xs[0] as isize),
+            };
+            let in_w = input.width as isize;
             let mut row_index = 0;
             for i in 0..self.in_channels {
                 for &ky in &phase.taps_y {
                     let iy = self.source(y, ky, input.height);
                     for &kx in &phase.taps_x {
                         let dst = &mut cols[row_index * np..row_index * np + xs.len()];
-                        if let Some(iy) = iy {
-                            for (d, &x) in dst.iter_mut().zip(xs.iter()) {
-                                if let Some(ix) = self.source(x, kx, input.width) {
-                                    *d = input.at(iy, i, ix);
-                                }
+                        row_index += 1;
+                        let Some(iy) = iy else {
+                            dst.fill(0.0);
+                            continue;
+                        };
+                        let offset = match self.kind {
+                            Kind::Conv => kx as isize - self.padding as isize,
+                            Kind::Transposed { .. } => {
+                                (x0 + self.padding as isize - kx as isize).div_euclid(s as isize)
+                            }
+                        };
+                        let src =
+                            &input.data[(iy * input.channels + i) * input.width..][..input.width];
+                        // The columns j whose input column lies inside the row: [lo, hi).
+                        let lo = if offset >= 0 {
+                            0
+                        } else {
+                            ((-offset) as usize).div_ceil(step as usize)
+                        };
+                        let hi = if in_w <= offset {
+                            0
+                        } else {
+                            ((in_w - offset) as usize).div_ceil(step as usize)
+                        };
+                        let hi = hi.min(dst.len());
+                        if lo >= hi {
+                            dst.fill(0.0);
+                            continue;
+                        }
+                        dst[..lo].fill(0.0);
+                        dst[hi..].fill(0.0);
+                        let first = (offset + lo as isize * step) as usize;
+                        if step == 1 {
+                            dst[lo..hi].copy_from_slice(&src[first..first + hi - lo]);
+                        } else {
+                            let strided = src[first..].iter().step_by(step as usize);
+                            for (d, &x) in dst[lo..hi].iter_mut().zip(strided) {
+                                *d = x;
                             }
                         }
-                        row_index += 1;
                     }
                 }
             }
-            product.clear();
             product.resize(self.out_channels * np, 0.0);
-            gemm(&phase.matrix, self.out_channels, kk, cols, np, product);
+            gemm(
+                &phase.matrix,
+                self.out_channels,
+                kk,
+                cols,
+                np,
+                product,
+                panel,
+            );
             for o in 0..self.out_channels {
                 let b = self.bias[o];
                 let src = &product[o * np..o * np + xs.len()];
@@ -334,46 +383,82 @@ impl Layer {
     }
 }
 
-/// `c[m × np] = a[m × k] · b[k × np]`, all row-major; `m % MR == 0`, `np % NR == 0`.
-fn gemm(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32]) {
+/// A row-major `[m × k]` matrix packed by blocks of `MR` rows, interleaved along k:
+/// `packed[block][kk][r]`, the order in which [`gemm`] reads it.
+fn pack_rows(a: &[f32], m: usize, k: usize) -> Vec<f32> {
+    assert!(m.is_multiple_of(MR) && a.len() == m * k);
+    let mut packed = vec![0.0f32; m * k];
+    for (block, dst) in packed.chunks_exact_mut(MR * k).enumerate() {
+        for (kk, d) in dst.chunks_exact_mut(MR).enumerate() {
+            for (r, x) in d.iter_mut().enumerate() {
+                *x = a[(block * MR + r) * k + kk];
+            }
+        }
+    }
+    packed
+}
+
+/// `c[m × np] = a[m × k] · b[k × np]`: `a` packed by [`pack_rows`], `b` and `c` row-major;
+/// `m % MR == 0`, `np % NR == 0`; `panel` is scratch space.
+fn gemm(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32], panel: &mut Vec<f32>) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the processor supports both features, checked just above.
-        unsafe { gemm_avx2_fma(a, m, k, b, np, c) };
+        unsafe { gemm_avx2_fma(a, m, k, b, np, c, panel) };
         return;
     }
-    gemm_body::<false>(a, m, k, b, np, c);
+    gemm_body::<false>(a, m, k, b, np, c, panel);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn gemm_avx2_fma(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32]) {
-    gemm_body::<true>(a, m, k, b, np, c);
+fn gemm_avx2_fma(
+    a: &[f32],
+    m: usize,
+    k: usize,
+    b: &[f32],
+    np: usize,
+    c: &mut [f32],
+    panel: &mut Vec<f32>,
+) {
+    gemm_body::<true>(a, m, k, b, np, c, panel);
 }
 
 #[inline(always)]
-fn gemm_body<const FMA: bool>(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32]) {
+fn gemm_body<const FMA: bool>(
+    packed_a: &[f32],
+    m: usize,
+    k: usize,
+    b: &[f32],
+    np: usize,
+    c: &mut [f32],
+    panel: &mut Vec<f32>,
+) {
     assert!(m.is_multiple_of(MR) && np.is_multiple_of(NR));
-    assert!(a.len() >= m * k && b.len() >= k * np && c.len() >= m * np);
-    for r0 in (0..m).step_by(MR) {
-        let rows: [&[f32]; MR] = std::array::from_fn(|r| &a[(r0 + r) * k..(r0 + r + 1) * k]);
-        for c0 in (0..np).step_by(NR) {
+    assert!(packed_a.len() == m * k && b.len() >= k * np && c.len() >= m * np);
+    panel.resize(k * NR, 0.0);
+    // One NR-column panel of B at a time, packed contiguously so it stays in L1 while every
+    // row block of A runs over it.
+    for c0 in (0..np).step_by(NR) {
+        for (kk, d) in panel.chunks_exact_mut(NR).enumerate() {
+            d.copy_from_slice(&b[kk * np + c0..kk * np + c0 + NR]);
+        }
+        for (block, pa) in packed_a.chunks_exact(MR * k).enumerate() {
             let mut acc = [[0.0f32; NR]; MR];
-            for kk in 0..k {
-                let bv: &[f32; NR] = b[kk * np + c0..kk * np + c0 + NR].try_into().unwrap();
+            for (av, bv) in pa.chunks_exact(MR).zip(panel.chunks_exact(NR)) {
                 for r in 0..MR {
-                    let av = rows[r][kk];
                     for j in 0..NR {
                         acc[r][j] = if FMA {
-                            av.mul_add(bv[j], acc[r][j])
+                            av[r].mul_add(bv[j], acc[r][j])
                         } else {
-                            acc[r][j] + av * bv[j]
+                            acc[r][j] + av[r] * bv[j]
                         };
                     }
                 }
             }
             for (r, acc_row) in acc.iter().enumerate() {
-                c[(r0 + r) * np + c0..(r0 + r) * np + c0 + NR].copy_from_slice(acc_row);
+                let row = (block * MR + r) * np + c0;
+                c[row..row + NR].copy_from_slice(acc_row);
             }
         }
     }
@@ -686,6 +771,26 @@ pub(crate) mod tests {
                 (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
             })
             .collect()
+    }
+
+    #[test]
+    fn packed_gemm_matches_the_definition() {
+        let (m, k, np) = (8, 37, 32);
+        let a = pseudo_random(m * k, 1);
+        let b = pseudo_random(k * np, 2);
+        let mut c = vec![0.0; m * np];
+        let mut panel = vec![1.0; 3];
+        gemm(&pack_rows(&a, m, k), m, k, &b, np, &mut c, &mut panel);
+        for r in 0..m {
+            for j in 0..np {
+                let want: f32 = (0..k).map(|kk| a[r * k + kk] * b[kk * np + j]).sum();
+                assert!(
+                    (c[r * np + j] - want).abs() < 1e-5,
+                    "({r}, {j}): {} vs {want}",
+                    c[r * np + j]
+                );
+            }
+        }
     }
 
     #[test]

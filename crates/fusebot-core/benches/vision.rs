@@ -1,0 +1,112 @@
+//! Perception speed: depth segmentation of a 640×480 frame, GG-CNN on one 300×300 window (on
+//! one thread and on all), whole-frame grasp maps. Run: `cargo bench -p fusebot-core --bench
+//! vision`. Results go to `docs/performance.md` with the date and machine.
+
+use fusebot_core::geometry::Intrinsics;
+use fusebot_core::observation::Observation;
+use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, locate_weights};
+use fusebot_core::vision::grasp::{
+    AnalyticParams, analytic_grasp_maps, ggcnn_grasp_maps, inpaint, normalize_window,
+};
+use fusebot_core::vision::scene::{WorldBox, camera_above, render_boxes};
+use fusebot_core::vision::{DepthSegmenter, Segmenter};
+use std::sync::OnceLock;
+
+fn main() {
+    divan::main();
+}
+
+/// Twelve boxes of assorted sizes and heights, some touching, seen from 0.7 m.
+fn frame() -> &'static Observation {
+    static FRAME: OnceLock<Observation> = OnceLock::new();
+    FRAME.get_or_init(|| {
+        let mut boxes = Vec::new();
+        for i in 0..12 {
+            let (x, y) = (-0.2 + 0.13 * (i % 4) as f64, -0.12 + 0.12 * (i / 4) as f64);
+            let size = [
+                0.04 + 0.01 * (i % 3) as f64,
+                0.05 + 0.015 * (i % 4) as f64,
+                0.02 + 0.015 * (i % 5) as f64,
+            ];
+            boxes.push(WorldBox::on_table(x, y, size, [200, 30, 30]));
+        }
+        // Two touching boxes of different heights.
+        boxes.push(WorldBox::on_table(
+            0.02,
+            0.2,
+            [0.06, 0.06, 0.05],
+            [30, 200, 30],
+        ));
+        boxes.push(WorldBox::on_table(
+            0.08,
+            0.2,
+            [0.06, 0.06, 0.08],
+            [30, 30, 200],
+        ));
+        render_boxes(
+            &Intrinsics::d415_default(),
+            &camera_above([0.0, 0.0, 0.7]),
+            &boxes,
+        )
+    })
+}
+
+fn network() -> Option<&'static GgCnn> {
+    static NET: OnceLock<Option<GgCnn>> = OnceLock::new();
+    NET.get_or_init(|| {
+        let w = locate_weights(None).ok().flatten();
+        if w.is_none() {
+            eprintln!("SKIPPED: GG-CNN weights not found; GG-CNN benches do nothing");
+        }
+        w.map(|w| GgCnn::load(&w).expect("weights"))
+    })
+    .as_ref()
+}
+
+fn one_thread() -> &'static rayon::ThreadPool {
+    static POOL: OnceLock<rayon::ThreadPool> = OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+    })
+}
+
+#[divan::bench]
+fn segment_640x480_one_thread(b: divan::Bencher) {
+    let obs = frame();
+    let seg = DepthSegmenter::default();
+    let masks = seg.segment(obs).unwrap();
+    assert_eq!(masks.count(), 14, "areas {:?}", masks.areas());
+    b.bench(|| one_thread().install(|| seg.segment(divan::black_box(obs)).unwrap()));
+}
+
+#[divan::bench]
+fn ggcnn_window_one_thread(b: divan::Bencher) {
+    let Some(net) = network() else { return };
+    let x = normalize_window(&inpaint(&frame().depth), 170, 90);
+    assert_eq!(x.len(), WINDOW * WINDOW);
+    b.bench(|| one_thread().install(|| net.forward(divan::black_box(&x)).unwrap()));
+}
+
+#[divan::bench]
+fn ggcnn_window_all_threads(b: divan::Bencher) {
+    let Some(net) = network() else { return };
+    let x = normalize_window(&inpaint(&frame().depth), 170, 90);
+    b.bench(|| net.forward(divan::black_box(&x)).unwrap());
+}
+
+#[divan::bench(sample_count = 10)]
+fn ggcnn_grasp_maps_640x480_all_threads(b: divan::Bencher) {
+    let Some(net) = network() else { return };
+    let obs = frame();
+    b.bench(|| ggcnn_grasp_maps(net, divan::black_box(&obs.depth)).unwrap());
+}
+
+#[divan::bench(sample_count = 10)]
+fn analytic_grasp_maps_640x480_all_threads(b: divan::Bencher) {
+    let obs = frame();
+    let p = AnalyticParams::default();
+    b.bench(|| analytic_grasp_maps(divan::black_box(obs), &p));
+}
