@@ -83,6 +83,13 @@ fn segment_640x480_one_thread(b: divan::Bencher) {
 }
 
 #[divan::bench]
+fn segment_640x480_all_threads(b: divan::Bencher) {
+    let obs = frame();
+    let seg = DepthSegmenter::default();
+    b.bench(|| seg.segment(divan::black_box(obs)).unwrap());
+}
+
+#[divan::bench]
 fn ggcnn_window_one_thread(b: divan::Bencher) {
     let Some(net) = network() else { return };
     let x = normalize_window(&inpaint(&frame().depth), 170, 90);

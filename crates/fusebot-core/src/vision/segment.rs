@@ -7,12 +7,14 @@
 //!    it: when the fit finds a well-supported, nearly horizontal plane, heights are measured
 //!    from the fitted plane instead (this absorbs small pose and calibration errors);
 //! 3. pixels higher than `min_height` above the table are foreground;
-//! 4. neighbouring foreground pixels are separated where depth jumps (occluding edges, items of
-//!    different heights touching) and at concave creases of the surface normal (where two
-//!    items meet at the same depth);
-//! 5. 4-connected components of what remains are the instances; components smaller than
-//!    `min_area` pixels merge into the neighbour they share the longest border with, or are
-//!    dropped when they touch none.
+//! 4. neighbouring foreground pixels are separated where their 3D points jump apart (occluding
+//!    edges, items of different heights touching) and at concave creases of the surface
+//!    normal (where two items meet at the same depth);
+//! 5. 4-connected components of what remains, over surfaces facing up (tilted less than
+//!    `wall_angle`, with a normal measurable over ±`normal_step` pixels), are the instances; components smaller than `min_area` pixels merge into
+//!    the neighbour they share the longest border with, or are dropped when they touch none;
+//! 6. the other foreground pixels (item sides, rims) then take the label of the nearest
+//!    instance they connect to, so that two items with flush sides do not merge through them.
 //!
 //! [`segment_frame`] prefers an external label image `frames/NNN.masks.png` when a scan has
 //! one (0 = background, 1..N = instances, 8- or 16-bit: the WISDOM dataset's layout).
@@ -23,6 +25,7 @@ use crate::io::FrameFiles;
 use crate::io::png_image::read_labels_png;
 use crate::observation::Observation;
 use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -141,8 +144,8 @@ pub trait Segmenter {
 pub struct SegmentParams {
     /// Pixels higher than this above the table are foreground, metres.
     pub min_height: f64,
-    /// Neighbours whose depths differ by more than `max(depth_jump, depth_jump_ratio · depth)`
-    /// are separated, metres.
+    /// Neighbouring pixels whose 3D points lie farther apart than
+    /// `max(depth_jump, depth_jump_ratio · depth)` are separated, metres.
     pub depth_jump: f64,
     /// The depth-proportional part of the jump threshold (noise grows with depth).
     pub depth_jump_ratio: f64,
@@ -152,6 +155,9 @@ pub struct SegmentParams {
     pub normal_step: usize,
     /// Components below this many pixels merge into a neighbour or are dropped.
     pub min_area: usize,
+    /// Surfaces tilted more than this from horizontal are item sides: they do not connect
+    /// items and take the label of the nearest top surface, radians.
+    pub wall_angle: f64,
     /// RANSAC: pixels within this distance of z = 0 are plane candidates, metres.
     pub plane_band: f64,
     /// RANSAC: inlier distance, metres.
@@ -171,11 +177,12 @@ impl Default for SegmentParams {
             depth_jump: 0.01,
             depth_jump_ratio: 0.015,
             crease_angle: 40f64.to_radians(),
-            normal_step: 4,
+            normal_step: 3,
             min_area: 100,
+            wall_angle: 60f64.to_radians(),
             plane_band: 0.02,
             plane_inlier: 0.004,
-            plane_iterations: 100,
+            plane_iterations: 64,
             plane_max_tilt: 10f64.to_radians(),
             plane_min_support: 0.5,
         }
@@ -269,22 +276,23 @@ impl DepthSegmenter {
         let (w, k) = (obs.depth.width(), &obs.intrinsics);
         let iso = obs.pose.isometry();
         let r = iso.rotation.to_rotation_matrix();
-        let r = r.matrix();
-        let t = iso.translation.vector;
+        let r: [[f32; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)] as f32));
+        let t: [f32; 3] = std::array::from_fn(|a| iso.translation.vector[a] as f32);
+        // Ray directions with unit depth, per column and per row.
+        let xs: Vec<f32> = (0..w).map(|u| ((u as f64 - k.ppx) / k.fx) as f32).collect();
+        let ys: Vec<f32> = (0..obs.depth.height())
+            .map(|v| ((v as f64 - k.ppy) / k.fy) as f32)
+            .collect();
         obs.depth
             .as_slice()
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, &d)| {
                 if !DepthImage::is_valid(d) {
                     return [f32::NAN; 3];
                 }
-                let d = d as f64;
-                let x = ((i % w) as f64 - k.ppx) / k.fx * d;
-                let y = ((i / w) as f64 - k.ppy) / k.fy * d;
-                std::array::from_fn(|a| {
-                    (r[(a, 0)] * x + r[(a, 1)] * y + r[(a, 2)] * d + t[a]) as f32
-                })
+                let (x, y) = (xs[i % w] * d, ys[i / w] * d);
+                std::array::from_fn(|a| r[a][0] * x + r[a][1] * y + r[a][2] * d + t[a])
             })
             .collect()
     }
@@ -294,11 +302,13 @@ impl DepthSegmenter {
     pub fn table_plane(&self, points: &[[f32; 3]]) -> TablePlane {
         let p = &self.params;
         let band = p.plane_band as f32;
-        // Every 4th candidate keeps the fit cheap; a table spans thousands of pixels.
+        // At most ~4000 candidates, evenly spread, keep the fit cheap; a table spans tens of
+        // thousands of pixels.
+        let near = points.iter().filter(|q| q[2].abs() < band).count();
         let candidates: Vec<[f32; 3]> = points
             .iter()
             .filter(|q| q[2].abs() < band)
-            .step_by(4)
+            .step_by(near.div_ceil(4000).max(1))
             .copied()
             .collect();
         if candidates.len() < 50 {
@@ -381,11 +391,22 @@ impl DepthSegmenter {
             return Ok((InstanceMasks::empty(w, h), plane));
         }
         let (jump, ratio) = (p.depth_jump as f32, p.depth_jump_ratio as f32);
-        let jumps = |a: usize, b: usize| {
+        // Along the optical axis over the `normal_step` pixels of a normal's finite
+        // differences: a steep wall changes depth quickly but smoothly, and keeps its normal.
+        let step = p.normal_step.max(1) as f32;
+        let depth_jumps = |a: usize, b: usize| {
             let (da, db) = (depth[a], depth[b]);
-            (da - db).abs() > jump.max(ratio * da.min(db))
+            (da - db).abs() > step * jump.max(ratio * da.min(db))
         };
-        let normals = self.normals(&points, &fg, w, h, &jumps);
+        // In 3D, for neighbours: also catches an occluding edge whose two sides happen to lie at
+        // the same depth (a wall behind a lower item's far edge) but centimetres apart.
+        let jumps = |a: usize, b: usize| {
+            let limit = jump.max(ratio * depth[a].min(depth[b]));
+            let (pa, pb) = (points[a], points[b]);
+            let d2: f32 = (0..3).map(|c| (pa[c] - pb[c]) * (pa[c] - pb[c])).sum();
+            d2 > limit * limit
+        };
+        let normals = self.normals(&points, &fg, w, h, &depth_jumps);
         let s = p.normal_step;
         let cos_crease = p.crease_angle.cos() as f32;
         // Whether the edge between two neighbouring foreground pixels is a concave crease, judged
@@ -428,11 +449,24 @@ impl DepthSegmenter {
                 }
             }
         }
+        // Steep surfaces (item sides) and pixels without a reliable normal (within
+        // `normal_step` of an edge) neither seed nor join components: two items whose sides
+        // are flush would otherwise merge through them. They join a component afterwards.
+        let cos_wall = p.wall_angle.cos() as f32;
+        let seed: Vec<bool> = (0..w * h)
+            .map(|i| fg[i] && normals[i][2] >= cos_wall)
+            .collect();
+        let seed_right: Vec<bool> = (0..w * h)
+            .map(|i| joined_right[i] && seed[i] && seed[i + 1])
+            .collect();
+        let seed_down: Vec<bool> = (0..w * h)
+            .map(|i| joined_down[i] && seed[i] && seed[i + w])
+            .collect();
         let mut comp = vec![u32::MAX; w * h];
         let mut areas: Vec<usize> = Vec::new();
         let mut stack = Vec::new();
         for start in 0..w * h {
-            if !fg[start] || comp[start] != u32::MAX {
+            if !seed[start] || comp[start] != u32::MAX {
                 continue;
             }
             let id = areas.len() as u32;
@@ -441,30 +475,19 @@ impl DepthSegmenter {
             let mut area = 0;
             while let Some(i) = stack.pop() {
                 area += 1;
-                let (u, v) = (i % w, i / w);
-                let mut visit = |j: usize, joined: bool| {
+                for (j, joined) in neighbours(i, w, h, &seed_right, &seed_down) {
                     if joined && comp[j] == u32::MAX {
                         comp[j] = id;
                         stack.push(j);
                     }
-                };
-                if u + 1 < w {
-                    visit(i + 1, joined_right[i]);
-                }
-                if u > 0 {
-                    visit(i - 1, joined_right[i - 1]);
-                }
-                if v + 1 < h {
-                    visit(i + w, joined_down[i]);
-                }
-                if v > 0 {
-                    visit(i - w, joined_down[i - w]);
                 }
             }
             areas.push(area);
         }
-        let owner = merge_small(&comp, &fg, &areas, w, h, p.min_area);
-        let mut labels_of: HashMap<u32, u16> = HashMap::new();
+        let owner = merge_small(&comp, &seed, &areas, w, h, p.min_area);
+        // Labels 1..N in order of first appearance (row-major); 0 for dropped components.
+        let mut label_of_root = vec![0u16; areas.len()];
+        let mut count = 0usize;
         let mut labels = vec![0u16; w * h];
         for (i, &c) in comp.iter().enumerate() {
             if c == u32::MAX {
@@ -473,13 +496,31 @@ impl DepthSegmenter {
             let Some(root) = owner[c as usize] else {
                 continue;
             };
-            let next = labels_of.len() + 1;
-            let Ok(next) = u16::try_from(next) else {
-                continue;
-            };
-            labels[i] = *labels_of.entry(root).or_insert(next);
+            let l = &mut label_of_root[root as usize];
+            if *l == 0 {
+                let Ok(next) = u16::try_from(count + 1) else {
+                    continue;
+                };
+                count += 1;
+                *l = next;
+            }
+            labels[i] = *l;
         }
-        let count = labels_of.len();
+        // Sides take the label of the nearest labelled pixel, first across joined edges only,
+        // then across any foreground neighbour (a side cut off by jumps on both edges).
+        for respect_cuts in [true, false] {
+            let mut queue: std::collections::VecDeque<usize> =
+                (0..w * h).filter(|&i| labels[i] > 0).collect();
+            while let Some(i) = queue.pop_front() {
+                for (j, joined) in neighbours(i, w, h, &joined_right, &joined_down) {
+                    let open = if respect_cuts { joined } else { fg[j] };
+                    if open && labels[j] == 0 && fg[j] && !seed[j] {
+                        labels[j] = labels[i];
+                        queue.push_back(j);
+                    }
+                }
+            }
+        }
         Ok((
             InstanceMasks {
                 width: w,
@@ -500,11 +541,14 @@ impl DepthSegmenter {
         fg: &[bool],
         w: usize,
         h: usize,
-        jumps: &dyn Fn(usize, usize) -> bool,
+        jumps: &(dyn Fn(usize, usize) -> bool + Sync),
     ) -> Vec<[f32; 3]> {
         let s = self.params.normal_step.max(1);
         let mut n = vec![[f32::NAN; 3]; w * h];
-        for v in s..h.saturating_sub(s) {
+        n.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            if v < s || v + s >= h {
+                return;
+            }
             for u in s..w.saturating_sub(s) {
                 let i = v * w + u;
                 if !fg[i] {
@@ -525,12 +569,32 @@ impl DepthSegmenter {
                 if len > 0.0 {
                     // Orient towards the camera: with image x right and y down, dx × dy points
                     // away from the camera for a surface facing it.
-                    n[i] = c.map(|x| -x / len);
+                    row[u] = c.map(|x| -x / len);
                 }
             }
-        }
+        });
         n
     }
+}
+
+/// The 4-neighbours of pixel `i` in a `w × h` image with whether the edge to each is joined
+/// (`right[i]`: `i` and `i + 1`; `down[i]`: `i` and `i + w`).
+fn neighbours(
+    i: usize,
+    w: usize,
+    h: usize,
+    right: &[bool],
+    down: &[bool],
+) -> impl Iterator<Item = (usize, bool)> {
+    let (u, v) = (i % w, i / w);
+    [
+        (u + 1 < w).then(|| (i + 1, right[i])),
+        (u > 0).then(|| (i - 1, right[i - 1])),
+        (v + 1 < h).then(|| (i + w, down[i])),
+        (v > 0).then(|| (i - w, down[i - w])),
+    ]
+    .into_iter()
+    .flatten()
 }
 
 /// Merges components below `min_area` pixels into the neighbouring component with which they
@@ -719,6 +783,25 @@ mod tests {
         let boxes = [
             WorldBox::on_table(-0.04, 0.0, [0.08, 0.08, 0.05], [200, 30, 30]),
             WorldBox::on_table(0.04, 0.0, [0.08, 0.08, 0.08], [30, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(masks.count(), 2, "areas {:?}", masks.areas());
+        let (a, b) = (
+            label_under(&masks, &obs, &boxes[0]),
+            label_under(&masks, &obs, &boxes[1]),
+        );
+        assert!(a > 0 && b > 0 && a != b);
+    }
+
+    #[test]
+    fn touching_boxes_with_flush_sides_seen_obliquely_are_split() {
+        // Near the top of the image the shared front plane y = 0.17 of the two boxes is
+        // visible and continuous; only the tops tell them apart.
+        let (k, pose) = camera();
+        let boxes = [
+            WorldBox::on_table(0.02, 0.2, [0.06, 0.06, 0.05], [30, 200, 30]),
+            WorldBox::on_table(0.08, 0.2, [0.06, 0.06, 0.08], [30, 30, 200]),
         ];
         let obs = render_boxes(&k, &pose, &boxes);
         let masks = DepthSegmenter::default().segment(&obs).unwrap();
