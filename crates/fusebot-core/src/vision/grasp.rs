@@ -313,6 +313,9 @@ pub struct AnalyticParams {
     /// which the face-parallelism factor drops to e^(−1), metres: faces square to the closing
     /// axis score 1.
     pub face_tolerance: f64,
+    /// Grasps are scored every `stride` pixels along both axes; the pixels between take the
+    /// grasp of the grid point above-left of them (1 = every pixel).
+    pub stride: usize,
 }
 
 impl Default for AnalyticParams {
@@ -329,6 +332,7 @@ impl Default for AnalyticParams {
             pad_width: 0.02,
             pad_lines: 5,
             face_tolerance: 0.003,
+            stride: 2,
         }
     }
 }
@@ -393,6 +397,7 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
         }
         Some(z[vi as usize * w + ui as usize])
     };
+    let stride = params.stride.max(1);
     let mut quality = vec![0.0f32; w * h];
     let mut angle = vec![0.0f32; w * h];
     let mut width = vec![0.0f32; w * h];
@@ -402,7 +407,10 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
         .zip(width.par_chunks_mut(w))
         .enumerate()
         .for_each(|(v, ((q_row, a_row), w_row))| {
-            for u in 0..w {
+            if !v.is_multiple_of(stride) {
+                return;
+            }
+            for u in (0..w).step_by(stride) {
                 let h0 = z[v * w + u];
                 if h0.is_nan() || h0 < params.min_height as f32 {
                     continue;
@@ -455,7 +463,10 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                                 e1 = [e1[0].min(a), e1[1].max(a)];
                                 e2 = [e2[0].min(b), e2[1].max(b)];
                             }
-                            _ => too_wide = true,
+                            _ => {
+                                too_wide = true;
+                                break;
+                            }
                         }
                     }
                     if too_wide || contact == 0 {
@@ -497,6 +508,21 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                 }
             }
         });
+    // Pixels between grid points take their grid point's grasp, when they could be grasped.
+    if stride > 1 {
+        for v in 0..h {
+            for u in 0..w {
+                let (gu, gv) = (u - u % stride, v - v % stride);
+                let (i, g) = (v * w + u, gv * w + gu);
+                if i == g || z[i].is_nan() || z[i] < params.min_height as f32 {
+                    continue;
+                }
+                quality[i] = quality[g];
+                angle[i] = angle[g];
+                width[i] = width[g];
+            }
+        }
+    }
     GraspMaps {
         image_width: w,
         image_height: h,
