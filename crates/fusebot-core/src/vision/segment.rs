@@ -549,7 +549,8 @@ impl DepthSegmenter {
             if v < s || v + s >= h {
                 return;
             }
-            for u in s..w.saturating_sub(s) {
+            let inner = row.iter_mut().enumerate().take(w.saturating_sub(s)).skip(s);
+            for (u, out) in inner {
                 let i = v * w + u;
                 if !fg[i] {
                     continue;
@@ -569,7 +570,7 @@ impl DepthSegmenter {
                 if len > 0.0 {
                     // Orient towards the camera: with image x right and y down, dx × dy points
                     // away from the camera for a surface facing it.
-                    row[u] = c.map(|x| -x / len);
+                    *out = c.map(|x| -x / len);
                 }
             }
         });
