@@ -10,6 +10,7 @@
 //! segment_depth_jump = 0.01           # metres
 //! segment_depth_jump_ratio = 0.015    # fraction of the depth
 //! segment_crease_angle_deg = 40       # degrees
+//! segment_wall_angle_deg = 60         # degrees: steeper surfaces are item sides
 //! segment_min_area = 100              # pixels
 //! ```
 
@@ -102,6 +103,11 @@ impl VisionSettings {
             ));
         }
         p.crease_angle = crease.to_radians();
+        let wall = v.positive_or("segment_wall_angle_deg", p.wall_angle.to_degrees())?;
+        if wall > 90.0 {
+            return Err(v.err("segment_wall_angle_deg", wall, "must be at most 90 degrees"));
+        }
+        p.wall_angle = wall.to_radians();
         p.min_area = count("segment_min_area", p.min_area)?;
         Ok(s)
     }

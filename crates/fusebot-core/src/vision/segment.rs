@@ -779,6 +779,33 @@ mod tests {
     }
 
     #[test]
+    fn noisy_millimetre_depth_still_gives_one_mask_per_box() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let (k, pose) = camera();
+        let boxes = [
+            WorldBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
+            WorldBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
+            WorldBox::on_table(0.06, 0.12, [0.06, 0.06, 0.05], [200, 200, 30]),
+        ];
+        let mut obs = render_boxes(&k, &pose, &boxes);
+        // Noise growing with depth² (σ = 1.5 mm at 1 m), then stored in millimetres as a
+        // 16-bit depth PNG would be.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let unit = Normal::new(0.0f32, 1.0).unwrap();
+        for d in obs.depth.as_mut_slice() {
+            let noisy = *d + 0.0015 * *d * *d * unit.sample(&mut rng);
+            *d = (noisy * 1000.0).round() / 1000.0;
+        }
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(masks.count(), boxes.len(), "areas {:?}", masks.areas());
+        let mut seen: Vec<u16> = boxes.iter().map(|b| label_under(&masks, &obs, b)).collect();
+        seen.sort();
+        assert_eq!(seen, vec![1, 2, 3, 4]);
+    }
+
+    #[test]
     fn touching_boxes_of_different_heights_are_split() {
         let (k, pose) = camera();
         let boxes = [
