@@ -6,6 +6,7 @@
 //! the red of X-Ray) with saturation ≥ 120 and value ≥ 70.
 
 use super::error::VisionError;
+use super::segment::InstanceMasks;
 use crate::image::RgbImage;
 use crate::observation::Observation;
 
@@ -46,6 +47,27 @@ pub struct TargetDetection {
     pub pixel_count: usize,
     /// Whether `pixel_count ≥ min_area`.
     pub in_sight: bool,
+}
+
+impl TargetDetection {
+    /// How many target-coloured pixels fall in each instance mask (element `i` is label
+    /// `i + 1`): where the target is, once it is in sight. Fails when the sizes differ.
+    pub fn pixels_per_instance(&self, masks: &InstanceMasks) -> Result<Vec<usize>, VisionError> {
+        if (masks.width(), masks.height()) != (self.width, self.height) {
+            return Err(VisionError::size(
+                "instance masks",
+                (self.width, self.height),
+                (masks.width(), masks.height()),
+            ));
+        }
+        let mut counts = vec![0; masks.count()];
+        for (&l, &m) in masks.labels().iter().zip(&self.mask) {
+            if m && l > 0 {
+                counts[l as usize - 1] += 1;
+            }
+        }
+        Ok(counts)
+    }
 }
 
 /// An 8-bit RGB colour as OpenCV's 8-bit HSV: hue 0–180 (units of 2°), saturation and value
@@ -173,6 +195,18 @@ mod tests {
         };
         let d = detect_target(&obs, &small).unwrap();
         assert!(d.in_sight && d.mask[0] && !d.mask[7]);
+    }
+
+    #[test]
+    fn target_pixels_are_counted_per_instance() {
+        let mut img = RgbImage::black(4, 2);
+        img.set(0, 0, [210, 25, 25]);
+        img.set(3, 1, [210, 25, 25]);
+        img.set(2, 1, [210, 25, 25]);
+        let d = TargetColor::default().detect_in(&img);
+        let masks = InstanceMasks::from_labels(4, 2, vec![1, 1, 0, 0, 0, 0, 2, 2]).unwrap();
+        assert_eq!(d.pixels_per_instance(&masks).unwrap(), vec![1, 2]);
+        assert!(d.pixels_per_instance(&InstanceMasks::empty(2, 2)).is_err());
     }
 
     #[test]

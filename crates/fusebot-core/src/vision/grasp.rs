@@ -14,6 +14,7 @@
 
 use super::error::VisionError;
 use super::ggcnn::{GgCnn, WINDOW};
+use super::segment::InstanceMasks;
 use crate::geometry::{CameraPose, Intrinsics};
 use crate::image::DepthImage;
 use crate::observation::Observation;
@@ -103,6 +104,40 @@ impl GraspMaps {
             }
         }
         best.map(|i| self.at(i % self.image_width, i / self.image_width))
+    }
+}
+
+impl GraspMaps {
+    /// The best grasp inside each instance mask (element `i` is label `i + 1`; `None` for an
+    /// empty mask): the `g_i = max_{(u,v) ∈ m_i} q(u, v)` of FuseBot's extraction policy, with
+    /// the grasp that attains it. One pass over the image; ties go to the first pixel in
+    /// row-major order. Fails when the masks and the maps differ in size.
+    pub fn best_per_instance(
+        &self,
+        masks: &InstanceMasks,
+    ) -> Result<Vec<Option<Grasp>>, VisionError> {
+        let size = (self.image_width, self.image_height);
+        if (masks.width(), masks.height()) != size {
+            return Err(VisionError::size(
+                "instance masks",
+                size,
+                (masks.width(), masks.height()),
+            ));
+        }
+        let mut best: Vec<Option<usize>> = vec![None; masks.count()];
+        for (i, &l) in masks.labels().iter().enumerate() {
+            if l == 0 {
+                continue;
+            }
+            let b = &mut best[l as usize - 1];
+            if b.is_none_or(|j| self.quality[i] > self.quality[j]) {
+                *b = Some(i);
+            }
+        }
+        Ok(best
+            .into_iter()
+            .map(|b| b.map(|i| self.at(i % self.image_width, i / self.image_width)))
+            .collect())
     }
 }
 
@@ -689,6 +724,36 @@ mod tests {
         // The table is never a grasp.
         let (tu, tv) = pixel_of(&obs, -0.2, -0.15, 0.0);
         assert_eq!(maps.at(tu, tv).quality, 0.0);
+    }
+
+    #[test]
+    fn best_grasp_per_instance_stays_inside_its_mask() {
+        let boxes = [
+            WorldBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.1, 0.0, [0.12, 0.12, 0.03], [30, 200, 30]),
+        ];
+        let obs = scene(&boxes);
+        let masks = crate::vision::DepthSegmenter::default()
+            .segment_with_plane(&obs)
+            .unwrap()
+            .0;
+        assert_eq!(masks.count(), 2);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let best = maps.best_per_instance(&masks).unwrap();
+        let (u, v) = pixel_of(&obs, -0.1, 0.0, 0.05);
+        let narrow = masks.label_at(u, v) as usize - 1;
+        let g = best[narrow].unwrap();
+        assert_eq!(masks.label_at(g.u, g.v) as usize, narrow + 1);
+        assert!(g.quality > 0.8, "{g:?}");
+        // The 12 cm box is wider than the gripper every way: its best grasp is poor.
+        let wide = 1 - narrow;
+        assert!(
+            best[wide].is_none_or(|g| g.quality < 0.3),
+            "{:?}",
+            best[wide]
+        );
+        let small = InstanceMasks::empty(3, 3);
+        assert!(maps.best_per_instance(&small).is_err());
     }
 
     #[test]

@@ -7,6 +7,34 @@
 //! - [`detect`]: the "target in sight" test by HSV colour thresholds.
 //!
 //! Images are row-major `(v, u)`; depth is metres; angles are radians.
+//!
+//! ```
+//! use fusebot_core::Intrinsics;
+//! use fusebot_core::vision::scene::{WorldBox, camera_above, render_boxes};
+//! use fusebot_core::vision::{
+//!     DepthSegmenter, GraspEstimator, GraspModel, Segmenter, TargetColor, detect_target,
+//! };
+//! // A red 4 cm × 8 cm box and a green one on the table, seen from 0.7 m above.
+//! let obs = render_boxes(
+//!     &Intrinsics::d415_default(),
+//!     &camera_above([0.0, 0.0, 0.7]),
+//!     &[
+//!         WorldBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
+//!         WorldBox::on_table(0.1, 0.05, [0.05, 0.05, 0.03], [30, 200, 30]),
+//!     ],
+//! );
+//! let masks = DepthSegmenter::default().segment(&obs).unwrap();
+//! assert_eq!(masks.count(), 2);
+//! // The analytic model; `GraspEstimator::from_models(None)` loads GG-CNN when weights are found.
+//! let grasps = GraspEstimator::Analytic(Default::default()).grasp_maps(&obs).unwrap();
+//! assert_eq!(grasps.model, GraspModel::Analytic);
+//! let best = grasps.best_per_instance(&masks).unwrap();
+//! assert!(best.iter().all(|g| g.is_some_and(|g| g.quality > 0.5)));
+//! let target = detect_target(&obs, &TargetColor::default()).unwrap();
+//! assert!(target.in_sight);
+//! let per_mask = target.pixels_per_instance(&masks).unwrap();
+//! assert!(per_mask.iter().filter(|&&n| n > 0).count() == 1);
+//! ```
 
 pub mod config;
 pub mod detect;
