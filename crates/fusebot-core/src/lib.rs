@@ -31,6 +31,7 @@ pub mod observation;
 pub mod occupancy;
 pub mod policy;
 pub mod rf;
+pub mod vision;
 pub mod viz;
 
 pub use catalog::{BoxDims, Catalog, CatalogItem, Epc};

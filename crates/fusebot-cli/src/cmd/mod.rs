@@ -6,9 +6,12 @@ pub mod demo;
 pub mod distribution;
 pub mod example;
 pub mod export_points;
+pub mod ggcnn;
+pub mod grasp_map;
 pub mod localize;
 pub mod map;
 pub mod scan_map;
+pub mod segment;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.
 #[derive(Debug, Parser)]
@@ -36,6 +39,12 @@ enum Command {
     Localize(localize::Args),
     /// Measure RFID localization accuracy on random tags under a square scan (median, p90 error).
     LocalizeAccuracy(localize::AccuracyArgs),
+    /// Instance masks of one frame as a 16-bit label PNG (external frames/NNN.masks.png first).
+    Segment(segment::Args),
+    /// Grasp quality, angle and opening maps of one frame (GG-CNN, or the analytic fallback).
+    GraspMap(grasp_map::Args),
+    /// Run the raw GG-CNN network on a normalized 300×300 float32 .npy.
+    Ggcnn(ggcnn::Args),
 }
 
 /// Runs the parsed command.
@@ -49,5 +58,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::ExportPoints(a) => export_points::run(a),
         Command::Localize(a) => localize::run(a),
         Command::LocalizeAccuracy(a) => localize::run_accuracy_cmd(a),
+        Command::Segment(a) => segment::run(a),
+        Command::GraspMap(a) => grasp_map::run(a),
+        Command::Ggcnn(a) => ggcnn::run(a),
     }
 }

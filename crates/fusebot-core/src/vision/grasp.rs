@@ -1,0 +1,830 @@
+//! Per-pixel top-down grasp maps for a whole frame: quality, angle and gripper opening.
+//!
+//! Two models produce the same [`GraspMaps`]:
+//! - [`GraspModel::GgCnn`]: the network of [`crate::vision::ggcnn`] run on overlapping
+//!   300×300 windows with GG-CNN's own pre-processing (holes in-painted, minus the window mean,
+//!   clipped to ±1) and post-processing (angle = atan2(sin, cos)/2, width × 150 px, Gaussian
+//!   blur σ = 2 px on quality and angle, σ = 1 px on width).
+//! - [`GraspModel::Analytic`]: a fallback that needs no weights, scoring a parallel-jaw grasp
+//!   from depth alone (both fingers clear, item narrower than the opening, flat contact).
+//!
+//! Angle convention (GG-CNN's): θ in (−π/2, π/2] radians is the direction of the jaws'
+//! closing axis in the image, counter-clockwise from the +u axis as seen on screen, i.e. the
+//! unit vector `(cos θ, −sin θ)` in `(u, v)` pixel coordinates. Widths are in pixels.
+
+use super::error::VisionError;
+use super::ggcnn::{GgCnn, WINDOW};
+use super::segment::InstanceMasks;
+use crate::geometry::{CameraPose, Intrinsics};
+use crate::image::DepthImage;
+use crate::observation::Observation;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Which model produced a set of grasp maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum GraspModel {
+    /// GG-CNN with the Cornell weights.
+    GgCnn,
+    /// The analytic depth-only fallback.
+    Analytic,
+}
+
+impl GraspModel {
+    /// A short lower-case name: `"ggcnn"` or `"analytic"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GgCnn => "ggcnn",
+            Self::Analytic => "analytic",
+        }
+    }
+}
+
+impl std::fmt::Display for GraspModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Grasp maps over a whole frame, row-major `(v, u)`, the size of the depth image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspMaps {
+    /// Image width, pixels.
+    pub image_width: usize,
+    /// Image height, pixels.
+    pub image_height: usize,
+    /// Grasp quality in [0, 1] (GG-CNN's may stray slightly outside); 0 where depth is missing.
+    pub quality: Vec<f32>,
+    /// Closing-axis angle θ, radians (see the module docs for the convention).
+    pub angle: Vec<f32>,
+    /// Gripper opening, pixels.
+    pub width: Vec<f32>,
+    /// The model that produced the maps.
+    pub model: GraspModel,
+}
+
+/// One grasp: where, how good, at which angle and opening.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grasp {
+    /// Image column of the grasp centre, pixels.
+    pub u: usize,
+    /// Image row of the grasp centre, pixels.
+    pub v: usize,
+    /// Quality at that pixel.
+    pub quality: f32,
+    /// Closing-axis angle, radians.
+    pub angle: f32,
+    /// Opening, pixels.
+    pub width: f32,
+}
+
+impl GraspMaps {
+    /// The grasp at pixel `(u, v)`. Panics outside the image.
+    pub fn at(&self, u: usize, v: usize) -> Grasp {
+        assert!(u < self.image_width && v < self.image_height);
+        let i = v * self.image_width + u;
+        Grasp {
+            u,
+            v,
+            quality: self.quality[i],
+            angle: self.angle[i],
+            width: self.width[i],
+        }
+    }
+
+    /// The highest-quality grasp among the pixels where `keep(index)` holds (index =
+    /// `v · width + u`); the first such pixel in row-major order wins ties. `None` when no pixel
+    /// is kept.
+    pub fn best_where(&self, keep: impl Fn(usize) -> bool) -> Option<Grasp> {
+        let mut best: Option<usize> = None;
+        for (i, &q) in self.quality.iter().enumerate() {
+            if keep(i) && best.is_none_or(|b| q > self.quality[b]) {
+                best = Some(i);
+            }
+        }
+        best.map(|i| self.at(i % self.image_width, i / self.image_width))
+    }
+}
+
+impl GraspMaps {
+    /// The best grasp inside each instance mask (element `i` is label `i + 1`; `None` for an
+    /// empty mask): the `g_i = max_{(u,v) ∈ m_i} q(u, v)` of FuseBot's extraction policy, with
+    /// the grasp that attains it. One pass over the image; ties go to the first pixel in
+    /// row-major order. Fails when the masks and the maps differ in size.
+    pub fn best_per_instance(
+        &self,
+        masks: &InstanceMasks,
+    ) -> Result<Vec<Option<Grasp>>, VisionError> {
+        let size = (self.image_width, self.image_height);
+        if (masks.width(), masks.height()) != size {
+            return Err(VisionError::size(
+                "instance masks",
+                size,
+                (masks.width(), masks.height()),
+            ));
+        }
+        let mut best: Vec<Option<usize>> = vec![None; masks.count()];
+        for (i, &l) in masks.labels().iter().enumerate() {
+            if l == 0 {
+                continue;
+            }
+            let b = &mut best[l as usize - 1];
+            if b.is_none_or(|j| self.quality[i] > self.quality[j]) {
+                *b = Some(i);
+            }
+        }
+        Ok(best
+            .into_iter()
+            .map(|b| b.map(|i| self.at(i % self.image_width, i / self.image_width)))
+            .collect())
+    }
+}
+
+/// Fills pixels without a reading (0) from their neighbours, ring by ring from the edge of each
+/// hole inwards: every pass gives each empty pixel that touches filled pixels (8-neighbourhood)
+/// their mean. Deterministic; an image with no reading at all stays all zero.
+pub fn inpaint(depth: &DepthImage) -> DepthImage {
+    let (w, h) = (depth.width(), depth.height());
+    let mut cur: Vec<f32> = depth
+        .as_slice()
+        .iter()
+        .map(|&d| if DepthImage::is_valid(d) { d } else { 0.0 })
+        .collect();
+    let mut holes: Vec<usize> = (0..w * h).filter(|&i| cur[i] == 0.0).collect();
+    if holes.len() == w * h {
+        return DepthImage::empty(w, h);
+    }
+    while !holes.is_empty() {
+        let fills: Vec<(usize, f32)> = holes
+            .iter()
+            .filter_map(|&i| {
+                let (u, v) = ((i % w) as isize, (i / w) as isize);
+                let (mut sum, mut n) = (0.0f32, 0u32);
+                for dv in -1..=1 {
+                    for du in -1..=1 {
+                        let (x, y) = (u + du, v + dv);
+                        if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+                            let d = cur[y as usize * w + x as usize];
+                            if d > 0.0 {
+                                sum += d;
+                                n += 1;
+                            }
+                        }
+                    }
+                }
+                (n > 0).then(|| (i, sum / n as f32))
+            })
+            .collect();
+        for &(i, d) in &fills {
+            cur[i] = d;
+        }
+        holes.retain(|&i| cur[i] == 0.0);
+    }
+    DepthImage::new(w, h, cur).expect("same size")
+}
+
+/// GG-CNN's input for the 300×300 window whose top-left pixel is `(u0, v0)` of an in-painted
+/// depth image (metres): the window minus its mean, clipped to [−1, 1]. Pixels of the window
+/// outside the image repeat the nearest edge pixel.
+pub fn normalize_window(depth: &DepthImage, u0: isize, v0: isize) -> Vec<f32> {
+    let (w, h) = (depth.width() as isize, depth.height() as isize);
+    let mut x: Vec<f32> = (0..WINDOW as isize)
+        .flat_map(|dv| (0..WINDOW as isize).map(move |du| (du, dv)))
+        .map(|(du, dv)| {
+            let u = (u0 + du).clamp(0, w - 1) as usize;
+            let v = (v0 + dv).clamp(0, h - 1) as usize;
+            depth.at(u, v)
+        })
+        .collect();
+    let mean = (x.iter().map(|&d| d as f64).sum::<f64>() / x.len() as f64) as f32;
+    for d in &mut x {
+        *d = (*d - mean).clamp(-1.0, 1.0);
+    }
+    x
+}
+
+/// Top-left offsets along one image axis of `len` pixels for 300-pixel windows that overlap by
+/// at least 60 pixels and cover the axis; a single window at 0 when `len ≤ 300` (the window
+/// then extends past the image by edge repetition).
+pub fn window_origins(len: usize) -> Vec<isize> {
+    if len <= WINDOW {
+        return vec![0];
+    }
+    let span = len - WINDOW;
+    let n = 1 + span.div_ceil(WINDOW - 60);
+    (0..n)
+        .map(|k| ((k * span) as f64 / (n - 1) as f64).round() as isize)
+        .collect()
+}
+
+/// Separable Gaussian blur of a row-major `w × h` map, σ in pixels, kernel radius ⌈4σ⌉, edges
+/// repeated (scikit-image's `gaussian` with `mode="nearest"`, as GG-CNN uses).
+pub fn gaussian_blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let r = (4.0 * sigma).ceil() as isize;
+    let mut k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f32 = k.iter().sum();
+    k.iter_mut().for_each(|x| *x /= total);
+    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
+    let mut tmp = vec![0.0f32; w * h];
+    tmp.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, out) in row.iter_mut().enumerate() {
+            *out = k
+                .iter()
+                .enumerate()
+                .map(|(j, kw)| kw * data[v * w + clamp(u as isize + j as isize - r, w)])
+                .sum();
+        }
+    });
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, o) in row.iter_mut().enumerate() {
+            *o = k
+                .iter()
+                .enumerate()
+                .map(|(j, kw)| kw * tmp[clamp(v as isize + j as isize - r, h) * w + u])
+                .sum();
+        }
+    });
+    out
+}
+
+/// Runs GG-CNN over a whole depth frame (metres).
+///
+/// The frame is in-painted once, then covered by overlapping 300×300 windows
+/// ([`window_origins`]: 3 × 2 windows for 640×480), each normalized by its own mean. The raw
+/// outputs are blended with weights that fall linearly from a window's centre to its border,
+/// so every pixel is dominated by the windows in which it sits most centrally, then
+/// post-processed as GG-CNN does. Quality is set to 0 where the frame has no reading.
+pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, VisionError> {
+    let (w, h) = (depth.width(), depth.height());
+    let filled = inpaint(depth);
+    let mut acc = [
+        vec![0.0f32; w * h],
+        vec![0.0; w * h],
+        vec![0.0; w * h],
+        vec![0.0; w * h],
+    ];
+    let mut weight_sum = vec![0.0f32; w * h];
+    let tent = |i: usize| (i.min(WINDOW - 1 - i) + 1) as f32;
+    for &v0 in &window_origins(h) {
+        for &u0 in &window_origins(w) {
+            let out = net.forward(&normalize_window(&filled, u0, v0))?;
+            let maps = [&out.pos, &out.cos, &out.sin, &out.width];
+            for dv in 0..WINDOW {
+                let v = v0 as usize + dv;
+                if v >= h {
+                    break;
+                }
+                for du in 0..WINDOW {
+                    let u = u0 as usize + du;
+                    if u >= w {
+                        break;
+                    }
+                    let wt = tent(du) * tent(dv);
+                    let (src, dst) = (dv * WINDOW + du, v * w + u);
+                    for (a, m) in acc.iter_mut().zip(maps) {
+                        a[dst] += wt * m[src];
+                    }
+                    weight_sum[dst] += wt;
+                }
+            }
+        }
+    }
+    let [pos, cos, sin, width] = acc.map(|a| {
+        a.iter()
+            .zip(&weight_sum)
+            .map(|(x, s)| x / s)
+            .collect::<Vec<f32>>()
+    });
+    let angle: Vec<f32> = sin
+        .iter()
+        .zip(&cos)
+        .map(|(s, c)| s.atan2(*c) / 2.0)
+        .collect();
+    let width: Vec<f32> = width.iter().map(|x| x * 150.0).collect();
+    let mut quality = gaussian_blur(&pos, w, h, 2.0);
+    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
+        if !DepthImage::is_valid(d) {
+            *q = 0.0;
+        }
+    }
+    Ok(GraspMaps {
+        image_width: w,
+        image_height: h,
+        quality,
+        angle: gaussian_blur(&angle, w, h, 2.0),
+        width: gaussian_blur(&width, w, h, 1.0),
+        model: GraspModel::GgCnn,
+    })
+}
+
+/// Settings of the analytic grasp model. Lengths in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyticParams {
+    /// Largest jaw opening (Robotiq 2F-85: 0.085 m).
+    pub max_opening: f64,
+    /// Clearance kept between each finger and the item when the jaws open, metres.
+    pub margin: f64,
+    /// Finger pad thickness along the closing axis, metres.
+    pub finger_thickness: f64,
+    /// How far below the grasped surface the fingers must reach, metres.
+    pub grasp_depth: f64,
+    /// A drop in height of at least this much, along the closing axis, ends the item, metres.
+    pub edge_drop: f64,
+    /// Pixels lower than this above the table are never grasp centres, metres.
+    pub min_height: f64,
+    /// Number of closing-axis angles tried over [0, π).
+    pub angles: usize,
+    /// Height spread (standard deviation over 5×5 pixels) at which flatness drops to e^(−1/2).
+    pub flatness_sigma: f64,
+    /// Width of the finger pads across the closing axis, metres.
+    pub pad_width: f64,
+    /// Parallel lines sampled across the pads.
+    pub pad_lines: usize,
+    /// Spread of the item's edge distance across the pads, averaged over the two sides, at
+    /// which the face-parallelism factor drops to e^(−1), metres: faces square to the closing
+    /// axis score 1.
+    pub face_tolerance: f64,
+    /// Grasps are scored every `stride` pixels along both axes; the pixels between take the
+    /// grasp of the grid point above-left of them (1 = every pixel).
+    pub stride: usize,
+}
+
+impl Default for AnalyticParams {
+    fn default() -> Self {
+        Self {
+            max_opening: 0.085,
+            margin: 0.005,
+            finger_thickness: 0.01,
+            grasp_depth: 0.02,
+            edge_drop: 0.01,
+            min_height: 0.005,
+            angles: 8,
+            flatness_sigma: 0.004,
+            pad_width: 0.02,
+            pad_lines: 5,
+            face_tolerance: 0.003,
+            stride: 2,
+        }
+    }
+}
+
+/// Heights above the table (world z, metres) of every pixel with a reading; NaN elsewhere.
+pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -> Vec<f32> {
+    let w = depth.width();
+    depth
+        .as_slice()
+        .iter()
+        .enumerate()
+        .map(|(i, &d)| {
+            if !DepthImage::is_valid(d) {
+                return f32::NAN;
+            }
+            let p = intrinsics.deproject((i % w) as f64, (i / w) as f64, d as f64);
+            pose.camera_to_world(&p).z as f32
+        })
+        .collect()
+}
+
+/// The analytic top-down parallel-jaw grasp maps of one frame.
+///
+/// For each pixel at least `min_height` above the table and each of `angles` closing axes,
+/// `pad_lines` lines parallel to the axis are laid across the finger pads (`pad_width`). On
+/// each line that starts on the item (within `edge_drop` of the centre's height), the item's
+/// extent is found by walking both ways until the surface drops by `edge_drop`. The jaws,
+/// centred on the pixel, must open to the farthest edge plus `margin` on both sides, within
+/// `max_opening`; then the quality is the product of
+/// - clearance: the worse side's fraction of finger-footprint samples lying `grasp_depth`
+///   below the centre (or without a reading),
+/// - centring: 1 − ½·|e₁ − e₂|/(e₁ + e₂) for the farthest edge distances e₁, e₂,
+/// - contact: the fraction of pad lines that start on the item,
+/// - faces: exp(−(r₁ + r₂) / (2·face_tolerance)) for the spreads r₁, r₂ of the edge distances
+///   across the pads on each side (0 for faces square to the axis; a corner or a diagonal
+///   grasp spreads them),
+/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over 5×5 pixels.
+///
+/// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
+/// from the depth at the pixel and the focal length `fx`. Quality 0 means no grasp.
+pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspMaps {
+    let depth = &obs.depth;
+    let (w, h) = (depth.width(), depth.height());
+    let z = heights(depth, &obs.intrinsics, &obs.pose);
+    let fx = obs.intrinsics.fx;
+    let axes: Vec<(f32, f64, f64)> = (0..params.angles.max(1))
+        .map(|k| {
+            let theta = std::f64::consts::PI * k as f64 / params.angles.max(1) as f64;
+            // Wrap into GG-CNN's (−π/2, π/2].
+            let wrapped = if theta > std::f64::consts::FRAC_PI_2 {
+                theta - std::f64::consts::PI
+            } else {
+                theta
+            };
+            (wrapped as f32, theta.cos(), -theta.sin())
+        })
+        .collect();
+    let sample = |u: f64, v: f64| -> Option<f32> {
+        let (ui, vi) = (u.round(), v.round());
+        if ui < 0.0 || vi < 0.0 || ui >= w as f64 || vi >= h as f64 {
+            return None;
+        }
+        Some(z[vi as usize * w + ui as usize])
+    };
+    let stride = params.stride.max(1);
+    let mut quality = vec![0.0f32; w * h];
+    let mut angle = vec![0.0f32; w * h];
+    let mut width = vec![0.0f32; w * h];
+    quality
+        .par_chunks_mut(w)
+        .zip(angle.par_chunks_mut(w))
+        .zip(width.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(v, ((q_row, a_row), w_row))| {
+            if !v.is_multiple_of(stride) {
+                return;
+            }
+            for u in (0..w).step_by(stride) {
+                let h0 = z[v * w + u];
+                if h0.is_nan() || h0 < params.min_height as f32 {
+                    continue;
+                }
+                let px_per_m = fx / depth.at(u, v) as f64;
+                let flat = flatness(&z, w, h, u, v, params.flatness_sigma);
+                let max_half_px = params.max_opening / 2.0 * px_per_m;
+                let margin_px = params.margin * px_per_m;
+                let finger_px = (params.finger_thickness * px_per_m).max(1.0);
+                let (uf, vf) = (u as f64, v as f64);
+                let pad_px = params.pad_width * px_per_m;
+                let tol_px = params.face_tolerance * px_per_m;
+                let lines = params.pad_lines.max(1);
+                for &(theta, du, dv) in &axes {
+                    // Parallel lines across the finger pads, offset along the perpendicular.
+                    let starts: Vec<(f64, f64)> = (0..lines)
+                        .map(|j| {
+                            let o = if lines == 1 {
+                                0.0
+                            } else {
+                                (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
+                            };
+                            (uf - o * dv, vf + o * du)
+                        })
+                        .collect();
+                    let on_item = |s: Option<f32>| {
+                        s.is_some_and(|s| !s.is_nan() && s >= h0 - params.edge_drop as f32)
+                    };
+                    // Distance from a line's start to where the item ends, along ±axis.
+                    let edge = |(su, sv): (f64, f64), sign: f64| -> Option<f64> {
+                        let mut t = 1.0;
+                        while t + margin_px <= max_half_px {
+                            if !on_item(sample(su + sign * t * du, sv + sign * t * dv)) {
+                                return Some(t);
+                            }
+                            t += 1.0;
+                        }
+                        None
+                    };
+                    let mut contact = 0usize;
+                    let (mut e1, mut e2) = ([f64::MAX, 0.0f64], [f64::MAX, 0.0f64]);
+                    let mut too_wide = false;
+                    for &(su, sv) in &starts {
+                        if !on_item(sample(su, sv)) {
+                            continue;
+                        }
+                        contact += 1;
+                        match (edge((su, sv), 1.0), edge((su, sv), -1.0)) {
+                            (Some(a), Some(b)) => {
+                                e1 = [e1[0].min(a), e1[1].max(a)];
+                                e2 = [e2[0].min(b), e2[1].max(b)];
+                            }
+                            _ => {
+                                too_wide = true;
+                                break;
+                            }
+                        }
+                    }
+                    if too_wide || contact == 0 {
+                        continue;
+                    }
+                    let half = e1[1].max(e2[1]) + margin_px;
+                    if half > max_half_px {
+                        continue;
+                    }
+                    let clear = |sign: f64| -> f64 {
+                        let steps = finger_px.ceil() as usize + 1;
+                        let mut ok = 0usize;
+                        for &(su, sv) in &starts {
+                            for j in 0..steps {
+                                let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
+                                match sample(su + sign * t * du, sv + sign * t * dv) {
+                                    None => ok += 1,
+                                    Some(s)
+                                        if s.is_nan() || s <= h0 - params.grasp_depth as f32 =>
+                                    {
+                                        ok += 1
+                                    }
+                                    Some(_) => {}
+                                }
+                            }
+                        }
+                        ok as f64 / (steps * starts.len()) as f64
+                    };
+                    let clearance = clear(1.0).min(clear(-1.0));
+                    let centring = 1.0 - 0.5 * (e1[1] - e2[1]).abs() / (e1[1] + e2[1]);
+                    let contact = contact as f64 / lines as f64;
+                    let faces = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+                    let q = (clearance * centring * flat * contact * faces) as f32;
+                    if q > q_row[u] {
+                        q_row[u] = q;
+                        a_row[u] = theta;
+                        w_row[u] = (2.0 * half) as f32;
+                    }
+                }
+            }
+        });
+    // Pixels between grid points take their grid point's grasp, when they could be grasped.
+    if stride > 1 {
+        for v in 0..h {
+            for u in 0..w {
+                let (gu, gv) = (u - u % stride, v - v % stride);
+                let (i, g) = (v * w + u, gv * w + gu);
+                if i == g || z[i].is_nan() || z[i] < params.min_height as f32 {
+                    continue;
+                }
+                quality[i] = quality[g];
+                angle[i] = angle[g];
+                width[i] = width[g];
+            }
+        }
+    }
+    GraspMaps {
+        image_width: w,
+        image_height: h,
+        quality,
+        angle,
+        width,
+        model: GraspModel::Analytic,
+    }
+}
+
+/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the 5×5 pixels
+/// around (u, v).
+fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, sigma: f64) -> f64 {
+    let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
+    for y in v.saturating_sub(2)..(v + 3).min(h) {
+        for x in u.saturating_sub(2)..(u + 3).min(w) {
+            let s = z[y * w + x];
+            if !s.is_nan() {
+                n += 1.0;
+                sum += s as f64;
+                sum2 += (s as f64) * (s as f64);
+            }
+        }
+    }
+    let var = (sum2 / n - (sum / n).powi(2)).max(0.0);
+    (-0.5 * var / (sigma * sigma)).exp()
+}
+
+/// A grasp-map source: GG-CNN when its weights are available, else the analytic model.
+#[derive(Debug)]
+pub enum GraspEstimator {
+    /// GG-CNN with loaded weights.
+    GgCnn(Box<GgCnn>),
+    /// The analytic model.
+    Analytic(AnalyticParams),
+}
+
+impl GraspEstimator {
+    /// GG-CNN from the weights found by [`crate::vision::ggcnn::locate_weights`]
+    /// (`explicit` first), or the analytic model when no search path holds weights. An
+    /// explicit path or `FUSEBOT_MODELS` naming a place without weights is an error, not a
+    /// silent fallback.
+    pub fn from_models(explicit: Option<&Path>) -> Result<Self, VisionError> {
+        match super::ggcnn::locate_weights(explicit)? {
+            Some(file) => Ok(Self::GgCnn(Box::new(GgCnn::load(&file)?))),
+            None => Ok(Self::Analytic(AnalyticParams::default())),
+        }
+    }
+
+    /// The model this estimator runs.
+    pub fn model(&self) -> GraspModel {
+        match self {
+            Self::GgCnn(_) => GraspModel::GgCnn,
+            Self::Analytic(_) => GraspModel::Analytic,
+        }
+    }
+
+    /// The grasp maps of one frame (checks that the depth image matches the intrinsics).
+    pub fn grasp_maps(&self, obs: &Observation) -> Result<GraspMaps, VisionError> {
+        let k = &obs.intrinsics;
+        let found = (obs.depth.width(), obs.depth.height());
+        if found != (k.width, k.height) {
+            return Err(VisionError::size("depth image", (k.width, k.height), found));
+        }
+        match self {
+            Self::GgCnn(net) => ggcnn_grasp_maps(net, &obs.depth),
+            Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{CameraPose, Intrinsics};
+    use crate::vision::scene::{WorldBox, render_boxes};
+    use nalgebra::{Point3, Vector3};
+
+    fn scene(boxes: &[WorldBox]) -> Observation {
+        render_boxes(
+            &Intrinsics::d415_default(),
+            &CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7)),
+            boxes,
+        )
+    }
+
+    fn pixel_of(obs: &Observation, x: f64, y: f64, z: f64) -> (usize, usize) {
+        let (u, v) = obs
+            .intrinsics
+            .project(&obs.pose.world_to_camera(&Point3::new(x, y, z)))
+            .unwrap();
+        (u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn windows_cover_a_d415_frame_with_overlap() {
+        assert_eq!(window_origins(640), vec![0, 170, 340]);
+        assert_eq!(window_origins(480), vec![0, 180]);
+        assert_eq!(window_origins(300), vec![0]);
+        assert_eq!(window_origins(120), vec![0]);
+        for len in [301, 541, 800, 1280] {
+            let o = window_origins(len);
+            assert_eq!(*o.last().unwrap() as usize + WINDOW, len);
+            assert!(o.windows(2).all(|p| p[1] - p[0] <= (WINDOW - 60) as isize));
+        }
+    }
+
+    #[test]
+    fn blur_keeps_constants_and_mass() {
+        let flat = gaussian_blur(&[2.5; 50 * 40], 50, 40, 2.0);
+        assert!(flat.iter().all(|x| (x - 2.5).abs() < 1e-5));
+        let mut spike = vec![0.0f32; 41 * 41];
+        spike[20 * 41 + 20] = 1.0;
+        let b = gaussian_blur(&spike, 41, 41, 2.0);
+        assert!((b.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        assert!(b[20 * 41 + 20] > b[20 * 41 + 22] && b[20 * 41 + 22] > b[20 * 41 + 24]);
+    }
+
+    #[test]
+    fn inpainting_fills_holes_from_their_border() {
+        let mut d = DepthImage::new(5, 5, vec![0.5; 25]).unwrap();
+        for i in [6, 7, 8, 11, 12, 13, 16, 17, 18] {
+            d.as_mut_slice()[i] = 0.0;
+        }
+        d.as_mut_slice()[0] = 0.7;
+        let f = inpaint(&d);
+        assert!(f.as_slice().iter().all(|&x| x > 0.49 && x < 0.71));
+        assert!(
+            inpaint(&DepthImage::empty(4, 4))
+                .as_slice()
+                .iter()
+                .all(|&x| x == 0.0)
+        );
+    }
+
+    #[test]
+    fn normalized_window_has_zero_mean_and_is_clipped() {
+        let mut d = DepthImage::new(310, 305, vec![0.6; 310 * 305]).unwrap();
+        d.set(5, 5, 3.0);
+        let x = normalize_window(&d, 0, 0);
+        assert_eq!(x.len(), WINDOW * WINDOW);
+        assert!(x.iter().all(|v| v.abs() <= 1.0));
+        assert_eq!(x[5 * WINDOW + 5], 1.0);
+    }
+
+    #[test]
+    fn analytic_grasp_is_best_at_the_centre_of_a_graspable_box_across_its_narrow_side() {
+        // 4 cm along x (image u), 12 cm along y: the jaws must close along u (θ ≈ 0).
+        let b = WorldBox::on_table(0.02, 0.03, [0.04, 0.12, 0.05], [200, 30, 30]);
+        let obs = scene(&[b]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        assert_eq!(maps.model, GraspModel::Analytic);
+        let best = maps.best_where(|_| true).unwrap();
+        let (cu, cv) = pixel_of(&obs, 0.02, 0.03, 0.05);
+        assert!(best.quality > 0.8, "{best:?}");
+        assert!(best.u.abs_diff(cu) <= 2, "{best:?} vs centre ({cu}, {cv})");
+        assert!(best.angle.abs() < 0.2, "{best:?}");
+        // Opening: the 4 cm side plus 5 mm each side, at 615/0.65 pixels per metre.
+        let want = 0.05 * 615.0 / 0.65;
+        assert!(
+            (best.width - want as f32).abs() < 4.0,
+            "{best:?}, want {want}"
+        );
+        // The table is never a grasp.
+        let (tu, tv) = pixel_of(&obs, -0.2, -0.15, 0.0);
+        assert_eq!(maps.at(tu, tv).quality, 0.0);
+    }
+
+    #[test]
+    fn best_grasp_per_instance_stays_inside_its_mask() {
+        let boxes = [
+            WorldBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.1, 0.0, [0.12, 0.12, 0.03], [30, 200, 30]),
+        ];
+        let obs = scene(&boxes);
+        let masks = crate::vision::DepthSegmenter::default()
+            .segment_with_plane(&obs)
+            .unwrap()
+            .0;
+        assert_eq!(masks.count(), 2);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let best = maps.best_per_instance(&masks).unwrap();
+        let (u, v) = pixel_of(&obs, -0.1, 0.0, 0.05);
+        let narrow = masks.label_at(u, v) as usize - 1;
+        let g = best[narrow].unwrap();
+        assert_eq!(masks.label_at(g.u, g.v) as usize, narrow + 1);
+        assert!(g.quality > 0.8, "{g:?}");
+        // The 12 cm box is wider than the gripper every way: its best grasp is poor.
+        let wide = 1 - narrow;
+        assert!(
+            best[wide].is_none_or(|g| g.quality < 0.3),
+            "{:?}",
+            best[wide]
+        );
+        let small = InstanceMasks::empty(3, 3);
+        assert!(maps.best_per_instance(&small).is_err());
+    }
+
+    #[test]
+    fn analytic_model_refuses_items_wider_than_the_gripper() {
+        let obs = scene(&[WorldBox::on_table(
+            0.0,
+            0.0,
+            [0.12, 0.12, 0.05],
+            [200, 30, 30],
+        )]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let (u, v) = pixel_of(&obs, 0.0, 0.0, 0.05);
+        assert_eq!(maps.at(u, v).quality, 0.0);
+    }
+
+    #[test]
+    fn analytic_model_needs_room_for_the_fingers() {
+        // Two 4 cm boxes 3 mm apart: no room for a 10 mm finger between them.
+        let obs = scene(&[
+            WorldBox::on_table(-0.0215, 0.0, [0.04, 0.04, 0.05], [200, 30, 30]),
+            WorldBox::on_table(0.0215, 0.0, [0.04, 0.04, 0.05], [30, 200, 30]),
+        ]);
+        let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        let (u, v) = pixel_of(&obs, -0.0215, 0.0, 0.05);
+        let g = maps.at(u, v);
+        // Closing along u would put a finger in the gap; only the free v direction remains.
+        assert!(g.quality > 0.8, "{g:?}");
+        assert!(
+            (g.angle.abs() - std::f32::consts::FRAC_PI_2).abs() < 0.2,
+            "{g:?}"
+        );
+    }
+
+    #[test]
+    fn ggcnn_maps_cover_the_whole_frame() {
+        let Some((net, _)) = crate::vision::ggcnn::tests::reference_model() else {
+            return;
+        };
+        let b = WorldBox::on_table(0.0, 0.0, [0.05, 0.1, 0.05], [200, 30, 30]);
+        let mut obs = scene(&[b]);
+        obs.depth.set(3, 3, 0.0);
+        let est = GraspEstimator::GgCnn(Box::new(net));
+        let maps = est.grasp_maps(&obs).unwrap();
+        assert_eq!(maps.model, GraspModel::GgCnn);
+        assert_eq!((maps.image_width, maps.image_height), (640, 480));
+        assert_eq!(maps.quality.len(), 640 * 480);
+        assert!(
+            maps.quality
+                .iter()
+                .chain(&maps.angle)
+                .chain(&maps.width)
+                .all(|x| x.is_finite())
+        );
+        assert_eq!(maps.at(3, 3).quality, 0.0);
+        assert!(
+            maps.angle
+                .iter()
+                .all(|a| a.abs() <= std::f32::consts::FRAC_PI_2 + 1e-4)
+        );
+        // GG-CNN rates the isolated box higher than the empty table far from it.
+        let (cu, cv) = pixel_of(&obs, 0.0, 0.0, 0.05);
+        let on_box = maps.at(cu, cv).quality;
+        let table = maps.at(40, 40).quality;
+        assert!(on_box > table, "box {on_box} vs table {table}");
+    }
+
+    #[test]
+    fn an_explicit_models_path_without_weights_is_an_error() {
+        let err = GraspEstimator::from_models(Some(Path::new("/nonexistent/models")))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/nonexistent/models"), "{err}");
+    }
+}
