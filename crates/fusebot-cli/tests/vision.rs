@@ -1,11 +1,11 @@
 //! The perception commands end to end: `segment`, `grasp-map`, `ggcnn`.
 
 use fusebot_core::Catalog;
+use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::grid::GridSpec;
 use fusebot_core::io::png_image::{read_labels_png, write_gray16};
 use fusebot_core::io::{ScanConfig, ScanContents, npy, write_scan};
-use fusebot_core::vision::scene::{WorldBox, camera_above, render_boxes};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -16,11 +16,11 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-fn boxes() -> Vec<WorldBox> {
+fn boxes() -> Vec<SceneBox> {
     vec![
-        WorldBox::on_table(-0.12, -0.08, [0.05, 0.08, 0.05], [200, 30, 30]),
-        WorldBox::on_table(0.1, 0.0, [0.04, 0.1, 0.04], [30, 200, 30]),
-        WorldBox::on_table(0.0, 0.12, [0.06, 0.06, 0.07], [30, 30, 200]),
+        SceneBox::on_table(-0.12, -0.08, [0.05, 0.08, 0.05], [200, 30, 30]),
+        SceneBox::on_table(0.1, 0.0, [0.04, 0.1, 0.04], [30, 200, 30]),
+        SceneBox::on_table(0.0, 0.12, [0.06, 0.06, 0.07], [30, 30, 200]),
     ]
 }
 

@@ -2,13 +2,13 @@
 //! one thread and on all), whole-frame grasp maps. Run: `cargo bench -p fusebot-core --bench
 //! vision`. Results go to `docs/performance.md` with the date and machine.
 
+use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::observation::Observation;
 use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, locate_weights};
 use fusebot_core::vision::grasp::{
     AnalyticParams, analytic_grasp_maps, ggcnn_grasp_maps, inpaint, normalize_window,
 };
-use fusebot_core::vision::scene::{WorldBox, camera_above, render_boxes};
 use fusebot_core::vision::{DepthSegmenter, Segmenter};
 use std::sync::OnceLock;
 
@@ -28,16 +28,16 @@ fn frame() -> &'static Observation {
                 0.05 + 0.015 * (i % 4) as f64,
                 0.02 + 0.015 * (i % 5) as f64,
             ];
-            boxes.push(WorldBox::on_table(x, y, size, [200, 30, 30]));
+            boxes.push(SceneBox::on_table(x, y, size, [200, 30, 30]));
         }
         // Two touching boxes of different heights.
-        boxes.push(WorldBox::on_table(
+        boxes.push(SceneBox::on_table(
             0.02,
             0.2,
             [0.06, 0.06, 0.05],
             [30, 200, 30],
         ));
-        boxes.push(WorldBox::on_table(
+        boxes.push(SceneBox::on_table(
             0.08,
             0.2,
             [0.06, 0.06, 0.08],

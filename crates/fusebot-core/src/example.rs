@@ -53,6 +53,16 @@ impl SceneBox {
         }
     }
 
+    /// An axis-aligned box resting on the table: centre `(x, y)` and sides `size` (x, y, z),
+    /// metres.
+    pub fn on_table(x: f64, y: f64, size: [f64; 3], color: [u8; 3]) -> Self {
+        Self::from_corners(
+            [x - size[0] / 2.0, y - size[1] / 2.0, 0.0],
+            [x + size[0] / 2.0, y + size[1] / 2.0, size[2]],
+            color,
+        )
+    }
+
     /// The box's sides, metres.
     pub fn dims(&self) -> BoxDims {
         BoxDims::new([2.0 * self.half[0], 2.0 * self.half[1], 2.0 * self.half[2]])
@@ -136,6 +146,20 @@ impl BoxScene {
             pose: *pose,
         }
     }
+}
+
+/// Renders `boxes` on the table (see [`BoxScene::render`]).
+pub fn render_boxes(intrinsics: &Intrinsics, pose: &CameraPose, boxes: &[SceneBox]) -> Observation {
+    BoxScene {
+        boxes: boxes.to_vec(),
+        target: None,
+    }
+    .render(intrinsics, pose)
+}
+
+/// A camera at `centre_world` (metres) looking straight down, as [`CameraPose::looking_down`].
+pub fn camera_above(centre_world: [f64; 3]) -> CameraPose {
+    CameraPose::looking_down(Vector3::from(centre_world))
 }
 
 /// The example scan: scene, frames, catalog, RFID reads, and the scan description.

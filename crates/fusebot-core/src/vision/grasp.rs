@@ -632,11 +632,11 @@ impl GraspEstimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::example::{SceneBox, render_boxes};
     use crate::geometry::{CameraPose, Intrinsics};
-    use crate::vision::scene::{WorldBox, render_boxes};
     use nalgebra::{Point3, Vector3};
 
-    fn scene(boxes: &[WorldBox]) -> Observation {
+    fn scene(boxes: &[SceneBox]) -> Observation {
         render_boxes(
             &Intrinsics::d415_default(),
             &CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7)),
@@ -706,7 +706,7 @@ mod tests {
     #[test]
     fn analytic_grasp_is_best_at_the_centre_of_a_graspable_box_across_its_narrow_side() {
         // 4 cm along x (image u), 12 cm along y: the jaws must close along u (θ ≈ 0).
-        let b = WorldBox::on_table(0.02, 0.03, [0.04, 0.12, 0.05], [200, 30, 30]);
+        let b = SceneBox::on_table(0.02, 0.03, [0.04, 0.12, 0.05], [200, 30, 30]);
         let obs = scene(&[b]);
         let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
         assert_eq!(maps.model, GraspModel::Analytic);
@@ -729,8 +729,8 @@ mod tests {
     #[test]
     fn best_grasp_per_instance_stays_inside_its_mask() {
         let boxes = [
-            WorldBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
-            WorldBox::on_table(0.1, 0.0, [0.12, 0.12, 0.03], [30, 200, 30]),
+            SceneBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.1, 0.0, [0.12, 0.12, 0.03], [30, 200, 30]),
         ];
         let obs = scene(&boxes);
         let masks = crate::vision::DepthSegmenter::default()
@@ -758,7 +758,7 @@ mod tests {
 
     #[test]
     fn analytic_model_refuses_items_wider_than_the_gripper() {
-        let obs = scene(&[WorldBox::on_table(
+        let obs = scene(&[SceneBox::on_table(
             0.0,
             0.0,
             [0.12, 0.12, 0.05],
@@ -773,8 +773,8 @@ mod tests {
     fn analytic_model_needs_room_for_the_fingers() {
         // Two 4 cm boxes 3 mm apart: no room for a 10 mm finger between them.
         let obs = scene(&[
-            WorldBox::on_table(-0.0215, 0.0, [0.04, 0.04, 0.05], [200, 30, 30]),
-            WorldBox::on_table(0.0215, 0.0, [0.04, 0.04, 0.05], [30, 200, 30]),
+            SceneBox::on_table(-0.0215, 0.0, [0.04, 0.04, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.0215, 0.0, [0.04, 0.04, 0.05], [30, 200, 30]),
         ]);
         let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
         let (u, v) = pixel_of(&obs, -0.0215, 0.0, 0.05);
@@ -792,7 +792,7 @@ mod tests {
         let Some((net, _)) = crate::vision::ggcnn::tests::reference_model() else {
             return;
         };
-        let b = WorldBox::on_table(0.0, 0.0, [0.05, 0.1, 0.05], [200, 30, 30]);
+        let b = SceneBox::on_table(0.0, 0.0, [0.05, 0.1, 0.05], [200, 30, 30]);
         let mut obs = scene(&[b]);
         obs.depth.set(3, 3, 0.0);
         let est = GraspEstimator::GgCnn(Box::new(net));

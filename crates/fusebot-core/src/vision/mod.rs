@@ -10,7 +10,7 @@
 //!
 //! ```
 //! use fusebot_core::Intrinsics;
-//! use fusebot_core::vision::scene::{WorldBox, camera_above, render_boxes};
+//! use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 //! use fusebot_core::vision::{
 //!     DepthSegmenter, GraspEstimator, GraspModel, Segmenter, TargetColor, detect_target,
 //! };
@@ -19,8 +19,8 @@
 //!     &Intrinsics::d415_default(),
 //!     &camera_above([0.0, 0.0, 0.7]),
 //!     &[
-//!         WorldBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
-//!         WorldBox::on_table(0.1, 0.05, [0.05, 0.05, 0.03], [30, 200, 30]),
+//!         SceneBox::on_table(-0.1, 0.0, [0.04, 0.08, 0.05], [200, 30, 30]),
+//!         SceneBox::on_table(0.1, 0.05, [0.05, 0.05, 0.03], [30, 200, 30]),
 //!     ],
 //! );
 //! let masks = DepthSegmenter::default().segment(&obs).unwrap();
@@ -42,7 +42,6 @@ pub mod error;
 pub mod ggcnn;
 pub mod grasp;
 pub mod npz;
-pub mod scene;
 pub mod segment;
 
 pub use config::VisionSettings;

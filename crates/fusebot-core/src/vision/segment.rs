@@ -721,8 +721,8 @@ pub fn segment_frame(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::example::{SceneBox, render_boxes};
     use crate::geometry::{CameraPose, Intrinsics};
-    use crate::vision::scene::{WorldBox, render_boxes};
     use nalgebra::{Point3, Vector3};
 
     fn camera() -> (Intrinsics, CameraPose) {
@@ -733,12 +733,8 @@ mod tests {
     }
 
     /// The label under the top-face centre of a box.
-    fn label_under(masks: &InstanceMasks, obs: &Observation, b: &WorldBox) -> u16 {
-        let centre = Point3::new(
-            (b.min[0] + b.max[0]) / 2.0,
-            (b.min[1] + b.max[1]) / 2.0,
-            b.max[2],
-        );
+    fn label_under(masks: &InstanceMasks, obs: &Observation, b: &SceneBox) -> u16 {
+        let centre = Point3::new(b.centre.x, b.centre.y, b.centre.z + b.half[2]);
         let (u, v) = obs
             .intrinsics
             .project(&obs.pose.world_to_camera(&centre))
@@ -750,10 +746,10 @@ mod tests {
     fn separated_boxes_give_one_mask_each() {
         let (k, pose) = camera();
         let boxes = [
-            WorldBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
-            WorldBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
-            WorldBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
-            WorldBox::on_table(0.17, 0.1, [0.05, 0.12, 0.02], [200, 200, 30]),
+            SceneBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
+            SceneBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
+            SceneBox::on_table(0.17, 0.1, [0.05, 0.12, 0.02], [200, 200, 30]),
         ];
         let obs = render_boxes(&k, &pose, &boxes);
         let (masks, plane) = DepthSegmenter::default().segment_with_plane(&obs).unwrap();
@@ -769,8 +765,8 @@ mod tests {
         for b in &boxes {
             let l = label_under(&masks, &obs, b);
             let area = masks.areas()[l as usize - 1] as f64;
-            let d = 0.7 - b.max[2];
-            let top = (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]) * (615.0 / d).powi(2);
+            let d = 0.7 - (b.centre.z + b.half[2]);
+            let top = 4.0 * b.half[0] * b.half[1] * (615.0 / d).powi(2);
             assert!(
                 area > 0.9 * top && area < 1.6 * top,
                 "area {area} vs top {top}"
@@ -784,10 +780,10 @@ mod tests {
         use rand_distr::{Distribution, Normal};
         let (k, pose) = camera();
         let boxes = [
-            WorldBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
-            WorldBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
-            WorldBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
-            WorldBox::on_table(0.06, 0.12, [0.06, 0.06, 0.05], [200, 200, 30]),
+            SceneBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
+            SceneBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
+            SceneBox::on_table(0.06, 0.12, [0.06, 0.06, 0.05], [200, 200, 30]),
         ];
         let mut obs = render_boxes(&k, &pose, &boxes);
         // Noise growing with depth² (σ = 1.5 mm at 1 m), then stored in millimetres as a
@@ -809,8 +805,8 @@ mod tests {
     fn touching_boxes_of_different_heights_are_split() {
         let (k, pose) = camera();
         let boxes = [
-            WorldBox::on_table(-0.04, 0.0, [0.08, 0.08, 0.05], [200, 30, 30]),
-            WorldBox::on_table(0.04, 0.0, [0.08, 0.08, 0.08], [30, 200, 30]),
+            SceneBox::on_table(-0.04, 0.0, [0.08, 0.08, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.04, 0.0, [0.08, 0.08, 0.08], [30, 200, 30]),
         ];
         let obs = render_boxes(&k, &pose, &boxes);
         let masks = DepthSegmenter::default().segment(&obs).unwrap();
@@ -828,8 +824,8 @@ mod tests {
         // visible and continuous; only the tops tell them apart.
         let (k, pose) = camera();
         let boxes = [
-            WorldBox::on_table(0.02, 0.2, [0.06, 0.06, 0.05], [30, 200, 30]),
-            WorldBox::on_table(0.08, 0.2, [0.06, 0.06, 0.08], [30, 30, 200]),
+            SceneBox::on_table(0.02, 0.2, [0.06, 0.06, 0.05], [30, 200, 30]),
+            SceneBox::on_table(0.08, 0.2, [0.06, 0.06, 0.08], [30, 30, 200]),
         ];
         let obs = render_boxes(&k, &pose, &boxes);
         let masks = DepthSegmenter::default().segment(&obs).unwrap();
@@ -861,7 +857,7 @@ mod tests {
         // The camera really is 12 mm higher than its pose says: the table appears at z = −12 mm.
         let true_pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.712));
         let told_pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.7));
-        let boxes = [WorldBox::on_table(
+        let boxes = [SceneBox::on_table(
             0.0,
             0.0,
             [0.06, 0.06, 0.015],
@@ -885,8 +881,8 @@ mod tests {
         // An 8 mm × 8 mm box covers about 55 pixels of top and a sliver of side wall at this
         // range: below the 100-pixel minimum.
         let boxes = [
-            WorldBox::on_table(-0.1, 0.0, [0.008, 0.008, 0.03], [200, 30, 30]),
-            WorldBox::on_table(0.1, 0.0, [0.05, 0.05, 0.03], [30, 200, 30]),
+            SceneBox::on_table(-0.1, 0.0, [0.008, 0.008, 0.03], [200, 30, 30]),
+            SceneBox::on_table(0.1, 0.0, [0.05, 0.05, 0.03], [30, 200, 30]),
         ];
         let obs = render_boxes(&k, &pose, &boxes);
         let masks = DepthSegmenter::default().segment(&obs).unwrap();
