@@ -9,6 +9,7 @@
 use crate::DepthImage;
 use crate::observation::Observation;
 use crate::occupancy::Distribution;
+use crate::vision::{InstanceMasks, VisionError};
 use std::collections::BTreeMap;
 
 /// The paper's discount per voxel below the mask's top (§V, footnote 4).
@@ -30,21 +31,23 @@ pub struct MaskScore {
     pub pixels: usize,
 }
 
-/// Scores every mask of a label image (row-major, `width × height` of `obs.depth`, 0 =
-/// background) against the distribution. Returns the masks in increasing label order; labels
-/// without any pixel are omitted. Panics if `labels.len()` differs from the depth image's size.
+/// Scores every mask of `masks` (taken on `obs`'s frame) against the distribution. Returns the
+/// masks in increasing label order; labels without any pixel are omitted.
 pub fn mask_scores(
-    labels: &[u16],
+    masks: &InstanceMasks,
     obs: &Observation,
     dist: &Distribution,
     gamma: f64,
-) -> Vec<MaskScore> {
+) -> Result<Vec<MaskScore>, VisionError> {
     let depth = &obs.depth;
-    assert_eq!(
-        labels.len(),
-        depth.width() * depth.height(),
-        "label image size must match the depth image"
-    );
+    if (masks.width(), masks.height()) != (depth.width(), depth.height()) {
+        return Err(VisionError::size(
+            "instance masks",
+            (depth.width(), depth.height()),
+            (masks.width(), masks.height()),
+        ));
+    }
+    let labels = masks.labels();
     let grid = dist.grid();
     let spec = *grid.spec();
     let [nx, ny, nz] = spec.shape();
@@ -85,7 +88,8 @@ pub fn mask_scores(
         }
     }
     let p = grid.as_slice();
-    acc.into_iter()
+    Ok(acc
+        .into_iter()
         .map(|(label, a)| {
             let score = match a.top {
                 None => 0.0,
@@ -108,7 +112,7 @@ pub fn mask_scores(
                 pixels: a.pixels,
             }
         })
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]
@@ -120,7 +124,7 @@ mod tests {
     use nalgebra::Vector3;
 
     /// A 10 cm box seen from 1 m; every pixel on the box is label 1, on the table label 2.
-    fn scene() -> (Observation, Vec<u16>, GridSpec) {
+    fn scene() -> (Observation, InstanceMasks, GridSpec) {
         let spec = GridSpec::from_bounds([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], 0.025).unwrap();
         let b = SceneBox::from_corners([-0.05, -0.05, 0.0], [0.05, 0.05, 0.0625], [1, 1, 1]);
         let obs = BoxScene {
@@ -137,7 +141,11 @@ mod tests {
             .iter()
             .map(|&d| if d < 0.99 { 1 } else { 2 })
             .collect();
-        (obs, labels, spec)
+        (
+            obs,
+            InstanceMasks::from_labels(160, 120, labels).unwrap(),
+            spec,
+        )
     }
 
     #[test]
@@ -151,7 +159,7 @@ mod tests {
             iz: 0,
         }) = 1.0;
         let dist = Distribution::from_weights(w).unwrap();
-        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA);
+        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA).unwrap();
         assert_eq!(s.len(), 2);
         let boxed = &s[0];
         assert_eq!(boxed.top_layer, Some(2));
@@ -174,7 +182,7 @@ mod tests {
             iz: 5,
         }) = 1.0;
         let dist = Distribution::from_weights(w).unwrap();
-        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA);
+        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA).unwrap();
         assert_eq!(s[0].score, 0.0);
     }
 }
