@@ -1,0 +1,242 @@
+//! Top-down parallel-jaw grasps (a Robotiq 2F-85) decided by the simulator's geometry.
+//!
+//! The gripper descends vertically at the grasp point's (x, y) with its jaws `opening_m` apart
+//! along the closing axis `(cos θ, sin θ, 0)` of the world frame. The grasp lifts the item first
+//! hit by the vertical ray at (x, y) when:
+//! 1. the item's extent along the closing axis is at most the opening and lies between the jaws;
+//! 2. neither jaw, descending beside the item, hits another item above the grasp height;
+//! 3. the items resting on it weigh at most [`MAX_LOAD_RATIO`] times the item itself;
+//! 4. it does not slip: probability [`BASE_SLIP`] plus [`SLIP_PER_LOAD`] per unit of load ratio.
+//!
+//! The planner's own quality estimate plays no part.
+
+use crate::error::SimError;
+use crate::physics::STATIC_USER_DATA;
+use crate::sim::Simulator;
+use fusebot_core::{Observation, PointWorld};
+use nalgebra::{Point3, Vector3};
+use rand::Rng;
+use rapier3d::glamx::Vec3;
+
+/// The widest jaw opening, metres (Robotiq 2F-85).
+pub const MAX_OPENING_M: f64 = 0.085;
+/// Thickness of a jaw along the closing axis, metres.
+pub const JAW_THICKNESS_M: f64 = 0.012;
+/// The jaws close at most this far below the item's top, metres.
+pub const GRASP_DEPTH_M: f64 = 0.03;
+/// A grasp fails when the mass resting on the item exceeds this multiple of its own.
+pub const MAX_LOAD_RATIO: f64 = 1.5;
+/// Slip probability of an unloaded item.
+pub const BASE_SLIP: f64 = 0.03;
+/// Added slip probability per unit of load ratio.
+pub const SLIP_PER_LOAD: f64 = 0.15;
+/// Height of the wrist above the table while approaching a grasp, metres.
+pub const APPROACH_HEIGHT_M: f64 = 0.35;
+
+/// A top-down grasp request.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grasp {
+    /// The grasp centre in the world frame, metres; only x and y steer the descent.
+    pub point_world: PointWorld,
+    /// Angle of the closing axis about world z from world +x, radians.
+    pub angle_rad: f64,
+    /// Jaw opening before closing, metres, in `(0, MAX_OPENING_M]`.
+    pub opening_m: f64,
+}
+
+impl Grasp {
+    /// A grasp at pixel (u, v) of `obs`, deprojected with its depth reading; `angle_image_rad` is
+    /// the closing axis in the image (from +u towards +v). `None` when the pixel has no depth.
+    pub fn from_pixel(
+        obs: &Observation,
+        u: usize,
+        v: usize,
+        angle_image_rad: f64,
+        opening_m: f64,
+    ) -> Option<Self> {
+        if u >= obs.depth.width() || v >= obs.depth.height() {
+            return None;
+        }
+        let z = obs.depth.at(u, v);
+        if !(z > 0.0) {
+            return None;
+        }
+        let p_cam = obs.intrinsics.deproject(u as f64, v as f64, z as f64);
+        let point_world = obs.pose.camera_to_world(&p_cam);
+        let axis_cam = Vector3::new(angle_image_rad.cos(), angle_image_rad.sin(), 0.0);
+        let axis_world = obs.pose.isometry().rotation * axis_cam;
+        Some(Self {
+            point_world,
+            angle_rad: axis_world.y.atan2(axis_world.x),
+            opening_m,
+        })
+    }
+}
+
+/// What a grasp brought up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lifted {
+    /// Nothing: the grasp failed.
+    Nothing,
+    /// An item that is not the target.
+    Distractor,
+    /// The target.
+    Target,
+}
+
+/// Why a grasp lifted nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum GraspFailure {
+    /// Only the table (or nothing) under the gripper.
+    NothingThere,
+    /// The item is wider along the closing axis than the opening, metres.
+    TooWide {
+        /// The item's extent along the closing axis, metres.
+        width_m: f64,
+    },
+    /// The item sticks out past a jaw: the jaw lands on it.
+    OffCentre,
+    /// A jaw hit another item on its way down.
+    JawBlocked,
+    /// Too much rests on the item: the ratio of the mass on it to its own.
+    Buried {
+        /// Mass resting on it over its own mass.
+        load_ratio: f64,
+    },
+    /// The item slipped out of the jaws.
+    Slipped,
+}
+
+/// The result of [`Simulator::execute`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspOutcome {
+    /// What came up.
+    pub lifted: Lifted,
+    /// Why nothing came up (`None` on success).
+    pub failure: Option<GraspFailure>,
+    /// Robot time the attempt took (travel, descent, close, lift), seconds.
+    pub duration_s: f64,
+}
+
+impl Simulator {
+    /// Executes a top-down grasp. A lifted item is removed and the pile re-settles; the clock
+    /// advances by the travel to the grasp point and the grasp duration.
+    pub fn execute(&mut self, grasp: &Grasp) -> Result<GraspOutcome, SimError> {
+        if !(grasp.opening_m > 0.0 && grasp.opening_m <= MAX_OPENING_M) {
+            return Err(SimError::InvalidGrasp {
+                field: "opening_m",
+                value: grasp.opening_m,
+                reason: "must be in (0, 0.085] m (Robotiq 2F-85)",
+            });
+        }
+        if !grasp.angle_rad.is_finite() {
+            return Err(SimError::InvalidGrasp {
+                field: "angle_rad",
+                value: grasp.angle_rad,
+                reason: "must be finite",
+            });
+        }
+        let p = grasp.point_world;
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return Err(SimError::InvalidGrasp {
+                field: "point_world",
+                value: if p.x.is_finite() { p.y } else { p.x },
+                reason: "x and y must be finite",
+            });
+        }
+        let start = self.elapsed_s();
+        self.clock.move_to(Point3::new(p.x, p.y, APPROACH_HEIGHT_M));
+        self.clock.wait(self.spec.timing.grasp_s);
+        let (lifted, failure) = self.decide(grasp)?;
+        Ok(GraspOutcome {
+            lifted,
+            failure,
+            duration_s: self.elapsed_s() - start,
+        })
+    }
+
+    /// The object index hit first by a vertical ray at (x, y), and the hit height (metres).
+    fn first_below(&self, x: f64, y: f64) -> Option<(u128, f64)> {
+        const TOP: f32 = 3.0;
+        self.physics
+            .cast_ray(
+                Vec3::new(x as f32, y as f32, TOP),
+                Vec3::new(0.0, 0.0, -1.0),
+                TOP + 1.0,
+            )
+            .map(|(u, toi)| (u, (TOP - toi) as f64))
+    }
+
+    fn decide(&mut self, grasp: &Grasp) -> Result<(Lifted, Option<GraspFailure>), SimError> {
+        let fail = |f| Ok((Lifted::Nothing, Some(f)));
+        let (cx, cy) = (grasp.point_world.x, grasp.point_world.y);
+        let Some((hit, _)) = self.first_below(cx, cy) else {
+            return fail(GraspFailure::NothingThere);
+        };
+        if hit == STATIC_USER_DATA {
+            return fail(GraspFailure::NothingThere);
+        }
+        let index = hit as usize;
+        let obj = &self.objects[index];
+        let pose = self.physics.pose(obj.body);
+        let (dx, dy) = (grasp.angle_rad.cos(), grasp.angle_rad.sin());
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in &obj.mesh.vertices {
+            let w = pose.transform_point(Vec3::from_array(*v));
+            let s = (w.x as f64 - cx) * dx + (w.y as f64 - cy) * dy;
+            lo = lo.min(s);
+            hi = hi.max(s);
+            zmin = zmin.min(w.z as f64);
+            zmax = zmax.max(w.z as f64);
+        }
+        let width = hi - lo;
+        let half = grasp.opening_m / 2.0;
+        if width > grasp.opening_m {
+            return fail(GraspFailure::TooWide { width_m: width });
+        }
+        if lo < -half || hi > half {
+            return fail(GraspFailure::OffCentre);
+        }
+        // The jaws descend beside the item down to the grasp height.
+        let grasp_z = zmax - GRASP_DEPTH_M.min(0.5 * (zmax - zmin));
+        for side in [-1.0, 1.0] {
+            let off = side * (half + 0.5 * JAW_THICKNESS_M);
+            if let Some((other, z)) = self.first_below(cx + off * dx, cy + off * dy)
+                && other != hit
+                && other != STATIC_USER_DATA
+                && z > grasp_z + 0.005
+            {
+                return fail(GraspFailure::JawBlocked);
+            }
+        }
+        // Load: the mass of items in contact whose centre is above this item's centre.
+        let own_mass = self.physics.mass(obj.body) as f64;
+        let centre_z = pose.translation.z;
+        let load: f64 = self
+            .physics
+            .touching(obj.collider)
+            .into_iter()
+            .filter(|u| *u != STATIC_USER_DATA)
+            .map(|u| &self.objects[u as usize])
+            .filter(|o| o.present && self.physics.pose(o.body).translation.z > centre_z + 0.005)
+            .map(|o| self.physics.mass(o.body) as f64)
+            .sum();
+        let load_ratio = load / own_mass.max(1e-9);
+        if load_ratio > MAX_LOAD_RATIO {
+            return fail(GraspFailure::Buried { load_ratio });
+        }
+        let p_slip = BASE_SLIP + SLIP_PER_LOAD * load_ratio;
+        if self.grasp_rng.random::<f64>() < p_slip {
+            return fail(GraspFailure::Slipped);
+        }
+        let lifted = if index == self.target {
+            Lifted::Target
+        } else {
+            Lifted::Distractor
+        };
+        self.remove_and_settle(index)?;
+        Ok((lifted, None))
+    }
+}

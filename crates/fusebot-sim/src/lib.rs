@@ -1,0 +1,44 @@
+//! # fusebot-sim
+//!
+//! The simulator FuseBot's benchmark runs on: piles of rigid items on a table (rapier3d), a
+//! D415-like RGB-D camera and an RFID reader on the wrist, a top-down parallel-jaw gripper whose
+//! grasps succeed or fail by geometry, and a motion-time model.
+//!
+//! Frames and units (DESIGN.md §3): metres, radians, seconds; world frame right-handed, z up,
+//! table top at z = 0, gravity −z; camera frame OpenCV; poses `T_world_camera`.
+//!
+//! A policy sees only what a robot would: [`Simulator::observe`] / [`Simulator::scan`]
+//! (images with poses and RFID reads), [`Simulator::catalog`], [`Simulator::target_spec`], and
+//! the [`GraspOutcome`] of [`Simulator::execute`]. The ground truth is behind
+//! [`Simulator::truth`] and [`Simulator::instances`].
+//!
+//! ```no_run
+//! use fusebot_sim::{Grasp, ScenarioSpec, Simulator};
+//! let mut sim = Simulator::new(&ScenarioSpec::default()).unwrap();
+//! let scan = sim.scan();
+//! let obs = &scan.observations[0];
+//! let grasp = Grasp::from_pixel(obs, 320, 240, 0.0, 0.085).unwrap();
+//! let outcome = sim.execute(&grasp).unwrap();
+//! println!("{:?} after {:.1} s", outcome.lifted, sim.elapsed_s());
+//! ```
+#![deny(missing_docs)]
+
+pub mod error;
+pub mod grasp;
+pub mod mesh;
+pub mod output;
+pub mod physics;
+pub mod render;
+pub mod robot;
+pub mod scenario;
+pub mod sensor;
+pub mod shapes;
+pub mod sim;
+pub mod truth;
+
+pub use error::SimError;
+pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
+pub use robot::{MotionClock, ScanPlan};
+pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};
+pub use sim::{ScanResult, Simulator};
+pub use truth::Truth;

@@ -1,0 +1,154 @@
+//! The D415-like sensor model applied to a noise-free [`Raster`]: depth noise growing with z²,
+//! dropouts at depth discontinuities and at random, a range limit; colours shaded per object with
+//! additive noise.
+
+use crate::render::Raster;
+use crate::scenario::CameraSpec;
+use fusebot_core::{DepthImage, RgbImage};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Colour of the table top (8-bit RGB).
+pub const TABLE_RGB: [u8; 3] = [196, 186, 168];
+
+/// Turns a raster into the camera's depth (metres, 0 = no reading) and colour images.
+/// `palette[id]` is the base colour of instance `id` (`palette[0]` the table's).
+pub fn apply_sensor<R: Rng + ?Sized>(
+    raster: &Raster,
+    palette: &[[u8; 3]],
+    spec: &CameraSpec,
+    rng: &mut R,
+) -> (DepthImage, RgbImage) {
+    let (w, h) = (raster.width, raster.height);
+    let clean = &raster.depth;
+    let mut depth = vec![0.0f32; w * h];
+    let thr = spec.edge_threshold_m as f32;
+    let k = spec.depth_noise_per_m2 as f32;
+    let max_range = spec.max_range_m as f32;
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            let z = clean[i];
+            if z <= 0.0 {
+                continue;
+            }
+            let differs = |j: usize| {
+                let zj = clean[j];
+                zj <= 0.0 || (zj - z).abs() > thr
+            };
+            let edge = (u > 0 && differs(i - 1))
+                || (u + 1 < w && differs(i + 1))
+                || (v > 0 && differs(i - w))
+                || (v + 1 < h && differs(i + w));
+            let p_drop = if edge {
+                spec.edge_dropout
+            } else {
+                spec.random_dropout
+            };
+            if p_drop > 0.0 && rng.random::<f64>() < p_drop {
+                continue;
+            }
+            let n: f32 = StandardNormal.sample(rng);
+            let zn = z + k * z * z * n;
+            if zn > 0.0 && zn <= max_range {
+                depth[i] = zn;
+            }
+        }
+    }
+    let mut rgb = vec![0u8; 3 * w * h];
+    let cn = spec.color_noise as f32;
+    for i in 0..w * h {
+        if clean[i] <= 0.0 {
+            continue;
+        }
+        let base = palette
+            .get(raster.id[i] as usize)
+            .copied()
+            .unwrap_or(TABLE_RGB);
+        let s = raster.shade[i];
+        let n: f32 = if cn > 0.0 {
+            let g: f32 = StandardNormal.sample(rng);
+            cn * g
+        } else {
+            0.0
+        };
+        for c in 0..3 {
+            rgb[3 * i + c] = (base[c] as f32 * s + n).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+    (
+        DepthImage::new(w, h, depth).expect("sizes match"),
+        RgbImage::new(w, h, rgb).expect("sizes match"),
+    )
+}
+
+/// An HSV colour (hue in degrees, saturation and value in `[0, 1]`) as 8-bit RGB.
+pub fn hsv_to_rgb(hue_deg: f64, s: f64, v: f64) -> [u8; 3] {
+    let c = v * s;
+    let hp = (hue_deg.rem_euclid(360.0)) / 60.0;
+    let x = c * (1.0 - (hp % 2.0 - 1.0).abs());
+    let (r, g, b) = match hp as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r, g, b].map(|t| ((t + m) * 255.0).round().clamp(0.0, 255.0) as u8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn flat(z: f32, w: usize, h: usize) -> Raster {
+        Raster {
+            width: w,
+            height: h,
+            depth: vec![z; w * h],
+            id: vec![0; w * h],
+            shade: vec![1.0; w * h],
+        }
+    }
+
+    #[test]
+    fn depth_noise_grows_with_z_squared() {
+        let spec = CameraSpec {
+            random_dropout: 0.0,
+            ..Default::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let sd = |z: f32, rng: &mut rand_chacha::ChaCha8Rng| {
+            let (d, _) = apply_sensor(&flat(z, 64, 64), &[TABLE_RGB], &spec, rng);
+            let inner: Vec<f32> = d.as_slice().iter().copied().filter(|x| *x > 0.0).collect();
+            let m = inner.iter().sum::<f32>() / inner.len() as f32;
+            (inner.iter().map(|x| (x - m).powi(2)).sum::<f32>() / inner.len() as f32).sqrt()
+        };
+        let (s1, s2) = (sd(0.5, &mut rng), sd(1.0, &mut rng));
+        assert!((s1 / (0.0024 * 0.25) - 1.0).abs() < 0.1, "{s1}");
+        assert!((s2 / s1 - 4.0).abs() < 0.5, "{s1} {s2}");
+    }
+
+    #[test]
+    fn edges_drop_out_and_flat_areas_do_not() {
+        let spec = CameraSpec {
+            edge_dropout: 1.0,
+            random_dropout: 0.0,
+            ..Default::default()
+        };
+        let mut r = flat(0.6, 20, 10);
+        for v in 0..10 {
+            for u in 10..20 {
+                r.depth[v * 20 + u] = 0.5;
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let (d, _) = apply_sensor(&r, &[TABLE_RGB], &spec, &mut rng);
+        assert_eq!(d.at(9, 5), 0.0);
+        assert_eq!(d.at(10, 5), 0.0);
+        assert!(d.at(5, 5) > 0.0 && d.at(15, 5) > 0.0);
+    }
+}

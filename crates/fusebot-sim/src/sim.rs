@@ -1,0 +1,829 @@
+//! The simulator: a settled pile scene and the robot's sensors over it.
+//!
+//! What a policy may see goes through [`Simulator::observe`], [`Simulator::scan`],
+//! [`Simulator::rfid_reads`], [`Simulator::catalog`], [`Simulator::target_spec`] and
+//! [`Simulator::execute`](crate::grasp); the ground truth only through [`Simulator::truth`] and
+//! [`Simulator::instances`], for evaluation and oracle code.
+
+use crate::error::SimError;
+use crate::mesh::MeshLibrary;
+use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
+use crate::render::{Raster, RenderItem, TablePlane, rasterize};
+use crate::robot::{MotionClock, ScanPlan};
+use crate::scenario::{NearestTag, ScenarioSpec};
+use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
+use crate::shapes::{ItemShape, LocalMesh};
+use crate::truth::{ObjectTruth, PoseTruth, TagTruth, Truth};
+use fusebot_core::io::{ScanConfig, TargetSpec};
+use fusebot_core::rf::RfidRead;
+use fusebot_core::rf::model::ReaderModel;
+use fusebot_core::{
+    BoxDims, CameraPose, Catalog, CatalogItem, Epc, GridSpec, Intrinsics, Observation, PointWorld,
+};
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::glamx::{Pose3, Quat, Vec3};
+use rapier3d::prelude::{ColliderHandle, RigidBodyHandle};
+use std::f32::consts::PI;
+
+/// Colour of the target (8-bit RGB): red, as in the paper's setup.
+pub const TARGET_RGB: [u8; 3] = [205, 28, 32];
+
+/// An item in the scene.
+#[derive(Debug, Clone)]
+pub(crate) struct SimObject {
+    /// 1-based id (the instance image's value).
+    pub id: u16,
+    pub shape: ItemShape,
+    pub mesh: LocalMesh,
+    pub body: RigidBodyHandle,
+    pub collider: ColliderHandle,
+    pub color: [u8; 3],
+    pub pile: usize,
+    /// The tag: EPC, position in the body's local frame (metres), phase offsets per channel.
+    pub tag: Option<(Epc, [f64; 3], Vec<f64>)>,
+    /// False once lifted out of the scene or fallen off the table.
+    pub present: bool,
+    /// `T_world_body` when it left the scene.
+    pub pose_when_removed: Option<Pose3>,
+}
+
+/// A simulated episode's world.
+#[derive(Debug)]
+pub struct Simulator {
+    pub(crate) spec: ScenarioSpec,
+    pub(crate) physics: Physics,
+    pub(crate) objects: Vec<SimObject>,
+    /// Index of the target in `objects` (the target is always id 1).
+    pub(crate) target: usize,
+    pub(crate) intrinsics: Intrinsics,
+    pub(crate) reader: ReaderModel,
+    pub(crate) sensor_rng: ChaCha8Rng,
+    pub(crate) rfid_rng: ChaCha8Rng,
+    pub(crate) grasp_rng: ChaCha8Rng,
+    pub(crate) clock: MotionClock,
+    pub(crate) attempts: usize,
+    pub(crate) settle_steps: usize,
+}
+
+/// Why a drawn scene was thrown away (it is re-drawn).
+enum Draw {
+    Reject(String),
+    Fatal(SimError),
+}
+
+impl From<SimError> for Draw {
+    fn from(e: SimError) -> Self {
+        Self::Fatal(e)
+    }
+}
+
+/// SplitMix64: independent sub-seeds from one seed.
+fn sub_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed
+        .wrapping_add(stream.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn random_rotation<R: Rng + ?Sized>(rng: &mut R) -> Quat {
+    // Shoemake's uniform quaternion.
+    let (u1, u2, u3): (f32, f32, f32) = (rng.random(), rng.random(), rng.random());
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    Quat::from_xyzw(
+        a * (2.0 * PI * u2).sin(),
+        a * (2.0 * PI * u2).cos(),
+        b * (2.0 * PI * u3).sin(),
+        b * (2.0 * PI * u3).cos(),
+    )
+    .normalize()
+}
+
+fn bounding_radius(mesh: &LocalMesh) -> f32 {
+    mesh.vertices
+        .iter()
+        .map(|v| Vec3::from_array(*v).length())
+        .fold(0.0, f32::max)
+}
+
+impl Simulator {
+    /// Draws a scene for `spec` (its `seed`), settles it, and re-draws it until it satisfies the
+    /// scenario (the target fully occluded from every scan view when asked, the nearest-tag
+    /// category). Same spec ⇒ the same scene, bit for bit.
+    pub fn new(spec: &ScenarioSpec) -> Result<Self, SimError> {
+        spec.validate()?;
+        let meshes = match &spec.meshes.dir {
+            Some(d) if spec.meshes.fraction > 0.0 => Some(MeshLibrary::load_dir(d)?),
+            _ => None,
+        };
+        let mut last = String::new();
+        for attempt in 0..spec.max_attempts {
+            match Self::draw(spec, attempt, meshes.as_ref()) {
+                Ok(sim) => return Ok(sim),
+                Err(Draw::Reject(why)) => last = why,
+                Err(Draw::Fatal(e)) => return Err(e),
+            }
+        }
+        Err(SimError::NoValidScene {
+            attempts: spec.max_attempts,
+            last_reason: last,
+        })
+    }
+
+    fn draw(
+        spec: &ScenarioSpec,
+        attempt: usize,
+        meshes: Option<&MeshLibrary>,
+    ) -> Result<Self, Draw> {
+        let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, attempt as u64));
+        let centres = pile_centres(spec, &mut rng)?;
+        let mut physics = Physics::new(spec);
+        let mut objects: Vec<SimObject> = Vec::new();
+        let mut settle_steps = 0;
+
+        // The target first, resting on the table at the first pile's centre.
+        let target_shape = match spec.target.dims_m {
+            Some(d) => ItemShape::with_dims(spec.target.shape, d, &mut rng),
+            None => ItemShape::random(spec.target.shape, &mut rng),
+        };
+        let yaw = Quat::from_rotation_z(rng.random_range(0.0..2.0 * PI));
+        let lying = match target_shape {
+            // Cylinders and capsules (axis local y) mostly lie on their side.
+            ItemShape::Cylinder { .. } | ItemShape::Capsule { .. } if rng.random::<f64>() < 0.6 => {
+                Quat::IDENTITY
+            }
+            _ => Quat::from_rotation_x(PI / 2.0),
+        };
+        let rotation = yaw * lying;
+        let mesh = target_shape.local_mesh();
+        let lowest = mesh
+            .vertices
+            .iter()
+            .map(|v| (rotation * Vec3::from_array(*v)).z)
+            .fold(0.0, f32::min);
+        let c0 = centres[0];
+        add_object(
+            &mut physics,
+            &mut objects,
+            target_shape,
+            mesh,
+            Spawn {
+                position: Vec3::new(c0[0], c0[1], -lowest + 0.002),
+                rotation,
+            },
+            TARGET_RGB,
+            0,
+        )?;
+        let first: Vec<_> = objects.iter().map(|o| o.body).collect();
+        settle_steps +=
+            physics.settle(&first, spec.physics.max_settle_steps, "placing the target")?;
+
+        // Distractors into the piles, round robin from a shuffled assignment.
+        let mut assignment: Vec<usize> = (0..spec.distractors).map(|i| i % spec.piles).collect();
+        for i in (1..assignment.len()).rev() {
+            assignment.swap(i, rng.random_range(0..=i));
+        }
+        // The first drops of the target's pile land on the target's footprint, to bury it.
+        let (fp_lo, fp_hi) = footprint(&physics, &objects[0]);
+        let mut onto_target = (spec.distractors / spec.piles / 2).clamp(2, 10);
+        let mut cover_pending = spec.fully_occluded;
+        for pile in assignment {
+            let mut shape = ItemShape::random_distractor(&mut rng, meshes, spec.meshes.fraction);
+            let cover = pile == 0 && cover_pending;
+            if cover {
+                // When the scenario wants the target hidden, its pile's first item is a flat
+                // box (a tissue pack, a glove box) a little wider than the target's footprint.
+                cover_pending = false;
+                // The footprint box is shrunk to half of the target's extent on each axis.
+                let side = |k: usize| {
+                    ((2.0 * (fp_hi[k] - fp_lo[k]) + 0.04) as f64)
+                        .clamp(0.08, crate::scenario::MAX_ITEM_SIDE_M)
+                };
+                shape = ItemShape::FlatBox {
+                    half_m: [side(0) / 2.0, side(1) / 2.0, rng.random_range(0.015..0.02)],
+                };
+            }
+            let mesh = shape.local_mesh();
+            let radius = bounding_radius(&mesh);
+            let xy = if cover {
+                [0.5 * (fp_lo[0] + fp_hi[0]), 0.5 * (fp_lo[1] + fp_hi[1])]
+            } else if pile == 0 && onto_target > 0 {
+                onto_target -= 1;
+                [
+                    rng.random_range(fp_lo[0]..=fp_hi[0]),
+                    rng.random_range(fp_lo[1]..=fp_hi[1]),
+                ]
+            } else {
+                let r = spec.table.pile_radius_m as f32 * rng.random::<f32>().sqrt();
+                let a = rng.random_range(0.0..2.0 * PI);
+                [
+                    centres[pile][0] + r * a.cos(),
+                    centres[pile][1] + r * a.sin(),
+                ]
+            };
+            let top = spawn_floor(&physics, &objects, xy, radius);
+            let rotation = if cover {
+                Quat::IDENTITY
+            } else {
+                random_rotation(&mut rng)
+            };
+            let hue = rng.random_range(45.0..315.0);
+            let color = hsv_to_rgb(
+                hue,
+                rng.random_range(0.35..0.85),
+                rng.random_range(0.45..0.95),
+            );
+            add_object(
+                &mut physics,
+                &mut objects,
+                shape,
+                mesh,
+                Spawn {
+                    position: Vec3::new(xy[0], xy[1], top + radius + 0.01),
+                    rotation,
+                },
+                color,
+                pile,
+            )?;
+            for _ in 0..spec.physics.steps_between_drops {
+                physics.step();
+            }
+            settle_steps += spec.physics.steps_between_drops;
+        }
+        let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
+        settle_steps += physics
+            .settle(&bodies, spec.physics.max_settle_steps, "settling the piles")
+            .map_err(|e| Draw::Reject(e.to_string()))?;
+        remove_fallen(&mut physics, &mut objects, &spec.table.half_extent_m);
+        if !objects[0].present {
+            return Err(Draw::Reject("the target fell off the table".into()));
+        }
+
+        // Tags by the nearest-tag category.
+        let touching: Vec<usize> = physics
+            .touching(objects[0].collider)
+            .into_iter()
+            .filter(|u| *u != STATIC_USER_DATA)
+            .map(|u| u as usize)
+            .filter(|&i| objects[i].present)
+            .collect();
+        let tagged = choose_tagged(spec, &objects, &touching, &mut rng)?;
+        let reader = ReaderModel::default();
+        let mut to_tag = tagged;
+        if spec.target.tagged {
+            to_tag.insert(0, 0);
+        }
+        for i in to_tag {
+            let p = objects[i].mesh.random_surface_point(&mut rng);
+            let epc = Epc(format!("E280{:020X}", rng.random::<u128>() >> 48));
+            let offsets = reader.draw_phase_offsets(&mut rng);
+            objects[i].tag = Some((epc, p, offsets));
+        }
+
+        let sim = Self {
+            spec: spec.clone(),
+            physics,
+            objects,
+            target: 0,
+            intrinsics: Intrinsics::d415_default(),
+            reader,
+            sensor_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, 1 << 32)),
+            rfid_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 1)),
+            grasp_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 2)),
+            clock: MotionClock::new(
+                spec.timing.clone(),
+                Point3::new(0.0, 0.0, spec.scan.height_m),
+            ),
+            attempts: attempt + 1,
+            settle_steps,
+        };
+        if spec.fully_occluded {
+            for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
+                let seen = sim.instances(pose).iter().filter(|&&i| i == 1).count();
+                if seen > 0 {
+                    return Err(Draw::Reject(format!(
+                        "{seen} target pixels visible from scan view {k}"
+                    )));
+                }
+            }
+        }
+        Ok(sim)
+    }
+
+    /// The scenario this scene was drawn for.
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+
+    /// The camera's intrinsics.
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.intrinsics
+    }
+
+    /// The square scan of the scenario.
+    pub fn scan_plan(&self) -> ScanPlan {
+        ScanPlan::square(&self.spec.scan)
+    }
+
+    /// Seconds of robot time spent so far (travel, scans, grasps).
+    pub fn elapsed_s(&self) -> f64 {
+        self.clock.elapsed_s()
+    }
+
+    /// Physics steps taken to build the scene (drops and settling).
+    pub fn settle_steps(&self) -> usize {
+        self.settle_steps
+    }
+
+    fn render_items(&self) -> Vec<RenderItem<'_>> {
+        self.objects
+            .iter()
+            .filter(|o| o.present)
+            .map(|o| RenderItem {
+                id: o.id,
+                mesh: &o.mesh,
+                pose_world: self.physics.pose(o.body),
+            })
+            .collect()
+    }
+
+    fn table_plane(&self) -> TablePlane {
+        TablePlane {
+            half_extent_m: self.spec.table.half_extent_m.map(|h| h as f32),
+        }
+    }
+
+    pub(crate) fn raster(&self, pose: &CameraPose) -> Raster {
+        rasterize(
+            &self.render_items(),
+            Some(&self.table_plane()),
+            &self.intrinsics,
+            pose,
+        )
+    }
+
+    fn palette(&self) -> Vec<[u8; 3]> {
+        let mut p = vec![TABLE_RGB; self.objects.len() + 1];
+        for o in &self.objects {
+            p[o.id as usize] = o.color;
+        }
+        p
+    }
+
+    /// Renders one RGB-D frame from `pose` (`T_world_camera`) with sensor noise, without moving
+    /// the arm or advancing the clock.
+    pub fn capture(&mut self, pose: &CameraPose) -> Observation {
+        let raster = self.raster(pose);
+        self.observation_from(&raster, pose)
+    }
+
+    fn observation_from(&mut self, raster: &Raster, pose: &CameraPose) -> Observation {
+        let palette = self.palette();
+        let (depth, color) =
+            apply_sensor(raster, &palette, &self.spec.camera, &mut self.sensor_rng);
+        Observation {
+            depth,
+            color: Some(color),
+            intrinsics: self.intrinsics.clone(),
+            pose: *pose,
+        }
+    }
+
+    /// Moves the wrist camera to `pose` (`T_world_camera`) and takes one RGB-D frame; the clock
+    /// advances by the travel time and one scan stop.
+    pub fn observe(&mut self, pose: &CameraPose) -> Observation {
+        self.clock.move_to(pose.centre_world());
+        self.clock.wait(self.spec.timing.scan_stop_s);
+        self.capture(pose)
+    }
+
+    /// The ground-truth instance image from `pose`: row-major `(v, u)`, 0 = table or background,
+    /// otherwise the object id of [`Simulator::truth`]. For evaluation only.
+    pub fn instances(&self, pose: &CameraPose) -> Vec<u16> {
+        self.raster(pose).id
+    }
+
+    /// A frame and its instance image rendered from the same raster (for writing datasets).
+    pub fn capture_with_instances(&mut self, pose: &CameraPose) -> (Observation, Vec<u16>) {
+        let raster = self.raster(pose);
+        let obs = self.observation_from(&raster, pose);
+        (obs, raster.id)
+    }
+
+    /// World-frame positions (metres) of the tags of items still in the scene, by object id.
+    fn tag_positions(&self) -> Vec<(&Epc, PointWorld, &[f64])> {
+        self.objects
+            .iter()
+            .filter(|o| o.present)
+            .filter_map(|o| {
+                let (epc, local, offsets) = o.tag.as_ref()?;
+                let pose = self.physics.pose(o.body);
+                let p = pose.transform_point(Vec3::new(
+                    local[0] as f32,
+                    local[1] as f32,
+                    local[2] as f32,
+                ));
+                Some((
+                    epc,
+                    Point3::new(p.x as f64, p.y as f64, p.z as f64),
+                    offsets.as_slice(),
+                ))
+            })
+            .collect()
+    }
+
+    /// Time-of-flight range reads of every tag in the scene from the antenna positions
+    /// (world frame, metres), by the core's [`ReaderModel`]; stop `i` is stamped at
+    /// `i · time_per_stop_s` seconds. Tags of lifted items are no longer read.
+    pub fn rfid_reads(
+        &mut self,
+        antennas_world: &[PointWorld],
+        time_per_stop_s: f64,
+    ) -> Vec<RfidRead> {
+        let tags: Vec<(Epc, PointWorld)> = self
+            .tag_positions()
+            .into_iter()
+            .map(|(e, p, _)| (e.clone(), p))
+            .collect();
+        let mut out = Vec::new();
+        for (epc, p) in &tags {
+            out.extend(self.reader.range_reads(
+                epc,
+                p,
+                antennas_world,
+                time_per_stop_s,
+                &mut self.rfid_rng,
+            ));
+        }
+        out
+    }
+
+    /// Phase reads (wrapped, with each tag's unknown per-channel offset) of every tag in the
+    /// scene, `channels_per_stop` hopping channels per antenna position.
+    pub fn rfid_phase_reads(
+        &mut self,
+        antennas_world: &[PointWorld],
+        channels_per_stop: usize,
+        time_per_stop_s: f64,
+    ) -> Vec<RfidRead> {
+        let tags: Vec<(Epc, PointWorld, Vec<f64>)> = self
+            .tag_positions()
+            .into_iter()
+            .map(|(e, p, o)| (e.clone(), p, o.to_vec()))
+            .collect();
+        let mut out = Vec::new();
+        for (epc, p, offsets) in &tags {
+            out.extend(self.reader.phase_reads(
+                epc,
+                p,
+                antennas_world,
+                channels_per_stop,
+                offsets,
+                time_per_stop_s,
+                &mut self.rfid_rng,
+            ));
+        }
+        out
+    }
+
+    /// Runs the square scan: frames at every stop and range reads along the antenna's path;
+    /// the clock advances by the path at arm speed plus a dwell per stop.
+    pub fn scan(&mut self) -> ScanResult {
+        let plan = self.scan_plan();
+        if let Some(first) = plan.camera_poses.first() {
+            self.clock.move_to(first.centre_world());
+        }
+        let observations: Vec<Observation> =
+            plan.camera_poses.iter().map(|p| self.capture(p)).collect();
+        let travel_s = plan.path_length_m / self.spec.timing.arm_speed_m_s;
+        let per_stop = travel_s / plan.antenna_path.len().max(1) as f64;
+        let reads = self.rfid_reads(&plan.antenna_path, per_stop);
+        self.clock
+            .wait(travel_s + self.spec.timing.scan_stop_s * plan.camera_poses.len() as f64);
+        ScanResult {
+            observations,
+            reads,
+            plan,
+        }
+    }
+
+    /// The catalog of tagged items (EPC → bounding-box sides), as a warehouse would know it.
+    pub fn catalog(&self) -> Catalog {
+        let mut c = Catalog::new();
+        for o in &self.objects {
+            if let Some((epc, _, _)) = &o.tag {
+                c.insert(CatalogItem {
+                    epc: epc.clone(),
+                    dims: BoxDims::new(o.shape.bbox_sides_m()).expect("positive sides"),
+                    name: Some(o.shape.kind_name().to_owned()),
+                });
+            }
+        }
+        c
+    }
+
+    /// What the robot is told to look for: the target's bounding box and, when tagged, its EPC.
+    pub fn target_spec(&self) -> TargetSpec {
+        let t = &self.objects[self.target];
+        TargetSpec {
+            dims: BoxDims::new(t.shape.bbox_sides_m()).expect("positive sides"),
+            epc: t.tag.as_ref().map(|(e, _, _)| e.clone()),
+        }
+    }
+
+    /// The `scan.toml` contents of this scenario (workspace, depth in millimetres, the target).
+    pub fn scan_config(&self) -> ScanConfig {
+        let s = &self.spec.scan;
+        ScanConfig {
+            workspace: GridSpec::from_bounds(s.workspace_min_m, s.workspace_max_m, 0.025)
+                .expect("validated workspace"),
+            depth_scale: 0.001,
+            max_range: self.spec.camera.max_range_m,
+            target: Some(self.target_spec()),
+            raw: serde_json::Value::Null,
+        }
+    }
+
+    /// Whether the target is still in the scene (it leaves when lifted).
+    pub fn target_present(&self) -> bool {
+        self.objects[self.target].present
+    }
+
+    /// The ground truth: object poses, which is the target, true tag positions. For evaluation
+    /// and oracle code only; a policy must not see it.
+    pub fn truth(&self) -> Truth {
+        let objects = self
+            .objects
+            .iter()
+            .map(|o| {
+                let pose = o
+                    .pose_when_removed
+                    .unwrap_or_else(|| self.physics.pose(o.body));
+                ObjectTruth {
+                    id: o.id,
+                    shape: o.shape.clone(),
+                    pose: PoseTruth::from_glam(&pose),
+                    bbox_sides_m: o.shape.bbox_sides_m(),
+                    color_rgb: o.color,
+                    pile: o.pile,
+                    epc: o.tag.as_ref().map(|t| t.0.clone()),
+                    present: o.present,
+                }
+            })
+            .collect();
+        let tags = self
+            .objects
+            .iter()
+            .filter(|o| o.present)
+            .zip(self.tag_positions_by_object())
+            .filter_map(|(o, p)| {
+                Some(TagTruth {
+                    epc: o.tag.as_ref()?.0.clone(),
+                    object_id: o.id,
+                    position: p?,
+                })
+            })
+            .collect();
+        Truth {
+            seed: self.spec.seed,
+            draws: self.attempts,
+            target_id: self.objects[self.target].id,
+            objects,
+            tags,
+        }
+    }
+
+    fn tag_positions_by_object(&self) -> Vec<Option<[f64; 3]>> {
+        self.objects
+            .iter()
+            .filter(|o| o.present)
+            .map(|o| {
+                let (_, local, _) = o.tag.as_ref()?;
+                let p = self.physics.pose(o.body).transform_point(Vec3::new(
+                    local[0] as f32,
+                    local[1] as f32,
+                    local[2] as f32,
+                ));
+                Some([p.x as f64, p.y as f64, p.z as f64])
+            })
+            .collect()
+    }
+
+    /// Removes object `index` from the scene and re-settles the rest; items pushed off the
+    /// table leave too.
+    pub(crate) fn remove_and_settle(&mut self, index: usize) -> Result<usize, SimError> {
+        let o = &mut self.objects[index];
+        o.present = false;
+        o.pose_when_removed = Some(self.physics.pose(o.body));
+        self.physics.remove(o.body);
+        let bodies: Vec<_> = self
+            .objects
+            .iter()
+            .filter(|o| o.present)
+            .map(|o| o.body)
+            .collect();
+        let steps = self.physics.settle(
+            &bodies,
+            self.spec.physics.max_settle_steps,
+            "re-settling after a grasp",
+        )?;
+        remove_fallen(
+            &mut self.physics,
+            &mut self.objects,
+            &self.spec.table.half_extent_m,
+        );
+        Ok(steps)
+    }
+}
+
+/// What [`Simulator::scan`] returns.
+#[derive(Debug, Clone)]
+pub struct ScanResult {
+    /// One frame per camera stop.
+    pub observations: Vec<Observation>,
+    /// Range reads along the antenna's path.
+    pub reads: Vec<RfidRead>,
+    /// The plan that was followed.
+    pub plan: ScanPlan,
+}
+
+fn add_object(
+    physics: &mut Physics,
+    objects: &mut Vec<SimObject>,
+    shape: ItemShape,
+    mesh: LocalMesh,
+    spawn: Spawn,
+    color: [u8; 3],
+    pile: usize,
+) -> Result<(), SimError> {
+    let collider = shape.collider().ok_or_else(|| SimError::Mesh {
+        path: shape.kind_name().into(),
+        reason: "degenerate convex hull".into(),
+    })?;
+    let damped = matches!(shape, ItemShape::Ball { .. } | ItemShape::Capsule { .. });
+    let index = objects.len();
+    let (body, collider) = physics.add_body(collider, spawn, index as u128, damped);
+    objects.push(SimObject {
+        id: (index + 1) as u16,
+        shape,
+        mesh,
+        body,
+        collider,
+        color,
+        pile,
+        tag: None,
+        present: true,
+        pose_when_removed: None,
+    });
+    Ok(())
+}
+
+/// The highest point of any present item whose bounding sphere may overlap a sphere of `radius`
+/// dropped at `xy` (world frame, metres), or 0 for the bare table.
+fn spawn_floor(physics: &Physics, objects: &[SimObject], xy: [f32; 2], radius: f32) -> f32 {
+    let mut top = 0.0f32;
+    for o in objects.iter().filter(|o| o.present) {
+        let p = physics.pose(o.body).translation;
+        let r = bounding_radius(&o.mesh);
+        let d = ((p.x - xy[0]).powi(2) + (p.y - xy[1]).powi(2)).sqrt();
+        if d < r + radius {
+            top = top.max(p.z + r);
+        }
+    }
+    top
+}
+
+/// The world-frame xy box (metres) under an object, shrunk by a quarter on each side.
+fn footprint(physics: &Physics, o: &SimObject) -> ([f32; 2], [f32; 2]) {
+    let pose = physics.pose(o.body);
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for v in &o.mesh.vertices {
+        let w = pose.transform_point(Vec3::from_array(*v));
+        lo = [lo[0].min(w.x), lo[1].min(w.y)];
+        hi = [hi[0].max(w.x), hi[1].max(w.y)];
+    }
+    let q = [(hi[0] - lo[0]) / 4.0, (hi[1] - lo[1]) / 4.0];
+    ([lo[0] + q[0], lo[1] + q[1]], [hi[0] - q[0], hi[1] - q[1]])
+}
+
+fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 2]) {
+    for o in objects.iter_mut().filter(|o| o.present) {
+        let p = physics.pose(o.body).translation;
+        if p.z < FALLEN_Z_M || p.x.abs() > half[0] as f32 || p.y.abs() > half[1] as f32 {
+            o.present = false;
+            o.pose_when_removed = Some(physics.pose(o.body));
+            physics.remove(o.body);
+        }
+    }
+}
+
+fn pile_centres(spec: &ScenarioSpec, rng: &mut ChaCha8Rng) -> Result<Vec<[f32; 2]>, Draw> {
+    let a = spec.table.pile_area_half_m;
+    let sep = spec.table.pile_spacing_m;
+    let mut centres: Vec<[f64; 2]> = Vec::new();
+    for tries in 0..5000 {
+        if centres.len() == spec.piles {
+            break;
+        }
+        if tries % 50 == 49 {
+            // A greedy start that leaves no room: start over.
+            centres.clear();
+        }
+        let c = if spec.piles == 1 {
+            [rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05)]
+        } else {
+            [rng.random_range(-a..a), rng.random_range(-a..a)]
+        };
+        if centres
+            .iter()
+            .all(|o| ((o[0] - c[0]).powi(2) + (o[1] - c[1]).powi(2)).sqrt() >= sep)
+        {
+            centres.push(c);
+        }
+    }
+    if centres.len() < spec.piles {
+        return Err(Draw::Fatal(SimError::Spec(crate::scenario::SpecError {
+            field: "table.pile_spacing_m".into(),
+            value: format!("{sep}"),
+            reason: format!(
+                "cannot place {} piles this far apart within ±{a} m (table.pile_area_half_m)",
+                spec.piles
+            ),
+        })));
+    }
+    Ok(centres.iter().map(|c| [c[0] as f32, c[1] as f32]).collect())
+}
+
+/// Picks the tagged distractors (object indices) so that the nearest-tag category holds.
+fn choose_tagged(
+    spec: &ScenarioSpec,
+    objects: &[SimObject],
+    touching: &[usize],
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<usize>, Draw> {
+    let present: Vec<usize> = (1..objects.len()).filter(|&i| objects[i].present).collect();
+    let n = spec.tagged;
+    let pick = |pool: Vec<usize>, k: usize, rng: &mut ChaCha8Rng| -> Option<Vec<usize>> {
+        if pool.len() < k {
+            return None;
+        }
+        let mut pool = pool;
+        for i in 0..k {
+            let j = rng.random_range(i..pool.len());
+            pool.swap(i, j);
+        }
+        pool.truncate(k);
+        Some(pool)
+    };
+    let target_pile = objects[0].pile;
+    let chosen = match spec.nearest_tag {
+        NearestTag::Any => pick(present.clone(), n, rng),
+        NearestTag::Touching => pick(touching.to_vec(), 1, rng).and_then(|first| {
+            let rest: Vec<usize> = present.iter().copied().filter(|i| *i != first[0]).collect();
+            pick(rest, n - 1, rng).map(|mut r| {
+                r.insert(0, first[0]);
+                r
+            })
+        }),
+        NearestTag::SamePile => {
+            let far: Vec<usize> = present
+                .iter()
+                .copied()
+                .filter(|i| !touching.contains(i))
+                .collect();
+            let same: Vec<usize> = far
+                .iter()
+                .copied()
+                .filter(|&i| objects[i].pile == target_pile)
+                .collect();
+            pick(same, 1, rng).and_then(|first| {
+                let rest: Vec<usize> = far.iter().copied().filter(|i| *i != first[0]).collect();
+                pick(rest, n - 1, rng).map(|mut r| {
+                    r.insert(0, first[0]);
+                    r
+                })
+            })
+        }
+        NearestTag::OtherPiles => pick(
+            present
+                .iter()
+                .copied()
+                .filter(|&i| objects[i].pile != target_pile && !touching.contains(&i))
+                .collect(),
+            n,
+            rng,
+        ),
+    };
+    let mut chosen = chosen.ok_or_else(|| {
+        Draw::Reject(format!(
+            "cannot tag {n} items with nearest tag {:?} ({} touch the target)",
+            spec.nearest_tag,
+            touching.len()
+        ))
+    })?;
+    chosen.sort_unstable();
+    Ok(chosen)
+}
