@@ -40,5 +40,6 @@ pub use error::SimError;
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};
-pub use sim::{ScanResult, Simulator};
+pub use shapes::ItemShape;
+pub use sim::{ArrangedItem, ScanResult, Simulator};
 pub use truth::Truth;

@@ -167,9 +167,9 @@ impl Physics {
             if moving == 0 {
                 return Ok(step);
             }
-            if step == max_steps / 4 {
+            if step == (max_steps / 4).min(300) {
                 // Rolling resistance, which rapier does not model: bodies still rocking or
-                // rolling after a quarter of the cap are damped hard.
+                // rolling after 5 s (or a quarter of the cap) are damped hard.
                 for h in bodies {
                     if let Some(b) = self.world.bodies.get_mut(*h)
                         && !b.is_sleeping()

@@ -10,7 +10,7 @@
 //! tagged = 3               # tagged distractors, 0 to 10
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
 //! fully_occluded = true    # re-draw until no scan view sees the target
-//! max_attempts = 40        # scene draws before giving up
+//! max_attempts = 100       # scene draws before giving up
 //!
 //! [target]
 //! shape = "box"            # "box" | "flat_box" | "cylinder" | "capsule" | "ball" | "convex" | "random"
@@ -75,7 +75,7 @@ impl Default for ScenarioSpec {
             tagged: 3,
             nearest_tag: NearestTag::Any,
             fully_occluded: true,
-            max_attempts: 40,
+            max_attempts: 100,
             target: TargetShapeSpec::default(),
             table: TableSpec::default(),
             scan: ScanSpec::default(),

@@ -283,7 +283,29 @@ impl Simulator {
             objects[i].tag = Some((epc, p, offsets));
         }
 
-        let sim = Self {
+        let sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
+        if spec.fully_occluded {
+            for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
+                let seen = sim.instances(pose).iter().filter(|&&i| i == 1).count();
+                if seen > 0 {
+                    return Err(Draw::Reject(format!(
+                        "{seen} target pixels visible from scan view {k}"
+                    )));
+                }
+            }
+        }
+        Ok(sim)
+    }
+
+    fn assemble(
+        spec: &ScenarioSpec,
+        physics: Physics,
+        objects: Vec<SimObject>,
+        reader: ReaderModel,
+        attempts: usize,
+        settle_steps: usize,
+    ) -> Self {
+        Self {
             spec: spec.clone(),
             physics,
             objects,
@@ -297,20 +319,70 @@ impl Simulator {
                 spec.timing.clone(),
                 Point3::new(0.0, 0.0, spec.scan.height_m),
             ),
-            attempts: attempt + 1,
+            attempts,
             settle_steps,
-        };
-        if spec.fully_occluded {
-            for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
-                let seen = sim.instances(pose).iter().filter(|&&i| i == 1).count();
-                if seen > 0 {
-                    return Err(Draw::Reject(format!(
-                        "{seen} target pixels visible from scan view {k}"
-                    )));
-                }
+        }
+    }
+
+    /// A hand-arranged scene (for tests and scripted demos): `items[0]` is the target; each item
+    /// starts at its pose and the scene settles. Only the spec's table, camera, physics and
+    /// timing sections apply; tagged items get a tag at a random surface point.
+    pub fn arranged(spec: &ScenarioSpec, items: &[ArrangedItem]) -> Result<Self, SimError> {
+        if items.is_empty() {
+            return Err(SimError::Spec(crate::scenario::SpecError {
+                field: "items".into(),
+                value: "[]".into(),
+                reason: "an arranged scene needs at least the target".into(),
+            }));
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, u64::MAX));
+        let mut physics = Physics::new(spec);
+        let mut objects = Vec::new();
+        for (i, it) in items.iter().enumerate() {
+            let color = if i == 0 {
+                TARGET_RGB
+            } else {
+                hsv_to_rgb(60.0 + 37.0 * i as f64, 0.6, 0.8)
+            };
+            let p = it.position_world;
+            add_object(
+                &mut physics,
+                &mut objects,
+                it.shape.clone(),
+                it.shape.local_mesh(),
+                Spawn {
+                    position: Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
+                    rotation: Quat::from_rotation_z(it.yaw_rad as f32),
+                },
+                color,
+                0,
+            )?;
+        }
+        let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
+        let steps = physics.settle(
+            &bodies,
+            spec.physics.max_settle_steps,
+            "settling an arranged scene",
+        )?;
+        remove_fallen(&mut physics, &mut objects, &spec.table.half_extent_m);
+        let reader = ReaderModel::default();
+        for (o, it) in objects.iter_mut().zip(items) {
+            if it.tagged {
+                let p = o.mesh.random_surface_point(&mut rng);
+                let epc = Epc(format!("E280{:020X}", rng.random::<u128>() >> 48));
+                o.tag = Some((epc, p, reader.draw_phase_offsets(&mut rng)));
             }
         }
-        Ok(sim)
+        Ok(Self::assemble(spec, physics, objects, reader, 1, steps))
+    }
+
+    /// Removes the item with truth id `id` from the scene and re-settles (oracle and test code:
+    /// a policy acts only through [`Simulator::execute`]). Returns whether it was present.
+    pub fn remove_object(&mut self, id: u16) -> Result<bool, SimError> {
+        match self.objects.iter().position(|o| o.id == id && o.present) {
+            Some(i) => self.remove_and_settle(i).map(|_| true),
+            None => Ok(false),
+        }
     }
 
     /// The scenario this scene was drawn for.
@@ -639,6 +711,19 @@ impl Simulator {
     }
 }
 
+/// An item of [`Simulator::arranged`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrangedItem {
+    /// Its shape (body frame).
+    pub shape: ItemShape,
+    /// Initial position of the body origin, world frame, metres.
+    pub position_world: [f64; 3],
+    /// Initial rotation about world z, radians.
+    pub yaw_rad: f64,
+    /// Whether it carries a tag.
+    pub tagged: bool,
+}
+
 /// What [`Simulator::scan`] returns.
 #[derive(Debug, Clone)]
 pub struct ScanResult {
@@ -663,7 +748,10 @@ fn add_object(
         path: shape.kind_name().into(),
         reason: "degenerate convex hull".into(),
     })?;
-    let damped = matches!(shape, ItemShape::Ball { .. } | ItemShape::Capsule { .. });
+    let damped = matches!(
+        shape,
+        ItemShape::Ball { .. } | ItemShape::Capsule { .. } | ItemShape::Cylinder { .. }
+    );
     let index = objects.len();
     let (body, collider) = physics.add_body(collider, spawn, index as u128, damped);
     objects.push(SimObject {
@@ -713,6 +801,9 @@ fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 
     for o in objects.iter_mut().filter(|o| o.present) {
         let p = physics.pose(o.body).translation;
         if p.z < FALLEN_Z_M || p.x.abs() > half[0] as f32 || p.y.abs() > half[1] as f32 {
+            if std::env::var_os("FUSEBOT_SIM_DEBUG").is_some() {
+                eprintln!("fallen: {} {} at {p:?}", o.id, o.shape.kind_name());
+            }
             o.present = false;
             o.pose_when_removed = Some(physics.pose(o.body));
             physics.remove(o.body);

@@ -1,0 +1,321 @@
+//! Behaviour of the simulator as an episode runner sees it.
+
+use fusebot_core::rf::Measurement;
+use fusebot_core::{CameraPose, DepthImage};
+use fusebot_sim::{
+    ArrangedItem, Grasp, GraspFailure, ItemShape, Lifted, NearestTag, ScenarioSpec, Simulator,
+};
+use nalgebra::{Point3, Vector3};
+
+fn small_spec(seed: u64) -> ScenarioSpec {
+    ScenarioSpec {
+        seed,
+        piles: 1,
+        distractors: 12,
+        tagged: 2,
+        ..Default::default()
+    }
+}
+
+fn box_item(sides: [f64; 3], at: [f64; 3]) -> ArrangedItem {
+    ArrangedItem {
+        shape: ItemShape::Box {
+            half_m: sides.map(|s| s / 2.0),
+        },
+        position_world: at,
+        yaw_rad: 0.0,
+        tagged: false,
+    }
+}
+
+#[test]
+fn same_spec_and_seed_give_bit_identical_scenes() {
+    let spec = small_spec(11);
+    let mut a = Simulator::new(&spec).unwrap();
+    let mut b = Simulator::new(&spec).unwrap();
+    assert_eq!(a.truth().to_json(), b.truth().to_json());
+    let pose = a.scan_plan().camera_poses[0];
+    let (oa, ob) = (a.observe(&pose), b.observe(&pose));
+    let bits = |d: &DepthImage| d.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&oa.depth), bits(&ob.depth));
+    assert_eq!(oa.color, ob.color);
+    let antennas = a.scan_plan().antenna_path;
+    assert_eq!(a.rfid_reads(&antennas, 0.1), b.rfid_reads(&antennas, 0.1));
+    // A different seed draws a different scene.
+    let c = Simulator::new(&small_spec(12)).unwrap();
+    assert_ne!(a.truth().to_json(), c.truth().to_json());
+}
+
+#[test]
+fn target_is_hidden_from_every_scan_view_when_asked() {
+    for seed in [3, 4] {
+        let spec = small_spec(seed);
+        let mut sim = Simulator::new(&spec).unwrap();
+        let truth = sim.truth();
+        let target = &truth.objects[truth.target_id as usize - 1];
+        assert!(target.present);
+        for pose in sim.scan_plan().camera_poses {
+            assert!(sim.instances(&pose).iter().all(|&i| i != truth.target_id));
+            // Independently of the id image: no red pixel in the colour frame.
+            let obs = sim.observe(&pose);
+            let red = obs
+                .color
+                .unwrap()
+                .as_bytes()
+                .chunks(3)
+                .filter(|p| p[0] > 120 && p[1] < 60 && p[2] < 60)
+                .count();
+            assert_eq!(red, 0, "seed {seed}");
+        }
+        // The target is there: seen from straight above once the items on it are gone.
+        let above = CameraPose::looking_down(Vector3::new(
+            target.pose.translation[0],
+            target.pose.translation[1],
+            0.6,
+        ));
+        for o in truth.objects.iter().skip(1) {
+            sim.remove_object(o.id).unwrap();
+        }
+        assert!(sim.instances(&above).contains(&truth.target_id));
+    }
+}
+
+#[test]
+fn removed_item_leaves_the_depth_image() {
+    let mut sim = Simulator::new(&small_spec(5)).unwrap();
+    let pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.6));
+    let ids = sim.instances(&pose);
+    // The item covering the most pixels.
+    let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+    for &i in ids.iter().filter(|&&i| i != 0) {
+        *counts.entry(i).or_default() += 1;
+    }
+    let (&top, &n) = counts.iter().max_by_key(|(_, c)| **c).unwrap();
+    assert!(n > 500);
+    let before = sim.capture(&pose);
+    assert!(sim.remove_object(top).unwrap());
+    let after = sim.capture(&pose);
+    let ids_after = sim.instances(&pose);
+    assert!(!ids_after.contains(&top));
+    // Where the item was, the camera now sees farther (what lay under it, or the table).
+    let (mut farther, mut total) = (0, 0);
+    for (i, &id) in ids.iter().enumerate() {
+        let (b, a) = (before.depth.as_slice()[i], after.depth.as_slice()[i]);
+        if id == top && b > 0.0 && a > 0.0 {
+            total += 1;
+            if a > b + 0.005 {
+                farther += 1;
+            }
+        }
+    }
+    assert!(farther as f64 > 0.9 * total as f64, "{farther}/{total}");
+    assert!(!sim.remove_object(top).unwrap());
+}
+
+#[test]
+fn grasp_on_item_wider_than_gripper_fails() {
+    let spec = ScenarioSpec::default();
+    // A 15 × 12 × 5 cm box: wider than 85 mm along both horizontal axes.
+    let mut sim =
+        Simulator::arranged(&spec, &[box_item([0.15, 0.12, 0.05], [0.0, 0.0, 0.03])]).unwrap();
+    for angle in [0.0, std::f64::consts::FRAC_PI_2, 0.7] {
+        let g = Grasp {
+            point_world: Point3::new(0.0, 0.0, 0.05),
+            angle_rad: angle,
+            opening_m: 0.085,
+        };
+        let out = sim.execute(&g).unwrap();
+        assert_eq!(out.lifted, Lifted::Nothing);
+        assert!(
+            matches!(out.failure, Some(GraspFailure::TooWide { width_m }) if width_m > 0.085),
+            "{out:?}"
+        );
+        assert!(out.duration_s >= spec.timing.grasp_s - 1e-9);
+    }
+    assert!(sim.target_present());
+    // An opening beyond the Robotiq 2F-85 is refused.
+    let g = Grasp {
+        point_world: Point3::new(0.0, 0.0, 0.05),
+        angle_rad: 0.0,
+        opening_m: 0.12,
+    };
+    assert!(sim.execute(&g).is_err());
+}
+
+#[test]
+fn narrow_free_item_is_lifted_and_the_table_is_a_miss() {
+    let spec = ScenarioSpec::default();
+    let mut sim = Simulator::arranged(
+        &spec,
+        &[
+            box_item([0.05, 0.12, 0.04], [0.0, 0.0, 0.03]),
+            box_item([0.06, 0.06, 0.06], [0.25, 0.0, 0.04]),
+        ],
+    )
+    .unwrap();
+    let miss = sim
+        .execute(&Grasp {
+            point_world: Point3::new(-0.2, 0.2, 0.0),
+            angle_rad: 0.0,
+            opening_m: 0.08,
+        })
+        .unwrap();
+    assert_eq!(miss.failure, Some(GraspFailure::NothingThere));
+    // Closing along x (5 cm) fits; along y (12 cm) would not.
+    let along_y = sim
+        .execute(&Grasp {
+            point_world: Point3::new(0.0, 0.0, 0.04),
+            angle_rad: std::f64::consts::FRAC_PI_2,
+            opening_m: 0.085,
+        })
+        .unwrap();
+    assert!(matches!(
+        along_y.failure,
+        Some(GraspFailure::TooWide { .. })
+    ));
+    // Off-centre by 1.5 cm with a 6 cm opening: the item sticks out past a jaw.
+    let off = sim
+        .execute(&Grasp {
+            point_world: Point3::new(0.015, 0.0, 0.04),
+            angle_rad: 0.0,
+            opening_m: 0.06,
+        })
+        .unwrap();
+    assert_eq!(off.failure, Some(GraspFailure::OffCentre));
+    // Centred: lifted, unless the small random slip strikes; then again.
+    let mut lifted = Lifted::Nothing;
+    for _ in 0..5 {
+        let out = sim
+            .execute(&Grasp {
+                point_world: Point3::new(0.0, 0.0, 0.04),
+                angle_rad: 0.0,
+                opening_m: 0.085,
+            })
+            .unwrap();
+        lifted = out.lifted;
+        if lifted != Lifted::Nothing {
+            break;
+        }
+        assert_eq!(out.failure, Some(GraspFailure::Slipped));
+    }
+    assert_eq!(lifted, Lifted::Target);
+    assert!(!sim.target_present());
+    assert!(sim.truth().objects[1].present);
+}
+
+#[test]
+fn rendered_depth_matches_a_box_at_a_known_pose() {
+    let spec = ScenarioSpec::default();
+    // 10 × 8 × 4 cm box at rest on the table, centred at (0.05, −0.03).
+    let mut sim = Simulator::arranged(
+        &spec,
+        &[box_item([0.10, 0.08, 0.04], [0.05, -0.03, 0.0201])],
+    )
+    .unwrap();
+    let p = sim.truth().objects[0].pose.translation;
+    assert!((p[2] - 0.02).abs() < 2e-3, "{p:?}");
+    let pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.6));
+    let obs = sim.capture(&pose);
+    let k = sim.intrinsics().clone();
+    // The top face (z = 0.04) is at depth 0.56; its centre projects to the pixel below.
+    let (cx, cy) = (p[0], p[1]);
+    let u = k.ppx + k.fx * cx / 0.56;
+    let v = k.ppy + k.fy * (-cy) / 0.56;
+    let mut inside = Vec::new();
+    for dv in -10..=10 {
+        for du in -10..=10 {
+            let d = obs
+                .depth
+                .at((u as i64 + du) as usize, (v as i64 + dv) as usize);
+            if d > 0.0 {
+                inside.push(d);
+            }
+        }
+    }
+    inside.sort_by(f32::total_cmp);
+    let median = inside[inside.len() / 2];
+    assert!((median - 0.56).abs() < 0.002, "{median}");
+    // The face spans 0.10 m in x: 615 · 0.10 / 0.56 ≈ 110 px. Just outside it, the table (0.6 m).
+    let half_u = k.fx * 0.05 / 0.56;
+    let ids = sim.instances(&pose);
+    let id_at = |u: f64, v: f64| ids[v.round() as usize * k.width + u.round() as usize];
+    assert_eq!(id_at(u - half_u + 2.0, v), 1);
+    assert_eq!(id_at(u + half_u - 2.0, v), 1);
+    assert_eq!(id_at(u + half_u + 6.0, v), 0);
+    let table = obs.depth.at(40, 40);
+    assert!((table - 0.6).abs() < 0.01, "{table}");
+    // Target red on the top face.
+    let c = obs.color.unwrap().at(u as usize, v as usize);
+    assert!(c[0] > 120 && c[1] < 60 && c[2] < 60, "{c:?}");
+}
+
+#[test]
+fn rfid_ranges_follow_the_true_tag_positions() {
+    let mut spec = small_spec(8);
+    spec.tagged = 4;
+    spec.target.tagged = true;
+    let mut sim = Simulator::new(&spec).unwrap();
+    let truth = sim.truth();
+    assert_eq!(truth.tags.len(), 5);
+    assert_eq!(sim.catalog().len(), 5);
+    assert!(sim.target_spec().epc.is_some());
+    let scan = sim.scan();
+    assert_eq!(scan.observations.len(), scan.plan.camera_poses.len());
+    assert!(sim.elapsed_s() > 0.0);
+    let mut errs = Vec::new();
+    for r in &scan.reads {
+        let tag = truth.tags.iter().find(|t| t.epc == r.epc).unwrap();
+        let d = (r.antenna_world - Point3::from(tag.position)).norm();
+        if let Measurement::Range { range_m } = r.measurement {
+            errs.push((range_m - d).abs());
+        }
+    }
+    assert_eq!(errs.len(), 5 * scan.plan.antenna_path.len());
+    errs.sort_by(f64::total_cmp);
+    assert!(
+        errs[errs.len() / 2] < 0.02,
+        "median error {}",
+        errs[errs.len() / 2]
+    );
+    // Tags sit on their items' surfaces: within the item's bounding sphere.
+    for t in &truth.tags {
+        let o = &truth.objects[t.object_id as usize - 1];
+        let r = o.bbox_sides_m.iter().map(|s| s * s).sum::<f64>().sqrt() / 2.0;
+        let d = (Point3::from(t.position) - Point3::from(o.pose.translation)).norm();
+        assert!(d <= r + 1e-4, "{d} > {r}");
+    }
+}
+
+#[test]
+fn tags_in_other_piles_only_when_asked() {
+    let spec = ScenarioSpec {
+        seed: 2,
+        piles: 2,
+        distractors: 14,
+        tagged: 3,
+        nearest_tag: NearestTag::OtherPiles,
+        fully_occluded: false,
+        ..Default::default()
+    };
+    let sim = Simulator::new(&spec).unwrap();
+    let truth = sim.truth();
+    let tagged: Vec<_> = truth.objects.iter().filter(|o| o.epc.is_some()).collect();
+    assert_eq!(tagged.len(), 3);
+    assert!(
+        tagged
+            .iter()
+            .all(|o| o.pile != 0 && o.id != truth.target_id)
+    );
+}
+
+#[test]
+fn impossible_occlusion_is_a_clear_error() {
+    // A 20 cm box under 10 distractors that must sit in a 2 × 2 m spread: never hidden in 2 draws.
+    let mut spec = small_spec(1);
+    spec.distractors = 10;
+    spec.max_attempts = 2;
+    spec.target.dims_m = Some([0.2, 0.2, 0.2]);
+    spec.table.pile_radius_m = 0.6;
+    let err = Simulator::new(&spec).unwrap_err().to_string();
+    assert!(err.contains("2 draws") && err.contains("visible"), "{err}");
+}
