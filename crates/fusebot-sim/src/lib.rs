@@ -22,6 +22,8 @@
 //! println!("{:?} after {:.1} s", outcome.lifted, sim.elapsed_s());
 //! ```
 #![deny(missing_docs)]
+// `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
 pub mod grasp;

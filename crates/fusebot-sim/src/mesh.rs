@@ -124,8 +124,8 @@ fn parse_binary_stl(bytes: &[u8]) -> Vec<[f64; 3]> {
 
 fn parse_triple(path: &Path, words: &[&str], line: usize) -> Result<[f64; 3], SimError> {
     let mut p = [0.0; 3];
-    for k in 0..3 {
-        p[k] = words
+    for (k, x) in p.iter_mut().enumerate() {
+        *x = words
             .get(k)
             .and_then(|w| w.parse::<f64>().ok())
             .filter(|x| x.is_finite())

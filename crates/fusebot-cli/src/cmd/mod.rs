@@ -6,6 +6,7 @@ pub mod demo;
 pub mod distribution;
 pub mod example;
 pub mod map;
+pub mod render;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.
 #[derive(Debug, Parser)]
@@ -27,6 +28,8 @@ enum Command {
     Example(example::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
+    /// Draw a simulated pile scene and write its scan (frames, rfid.csv, truth.json, instances).
+    Render(render::Args),
 }
 
 /// Runs the parsed command.
@@ -37,5 +40,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RenderMap(a) => map::render(a),
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Render(a) => render::run(a),
     }
 }
