@@ -5,14 +5,21 @@
 use crate::render::Raster;
 use crate::scenario::CameraSpec;
 use fusebot_core::{DepthImage, RgbImage};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 
 /// Colour of the table top (8-bit RGB).
 pub const TABLE_RGB: [u8; 3] = [196, 186, 168];
 
+/// Rows per band of the sensor model; each band draws from its own stream.
+const BAND_ROWS: usize = 32;
+
 /// Turns a raster into the camera's depth (metres, 0 = no reading) and colour images.
-/// `palette[id]` is the base colour of instance `id` (`palette[0]` the table's).
+/// `palette[id]` is the base colour of instance `id` (`palette[0]` the table's). One `u64` is
+/// drawn from `rng`; row bands then use their own ChaCha streams seeded from it, in parallel, so
+/// the result does not depend on the number of threads.
 pub fn apply_sensor<R: Rng + ?Sized>(
     raster: &Raster,
     palette: &[[u8; 3]],
@@ -20,14 +27,46 @@ pub fn apply_sensor<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> (DepthImage, RgbImage) {
     let (w, h) = (raster.width, raster.height);
-    let clean = &raster.depth;
+    let frame_seed: u64 = rng.random();
     let mut depth = vec![0.0f32; w * h];
+    let mut rgb = vec![0u8; 3 * w * h];
+    depth
+        .par_chunks_mut(BAND_ROWS * w)
+        .zip(rgb.par_chunks_mut(3 * BAND_ROWS * w))
+        .enumerate()
+        .for_each(|(band, (d, c))| {
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                frame_seed ^ (band as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            sensor_band(raster, palette, spec, band * BAND_ROWS, d, c, &mut rng);
+        });
+    (
+        DepthImage::new(w, h, depth).expect("sizes match"),
+        RgbImage::new(w, h, rgb).expect("sizes match"),
+    )
+}
+
+fn sensor_band(
+    raster: &Raster,
+    palette: &[[u8; 3]],
+    spec: &CameraSpec,
+    v0: usize,
+    depth: &mut [f32],
+    rgb: &mut [u8],
+    rng: &mut ChaCha8Rng,
+) {
+    let (w, h) = (raster.width, raster.height);
+    let rows = depth.len() / w;
+    let clean = &raster.depth;
     let thr = spec.edge_threshold_m as f32;
     let k = spec.depth_noise_per_m2 as f32;
     let max_range = spec.max_range_m as f32;
-    for v in 0..h {
+    let cn = spec.color_noise as f32;
+    for r in 0..rows {
+        let v = v0 + r;
         for u in 0..w {
             let i = v * w + u;
+            let o = r * w + u;
             let z = clean[i];
             if z <= 0.0 {
                 continue;
@@ -45,41 +84,30 @@ pub fn apply_sensor<R: Rng + ?Sized>(
             } else {
                 spec.random_dropout
             };
-            if p_drop > 0.0 && rng.random::<f64>() < p_drop {
-                continue;
+            let dropped = p_drop > 0.0 && rng.random::<f64>() < p_drop;
+            if !dropped {
+                let n: f32 = StandardNormal.sample(rng);
+                let zn = z + k * z * z * n;
+                if zn > 0.0 && zn <= max_range {
+                    depth[o] = zn;
+                }
             }
-            let n: f32 = StandardNormal.sample(rng);
-            let zn = z + k * z * z * n;
-            if zn > 0.0 && zn <= max_range {
-                depth[i] = zn;
+            let base = palette
+                .get(raster.id[i] as usize)
+                .copied()
+                .unwrap_or(TABLE_RGB);
+            let s = raster.shade[i];
+            let n: f32 = if cn > 0.0 {
+                let g: f32 = StandardNormal.sample(rng);
+                cn * g
+            } else {
+                0.0
+            };
+            for ch in 0..3 {
+                rgb[3 * o + ch] = (base[ch] as f32 * s + n).round().clamp(0.0, 255.0) as u8;
             }
         }
     }
-    let mut rgb = vec![0u8; 3 * w * h];
-    let cn = spec.color_noise as f32;
-    for i in 0..w * h {
-        if clean[i] <= 0.0 {
-            continue;
-        }
-        let base = palette
-            .get(raster.id[i] as usize)
-            .copied()
-            .unwrap_or(TABLE_RGB);
-        let s = raster.shade[i];
-        let n: f32 = if cn > 0.0 {
-            let g: f32 = StandardNormal.sample(rng);
-            cn * g
-        } else {
-            0.0
-        };
-        for c in 0..3 {
-            rgb[3 * i + c] = (base[c] as f32 * s + n).round().clamp(0.0, 255.0) as u8;
-        }
-    }
-    (
-        DepthImage::new(w, h, depth).expect("sizes match"),
-        RgbImage::new(w, h, rgb).expect("sizes match"),
-    )
 }
 
 /// An HSV colour (hue in degrees, saturation and value in `[0, 1]`) as 8-bit RGB.
