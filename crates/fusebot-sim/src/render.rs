@@ -164,11 +164,13 @@ pub fn rasterize(
             // The table plane first: the ray c + t·d (d with camera z = 1) meets z = 0 at t,
             // which is the camera-frame depth itself.
             if let Some(tp) = table {
+                // The world ray direction is affine in u along a row.
+                let du = rot * Vec3::new(1.0 / fx, 0.0, 0.0);
                 for r in 0..rows {
                     let v = (v0 + r) as f32;
+                    let row0 = rot * Vec3::new(-ppx / fx, (v - ppy) / fy, 1.0);
                     for u in 0..width {
-                        let ray_cam = Vec3::new((u as f32 - ppx) / fx, (v - ppy) / fy, 1.0);
-                        let d = rot * ray_cam;
+                        let d = row0 + du * u as f32;
                         if d.z >= -1e-6 {
                             continue;
                         }

@@ -98,8 +98,7 @@ fn sensor_band(
                 .unwrap_or(TABLE_RGB);
             let s = raster.shade[i];
             let n: f32 = if cn > 0.0 {
-                let g: f32 = StandardNormal.sample(rng);
-                cn * g
+                cn * irwin_hall_normal(rng.random::<u32>())
             } else {
                 0.0
             };
@@ -108,6 +107,15 @@ fn sensor_band(
             }
         }
     }
+}
+
+/// An approximately standard normal value from 32 random bits: the sum of four uniform bytes
+/// (Irwin–Hall, mean 2, variance 1/3), centred and scaled. Good enough for colour noise and
+/// much cheaper than an exact normal.
+fn irwin_hall_normal(bits: u32) -> f32 {
+    let b = bits.to_le_bytes();
+    let sum: f32 = b.iter().map(|&x| (x as f32 + 0.5) / 256.0).sum();
+    (sum - 2.0) * 3.0f32.sqrt()
 }
 
 /// An HSV colour (hue in degrees, saturation and value in `[0, 1]`) as 8-bit RGB.
