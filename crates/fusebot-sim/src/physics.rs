@@ -181,19 +181,6 @@ impl Physics {
             }
             self.world.step();
         }
-        if std::env::var_os("FUSEBOT_SIM_DEBUG").is_some() {
-            for h in bodies {
-                if let Some(b) = self.world.bodies.get(*h).filter(|b| !b.is_sleeping()) {
-                    eprintln!(
-                        "awake: user {} at {:?} linvel {:?} angvel {:?}",
-                        b.user_data,
-                        b.translation(),
-                        b.linvel(),
-                        b.angvel()
-                    );
-                }
-            }
-        }
         Err(SimError::NotSettled {
             stage,
             steps: max_steps,

@@ -86,7 +86,38 @@ pub fn rasterize(
     k: &Intrinsics,
     pose: &CameraPose,
 ) -> Raster {
+    rasterize_window(items, table, k, pose, None)
+}
+
+/// A pixel window: columns `u0..=u1`, rows `v0..=v1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First column.
+    pub u0: usize,
+    /// Last column (inclusive).
+    pub u1: usize,
+    /// First row.
+    pub v0: usize,
+    /// Last row (inclusive).
+    pub v1: usize,
+}
+
+/// As [`rasterize`], but only the pixels of `window` are rendered (the rest stay empty); inside
+/// the window the result is identical to the full render's.
+pub fn rasterize_window(
+    items: &[RenderItem<'_>],
+    table: Option<&TablePlane>,
+    k: &Intrinsics,
+    pose: &CameraPose,
+    window: Option<Window>,
+) -> Raster {
     let (width, height) = (k.width, k.height);
+    let win = window.unwrap_or(Window {
+        u0: 0,
+        u1: width - 1,
+        v0: 0,
+        v1: height - 1,
+    });
     let t_world_camera = to_glam(pose);
     let t_camera_world = t_world_camera.inverse();
     let (fx, fy, ppx, ppy) = (k.fx as f32, k.fy as f32, k.ppx as f32, k.ppy as f32);
@@ -132,7 +163,11 @@ pub fn rasterize(
             let vmax = v[0].max(v[1]).max(v[2]);
             let umin = u[0].min(u[1]).min(u[2]);
             let umax = u[0].max(u[1]).max(u[2]);
-            if vmax < 0.0 || umax < 0.0 || vmin > (height - 1) as f32 || umin > (width - 1) as f32 {
+            if vmax < win.v0 as f32
+                || umax < win.u0 as f32
+                || vmin > win.v1 as f32
+                || umin > win.u1 as f32
+            {
                 continue;
             }
             tris.push(ScreenTri {
@@ -161,15 +196,21 @@ pub fn rasterize(
         .for_each(|(band, ((zb, ib), sb))| {
             let v0 = band * BAND_ROWS;
             let rows = zb.len() / width;
+            if v0 + rows <= win.v0 || v0 > win.v1 {
+                return;
+            }
             // The table plane first: the ray c + t·d (d with camera z = 1) meets z = 0 at t,
             // which is the camera-frame depth itself.
             if let Some(tp) = table {
                 // The world ray direction is affine in u along a row.
                 let du = rot * Vec3::new(1.0 / fx, 0.0, 0.0);
                 for r in 0..rows {
+                    if v0 + r < win.v0 || v0 + r > win.v1 {
+                        continue;
+                    }
                     let v = (v0 + r) as f32;
                     let row0 = rot * Vec3::new(-ppx / fx, (v - ppy) / fy, 1.0);
-                    for u in 0..width {
+                    for u in win.u0..=win.u1 {
                         let d = row0 + du * u as f32;
                         if d.z >= -1e-6 {
                             continue;
@@ -188,12 +229,14 @@ pub fn rasterize(
                     }
                 }
             }
-            let (band_lo, band_hi) = (v0 as f32, (v0 + rows - 1) as f32);
+            // Rows of this band inside the window.
+            let lo = v0.max(win.v0);
+            let hi = (v0 + rows - 1).min(win.v1);
             for tri in &tris {
-                if tri.vmax < band_lo || tri.vmin > band_hi {
+                if tri.vmax < lo as f32 || tri.vmin > hi as f32 {
                     continue;
                 }
-                draw_triangle(tri, zb, ib, sb, width, v0, rows);
+                draw_triangle(tri, zb, ib, sb, width, v0, (lo, hi), (win.u0, win.u1));
             }
         });
 
@@ -210,6 +253,9 @@ pub fn rasterize(
     }
 }
 
+/// Draws `t` into a band starting at image row `v0`, within image rows `rows.0..=rows.1` and
+/// columns `cols.0..=cols.1`.
+#[allow(clippy::too_many_arguments)]
 fn draw_triangle(
     t: &ScreenTri,
     zb: &mut [f32],
@@ -217,7 +263,8 @@ fn draw_triangle(
     sb: &mut [f32],
     width: usize,
     v0: usize,
-    rows: usize,
+    rows: (usize, usize),
+    cols: (usize, usize),
 ) {
     let (u, v) = (t.u, t.v);
     let area = (u[1] - u[0]) * (v[2] - v[0]) - (v[1] - v[0]) * (u[2] - u[0]);
@@ -225,15 +272,18 @@ fn draw_triangle(
         return;
     }
     let inv_area = 1.0 / area;
+    // The edge functions are stepped from the triangle's first column in the full image, so a
+    // window renders bit for bit what the full image has there; columns left of the window are
+    // stepped over without writing.
     let umin = u[0].min(u[1]).min(u[2]).ceil().max(0.0) as usize;
-    let umax = u[0].max(u[1]).max(u[2]).floor().min((width - 1) as f32);
+    let umax = u[0].max(u[1]).max(u[2]).floor().min(cols.1 as f32);
     if umax < 0.0 {
         return;
     }
     let umax = umax as usize;
-    let rmin = (t.vmin.ceil().max(v0 as f32) as usize).saturating_sub(v0);
-    let rmax = (t.vmax.floor().min((v0 + rows - 1) as f32)) as isize - v0 as isize;
-    if rmax < 0 || umin > umax {
+    let rmin = (t.vmin.ceil().max(rows.0 as f32) as usize).saturating_sub(v0);
+    let rmax = (t.vmax.floor().min(rows.1 as f32)) as isize - v0 as isize;
+    if rmax < rmin as isize || umin > umax || umax < cols.0 {
         return;
     }
     // Edge function of the edge (a → b) at point p, scaled so the three sum to 1.
@@ -255,7 +305,7 @@ fn draw_triangle(
         let mut b2 = edge(0, 1, px, py);
         let row = r * width;
         for x in umin..=umax {
-            if b0 >= EPS && b1 >= EPS && b2 >= EPS {
+            if x >= cols.0 && b0 >= EPS && b1 >= EPS && b2 >= EPS {
                 let w = b0 * t.w[0] + b1 * t.w[1] + b2 * t.w[2];
                 let i = row + x;
                 if w > zb[i] {

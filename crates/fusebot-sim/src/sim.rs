@@ -8,7 +8,7 @@
 use crate::error::SimError;
 use crate::mesh::MeshLibrary;
 use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
-use crate::render::{Raster, RenderItem, TablePlane, rasterize};
+use crate::render::{Raster, RenderItem, TablePlane, Window, rasterize, rasterize_window};
 use crate::robot::{MotionClock, ScanPlan};
 use crate::scenario::{NearestTag, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
@@ -286,7 +286,7 @@ impl Simulator {
         let sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
         if spec.fully_occluded {
             for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
-                let seen = sim.instances(pose).iter().filter(|&&i| i == 1).count();
+                let seen = sim.target_pixels(pose);
                 if seen > 0 {
                     return Err(Draw::Reject(format!(
                         "{seen} target pixels visible from scan view {k}"
@@ -476,6 +476,50 @@ impl Simulator {
     /// otherwise the object id of [`Simulator::truth`]. For evaluation only.
     pub fn instances(&self, pose: &CameraPose) -> Vec<u16> {
         self.raster(pose).id
+    }
+
+    /// How many pixels of the image from `pose` show the target (ground truth). Renders only
+    /// the window around the target's projection; inside it the result equals the full
+    /// instance image's.
+    pub fn target_pixels(&self, pose: &CameraPose) -> usize {
+        let t = &self.objects[self.target];
+        if !t.present {
+            return 0;
+        }
+        let k = &self.intrinsics;
+        let body = self.physics.pose(t.body);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for v in &t.mesh.vertices {
+            let w = body.transform_point(Vec3::from_array(*v));
+            let c = pose.world_to_camera(&Point3::new(w.x as f64, w.y as f64, w.z as f64));
+            let Some((u, v)) = k.project(&c) else {
+                // Part of the target behind the camera: count on the whole image.
+                return self.instances(pose).iter().filter(|&&i| i == t.id).count();
+            };
+            lo = [lo[0].min(u), lo[1].min(v)];
+            hi = [hi[0].max(u), hi[1].max(v)];
+        }
+        let u0 = lo[0].floor().max(0.0);
+        let v0 = lo[1].floor().max(0.0);
+        let u1 = hi[0].ceil().min((k.width - 1) as f64);
+        let v1 = hi[1].ceil().min((k.height - 1) as f64);
+        if u1 < u0 || v1 < v0 {
+            return 0;
+        }
+        let window = Window {
+            u0: u0 as usize,
+            u1: u1 as usize,
+            v0: v0 as usize,
+            v1: v1 as usize,
+        };
+        let r = rasterize_window(
+            &self.render_items(),
+            Some(&self.table_plane()),
+            k,
+            pose,
+            Some(window),
+        );
+        r.id.iter().filter(|&&i| i == t.id).count()
     }
 
     /// A frame and its instance image rendered from the same raster (for writing datasets).
@@ -801,9 +845,6 @@ fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 
     for o in objects.iter_mut().filter(|o| o.present) {
         let p = physics.pose(o.body).translation;
         if p.z < FALLEN_Z_M || p.x.abs() > half[0] as f32 || p.y.abs() > half[1] as f32 {
-            if std::env::var_os("FUSEBOT_SIM_DEBUG").is_some() {
-                eprintln!("fallen: {} {} at {p:?}", o.id, o.shape.kind_name());
-            }
             o.present = false;
             o.pose_when_removed = Some(physics.pose(o.body));
             physics.remove(o.body);

@@ -319,3 +319,74 @@ fn impossible_occlusion_is_a_clear_error() {
     let err = Simulator::new(&spec).unwrap_err().to_string();
     assert!(err.contains("2 draws") && err.contains("visible"), "{err}");
 }
+
+#[test]
+fn a_pile_that_cannot_settle_in_the_step_cap_is_a_clear_error() {
+    let mut spec = small_spec(1);
+    spec.physics.max_settle_steps = 3;
+    let err = Simulator::new(&spec).unwrap_err().to_string();
+    assert!(
+        err.contains("did not settle") && err.contains("3 steps"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_tagged_item_touches_the_target_when_asked() {
+    let spec = ScenarioSpec {
+        seed: 6,
+        nearest_tag: NearestTag::Touching,
+        fully_occluded: false,
+        ..small_spec(6)
+    };
+    let sim = Simulator::new(&spec).unwrap();
+    let truth = sim.truth();
+    let target = &truth.objects[0];
+    // Some tagged item lies within a few millimetres of the target's bounding sphere sum.
+    let close = truth
+        .objects
+        .iter()
+        .skip(1)
+        .filter(|o| o.epc.is_some())
+        .any(|o| {
+            let d =
+                (Point3::from(o.pose.translation) - Point3::from(target.pose.translation)).norm();
+            let r = |s: &[f64; 3]| s.iter().map(|x| x * x).sum::<f64>().sqrt() / 2.0;
+            d <= r(&o.bbox_sides_m) + r(&target.bbox_sides_m) + 0.005
+        });
+    assert!(close);
+}
+
+#[test]
+fn scan_time_follows_the_motion_model() {
+    let spec = small_spec(9);
+    let mut sim = Simulator::new(&spec).unwrap();
+    let t0 = sim.elapsed_s();
+    let scan = sim.scan();
+    let t = &spec.timing;
+    // From home (above the origin) to the first corner, the square, and a dwell per stop.
+    let first = scan.plan.camera_poses[0].centre_world();
+    let home = Point3::new(0.0, 0.0, spec.scan.height_m);
+    let expected = (first - home).norm() / t.arm_speed_m_s
+        + scan.plan.path_length_m / t.arm_speed_m_s
+        + t.scan_stop_s * scan.plan.camera_poses.len() as f64;
+    assert!((sim.elapsed_s() - t0 - expected).abs() < 1e-9);
+}
+
+#[test]
+fn windowed_target_count_matches_the_full_instance_image() {
+    let spec = ScenarioSpec {
+        fully_occluded: false,
+        ..small_spec(13)
+    };
+    let sim = Simulator::new(&spec).unwrap();
+    let mut some_visible = false;
+    let mut poses = sim.scan_plan().camera_poses;
+    poses.push(CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.5)));
+    for pose in poses {
+        let full = sim.instances(&pose).iter().filter(|&&i| i == 1).count();
+        assert_eq!(sim.target_pixels(&pose), full);
+        some_visible |= full > 0;
+    }
+    assert!(some_visible, "pick a seed where the target shows somewhere");
+}
