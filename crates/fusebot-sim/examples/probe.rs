@@ -1,8 +1,10 @@
-//! Builds scenes for a few seeds and prints how long it took (a quick manual check).
+//! Draw statistics: for seeds 0..20 of a few scenarios, how many draws a hidden-target scene
+//! took and how long building it took. `cargo run --release -p fusebot-sim --example probe`.
 use fusebot_sim::{ScenarioSpec, Simulator};
 fn main() {
-    for seed in 0..4 {
-        for (piles, n) in [(1, 20), (3, 40)] {
+    for (piles, n) in [(1, 20), (2, 20), (3, 25), (3, 40)] {
+        let (mut draws, mut ms, mut worst) = (Vec::new(), Vec::new(), 0);
+        for seed in 0..20 {
             let spec = ScenarioSpec {
                 seed,
                 piles,
@@ -12,20 +14,21 @@ fn main() {
             let t = std::time::Instant::now();
             match Simulator::new(&spec) {
                 Ok(sim) => {
-                    let truth = sim.truth();
-                    println!(
-                        "seed {seed} piles {piles} n {n}: {:.0} ms, draws {}, steps {}, present {}",
-                        t.elapsed().as_secs_f64() * 1e3,
-                        truth.draws,
-                        sim.settle_steps(),
-                        truth.objects.iter().filter(|o| o.present).count()
-                    );
+                    draws.push(sim.truth().draws);
+                    ms.push(t.elapsed().as_secs_f64() * 1e3);
+                    worst = worst.max(sim.truth().draws);
                 }
-                Err(e) => println!(
-                    "seed {seed} piles {piles}: {e} ({:.0} ms)",
-                    t.elapsed().as_secs_f64() * 1e3
-                ),
+                Err(e) => println!("piles {piles} n {n} seed {seed}: {e}"),
             }
         }
+        draws.sort();
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "piles {piles} distractors {n}: {} of 20 built; draws median {} max {worst}; build median {:.0} ms, max {:.0} ms",
+            draws.len(),
+            draws[draws.len() / 2],
+            ms[ms.len() / 2],
+            ms[ms.len() - 1]
+        );
     }
 }
