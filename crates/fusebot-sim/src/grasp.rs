@@ -240,3 +240,29 @@ impl Simulator {
         Ok((lifted, None))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fusebot_core::{CameraPose, DepthImage, Intrinsics};
+
+    #[test]
+    fn pixel_grasp_deprojects_and_maps_the_image_angle_to_the_world() {
+        let k = Intrinsics::d415_default();
+        let mut depth = DepthImage::empty(k.width, k.height);
+        depth.set(400, 100, 0.5);
+        let obs = Observation {
+            depth,
+            color: None,
+            intrinsics: k.clone(),
+            pose: CameraPose::looking_down(Vector3::new(0.1, 0.0, 0.6)),
+        };
+        // Image +v is world −y for a downward camera: a closing axis along +v is −π/2.
+        let g = Grasp::from_pixel(&obs, 400, 100, std::f64::consts::FRAC_PI_2, 0.05).unwrap();
+        assert!((g.angle_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let x = 0.1 + (400.0 - k.ppx) / k.fx * 0.5;
+        let y = -(100.0 - k.ppy) / k.fy * 0.5;
+        assert!((g.point_world - Point3::new(x, y, 0.1)).norm() < 1e-9);
+        assert!(Grasp::from_pixel(&obs, 10, 10, 0.0, 0.05).is_none());
+    }
+}

@@ -17,6 +17,35 @@ pub const STATIC_USER_DATA: u128 = u128::MAX;
 /// Bodies below this height have fallen off the table, metres.
 pub const FALLEN_Z_M: f32 = -0.05;
 
+/// The tray's walls of a scenario (none without `table.tray_height_m`): centre and half
+/// extents of each box, world frame, metres. 1 cm thick, just outside the table top.
+pub fn tray_walls(spec: &ScenarioSpec) -> Vec<(Vector, Vector)> {
+    let Some(h) = spec.table.tray_height_m else {
+        return Vec::new();
+    };
+    let [hx, hy] = spec.table.half_extent_m.map(|h| h as f32);
+    let h = h as f32;
+    let t = 0.01;
+    vec![
+        (
+            Vector::new(hx + t, 0.0, h / 2.0),
+            Vector::new(t, hy + 2.0 * t, h / 2.0),
+        ),
+        (
+            Vector::new(-hx - t, 0.0, h / 2.0),
+            Vector::new(t, hy + 2.0 * t, h / 2.0),
+        ),
+        (
+            Vector::new(0.0, hy + t, h / 2.0),
+            Vector::new(hx, t, h / 2.0),
+        ),
+        (
+            Vector::new(0.0, -hy - t, h / 2.0),
+            Vector::new(hx, t, h / 2.0),
+        ),
+    ]
+}
+
 /// The physics world.
 pub struct Physics {
     world: PhysicsWorld,
@@ -60,28 +89,8 @@ impl Physics {
                 .user_data(STATIC_USER_DATA),
             Some(table),
         );
-        if let Some(h) = spec.table.tray_height_m {
-            let h = h as f32;
-            let t = 0.01;
-            let walls = [
-                (
-                    Vector::new(hx + t, 0.0, h / 2.0),
-                    Vector::new(t, hy + 2.0 * t, h / 2.0),
-                ),
-                (
-                    Vector::new(-hx - t, 0.0, h / 2.0),
-                    Vector::new(t, hy + 2.0 * t, h / 2.0),
-                ),
-                (
-                    Vector::new(0.0, hy + t, h / 2.0),
-                    Vector::new(hx, t, h / 2.0),
-                ),
-                (
-                    Vector::new(0.0, -hy - t, h / 2.0),
-                    Vector::new(hx, t, h / 2.0),
-                ),
-            ];
-            for (c, half) in walls {
+        {
+            for (c, half) in tray_walls(spec) {
                 let b = world.insert_body(RigidBodyBuilder::fixed().translation(c));
                 world.insert_collider(
                     ColliderBuilder::cuboid(half.x, half.y, half.z)

@@ -65,6 +65,8 @@ pub struct Simulator {
     pub(crate) clock: MotionClock,
     pub(crate) attempts: usize,
     pub(crate) settle_steps: usize,
+    /// Tray walls: surface and `T_world_wall`, rendered as table (id 0).
+    pub(crate) walls: Vec<(LocalMesh, Pose3)>,
 }
 
 /// Why a drawn scene was thrown away (it is re-drawn).
@@ -321,6 +323,15 @@ impl Simulator {
             ),
             attempts,
             settle_steps,
+            walls: crate::physics::tray_walls(spec)
+                .into_iter()
+                .map(|(c, half)| {
+                    let shape = ItemShape::Box {
+                        half_m: [half.x as f64, half.y as f64, half.z as f64],
+                    };
+                    (shape.local_mesh(), Pose3::from_translation(c))
+                })
+                .collect(),
         }
     }
 
@@ -419,6 +430,11 @@ impl Simulator {
                 mesh: &o.mesh,
                 pose_world: self.physics.pose(o.body),
             })
+            .chain(self.walls.iter().map(|(mesh, pose)| RenderItem {
+                id: 0,
+                mesh,
+                pose_world: *pose,
+            }))
             .collect()
     }
 

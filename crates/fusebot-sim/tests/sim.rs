@@ -390,3 +390,22 @@ fn windowed_target_count_matches_the_full_instance_image() {
     }
     assert!(some_visible, "pick a seed where the target shows somewhere");
 }
+
+#[test]
+fn tray_walls_are_seen_as_table() {
+    let mut spec = ScenarioSpec::default();
+    spec.table.half_extent_m = [0.3, 0.3];
+    spec.table.tray_height_m = Some(0.1);
+    let sim =
+        Simulator::arranged(&spec, &[box_item([0.05, 0.05, 0.05], [0.0, 0.0, 0.03])]).unwrap();
+    // A camera 0.6 m up looking down near the +x wall: the wall's top (z = 0.1) at depth 0.5.
+    let pose = CameraPose::looking_down(Vector3::new(0.31, 0.0, 0.6));
+    let ids = sim.instances(&pose);
+    let mut s = sim;
+    let obs = s.capture(&pose);
+    let k = s.intrinsics().clone();
+    let (u, v) = (k.ppx.round() as usize, k.ppy.round() as usize);
+    assert_eq!(ids[v * k.width + u], 0);
+    let d = obs.depth.at(u, v);
+    assert!((d - 0.5).abs() < 0.005, "{d}");
+}
