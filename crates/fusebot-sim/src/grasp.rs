@@ -3,7 +3,8 @@
 //! The gripper descends vertically at the grasp point's (x, y) with its jaws `opening_m` apart
 //! along the closing axis `(cos θ, sin θ, 0)` of the world frame. The grasp lifts the item first
 //! hit by the vertical ray at (x, y) when:
-//! 1. the item's extent along the closing axis is at most the opening and lies between the jaws;
+//! 1. the part of the item the closing pads meet (within the pads' 22 mm band across the closing
+//!    axis, above the grasp height) spans at most the opening and lies between the jaws;
 //! 2. neither jaw, descending beside the item, hits another item above the grasp height;
 //! 3. the items resting on it weigh at most [`MAX_LOAD_RATIO`] times the item itself;
 //! 4. it does not slip: probability [`BASE_SLIP`] plus [`SLIP_PER_LOAD`] per unit of load ratio.
@@ -20,6 +21,8 @@ use rapier3d::glamx::Vec3;
 
 /// The widest jaw opening, metres (Robotiq 2F-85).
 pub const MAX_OPENING_M: f64 = 0.085;
+/// Width of a jaw's pad across the closing axis, metres (Robotiq 2F-85: 22 mm).
+pub const JAW_WIDTH_M: f64 = 0.022;
 /// Thickness of a jaw along the closing axis, metres.
 pub const JAW_THICKNESS_M: f64 = 0.012;
 /// The jaws close at most this far below the item's top, metres.
@@ -119,6 +122,44 @@ pub struct GraspOutcome {
     pub duration_s: f64,
 }
 
+/// The extent `[lo, hi]` along the closing axis `s` of the part of a convex item inside the
+/// pads' band `|t| ≤ half_band` and above `z_min` (points as `[s, t, z]`, metres): the item's
+/// vertices inside, plus where its edges cross the band's and the height's planes. Falls back
+/// to all vertices when the section is empty.
+fn jaw_section(pts: &[[f64; 3]], tris: &[[u32; 3]], half_band: f64, z_min: f64) -> (f64, f64) {
+    let inside = |p: &[f64; 3]| p[1].abs() <= half_band + 1e-9 && p[2] >= z_min - 1e-9;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut take = |p: [f64; 3]| {
+        if inside(&p) {
+            lo = lo.min(p[0]);
+            hi = hi.max(p[0]);
+        }
+    };
+    for p in pts {
+        take(*p);
+    }
+    for t in tris {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (a, b) = (pts[a as usize], pts[b as usize]);
+            // Crossings of the planes t = ±half_band and z = z_min.
+            for (axis, level) in [(1, half_band), (1, -half_band), (2, z_min)] {
+                let (da, db) = (a[axis] - level, b[axis] - level);
+                if da * db < 0.0 {
+                    let f = da / (da - db);
+                    take([0, 1, 2].map(|k| a[k] + f * (b[k] - a[k])));
+                }
+            }
+        }
+    }
+    if lo > hi {
+        for p in pts {
+            lo = lo.min(p[0]);
+            hi = hi.max(p[0]);
+        }
+    }
+    (lo, hi)
+}
+
 impl Simulator {
     /// Executes a top-down grasp. A lifted item is removed and the pile re-settles; the clock
     /// advances by the travel to the grasp point and the grasp duration.
@@ -181,16 +222,25 @@ impl Simulator {
         let obj = &self.objects[index];
         let pose = self.physics.pose(obj.body);
         let (dx, dy) = (grasp.angle_rad.cos(), grasp.angle_rad.sin());
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for v in &obj.mesh.vertices {
-            let w = pose.transform_point(Vec3::from_array(*v));
-            let s = (w.x as f64 - cx) * dx + (w.y as f64 - cy) * dy;
-            lo = lo.min(s);
-            hi = hi.max(s);
-            zmin = zmin.min(w.z as f64);
-            zmax = zmax.max(w.z as f64);
-        }
+        // Item vertices in grasp coordinates: s along the closing axis, t across it (both from
+        // the grasp centre), z up.
+        let pts: Vec<[f64; 3]> = obj
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| {
+                let w = pose.transform_point(Vec3::from_array(*v));
+                let (x, y) = (w.x as f64 - cx, w.y as f64 - cy);
+                [x * dx + y * dy, -x * dy + y * dx, w.z as f64]
+            })
+            .collect();
+        let zmax = pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+        let zmin = pts.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        // The jaws close this far down the item.
+        let grasp_z = zmax - GRASP_DEPTH_M.min(0.5 * (zmax - zmin));
+        // What the closing jaws meet: the item within the pads' band |t| ≤ JAW_WIDTH_M / 2 and
+        // above the grasp height.
+        let (lo, hi) = jaw_section(&pts, &obj.mesh.triangles, 0.5 * JAW_WIDTH_M, grasp_z);
         let width = hi - lo;
         let half = grasp.opening_m / 2.0;
         if width > grasp.opening_m {
@@ -200,7 +250,6 @@ impl Simulator {
             return fail(GraspFailure::OffCentre);
         }
         // The jaws descend beside the item down to the grasp height.
-        let grasp_z = zmax - GRASP_DEPTH_M.min(0.5 * (zmax - zmin));
         for side in [-1.0, 1.0] {
             let off = side * (half + 0.5 * JAW_THICKNESS_M);
             if let Some((other, z)) = self.first_below(cx + off * dx, cy + off * dy)

@@ -46,9 +46,20 @@ pub fn tray_walls(spec: &ScenarioSpec) -> Vec<(Vector, Vector)> {
     ]
 }
 
+/// Linear and angular damping (1/s) of a body; `damped` for shapes that roll.
+fn damping(damped: bool, placing: bool) -> (f32, f32) {
+    match (placing, damped) {
+        (true, _) => (3.0, 8.0),
+        (false, true) => (0.8, 3.0),
+        (false, false) => (0.3, 1.0),
+    }
+}
+
 /// The physics world.
 pub struct Physics {
     world: PhysicsWorld,
+    /// New bodies get the heavy damping of scene building.
+    pub placing: bool,
     friction: f32,
     density: f32,
 }
@@ -102,6 +113,7 @@ impl Physics {
         }
         Self {
             world,
+            placing: false,
             friction,
             density: spec.physics.density as f32,
         }
@@ -116,7 +128,7 @@ impl Physics {
         user_data: u128,
         damped: bool,
     ) -> (RigidBodyHandle, ColliderHandle) {
-        let (lin, ang) = if damped { (0.8, 3.0) } else { (0.3, 1.0) };
+        let (lin, ang) = damping(damped, self.placing);
         let body = RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(spawn.position, spawn.rotation))
             .linear_damping(lin)
@@ -133,6 +145,19 @@ impl Physics {
             Some(bh),
         );
         (bh, ch)
+    }
+
+    /// Sets the damping of `bodies`: `placing` is heavy damping while a scene is being built
+    /// (items are laid down rather than tossed, so piles heap up), otherwise the normal damping
+    /// of [`Physics::add_body`] (`damped` for rolling shapes).
+    pub fn set_damping(&mut self, bodies: &[(RigidBodyHandle, bool)], placing: bool) {
+        for (h, damped) in bodies {
+            if let Some(b) = self.world.bodies.get_mut(*h) {
+                let (lin, ang) = damping(*damped, placing);
+                b.set_linear_damping(lin);
+                b.set_angular_damping(ang);
+            }
+        }
     }
 
     /// Removes a body and its collider.

@@ -5,12 +5,12 @@
 //!
 //! ```toml
 //! seed = 0                 # overridden by `fusebot render --seed`
-//! piles = 1                # 1 to 3
+//! piles = 2                # 1 to 3
 //! distractors = 20         # 10 to 40
 //! tagged = 3               # tagged distractors, 0 to 10
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
 //! fully_occluded = true    # re-draw until no scan view sees the target
-//! max_attempts = 100       # scene draws before giving up
+//! max_attempts = 250       # scene draws before giving up
 //!
 //! [target]
 //! shape = "box"            # "box" | "flat_box" | "cylinder" | "capsule" | "ball" | "convex" | "random"
@@ -21,6 +21,7 @@
 //! ```
 //! let spec = fusebot_sim::ScenarioSpec::from_toml_str("piles = 2\ndistractors = 25\n").unwrap();
 //! assert_eq!((spec.piles, spec.distractors, spec.tagged), (2, 25, 3));
+//! assert_eq!(fusebot_sim::ScenarioSpec::default().piles, 2);
 //! assert!(fusebot_sim::ScenarioSpec::from_toml_str("piles = 7\n").is_err());
 //! ```
 
@@ -70,12 +71,12 @@ impl Default for ScenarioSpec {
     fn default() -> Self {
         Self {
             seed: 0,
-            piles: 1,
+            piles: 2,
             distractors: 20,
             tagged: 3,
             nearest_tag: NearestTag::Any,
             fully_occluded: true,
-            max_attempts: 100,
+            max_attempts: 250,
             target: TargetShapeSpec::default(),
             table: TableSpec::default(),
             scan: ScanSpec::default(),
@@ -474,7 +475,8 @@ mod tests {
     fn errors_name_the_field() {
         let e = ScenarioSpec::from_toml_str("distractors = 3\n").unwrap_err();
         assert_eq!(e.field, "distractors");
-        let e = ScenarioSpec::from_toml_str("nearest_tag = \"other_piles\"\n").unwrap_err();
+        let e =
+            ScenarioSpec::from_toml_str("piles = 1\nnearest_tag = \"other_piles\"\n").unwrap_err();
         assert_eq!(e.field, "nearest_tag");
         let e = ScenarioSpec::from_toml_str("pilez = 2\n").unwrap_err();
         assert!(e.reason.contains("pilez"), "{e}");

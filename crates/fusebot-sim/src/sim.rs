@@ -143,6 +143,7 @@ impl Simulator {
         let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, attempt as u64));
         let centres = pile_centres(spec, &mut rng)?;
         let mut physics = Physics::new(spec);
+        physics.placing = true;
         let mut objects: Vec<SimObject> = Vec::new();
         let mut settle_steps = 0;
 
@@ -152,12 +153,17 @@ impl Simulator {
             None => ItemShape::random(spec.target.shape, &mut rng),
         };
         let yaw = Quat::from_rotation_z(rng.random_range(0.0..2.0 * PI));
-        let lying = match target_shape {
-            // Cylinders and capsules (axis local y) mostly lie on their side.
-            ItemShape::Cylinder { .. } | ItemShape::Capsule { .. } if rng.random::<f64>() < 0.6 => {
-                Quat::IDENTITY
-            }
-            _ => Quat::from_rotation_x(PI / 2.0),
+        // The target rests on its largest face: its shortest bounding-box side vertical
+        // (cylinders and capsules, axis local y, lie on their side).
+        let sides = target_shape.bbox_sides_m();
+        let shortest = (0..3)
+            .min_by(|&a, &b| sides[a].total_cmp(&sides[b]))
+            .unwrap_or(2);
+        let lying = match (&target_shape, shortest) {
+            (ItemShape::Cylinder { .. } | ItemShape::Capsule { .. }, _) => Quat::IDENTITY,
+            (_, 0) => Quat::from_rotation_y(PI / 2.0),
+            (_, 1) => Quat::from_rotation_x(PI / 2.0),
+            _ => Quat::IDENTITY,
         };
         let rotation = yaw * lying;
         let mesh = target_shape.local_mesh();
@@ -190,28 +196,27 @@ impl Simulator {
         }
         // The first drops of the target's pile land on the target's footprint, to bury it.
         let (fp_lo, fp_hi) = footprint(&physics, &objects[0]);
-        let mut onto_target = (spec.distractors / spec.piles / 2).clamp(2, 10);
-        let mut cover_pending = spec.fully_occluded;
+        let mut onto_target = (2 * spec.distractors / spec.piles / 3).clamp(2, 14);
+        let mut covers = if spec.fully_occluded {
+            cover_strips(fp_lo, fp_hi, &mut rng)
+        } else {
+            Vec::new()
+        };
+        covers.reverse();
         for pile in assignment {
             let mut shape = ItemShape::random_distractor(&mut rng, meshes, spec.meshes.fraction);
-            let cover = pile == 0 && cover_pending;
-            if cover {
-                // When the scenario wants the target hidden, its pile's first item is a flat
-                // box (a tissue pack, a glove box) a little wider than the target's footprint.
-                cover_pending = false;
-                // The footprint box is shrunk to half of the target's extent on each axis.
-                let side = |k: usize| {
-                    ((2.0 * (fp_hi[k] - fp_lo[k]) + 0.04) as f64)
-                        .clamp(0.08, crate::scenario::MAX_ITEM_SIDE_M)
-                };
-                shape = ItemShape::FlatBox {
-                    half_m: [side(0) / 2.0, side(1) / 2.0, rng.random_range(0.015..0.02)],
-                };
+            let mut cover_xy = None;
+            if pile == 0
+                && let Some((strip, xy)) = covers.pop()
+            {
+                shape = strip;
+                cover_xy = Some(xy);
             }
+            let cover = cover_xy.is_some();
             let mesh = shape.local_mesh();
             let radius = bounding_radius(&mesh);
-            let xy = if cover {
-                [0.5 * (fp_lo[0] + fp_hi[0]), 0.5 * (fp_lo[1] + fp_hi[1])]
+            let xy = if let Some(xy) = cover_xy {
+                xy
             } else if pile == 0 && onto_target > 0 {
                 onto_target -= 1;
                 [
@@ -232,6 +237,12 @@ impl Simulator {
             } else {
                 random_rotation(&mut rng)
             };
+            // The item's lowest point under this rotation, relative to its origin.
+            let lowest = mesh
+                .vertices
+                .iter()
+                .map(|v| (rotation * Vec3::from_array(*v)).z)
+                .fold(0.0, f32::min);
             let hue = rng.random_range(45.0..315.0);
             let color = hsv_to_rgb(
                 hue,
@@ -244,7 +255,7 @@ impl Simulator {
                 shape,
                 mesh,
                 Spawn {
-                    position: Vec3::new(xy[0], xy[1], top + radius + 0.01),
+                    position: Vec3::new(xy[0], xy[1], top - lowest + 0.01),
                     rotation,
                 },
                 color,
@@ -260,6 +271,13 @@ impl Simulator {
             .settle(&bodies, spec.physics.max_settle_steps, "settling the piles")
             .map_err(|e| Draw::Reject(e.to_string()))?;
         remove_fallen(&mut physics, &mut objects, &spec.table.half_extent_m);
+        physics.placing = false;
+        let handles: Vec<_> = objects
+            .iter()
+            .filter(|o| o.present)
+            .map(|o| (o.body, rolls(&o.shape)))
+            .collect();
+        physics.set_damping(&handles, false);
         if !objects[0].present {
             return Err(Draw::Reject("the target fell off the table".into()));
         }
@@ -795,6 +813,14 @@ pub struct ScanResult {
     pub plan: ScanPlan,
 }
 
+/// Shapes that roll and get extra damping so they come to rest.
+fn rolls(shape: &ItemShape) -> bool {
+    matches!(
+        shape,
+        ItemShape::Ball { .. } | ItemShape::Capsule { .. } | ItemShape::Cylinder { .. }
+    )
+}
+
 fn add_object(
     physics: &mut Physics,
     objects: &mut Vec<SimObject>,
@@ -808,10 +834,7 @@ fn add_object(
         path: shape.kind_name().into(),
         reason: "degenerate convex hull".into(),
     })?;
-    let damped = matches!(
-        shape,
-        ItemShape::Ball { .. } | ItemShape::Capsule { .. } | ItemShape::Cylinder { .. }
-    );
+    let damped = rolls(&shape);
     let index = objects.len();
     let (body, collider) = physics.add_body(collider, spawn, index as u128, damped);
     objects.push(SimObject {
@@ -829,19 +852,59 @@ fn add_object(
     Ok(())
 }
 
-/// The highest point of any present item whose bounding sphere may overlap a sphere of `radius`
+/// The highest vertex of any present item whose bounding circle (in xy) may overlap one of `radius`
 /// dropped at `xy` (world frame, metres), or 0 for the bare table.
 fn spawn_floor(physics: &Physics, objects: &[SimObject], xy: [f32; 2], radius: f32) -> f32 {
     let mut top = 0.0f32;
     for o in objects.iter().filter(|o| o.present) {
-        let p = physics.pose(o.body).translation;
+        let pose = physics.pose(o.body);
+        let p = pose.translation;
         let r = bounding_radius(&o.mesh);
         let d = ((p.x - xy[0]).powi(2) + (p.y - xy[1]).powi(2)).sqrt();
         if d < r + radius {
-            top = top.max(p.z + r);
+            let highest = o
+                .mesh
+                .vertices
+                .iter()
+                .map(|v| pose.transform_point(Vec3::from_array(*v)).z)
+                .fold(f32::MIN, f32::max);
+            top = top.max(highest);
         }
     }
     top
+}
+
+/// Flat boxes (tissue packs, glove boxes) laid side by side across the target's footprint
+/// when the scenario wants it hidden: each at most 7.5 cm wide so that the gripper can take it,
+/// together spanning the footprint plus 2 cm. `fp_lo`/`fp_hi` is the footprint shrunk to half
+/// (see [`footprint`]). Returns shapes and their drop points (world xy, metres).
+fn cover_strips(
+    fp_lo: [f32; 2],
+    fp_hi: [f32; 2],
+    rng: &mut ChaCha8Rng,
+) -> Vec<(ItemShape, [f32; 2])> {
+    let centre = [0.5 * (fp_lo[0] + fp_hi[0]), 0.5 * (fp_lo[1] + fp_hi[1])];
+    let ext = [
+        2.0 * (fp_hi[0] - fp_lo[0]) + 0.02,
+        2.0 * (fp_hi[1] - fp_lo[1]) + 0.02,
+    ];
+    // Strips run along the footprint's shorter axis and are stacked along the longer one.
+    let (long, short) = if ext[0] >= ext[1] { (0, 1) } else { (1, 0) };
+    // Neighbouring strips overlap by about 2 cm (each later one lands on the previous edge).
+    let n = (ext[long] / 0.055).ceil().max(1.0) as usize;
+    let width = (ext[long] / n as f32 + 0.02).min(0.075) as f64;
+    let length = ((ext[short] + 0.03) as f64).clamp(0.08, crate::scenario::MAX_ITEM_SIDE_M);
+    (0..n)
+        .map(|i| {
+            let mut half = [0.0; 3];
+            half[long] = width / 2.0;
+            half[short] = length / 2.0;
+            half[2] = rng.random_range(0.015..0.02);
+            let mut xy = centre;
+            xy[long] = centre[long] - 0.5 * ext[long] + (i as f32 + 0.5) * ext[long] / n as f32;
+            (ItemShape::FlatBox { half_m: half }, xy)
+        })
+        .collect()
 }
 
 /// The world-frame xy box (metres) under an object, shrunk by a quarter on each side.

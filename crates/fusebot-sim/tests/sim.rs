@@ -409,3 +409,32 @@ fn tray_walls_are_seen_as_table() {
     let d = obs.depth.at(u, v);
     assert!((d - 0.5).abs() < 0.005, "{d}");
 }
+
+#[test]
+fn only_the_part_between_the_pads_counts_toward_the_width() {
+    // A 20 × 7 × 4 cm box, closing axis 10° off its narrow axis: the whole box spans
+    // 0.07·cos 10° + 0.20·sin 10° ≈ 10.4 cm along it, but the 22 mm pads meet only ≈ 7.5 cm.
+    let spec = ScenarioSpec::default();
+    let mut item = box_item([0.07, 0.20, 0.04], [0.0, 0.0, 0.0205]);
+    item.yaw_rad = 0.0;
+    let mut sim = Simulator::arranged(&spec, &[item]).unwrap();
+    let mut lifted = Lifted::Nothing;
+    for _ in 0..5 {
+        let out = sim
+            .execute(&Grasp {
+                point_world: Point3::new(0.0, 0.0, 0.04),
+                angle_rad: 10f64.to_radians(),
+                opening_m: 0.085,
+            })
+            .unwrap();
+        assert!(
+            !matches!(out.failure, Some(GraspFailure::TooWide { .. })),
+            "{out:?}"
+        );
+        lifted = out.lifted;
+        if lifted != Lifted::Nothing {
+            break;
+        }
+    }
+    assert_eq!(lifted, Lifted::Target);
+}
