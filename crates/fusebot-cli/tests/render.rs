@@ -72,3 +72,62 @@ fn render_rejects_a_bad_scenario_with_exit_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("piles"));
     std::fs::remove_file(&scenario).ok();
 }
+
+#[test]
+fn two_renders_of_one_seed_are_byte_identical() {
+    let (a, b) = (tmp("twin-a"), tmp("twin-b"));
+    for dir in [&a, &b] {
+        let out = Command::new(env!("CARGO_BIN_EXE_fusebot"))
+            .args(["render", "--seed", "7", "--out"])
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    for f in [
+        "truth.json",
+        "rfid.csv",
+        "catalog.toml",
+        "scan.toml",
+        "frames/000.depth.png",
+        "frames/005.color.png",
+        "frames/003.instances.png",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    std::fs::remove_dir_all(&a).ok();
+    std::fs::remove_dir_all(&b).ok();
+}
+
+#[test]
+fn phase_reads_on_request() {
+    let dir = tmp("phase");
+    let out = Command::new(env!("CARGO_BIN_EXE_fusebot"))
+        .args(["render", "--seed", "2", "--phase-channels", "4", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reads = read_rfid_csv(&dir.join("rfid.csv")).unwrap();
+    let catalog = Scan::open(&dir).unwrap().catalog;
+    // 3 tags × 80 antenna positions × 4 channels, every one a wrapped phase.
+    assert_eq!(reads.len(), catalog.len() * 80 * 4);
+    assert!(reads.iter().all(|r| matches!(
+        r.measurement,
+        fusebot_core::rf::Measurement::Phase { phase_rad, frequency_hz }
+            if (0.0..std::f64::consts::TAU).contains(&phase_rad) && frequency_hz > 9e8
+    )));
+    std::fs::remove_dir_all(&dir).ok();
+}

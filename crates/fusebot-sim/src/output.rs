@@ -37,9 +37,32 @@ fn io_err(path: &Path, e: std::io::Error) -> SimError {
     ))
 }
 
+/// Which RFID reads `rfid.csv` gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RfidKind {
+    /// Time-of-flight ranges (`range_m`).
+    #[default]
+    Range,
+    /// Wrapped phases of a commercial reader (`phase_rad`, `frequency_hz`), this many hopping
+    /// channels per antenna position.
+    Phase {
+        /// Channels read at each antenna position, ≥ 1.
+        channels_per_stop: usize,
+    },
+}
+
 /// Runs the scenario's square scan on `sim` and writes everything to `root` (created if
-/// missing).
+/// missing), with range reads.
 pub fn write_scan_dir(sim: &mut Simulator, root: &Path) -> Result<ScanSummary, SimError> {
+    write_scan_dir_with(sim, root, RfidKind::Range)
+}
+
+/// As [`write_scan_dir`], with the chosen kind of RFID reads.
+pub fn write_scan_dir_with(
+    sim: &mut Simulator,
+    root: &Path,
+    rfid: RfidKind,
+) -> Result<ScanSummary, SimError> {
     std::fs::create_dir_all(root.join("frames")).map_err(|e| io_err(root, e))?;
     let plan = sim.scan_plan();
     let mut observations = Vec::with_capacity(plan.camera_poses.len());
@@ -55,7 +78,12 @@ pub fn write_scan_dir(sim: &mut Simulator, root: &Path) -> Result<ScanSummary, S
     }
     let travel_s = plan.path_length_m / sim.spec().timing.arm_speed_m_s;
     let per_stop = travel_s / plan.antenna_path.len().max(1) as f64;
-    let reads = sim.rfid_reads(&plan.antenna_path, per_stop);
+    let reads = match rfid {
+        RfidKind::Range => sim.rfid_reads(&plan.antenna_path, per_stop),
+        RfidKind::Phase { channels_per_stop } => {
+            sim.rfid_phase_reads(&plan.antenna_path, channels_per_stop.max(1), per_stop)
+        }
+    };
     let catalog = sim.catalog();
     write_scan(
         root,

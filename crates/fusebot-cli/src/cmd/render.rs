@@ -1,10 +1,10 @@
-//! `fusebot render [SCENARIO.toml] --seed N --out SCAN/`: draws a simulated scene and writes its
+//! `fusebot render [SCENARIO.toml] --seed N --out SCAN/ [--phase-channels K]`: draws a simulated scene and writes its
 //! square scan as a scan directory (core formats) plus `truth.json` and
 //! `frames/NNN.instances.png`.
 
 use crate::exit::BadInput;
 use anyhow::Context;
-use fusebot_sim::output::write_scan_dir;
+use fusebot_sim::output::{RfidKind, write_scan_dir_with};
 use fusebot_sim::{ScenarioSpec, SimError, Simulator};
 use std::path::PathBuf;
 
@@ -19,6 +19,9 @@ pub struct Args {
     /// Output scan directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write phase reads (this many hopping channels per antenna position) instead of ranges.
+    #[arg(long, value_name = "N")]
+    pub phase_channels: Option<usize>,
 }
 
 /// Runs `fusebot render`.
@@ -39,7 +42,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         SimError::Spec(_) | SimError::Mesh { .. } => anyhow::Error::new(BadInput(e.to_string())),
         other => anyhow::Error::new(other),
     })?;
-    let summary = write_scan_dir(&mut sim, &a.out)
+    let rfid = match a.phase_channels {
+        None => RfidKind::Range,
+        Some(0) => return Err(BadInput("--phase-channels must be at least 1".into()).into()),
+        Some(n) => RfidKind::Phase {
+            channels_per_stop: n,
+        },
+    };
+    let summary = write_scan_dir_with(&mut sim, &a.out, rfid)
         .with_context(|| format!("writing the scan to {}", a.out.display()))?;
     println!(
         "wrote {}: {} frames, {} RFID reads, {} objects ({} tagged), scene draw {} of seed {}",
