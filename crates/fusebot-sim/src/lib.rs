@@ -22,14 +22,26 @@
 //! are dropped from the scene; tags go to distractors chosen by the nearest-tag category; the
 //! scene is re-drawn (next sub-seed) until no scan view sees a target pixel.
 //!
-//! ```no_run
-//! use fusebot_sim::{Grasp, ScenarioSpec, Simulator};
-//! let mut sim = Simulator::new(&ScenarioSpec::default()).unwrap();
-//! let scan = sim.scan();
+//! ```
+//! use fusebot_sim::{Grasp, Lifted, ScenarioSpec, Simulator};
+//! let spec = ScenarioSpec { distractors: 12, tagged: 2, ..Default::default() };
+//! let mut sim = Simulator::new(&spec).unwrap();
+//! let scan = sim.scan(); // 8 frames from the square scan, RFID reads along it
+//! assert_eq!(scan.observations.len(), 8);
+//! assert_eq!(sim.catalog().len(), 2);
+//! // The target is hidden from every scan view (the scenario's default).
+//! let truth = sim.truth(); // evaluation only
+//! for pose in &scan.plan.camera_poses {
+//!     assert_eq!(sim.target_pixels(pose), 0);
+//! }
+//! // A grasp at the image centre; the simulator's geometry decides what comes up.
 //! let obs = &scan.observations[0];
-//! let grasp = Grasp::from_pixel(obs, 320, 240, 0.0, 0.085).unwrap();
-//! let outcome = sim.execute(&grasp).unwrap();
-//! println!("{:?} after {:.1} s", outcome.lifted, sim.elapsed_s());
+//! if let Some(grasp) = Grasp::from_pixel(obs, 320, 240, 0.0, 0.085) {
+//!     let outcome = sim.execute(&grasp).unwrap();
+//!     assert!(outcome.duration_s >= spec.timing.grasp_s);
+//!     assert_eq!(outcome.lifted == Lifted::Nothing, outcome.failure.is_some());
+//! }
+//! assert!(sim.elapsed_s() > 0.0 && truth.target_id == 1);
 //! ```
 #![deny(missing_docs)]
 // `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.
