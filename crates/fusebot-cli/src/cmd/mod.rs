@@ -10,6 +10,7 @@ pub mod ggcnn;
 pub mod grasp_map;
 pub mod localize;
 pub mod map;
+pub mod render;
 pub mod scan_map;
 pub mod segment;
 
@@ -45,6 +46,8 @@ enum Command {
     GraspMap(grasp_map::Args),
     /// Run the raw GG-CNN network on a normalized 300×300 float32 .npy.
     Ggcnn(ggcnn::Args),
+    /// Draw a simulated pile scene and write its scan (frames, rfid.csv, truth.json, instances).
+    Render(render::Args),
 }
 
 /// Runs the parsed command.
@@ -61,5 +64,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Segment(a) => segment::run(a),
         Command::GraspMap(a) => grasp_map::run(a),
         Command::Ggcnn(a) => ggcnn::run(a),
+        Command::Render(a) => render::run(a),
     }
 }

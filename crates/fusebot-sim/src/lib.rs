@@ -1,0 +1,69 @@
+//! # fusebot-sim
+//!
+//! The simulator FuseBot's benchmark runs on: piles of rigid items on a table (rapier3d), a
+//! D415-like RGB-D camera and an RFID reader on the wrist, a top-down parallel-jaw gripper whose
+//! grasps succeed or fail by geometry, and a motion-time model.
+//!
+//! Frames and units (DESIGN.md §3): metres, radians, seconds; world frame right-handed, z up,
+//! table top at z = 0, gravity −z; camera frame OpenCV; poses `T_world_camera`.
+//!
+//! A policy sees only what a robot would: [`Simulator::observe`] / [`Simulator::scan`]
+//! (images with poses and RFID reads), [`Simulator::catalog`], [`Simulator::target_spec`], and
+//! the [`GraspOutcome`] of [`Simulator::execute`]. The ground truth is behind
+//! [`Simulator::truth`] and [`Simulator::instances`].
+//!
+//! How a scene is drawn ([`Simulator::new`]): pile centres at least `table.pile_spacing_m`
+//! apart; the target first, resting on its largest face at the first pile's centre; then the
+//! distractors one by one, each placed just above whatever lies under its drop point, with heavy
+//! damping so the piles heap up rather than scatter (normal damping is restored afterwards).
+//! When the target must be hidden, the first items of its pile are flat boxes (≤ 7.5 cm wide,
+//! so the gripper can take them) laid side by side across it, and two thirds of that pile's
+//! items drop over its footprint. Everything steps until it sleeps; items that leave the table
+//! are dropped from the scene; tags go to distractors chosen by the nearest-tag category; the
+//! scene is re-drawn (next sub-seed) until no scan view sees a target pixel.
+//!
+//! ```
+//! use fusebot_sim::{Grasp, Lifted, ScenarioSpec, Simulator};
+//! let spec = ScenarioSpec { distractors: 12, tagged: 2, ..Default::default() };
+//! let mut sim = Simulator::new(&spec).unwrap();
+//! let scan = sim.scan(); // 8 frames from the square scan, RFID reads along it
+//! assert_eq!(scan.observations.len(), 8);
+//! assert_eq!(sim.catalog().len(), 2);
+//! // The target is hidden from every scan view (the scenario's default).
+//! let truth = sim.truth(); // evaluation only
+//! for pose in &scan.plan.camera_poses {
+//!     assert_eq!(sim.target_pixels(pose), 0);
+//! }
+//! // A grasp at the image centre; the simulator's geometry decides what comes up.
+//! let obs = &scan.observations[0];
+//! if let Some(grasp) = Grasp::from_pixel(obs, 320, 240, 0.0, 0.085) {
+//!     let outcome = sim.execute(&grasp).unwrap();
+//!     assert!(outcome.duration_s >= spec.timing.grasp_s);
+//!     assert_eq!(outcome.lifted == Lifted::Nothing, outcome.failure.is_some());
+//! }
+//! assert!(sim.elapsed_s() > 0.0 && truth.target_id == 1);
+//! ```
+#![deny(missing_docs)]
+// `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod error;
+pub mod grasp;
+pub mod mesh;
+pub mod output;
+pub mod physics;
+pub mod render;
+pub mod robot;
+pub mod scenario;
+pub mod sensor;
+pub mod shapes;
+pub mod sim;
+pub mod truth;
+
+pub use error::SimError;
+pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
+pub use robot::{MotionClock, ScanPlan};
+pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};
+pub use shapes::ItemShape;
+pub use sim::{ArrangedItem, ScanResult, Simulator};
+pub use truth::Truth;
