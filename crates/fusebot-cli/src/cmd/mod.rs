@@ -10,6 +10,7 @@ pub mod ggcnn;
 pub mod grasp_map;
 pub mod localize;
 pub mod map;
+pub mod perception_eval;
 pub mod render;
 pub mod scan_map;
 pub mod segment;
@@ -48,6 +49,8 @@ enum Command {
     Ggcnn(ggcnn::Args),
     /// Draw a simulated pile scene and write its scan (frames, rfid.csv, truth.json, instances).
     Render(render::Args),
+    /// Measure segmentation and best-grasp success on simulated scenes against ground truth.
+    PerceptionEval(perception_eval::Args),
 }
 
 /// Runs the parsed command.
@@ -65,5 +68,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::GraspMap(a) => grasp_map::run(a),
         Command::Ggcnn(a) => ggcnn::run(a),
         Command::Render(a) => render::run(a),
+        Command::PerceptionEval(a) => perception_eval::run(a),
     }
 }
