@@ -30,6 +30,14 @@ pub fn trace_segment(
     g.trace(o, e, visit)
 }
 
+/// `floor(x)` as an integer without a libm call (baseline x86-64 has no rounding instruction);
+/// saturates far outside the `i64` range, which the callers clamp anyway.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t - 1 } else { t }
+}
+
 /// A grid's geometry in voxel units, precomputed for tracing many rays.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct GridUnits {
@@ -110,9 +118,9 @@ impl GridUnits {
         let mut stop = [0i64; 3];
         for a in 0..3 {
             let p = o[a] + t0 * d[a];
-            let mut i = p.floor() as i64;
+            let mut i = floor_i64(p);
             // On an integer boundary while moving down, the ray is already in the lower voxel.
-            if d[a] < 0.0 && p == p.floor() && t0 > 0.0 {
+            if d[a] < 0.0 && p == i as f64 && t0 > 0.0 {
                 i -= 1;
             }
             idx[a] = i.clamp(0, shape[a] as i64 - 1);
@@ -191,6 +199,13 @@ mod tests {
             v.push([x.ix, x.iy, x.iz]);
         });
         (v, end)
+    }
+
+    #[test]
+    fn floor_i64_matches_floor() {
+        for x in [-2.5, -2.0, -0.0, 0.0, 0.3, 1.0, 1.999_999, -1e-300, 7.0e12] {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
     }
 
     #[test]
