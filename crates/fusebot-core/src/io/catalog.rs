@@ -24,20 +24,7 @@ pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
             return Err(doc.err(&name, item, "expected a table"));
         }
         let sub = Doc::new(path, item);
-        let prefixed = |e: ScanError| match e {
-            ScanError::Field {
-                path,
-                field,
-                value,
-                reason,
-            } => ScanError::Field {
-                path,
-                field: format!("{name}.{field}"),
-                value,
-                reason,
-            },
-            other => other,
-        };
+        let prefixed = |e: ScanError| e.within(&name);
         let epc = Epc(sub.str("epc").map_err(prefixed)?.to_owned());
         let sides = sub.array::<3>("dims_m").map_err(prefixed)?;
         let dims = BoxDims::new(sides).ok_or_else(|| {

@@ -79,6 +79,25 @@ impl ScanError {
         }
     }
 
+    /// The same error with its field named inside `prefix` (`dims_m` → `item[2].dims_m`), for
+    /// readers of nested tables; other variants are unchanged.
+    pub fn within(self, prefix: &str) -> Self {
+        match self {
+            Self::Field {
+                path,
+                field,
+                value,
+                reason,
+            } => Self::Field {
+                path,
+                field: format!("{prefix}.{field}"),
+                value,
+                reason,
+            },
+            other => other,
+        }
+    }
+
     /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {

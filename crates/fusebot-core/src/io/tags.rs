@@ -68,20 +68,7 @@ fn tags_from_value(path: &Path, value: &Value) -> Result<TagDocument, ScanError>
     for (i, t) in list("tags")?.iter().enumerate() {
         let at = |field: &str| format!("tags[{i}].{field}");
         let sub = Doc::new(path, t);
-        let rename = |e: ScanError| match e {
-            ScanError::Field {
-                path,
-                field,
-                value,
-                reason,
-            } => ScanError::Field {
-                path,
-                field: format!("tags[{i}].{field}"),
-                value,
-                reason,
-            },
-            other => other,
-        };
+        let rename = |e: ScanError| e.within(&format!("tags[{i}]"));
         let epc = Epc(sub.str("epc").map_err(rename)?.to_owned());
         let p = sub.array::<3>("position").map_err(rename)?;
         let covariance = match sub.get("covariance") {
@@ -119,20 +106,7 @@ fn tags_from_value(path: &Path, value: &Value) -> Result<TagDocument, ScanError>
     }
     for (i, t) in list("unlocalized")?.iter().enumerate() {
         let sub = Doc::new(path, t);
-        let rename = |e: ScanError| match e {
-            ScanError::Field {
-                path,
-                field,
-                value,
-                reason,
-            } => ScanError::Field {
-                path,
-                field: format!("unlocalized[{i}].{field}"),
-                value,
-                reason,
-            },
-            other => other,
-        };
+        let rename = |e: ScanError| e.within(&format!("unlocalized[{i}]"));
         let epc = Epc(sub.str("epc").map_err(rename)?.to_owned());
         let reason = sub
             .str_opt("reason")
