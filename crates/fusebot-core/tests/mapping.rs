@@ -142,11 +142,7 @@ fn frames_accumulate_and_observed_voxels_stay_observed() {
 
 #[test]
 fn direct_and_fft_agree_on_a_real_map() {
-    let ex = example_scan(1);
-    let mut map = VisibilityMap::new(ex.config.workspace);
-    for o in &ex.observations {
-        map.integrate(o, 2.0);
-    }
+    let map = example_map(None);
     let c = map.uncertainty();
     for dims in [[0.12, 0.08, 0.05], [0.3, 0.2, 0.1], [0.02, 0.02, 0.02]] {
         let k = target_kernel(&BoxDims::new(dims).unwrap(), c.spec().resolution());
@@ -163,6 +159,18 @@ fn direct_and_fft_agree_on_a_real_map() {
     }
 }
 
+/// The example scan's map after frame `only`, or after all its frames.
+fn example_map(only: Option<usize>) -> VisibilityMap {
+    let ex = example_scan(1);
+    let mut map = VisibilityMap::new(ex.config.workspace);
+    for (i, o) in ex.observations.iter().enumerate() {
+        if only.is_none_or(|k| k == i) {
+            map.integrate(o, 2.0);
+        }
+    }
+    map
+}
+
 fn target() -> TargetSpec {
     TargetSpec {
         dims: BoxDims::new([0.12, 0.08, 0.05]).unwrap(),
@@ -172,11 +180,7 @@ fn target() -> TargetSpec {
 
 #[test]
 fn distribution_sums_to_one_and_is_zero_where_observed_far_from_uncertainty() {
-    let ex = example_scan(1);
-    let mut map = VisibilityMap::new(ex.config.workspace);
-    for o in &ex.observations {
-        map.integrate(o, 2.0);
-    }
+    let map = example_map(None);
     let (d, report) =
         compute_distribution(&map.uncertainty(), &[], &Catalog::new(), &target()).unwrap();
     let sum: f64 = d.grid().as_slice().iter().map(|&p| p as f64).sum();
@@ -194,11 +198,7 @@ fn distribution_sums_to_one_and_is_zero_where_observed_far_from_uncertainty() {
 
 #[test]
 fn a_tag_beside_the_target_lowers_its_probability() {
-    let ex = example_scan(1);
-    let mut map = VisibilityMap::new(ex.config.workspace);
-    for o in &ex.observations {
-        map.integrate(o, 2.0);
-    }
+    let map = example_map(None);
     let c = map.uncertainty();
     // The example's target sits at (-0.16, -0.01, 0.025), buried in pile 1.
     let spec = *c.spec();
@@ -228,9 +228,7 @@ fn a_tag_beside_the_target_lowers_its_probability() {
 
 #[test]
 fn a_tagged_target_concentrates_probability_at_its_tag() {
-    let ex = example_scan(1);
-    let mut map = VisibilityMap::new(ex.config.workspace);
-    map.integrate(&ex.observations[4], 2.0);
+    let map = example_map(Some(4));
     let epc = Epc("TARGET".into());
     let t = TargetSpec {
         dims: BoxDims::new([0.12, 0.08, 0.05]).unwrap(),
@@ -258,9 +256,7 @@ fn a_tagged_target_concentrates_probability_at_its_tag() {
 
 #[test]
 fn tags_missing_from_the_catalog_are_reported_not_used() {
-    let ex = example_scan(1);
-    let mut map = VisibilityMap::new(ex.config.workspace);
-    map.integrate(&ex.observations[4], 2.0);
+    let map = example_map(Some(4));
     let tag = TagEstimate {
         epc: Epc("UNKNOWN".into()),
         position: Point3::new(0.0, 0.0, 0.05),
