@@ -129,6 +129,10 @@ impl ReaderModel {
     /// Phase reads: at stop `i`, `channels_per_stop` consecutive channels of the hopping list
     /// starting at channel `(i · channels_per_stop) mod n`, each with the tag's offset from
     /// `offsets` (one per channel, see [`ReaderModel::draw_phase_offsets`]).
+    ///
+    /// # Panics
+    /// If `offsets.len()` differs from the number of channels (a programming error: draw the
+    /// offsets from the same model).
     #[allow(clippy::too_many_arguments)]
     pub fn phase_reads<R: Rng + ?Sized>(
         &self,
