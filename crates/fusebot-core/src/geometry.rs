@@ -10,20 +10,6 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 /// A point in the world frame, in metres.
 pub type PointWorld = Point3<f64>;
 
-/// A length in metres.
-#[derive(
-    Debug, Clone, Copy, PartialEq, PartialOrd, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(transparent)]
-pub struct Meters(pub f64);
-
-impl Meters {
-    /// The length as a plain `f64` in metres.
-    pub fn get(self) -> f64 {
-        self.0
-    }
-}
-
 /// The camera's pose in the world: `T_world_camera` (camera frame → world frame).
 ///
 /// `pose.camera_to_world(p_camera)` gives a world-frame point; the translation is the camera

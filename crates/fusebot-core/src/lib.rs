@@ -35,7 +35,7 @@ pub mod vision;
 pub mod viz;
 
 pub use catalog::{BoxDims, Catalog, CatalogItem, Epc};
-pub use geometry::{CameraPose, Intrinsics, Meters, Pixel, PointWorld};
+pub use geometry::{CameraPose, Intrinsics, Pixel, PointWorld};
 pub use grid::{Grid, GridSpec, VoxelIndex};
 pub use image::{DepthImage, RgbImage};
 pub use observation::Observation;
