@@ -11,6 +11,7 @@ pub mod grasp_map;
 pub mod localize;
 pub mod map;
 pub mod perception_eval;
+pub mod plan;
 pub mod render;
 pub mod scan_map;
 pub mod segment;
@@ -47,6 +48,8 @@ enum Command {
     GraspMap(grasp_map::Args),
     /// Run the raw GG-CNN network on a normalized 300×300 float32 .npy.
     Ggcnn(ggcnn::Args),
+    /// The next grasp for a recorded scan (RF-Visual extraction's choice), as decision.json.
+    Plan(plan::Args),
     /// Draw a simulated pile scene and write its scan (frames, rfid.csv, truth.json, instances).
     Render(render::Args),
     /// Measure segmentation and best-grasp success on simulated scenes against ground truth.
@@ -68,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::GraspMap(a) => grasp_map::run(a),
         Command::Ggcnn(a) => ggcnn::run(a),
         Command::Render(a) => render::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::PerceptionEval(a) => perception_eval::run(a),
     }
 }

@@ -1,0 +1,127 @@
+//! `fusebot plan`: the next grasp for a recorded scan.
+
+use fusebot_core::example::{BoxScene, SceneBox, camera_above};
+use fusebot_core::io::scan_config::{DEFAULT_DEPTH_SCALE, DEFAULT_MAX_RANGE};
+use fusebot_core::io::{ScanConfig, ScanContents, TargetSpec, write_scan};
+use fusebot_core::{BoxDims, Catalog, GridSpec, Intrinsics};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fusebot(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_fusebot"))
+        .args(args)
+        .output()
+        .expect("run fusebot")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fusebot-plan-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn plan(scan: &Path, out: &Path, extra: &[&str]) -> Value {
+    let mut args = vec![
+        "plan",
+        scan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let r = fusebot(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
+#[test]
+fn a_buried_target_gets_the_best_scored_graspable_mask() {
+    let root = temp("sim");
+    let scan = root.join("scan");
+    assert!(
+        fusebot(&["render", "--seed", "1", "--out", scan.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let d = plan(&scan, &root.join("decision.json"), &["--analytic"]);
+    assert_eq!(d["action"], "grasp");
+    assert_eq!(d["target_in_sight"], false);
+    assert_eq!(d["grasp_model"], "analytic");
+    let tau = d["tau"].as_f64().unwrap();
+    let masks = d["masks"].as_array().unwrap();
+    assert!(!masks.is_empty());
+    let chosen = &d["chosen"];
+    // The rule: the highest score among masks with grasp quality above τ, else overall.
+    let pool: Vec<&Value> = masks
+        .iter()
+        .filter(|m| m["grasp_quality"].as_f64().unwrap() > tau)
+        .collect();
+    let pool = if pool.is_empty() {
+        masks.iter().collect()
+    } else {
+        pool
+    };
+    let best = pool
+        .iter()
+        .map(|m| m["score"].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(chosen["score"].as_f64().unwrap(), best);
+    let g = &chosen["grasp"];
+    assert!(g["opening_m"].as_f64().unwrap() <= 0.085);
+    let axis: Vec<f64> = g["closing_axis"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!((axis.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_target_in_sight_is_grasped_at_once() {
+    let root = temp("visible");
+    let scan = root.join("scan");
+    let boxes = vec![
+        SceneBox::from_corners([-0.15, -0.03, 0.0], [-0.09, 0.03, 0.04], [210, 15, 15]),
+        SceneBox::from_corners([0.05, -0.05, 0.0], [0.13, 0.05, 0.09], [120, 120, 110]),
+    ];
+    let k = Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5);
+    let obs = BoxScene {
+        boxes,
+        target: Some(0),
+    }
+    .render(&k, &camera_above([0.0, 0.0, 0.6]));
+    let config = ScanConfig {
+        workspace: GridSpec::from_bounds([-0.3, -0.2, 0.0], [0.3, 0.2, 0.2], 0.025).unwrap(),
+        depth_scale: DEFAULT_DEPTH_SCALE,
+        max_range: DEFAULT_MAX_RANGE,
+        target: Some(TargetSpec {
+            dims: BoxDims::new([0.06, 0.06, 0.04]).unwrap(),
+            epc: None,
+        }),
+        raw: Value::Null,
+    };
+    write_scan(
+        &scan,
+        &ScanContents {
+            config: &config,
+            observations: &[obs],
+            catalog: &Catalog::new(),
+            tags: None,
+        },
+    )
+    .unwrap();
+    let d = plan(&scan, &root.join("decision.json"), &["--analytic"]);
+    assert_eq!(d["target_in_sight"], true);
+    assert_eq!(d["reason"], "target in sight");
+    let label = d["chosen"]["label"].as_u64().unwrap();
+    let m = d["masks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["label"].as_u64() == Some(label))
+        .unwrap();
+    assert!(m["target_pixels"].as_u64().unwrap() > 100, "{m}");
+    let _ = std::fs::remove_dir_all(&root);
+}
