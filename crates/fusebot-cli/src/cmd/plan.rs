@@ -10,7 +10,7 @@ use crate::exit::BadInput;
 use fusebot_core::io::ScanError;
 use fusebot_core::io::error::write_bytes;
 use fusebot_core::occupancy::{DistributionMode, compute_distribution};
-use fusebot_core::policy::{DEFAULT_GAMMA, DEFAULT_TAU, MaskCandidate, mask_scores, select_mask};
+use fusebot_core::policy::{DEFAULT_GAMMA, DEFAULT_TAU, MaskCandidate, choose_mask, mask_scores};
 use fusebot_core::vision::grasp::{AnalyticParams, Grasp, GraspEstimator};
 use fusebot_core::vision::{
     DepthSegmenter, MaskSource, VisionSettings, detect_target, segment_frame,
@@ -126,21 +126,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 .map_or(0.0, |g| g.quality as f64),
         })
         .collect();
-    // Algorithm 1: the target in sight is grasped at once (the mask holding most of it).
-    let target_mask = target_px
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| **n > 0)
-        .max_by_key(|(i, n)| (**n, std::cmp::Reverse(*i)))
-        .map(|(i, _)| i as u16 + 1)
-        .filter(|_| detection.in_sight);
-    let (chosen, reason) = match target_mask {
-        Some(l) => (Some(l), "target in sight"),
-        None => (
-            select_mask(&candidates, a.tau),
-            "highest score among masks with grasp quality above tau, else highest score",
-        ),
-    };
+    let selection = choose_mask(&candidates, detection.in_sight, &target_px, a.tau);
+    let chosen = selection.map(|s| s.label);
     let chosen_json = chosen.map(|l| {
         let c = candidates.iter().find(|c| c.label == l);
         let grasp = best.get(l as usize - 1).copied().flatten().and_then(|g| grasp_json(&obs, &g));
@@ -162,7 +149,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let decision = json!({
         "frame": index,
         "action": if chosen.is_some() { "grasp" } else { "none" },
-        "reason": if chosen.is_some() { reason } else { "no masks in this frame" },
+        "reason": selection.map_or("no masks in this frame", |s| s.reason.describe()),
         "chosen": chosen_json,
         "masks": masks_json,
         "target_in_sight": detection.in_sight,
@@ -182,8 +169,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     )?;
     match chosen {
         Some(l) => println!(
-            "plan: grasp mask {l} of {} ({reason}); grasp model {}; wrote {}",
+            "plan: grasp mask {l} of {} ({}); grasp model {}; wrote {}",
             masks.count(),
+            selection.map_or("", |s| s.reason.describe()),
             maps.model.name(),
             a.out.display()
         ),

@@ -6,4 +6,6 @@ mod mask_score;
 mod selection;
 
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
-pub use selection::{DEFAULT_TAU, MaskCandidate, select_mask};
+pub use selection::{
+    DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, choose_mask, select_mask,
+};
