@@ -19,8 +19,8 @@ use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rapier3d::glamx::Vec3;
 
-/// The widest jaw opening, metres (Robotiq 2F-85).
-pub const MAX_OPENING_M: f64 = 0.085;
+/// The widest jaw opening, metres (Robotiq 2F-85), the same gripper core's grasp planners assume.
+pub const MAX_OPENING_M: f64 = fusebot_core::vision::grasp::MAX_OPENING_M;
 /// Width of a jaw's pad across the closing axis, metres (Robotiq 2F-85: 22 mm).
 pub const JAW_WIDTH_M: f64 = 0.022;
 /// Thickness of a jaw along the closing axis, metres.

@@ -27,7 +27,7 @@ use fusebot_core::Observation;
 use fusebot_core::vision::{
     AnalyticParams, DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter,
 };
-use fusebot_sim::{Grasp, GraspFailure, Lifted, MAX_OPENING_M, ScenarioSpec, Simulator};
+use fusebot_sim::{Grasp, GraspFailure, Lifted, ScenarioSpec, Simulator};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -305,7 +305,7 @@ fn best_grasp_outcome(
     // GG-CNN's θ is counter-clockwise on screen, (cos θ, −sin θ) in (u, v);
     // Grasp::from_pixel wants the angle from +u towards +v.
     let angle_image = -(best.angle as f64);
-    let opening = (best.width as f64 * z / obs.intrinsics.fx).min(MAX_OPENING_M);
+    let opening = best.opening_m(z, obs.intrinsics.fx);
     let mut r = GraspResult {
         outcome: String::new(),
         success: false,

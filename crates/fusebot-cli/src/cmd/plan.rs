@@ -19,9 +19,6 @@ use fusebot_core::{DepthImage, Observation};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
-/// The Robotiq 2F-85's largest opening, metres.
-const MAX_OPENING_M: f64 = 0.085;
-
 /// Arguments of `fusebot plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -67,7 +64,7 @@ fn grasp_json(obs: &Observation, g: &Grasp) -> Option<Value> {
         .pose
         .camera_to_world(&k.deproject(g.u as f64 + c, g.v as f64 - s, d));
     let dir = (along - centre).normalize();
-    let opening = (g.width as f64 * d / k.fx).min(MAX_OPENING_M);
+    let opening = g.opening_m(d, k.fx);
     Some(json!({
         "pixel": [g.u, g.v],
         "position": [centre.x, centre.y, centre.z],

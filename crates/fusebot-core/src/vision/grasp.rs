@@ -64,6 +64,9 @@ pub struct GraspMaps {
     pub model: GraspModel,
 }
 
+/// The widest jaw opening of the gripper (Robotiq 2F-85), metres.
+pub const MAX_OPENING_M: f64 = 0.085;
+
 /// One grasp: where, how good, at which angle and opening.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grasp {
@@ -77,6 +80,14 @@ pub struct Grasp {
     pub angle: f32,
     /// Opening, pixels.
     pub width: f32,
+}
+
+impl Grasp {
+    /// The jaw opening in metres for a grasp on a surface `depth_m` metres from a camera with
+    /// focal length `fx` pixels: `width · depth_m / fx`, capped at [`MAX_OPENING_M`].
+    pub fn opening_m(&self, depth_m: f64, fx: f64) -> f64 {
+        (self.width as f64 * depth_m / fx).min(MAX_OPENING_M)
+    }
 }
 
 impl GraspMaps {
@@ -356,7 +367,7 @@ pub struct AnalyticParams {
 impl Default for AnalyticParams {
     fn default() -> Self {
         Self {
-            max_opening: 0.085,
+            max_opening: MAX_OPENING_M,
             margin: 0.005,
             finger_thickness: 0.01,
             grasp_depth: 0.02,
