@@ -1,16 +1,11 @@
 //! The whole mapping pipeline on simulated data, through the files a robot would write:
 //! `fusebot render` (simulator) → `fusebot distribution` (core, localizing rfid.csv).
 
+mod common;
+use common::fusebot;
+
 use fusebot_core::io::npy::{self, NpyData};
 use std::path::PathBuf;
-use std::process::Command;
-
-fn fusebot(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_fusebot"))
-        .args(args)
-        .output()
-        .expect("run fusebot")
-}
 
 #[test]
 fn the_buried_target_is_among_the_most_probable_voxels() {

@@ -1,12 +1,14 @@
 //! `fusebot localize` end to end: a scan directory holding only `scan.toml` and `rfid.csv`.
 
+mod common;
+use common::fusebot;
+
 use fusebot_core::catalog::Epc;
 use fusebot_core::geometry::PointWorld;
 use fusebot_core::io::rfid_csv::write_rfid_csv;
 use fusebot_core::io::tags::read_tags;
 use fusebot_core::rf::{Measurement, RfidRead};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn scan_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("localize-{name}"));
@@ -18,13 +20,6 @@ fn scan_dir(name: &str) -> PathBuf {
     )
     .unwrap();
     dir
-}
-
-fn fusebot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fusebot"))
-        .args(args)
-        .output()
-        .expect("run fusebot")
 }
 
 /// Exact ranges from a 5 × 5 grid of stops at z = 0.35 m.

@@ -1,31 +1,13 @@
 //! The mapping commands, driven as a user would: through the binary and the scan directory.
 
+mod common;
+use common::{fresh_dir, fusebot};
+
 use fusebot_core::io::npy::{self, NpyData};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-fn fusebot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fusebot"))
-        .args(args)
-        .output()
-        .expect("run fusebot")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "fusebot-cli-{}-{}-{name}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn example(name: &str) -> PathBuf {
-    let root = temp_dir(name);
+    let root = fresh_dir(name);
     let scan = root.join("scan");
     let out = fusebot(&["example", "--out", scan.to_str().unwrap()]);
     assert!(

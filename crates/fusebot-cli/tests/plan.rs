@@ -1,19 +1,14 @@
 //! `fusebot plan`: the next grasp for a recorded scan.
 
+mod common;
+use common::fusebot;
+
 use fusebot_core::example::{BoxScene, SceneBox, camera_above};
 use fusebot_core::io::scan_config::{DEFAULT_DEPTH_SCALE, DEFAULT_MAX_RANGE};
 use fusebot_core::io::{ScanConfig, ScanContents, TargetSpec, write_scan};
 use fusebot_core::{BoxDims, Catalog, GridSpec, Intrinsics};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn fusebot(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_fusebot"))
-        .args(args)
-        .output()
-        .expect("run fusebot")
-}
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fusebot-plan-{}-{name}", std::process::id()));

@@ -1,20 +1,16 @@
 //! The perception commands end to end: `segment`, `grasp-map`, `ggcnn`.
 
+mod common;
+use common::{fresh_dir, fusebot};
+
 use fusebot_core::Catalog;
 use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::grid::GridSpec;
 use fusebot_core::io::png_image::{read_labels_png, write_gray16};
 use fusebot_core::io::{ScanConfig, ScanContents, npy, write_scan};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fusebot-vision-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&d).ok();
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
+use std::process::Output;
 
 fn boxes() -> Vec<SceneBox> {
     vec![
@@ -50,13 +46,6 @@ fn write_box_scan(dir: &Path) {
     .unwrap();
 }
 
-fn fusebot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fusebot"))
-        .args(args)
-        .output()
-        .expect("run fusebot")
-}
-
 fn text(o: &Output) -> String {
     format!(
         "{}{}",
@@ -71,7 +60,7 @@ fn p(path: &Path) -> &str {
 
 #[test]
 fn segment_writes_one_label_per_box() {
-    let dir = temp_dir("segment");
+    let dir = fresh_dir("segment");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let out = dir.join("labels.png");
@@ -87,7 +76,7 @@ fn segment_writes_one_label_per_box() {
 
 #[test]
 fn segment_prefers_external_masks() {
-    let dir = temp_dir("external");
+    let dir = fresh_dir("external");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let mut labels = vec![0u16; 640 * 480];
@@ -118,7 +107,7 @@ fn segment_prefers_external_masks() {
 
 #[test]
 fn a_missing_frame_is_bad_input() {
-    let dir = temp_dir("noframe");
+    let dir = fresh_dir("noframe");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let out = dir.join("x.png");
@@ -135,7 +124,7 @@ fn a_missing_frame_is_bad_input() {
 
 #[test]
 fn grasp_map_analytic_writes_full_frame_maps() {
-    let dir = temp_dir("analytic");
+    let dir = fresh_dir("analytic");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let out = dir.join("maps");
@@ -165,7 +154,7 @@ fn grasp_map_analytic_writes_full_frame_maps() {
 
 #[test]
 fn grasp_map_finds_the_ggcnn_weights_and_says_so() {
-    let dir = temp_dir("ggcnn-map");
+    let dir = fresh_dir("ggcnn-map");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let out = dir.join("maps");
@@ -211,7 +200,7 @@ fn ggcnn_command_reproduces_the_reference_vector() {
             .to_f32()
             .unwrap()
     };
-    let dir = temp_dir("ggcnn");
+    let dir = fresh_dir("ggcnn");
     let input = dir.join("x.npy");
     npy::write(&input, &[300, 300], &get("input")).unwrap();
     let out = dir.join("out");

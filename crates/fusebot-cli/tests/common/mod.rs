@@ -1,0 +1,27 @@
+//! Helpers shared by the CLI integration tests.
+#![allow(dead_code)] // each test binary uses its own subset
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Runs the `fusebot` binary built for these tests.
+pub fn fusebot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fusebot"))
+        .args(args)
+        .output()
+        .expect("run fusebot")
+}
+
+/// A new, empty directory under the system's temp dir, unique per process and call.
+pub fn fresh_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "fusebot-cli-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
