@@ -184,6 +184,12 @@ impl GridSpec {
         )
     }
 
+    /// Whether voxels of layer `iz` have their centre below the table (z < 0): such voxels are
+    /// never candidates for the target.
+    pub fn layer_below_table(&self, iz: usize) -> bool {
+        self.min[2] + (iz as f64 + 0.5) * self.resolution < 0.0
+    }
+
     /// The voxel containing a world point, or `None` outside the grid.
     pub fn voxel_at(&self, p: &PointWorld) -> Option<VoxelIndex> {
         let mut idx = [0usize; 3];

@@ -327,9 +327,7 @@ impl VisibilityMap {
     pub fn uncertainty(&self) -> Grid<f32> {
         let spec = self.spec;
         let [_, _, nz] = spec.shape();
-        let below: Vec<bool> = (0..nz)
-            .map(|iz| spec.min()[2] + (iz as f64 + 0.5) * spec.resolution() < 0.0)
-            .collect();
+        let below: Vec<bool> = (0..nz).map(|iz| spec.layer_below_table(iz)).collect();
         let data = (0..spec.len())
             .map(|i| {
                 if !self.observed[i] && !below[i % nz] {

@@ -31,9 +31,7 @@ impl Distribution {
     pub fn from_weights(mut weights: Grid<f32>) -> Result<Self, DistributionError> {
         let spec = *weights.spec();
         let nz = spec.shape()[2];
-        let below: Vec<bool> = (0..nz)
-            .map(|iz| spec.min()[2] + (iz as f64 + 0.5) * spec.resolution() < 0.0)
-            .collect();
+        let below: Vec<bool> = (0..nz).map(|iz| spec.layer_below_table(iz)).collect();
         let data = weights.as_mut_slice();
         let mut sum = 0f64;
         for (i, w) in data.iter_mut().enumerate() {

@@ -174,9 +174,7 @@ pub fn class_picture(grid: &Grid<u8>, title: &str, slice_y: Option<usize>) -> Rg
     let spec = *grid.spec();
     let [nx, ny, nz] = spec.shape();
     let data = grid.as_slice();
-    let above: Vec<usize> = (0..nz)
-        .filter(|&z| spec.min()[2] + (z as f64 + 0.5) * spec.resolution() >= 0.0)
-        .collect();
+    let above: Vec<usize> = (0..nz).filter(|&z| !spec.layer_below_table(z)).collect();
     let y_slice = slice_y.unwrap_or(ny / 2).min(ny - 1);
     let l = layout(&spec, BAR_W + 130);
     let mut c = Canvas::new(l.width, l.height, WHITE);
