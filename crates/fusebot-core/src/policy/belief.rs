@@ -1,0 +1,120 @@
+//! What the robot knows between two actions: the visibility map built from every frame so far,
+//! the localized tags, the catalog of tagged items and the target's description. Nothing here
+//! comes from a simulator's ground truth: it is all built from [`Observation`]s and
+//! [`TagEstimate`]s.
+
+use super::PolicyError;
+use crate::catalog::{Catalog, Epc};
+use crate::grid::GridSpec;
+use crate::io::TargetSpec;
+use crate::map::{IntegrationStats, VisibilityMap};
+use crate::observation::Observation;
+use crate::occupancy::{Distribution, DistributionReport, compute_distribution};
+use crate::rf::TagEstimate;
+use std::cell::OnceCell;
+
+/// The robot's belief about the workspace (world frame, metres).
+#[derive(Debug, Clone)]
+pub struct Belief {
+    map: VisibilityMap,
+    max_range_m: f64,
+    tags: Vec<TagEstimate>,
+    catalog: Catalog,
+    target: TargetSpec,
+    frames: usize,
+    distribution: OnceCell<Result<(Distribution, DistributionReport), String>>,
+}
+
+impl Belief {
+    /// An empty belief over `workspace`; depth readings beyond `max_range_m` metres are
+    /// truncated when frames are integrated.
+    pub fn new(
+        workspace: GridSpec,
+        max_range_m: f64,
+        catalog: Catalog,
+        target: TargetSpec,
+    ) -> Self {
+        Self {
+            map: VisibilityMap::new(workspace),
+            max_range_m,
+            tags: Vec::new(),
+            catalog,
+            target,
+            frames: 0,
+            distribution: OnceCell::new(),
+        }
+    }
+
+    /// Adds one frame to the visibility map (later frames override earlier ones where the pile
+    /// has changed, by the map's log-odds fusion).
+    pub fn integrate(&mut self, obs: &Observation) -> IntegrationStats {
+        self.distribution = OnceCell::new();
+        self.frames += 1;
+        self.map.integrate(obs, self.max_range_m)
+    }
+
+    /// Replaces the tag estimates (world frame).
+    pub fn set_tags(&mut self, tags: Vec<TagEstimate>) {
+        self.distribution = OnceCell::new();
+        self.tags = tags;
+    }
+
+    /// Forgets a tag whose item has left the workspace (e.g. read in the gripper after a
+    /// grasp). Returns whether it was known.
+    pub fn remove_tag(&mut self, epc: &Epc) -> bool {
+        let before = self.tags.len();
+        self.tags.retain(|t| &t.epc != epc);
+        let removed = self.tags.len() != before;
+        if removed {
+            self.distribution = OnceCell::new();
+        }
+        removed
+    }
+
+    /// The voxel grid over the workspace.
+    pub fn workspace(&self) -> &GridSpec {
+        self.map.spec()
+    }
+
+    /// The visibility map.
+    pub fn map(&self) -> &VisibilityMap {
+        &self.map
+    }
+
+    /// Frames integrated so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The tag estimates in use.
+    pub fn tags(&self) -> &[TagEstimate] {
+        &self.tags
+    }
+
+    /// The catalog of tagged items.
+    pub fn catalog(&self) -> &Catalog {
+        &self.catalog
+    }
+
+    /// What is searched for.
+    pub fn target(&self) -> &TargetSpec {
+        &self.target
+    }
+
+    /// The target's occupancy distribution `P` from the current map and tags (computed once per
+    /// change of either).
+    pub fn distribution(&self) -> Result<&(Distribution, DistributionReport), PolicyError> {
+        self.distribution
+            .get_or_init(|| {
+                compute_distribution(
+                    &self.map.uncertainty(),
+                    &self.tags,
+                    &self.catalog,
+                    &self.target,
+                )
+                .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(|e| PolicyError::Distribution(e.clone()))
+    }
+}

@@ -1,0 +1,210 @@
+//! Policies on small fixed scenes of boxes.
+
+use super::*;
+use crate::catalog::{BoxDims, Catalog, CatalogItem, Epc};
+use crate::example::SceneBox;
+use crate::example::{BoxScene, camera_above};
+use crate::grid::GridSpec;
+use crate::io::TargetSpec;
+use crate::rf::TagEstimate;
+use crate::vision::grasp::{AnalyticParams, analytic_grasp_maps};
+use crate::vision::{InstanceMasks, TargetColor};
+use nalgebra::Point3;
+
+const A: [u8; 3] = [40, 90, 200];
+const B: [u8; 3] = [40, 200, 90];
+const RED: [u8; 3] = [220, 20, 20];
+
+fn k() -> Intrinsics {
+    Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5)
+}
+
+/// Two equal piles (one wide box each) at x = ∓0.2 m; the second pile's box optionally red.
+fn scene(b_color: [u8; 3]) -> BoxScene {
+    BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.081], A),
+            SceneBox::on_table(0.2, 0.0, [0.16, 0.16, 0.081], b_color),
+        ],
+        target: None,
+    }
+}
+
+/// Masks by colour: A → 1, B (or red) → 2.
+fn masks(obs: &Observation) -> InstanceMasks {
+    let c = obs.color.as_ref().unwrap();
+    let labels = (0..c.height())
+        .flat_map(|v| (0..c.width()).map(move |u| (u, v)))
+        .map(|(u, v)| match c.at(u, v) {
+            x if x == A => 1,
+            x if x == B || x == RED => 2,
+            _ => 0,
+        })
+        .collect();
+    InstanceMasks::from_labels(c.width(), c.height(), labels).unwrap()
+}
+
+fn belief(scene: &BoxScene, tags: Vec<TagEstimate>, target_epc: Option<Epc>) -> Belief {
+    let spec = GridSpec::from_bounds([-0.4, -0.2, 0.0], [0.4, 0.2, 0.2], 0.025).unwrap();
+    let mut catalog = Catalog::new();
+    for t in &tags {
+        catalog.insert(CatalogItem {
+            epc: t.epc.clone(),
+            dims: BoxDims::new([0.16, 0.16, 0.08]).unwrap(),
+            name: None,
+        });
+    }
+    let target = TargetSpec {
+        dims: BoxDims::new([0.06, 0.06, 0.04]).unwrap(),
+        epc: target_epc,
+    };
+    let mut b = Belief::new(spec, 2.0, catalog, target);
+    for x in [-0.3, -0.1, 0.1, 0.3] {
+        b.integrate(&scene.render(&k(), &camera_above([x, 0.0, 0.8])));
+    }
+    b.set_tags(tags);
+    b
+}
+
+fn tag(epc: &str, x: f64, y: f64, z: f64) -> TagEstimate {
+    TagEstimate {
+        epc: Epc(epc.into()),
+        position: Point3::new(x, y, z),
+        covariance: None,
+    }
+}
+
+fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
+    let obs = scene.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+    let perception =
+        Perception::from_parts(&obs, masks(&obs), maps, &TargetColor::default()).unwrap();
+    policy
+        .decide(&Step {
+            belief,
+            observation: &obs,
+            perception: &perception,
+        })
+        .unwrap()
+}
+
+fn chosen(d: &Decision) -> Option<u16> {
+    d.grasp().and_then(|g| g.label)
+}
+
+#[test]
+fn fusebot_goes_to_the_untagged_pile_first() {
+    let s = scene(B);
+    // Tagged items all over the first pile.
+    let tags = vec![
+        tag("A1", -0.2, 0.0, 0.06),
+        tag("A2", -0.25, 0.05, 0.03),
+        tag("A3", -0.15, -0.05, 0.03),
+    ];
+    let b = belief(&s, tags, None);
+    let d = decide(&mut FuseBot::default(), &s, &b);
+    assert_eq!(chosen(&d), Some(2), "{d:?}");
+    let scores: Vec<f64> = d.masks.iter().map(|m| m.score.unwrap()).collect();
+    assert!(scores[1] > 2.0 * scores[0], "{scores:?}");
+    // Without tags both piles hide the target equally: the scores are (nearly) equal.
+    let b = belief(&s, Vec::new(), None);
+    let d = decide(&mut FuseBot::default(), &s, &b);
+    let scores: Vec<f64> = d.masks.iter().map(|m| m.score.unwrap()).collect();
+    assert!(
+        (scores[0] - scores[1]).abs() < 0.1 * scores[0],
+        "{scores:?}"
+    );
+    // The naive policy also avoids the tagged pile.
+    let b = belief(&s, vec![tag("A1", -0.2, 0.0, 0.06)], None);
+    let d = decide(&mut Naive::default(), &s, &b);
+    assert_eq!(chosen(&d), Some(2), "{d:?}");
+}
+
+#[test]
+fn a_tagged_target_draws_fusebot_to_its_tag() {
+    let s = scene(B);
+    let b = belief(&s, vec![tag("T", -0.2, 0.02, 0.02)], Some(Epc("T".into())));
+    let d = decide(&mut FuseBot::default(), &s, &b);
+    assert_eq!(chosen(&d), Some(1), "{d:?}");
+}
+
+#[test]
+fn every_policy_grasps_the_target_once_in_sight() {
+    let s = scene(RED);
+    let b = belief(&s, vec![tag("A1", 0.2, 0.0, 0.06)], None);
+    for name in POLICY_NAMES {
+        let mut p = by_name(name, 7).unwrap();
+        let d = decide(p.as_mut(), &s, &b);
+        assert_eq!(chosen(&d), Some(2), "{name}: {d:?}");
+        assert_eq!(d.reason, "target in sight", "{name}");
+        let g = d.grasp().unwrap();
+        assert!(
+            g.position_world.x > 0.1 && g.opening_m > 0.0,
+            "{name}: {g:?}"
+        );
+    }
+}
+
+#[test]
+fn xray_counts_placements_only_under_surfaces_tall_enough_to_hide_the_target() {
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.081], A),
+            // Lower than the target: nothing can hide under it.
+            SceneBox::on_table(0.2, 0.0, [0.16, 0.16, 0.031], B),
+        ],
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let spec = GridSpec::from_bounds([-0.4, -0.2, 0.0], [0.4, 0.2, 0.2], 0.025).unwrap();
+    let dims = BoxDims::new([0.06, 0.06, 0.04]).unwrap();
+    let m = placement_counts(&obs, &spec, &dims, 0.01, 8);
+    let at = |x, y| m.counts[m.cell(x, y).unwrap()];
+    assert!(at(-0.2, 0.0) > 0);
+    assert_eq!(at(0.2, 0.0), 0);
+    assert_eq!(at(0.0, 0.0), 0, "bare table");
+    let b = belief(&s, Vec::new(), None);
+    let d = decide(&mut XRay::default(), &s, &b);
+    assert_eq!(chosen(&d), Some(1), "{d:?}");
+}
+
+#[test]
+fn largest_first_and_random_pick_visible_masks() {
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.08, 0.08, 0.05], A),
+            SceneBox::on_table(0.2, 0.0, [0.16, 0.16, 0.05], B),
+        ],
+        target: None,
+    };
+    let b = belief(&s, Vec::new(), None);
+    assert_eq!(chosen(&decide(&mut LargestFirst, &s, &b)), Some(2));
+    let picks: Vec<Option<u16>> = (0..2)
+        .map(|_| {
+            let mut r = RandomMask::new(3);
+            (0..6)
+                .map(|_| chosen(&decide(&mut r, &s, &b)))
+                .collect::<Vec<_>>()
+        })
+        .next()
+        .unwrap();
+    assert!(picks.iter().all(|p| matches!(p, Some(1) | Some(2))));
+    let again: Vec<Option<u16>> = {
+        let mut r = RandomMask::new(3);
+        (0..6).map(|_| chosen(&decide(&mut r, &s, &b))).collect()
+    };
+    assert_eq!(picks, again, "same seed, same choices");
+}
+
+#[test]
+fn no_masks_means_stop() {
+    let s = BoxScene {
+        boxes: Vec::new(),
+        target: None,
+    };
+    let b = belief(&s, Vec::new(), None);
+    for name in POLICY_NAMES {
+        let d = decide(by_name(name, 1).unwrap().as_mut(), &s, &b);
+        assert_eq!(d.action, Action::Stop, "{name}");
+    }
+}
