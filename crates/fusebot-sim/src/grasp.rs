@@ -14,7 +14,7 @@
 use crate::error::SimError;
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
-use fusebot_core::{Observation, PointWorld};
+use fusebot_core::{Epc, Observation, PointWorld};
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rapier3d::glamx::Vec3;
@@ -112,7 +112,7 @@ pub enum GraspFailure {
 }
 
 /// The result of [`Simulator::execute`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GraspOutcome {
     /// What came up.
     pub lifted: Lifted,
@@ -120,6 +120,9 @@ pub struct GraspOutcome {
     pub failure: Option<GraspFailure>,
     /// Robot time the attempt took (travel, descent, close, lift), seconds.
     pub duration_s: f64,
+    /// The EPC the wrist antenna reads from the lifted item when it carries a tag (a sensor
+    /// reading, as a robot would get from its reader, not ground truth).
+    pub lifted_tag: Option<Epc>,
 }
 
 /// The extent `[lo, hi]` along the closing axis `s` of the part of a convex item inside the
@@ -189,16 +192,17 @@ impl Simulator {
         let start = self.elapsed_s();
         self.clock.move_to(Point3::new(p.x, p.y, APPROACH_HEIGHT_M));
         self.clock.wait(self.spec.timing.grasp_s);
-        let (lifted, failure) = self.decide(grasp)?;
+        let (lifted, failure, lifted_tag) = self.decide(grasp)?;
         Ok(GraspOutcome {
             lifted,
             failure,
             duration_s: self.elapsed_s() - start,
+            lifted_tag,
         })
     }
 
     /// The object index hit first by a vertical ray at (x, y), and the hit height (metres).
-    fn first_below(&self, x: f64, y: f64) -> Option<(u128, f64)> {
+    pub(crate) fn first_below(&self, x: f64, y: f64) -> Option<(u128, f64)> {
         const TOP: f32 = 3.0;
         self.physics
             .cast_ray(
@@ -209,8 +213,12 @@ impl Simulator {
             .map(|(u, toi)| (u, (TOP - toi) as f64))
     }
 
-    fn decide(&mut self, grasp: &Grasp) -> Result<(Lifted, Option<GraspFailure>), SimError> {
-        let fail = |f| Ok((Lifted::Nothing, Some(f)));
+    #[allow(clippy::type_complexity)]
+    fn decide(
+        &mut self,
+        grasp: &Grasp,
+    ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
+        let fail = |f| Ok((Lifted::Nothing, Some(f), None));
         let (cx, cy) = (grasp.point_world.x, grasp.point_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {
             return fail(GraspFailure::NothingThere);
@@ -285,8 +293,9 @@ impl Simulator {
         } else {
             Lifted::Distractor
         };
+        let tag = self.objects[index].tag.as_ref().map(|(e, _, _)| e.clone());
         self.remove_and_settle(index)?;
-        Ok((lifted, None))
+        Ok((lifted, None, tag))
     }
 }
 

@@ -47,9 +47,11 @@
 // `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod episode;
 pub mod error;
 pub mod grasp;
 pub mod mesh;
+pub mod oracle;
 pub mod output;
 pub mod physics;
 pub mod render;
@@ -60,7 +62,12 @@ pub mod shapes;
 pub mod sim;
 pub mod truth;
 
+pub use episode::{
+    CONTENDER_NAMES, Contender, EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult,
+    EpisodeRules, StepRecord, StepView, run_episode,
+};
 pub use error::SimError;
+pub use oracle::Oracle;
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};

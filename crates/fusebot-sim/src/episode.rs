@@ -1,0 +1,522 @@
+//! One closed-loop search (paper Algorithm 1 and §VII-C): scan (camera + RFID), localize the
+//! tags, then repeat — choose a view, observe, update the map, perceive, decide, grasp — until
+//! the target is lifted or a stopping rule ends the episode.
+//!
+//! Stopping rules: every grasp attempt is one action (a distractor, the target or a miss); the
+//! episode fails at [`EpisodeRules::max_actions`] actions without the target, or after
+//! [`EpisodeRules::max_empty_grasps`] consecutive grasps that lift nothing, or when the policy
+//! finds nothing to grasp even from the overview pose.
+//!
+//! The planner receives only what a robot has: the frames with their poses, the RFID reads (as
+//! tag estimates), the catalog, the target's description, and after each grasp whether
+//! something came up and the tag the wrist antenna read from it. Only the [`Oracle`] reads the
+//! ground truth, and it is labelled as such everywhere.
+
+use crate::error::SimError;
+use crate::grasp::{Grasp, GraspFailure, Lifted};
+use crate::oracle::Oracle;
+use crate::scenario::ScenarioSpec;
+use crate::sim::Simulator;
+use fusebot_core::policy::{
+    Action, Belief, Decision, POLICY_NAMES, Perceiver, Perception, Policy, PolicyError, Step,
+};
+use fusebot_core::rf::{LocalizeParams, localize_all};
+use fusebot_core::{CameraPose, Observation};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The paper's stopping rules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeRules {
+    /// Failure after this many grasp attempts without the target (paper: 15).
+    pub max_actions: u32,
+    /// Failure after this many consecutive grasps that lift nothing (paper: 5).
+    pub max_empty_grasps: u32,
+}
+
+impl Default for EpisodeRules {
+    fn default() -> Self {
+        Self {
+            max_actions: 15,
+            max_empty_grasps: 5,
+        }
+    }
+}
+
+/// Who chooses the grasps: a policy, or the ground-truth oracle (a lower bound).
+pub enum Contender {
+    /// A robot-side policy.
+    Policy(Box<dyn Policy>),
+    /// The oracle; reads the simulator's ground truth.
+    Oracle(Oracle),
+}
+
+/// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
+pub const CONTENDER_NAMES: [&str; 6] = [
+    POLICY_NAMES[0],
+    POLICY_NAMES[1],
+    POLICY_NAMES[2],
+    POLICY_NAMES[3],
+    POLICY_NAMES[4],
+    Oracle::NAME,
+];
+
+impl Contender {
+    /// A contender by name (see [`CONTENDER_NAMES`]); `seed` drives the random policy.
+    pub fn by_name(name: &str, seed: u64) -> Option<Self> {
+        if name == Oracle::NAME {
+            return Some(Self::Oracle(Oracle));
+        }
+        fusebot_core::policy::by_name(name, seed).map(Self::Policy)
+    }
+
+    /// Its name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Policy(p) => p.name(),
+            Self::Oracle(_) => Oracle::NAME,
+        }
+    }
+}
+
+impl std::fmt::Debug for Contender {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why an episode failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeFailure {
+    /// `max_actions` grasps without the target.
+    MaxActions,
+    /// `max_empty_grasps` consecutive grasps lifted nothing.
+    EmptyGrasps,
+    /// The policy found nothing to grasp, even from the overview pose.
+    NoGrasp,
+}
+
+impl EpisodeFailure {
+    /// The name used in results (`"max_actions"`, `"empty_grasps"`, `"no_grasp"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MaxActions => "max_actions",
+            Self::EmptyGrasps => "empty_grasps",
+            Self::NoGrasp => "no_grasp",
+        }
+    }
+}
+
+/// A pose in the log: camera centre (world, metres) and `T_world_camera`'s rotation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoggedPose {
+    /// Camera centre, world frame, metres.
+    pub translation: [f64; 3],
+    /// Rotation camera → world as a quaternion `[x, y, z, w]`.
+    pub rotation_xyzw: [f64; 4],
+}
+
+impl From<&CameraPose> for LoggedPose {
+    fn from(p: &CameraPose) -> Self {
+        let t = p.isometry().translation.vector;
+        let q = p.isometry().rotation;
+        Self {
+            translation: [t.x, t.y, t.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        }
+    }
+}
+
+/// The grasp of one step as executed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoggedGrasp {
+    /// The mask it was meant to take.
+    pub label: Option<u16>,
+    /// Pixel `[u, v]` of the grasp centre in the step's frame.
+    pub pixel: [usize; 2],
+    /// Grasp quality at that pixel.
+    pub quality: f64,
+    /// Grasp centre, world frame, metres.
+    pub position: [f64; 3],
+    /// Closing-axis angle about world +z from +x, radians.
+    pub yaw_rad: f64,
+    /// Jaw opening, metres.
+    pub opening_m: f64,
+}
+
+/// One mask's rating in the log.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoggedMask {
+    /// Label in the step's mask image.
+    pub label: u16,
+    /// Pixels.
+    pub pixels: usize,
+    /// The policy's score (`null` if the policy does not score masks).
+    pub score: Option<f64>,
+    /// Best grasp quality in the mask.
+    pub grasp_quality: f64,
+    /// Target-coloured pixels in the mask.
+    pub target_pixels: usize,
+}
+
+/// Wall-clock compute of one step, milliseconds (not deterministic; not part of any result).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StepTimings {
+    /// Rendering the frame.
+    pub observe_ms: f64,
+    /// Integrating it into the map.
+    pub map_ms: f64,
+    /// Segmentation, grasp maps, target detection.
+    pub perceive_ms: f64,
+    /// The policy's decision (including the distribution).
+    pub decide_ms: f64,
+    /// Executing the grasp and re-settling the pile.
+    pub execute_ms: f64,
+}
+
+/// One step of the JSON Lines log.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// `"step"`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// Step number from 1.
+    pub step: u32,
+    /// Where the camera looked from.
+    pub view: LoggedPose,
+    /// Instance masks in the frame.
+    pub masks_found: usize,
+    /// Whether the target colour was in sight.
+    pub target_in_sight: bool,
+    /// The policy's reason.
+    pub reason: String,
+    /// The grasp executed (`null` when the policy stopped).
+    pub grasp: Option<LoggedGrasp>,
+    /// `"nothing"`, `"distractor"` or `"target"` (`null` when no grasp was made).
+    pub lifted: Option<&'static str>,
+    /// Why the grasp lifted nothing (the simulator's reason).
+    pub grasp_failure: Option<String>,
+    /// EPC read from the lifted item.
+    pub lifted_tag: Option<String>,
+    /// Every mask's rating.
+    pub masks: Vec<LoggedMask>,
+    /// Robot time so far, seconds.
+    pub robot_time_s: f64,
+    /// Compute timings.
+    pub timings: StepTimings,
+}
+
+/// The outcome of one episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeResult {
+    /// `"result"`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// The contender's name.
+    pub policy: &'static str,
+    /// The scene seed.
+    pub scene_seed: u64,
+    /// Whether the target was lifted.
+    pub success: bool,
+    /// Grasp attempts.
+    pub actions: u32,
+    /// Why it failed (`null` on success).
+    pub failure: Option<EpisodeFailure>,
+    /// Robot motion time including the scan, seconds (paper Table II).
+    pub time_s: f64,
+    /// Time of the scan alone, seconds.
+    pub scan_time_s: f64,
+    /// Tagged items in the scene (including a tagged target).
+    pub n_tags: usize,
+    /// Tags the robot localized.
+    pub n_localized: usize,
+    /// Whether the target carries a tag.
+    pub target_tagged: bool,
+    /// Wall-clock compute of the whole episode, seconds.
+    pub compute_s: f64,
+}
+
+/// The episode's first log line: what the robot knew after the scan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeHeader {
+    /// `"episode"`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// The contender's name.
+    pub policy: &'static str,
+    /// The scene seed.
+    pub scene_seed: u64,
+    /// The grasp model of the perception.
+    pub grasp_model: &'static str,
+    /// Frames of the scan.
+    pub scan_frames: usize,
+    /// RFID reads of the scan.
+    pub rfid_reads: usize,
+    /// Localized tags: EPC and world position (metres).
+    pub tags: Vec<(String, [f64; 3])>,
+    /// The target's bounding-box sides, metres.
+    pub target_dims_m: [f64; 3],
+    /// The target's EPC when tagged.
+    pub target_epc: Option<String>,
+    /// The overview pose.
+    pub home: LoggedPose,
+}
+
+/// What an observer of the episode sees at each step (for pictures and logs).
+pub struct StepView<'a> {
+    /// The step's record.
+    pub record: &'a StepRecord,
+    /// The frame the decision was made on.
+    pub observation: &'a Observation,
+    /// Its perception.
+    pub perception: &'a Perception,
+    /// The belief the decision was made with.
+    pub belief: &'a Belief,
+    /// The decision.
+    pub decision: &'a Decision,
+}
+
+/// Receives the episode's log lines and step views.
+pub trait EpisodeObserver {
+    /// After the scan and localization.
+    fn header(&mut self, _header: &EpisodeHeader) {}
+    /// After each step.
+    fn step(&mut self, _view: &StepView<'_>) {}
+}
+
+/// An observer that keeps nothing.
+impl EpisodeObserver for () {}
+
+/// An error while running an episode.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EpisodeError {
+    /// The simulator failed (scene drawing, physics).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The policy failed.
+    #[error("policy {policy}: {source}")]
+    Policy {
+        /// The policy's name.
+        policy: &'static str,
+        /// What failed.
+        source: PolicyError,
+    },
+    /// Perception failed on a frame.
+    #[error("perception: {0}")]
+    Perception(#[from] fusebot_core::vision::VisionError),
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The overview pose: above the scan square's centre at the scan's height, looking down.
+pub fn home_pose(spec: &ScenarioSpec) -> CameraPose {
+    CameraPose::looking_down(Vector3::new(0.0, 0.0, spec.scan.height_m))
+}
+
+/// Runs one episode of `contender` on the scene of `spec` (its seed). The same spec, contender
+/// and perceiver give the same decisions and the same result (apart from compute timings).
+pub fn run_episode(
+    spec: &ScenarioSpec,
+    contender: &mut Contender,
+    perceiver: &Perceiver,
+    rules: &EpisodeRules,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<EpisodeResult, EpisodeError> {
+    let started = Instant::now();
+    let name = contender.name();
+    let mut sim = Simulator::new(spec)?;
+    let scan = sim.scan();
+    let scan_time_s = sim.elapsed_s();
+    let config = sim.scan_config();
+    let target = sim.target_spec();
+    let n_tags = sim.catalog().len();
+    let mut belief = Belief::new(
+        config.workspace,
+        config.max_range,
+        sim.catalog(),
+        target.clone(),
+    );
+    for obs in &scan.observations {
+        belief.integrate(obs);
+    }
+    let tags = localize_all(&scan.reads, &config.workspace, &LocalizeParams::default()).estimates();
+    let n_localized = tags.len();
+    let home = home_pose(spec);
+    observer.header(&EpisodeHeader {
+        kind: "episode",
+        policy: name,
+        scene_seed: spec.seed,
+        grasp_model: perceiver.grasp_model().name(),
+        scan_frames: scan.observations.len(),
+        rfid_reads: scan.reads.len(),
+        tags: tags
+            .iter()
+            .map(|t| {
+                let p = t.position;
+                (t.epc.0.clone(), [p.x, p.y, p.z])
+            })
+            .collect(),
+        target_dims_m: target.dims.sides(),
+        target_epc: target.epc.as_ref().map(|e| e.0.clone()),
+        home: LoggedPose::from(&home),
+    });
+    belief.set_tags(tags);
+
+    let policy_error = |source| EpisodeError::Policy {
+        policy: name,
+        source,
+    };
+    let mut actions = 0u32;
+    let mut empty = 0u32;
+    let mut step = 0u32;
+    let failure = loop {
+        if actions >= rules.max_actions {
+            break Some(EpisodeFailure::MaxActions);
+        }
+        if empty >= rules.max_empty_grasps {
+            break Some(EpisodeFailure::EmptyGrasps);
+        }
+        step += 1;
+        let mut pose = match contender {
+            Contender::Policy(p) => p
+                .view(&belief, &home, sim.intrinsics())
+                .map_err(policy_error)?,
+            Contender::Oracle(o) => o.view(&sim, &home),
+        };
+        // Look, perceive, decide; a policy that finds nothing to grasp from a moved view gets
+        // one more look from the overview pose.
+        let (obs, perception, decision, timings) = loop {
+            let mut timings = StepTimings::default();
+            let t = Instant::now();
+            let obs = sim.observe(&pose);
+            timings.observe_ms = ms(t);
+            let t = Instant::now();
+            belief.integrate(&obs);
+            timings.map_ms = ms(t);
+            let t = Instant::now();
+            let perception = perceiver.perceive(&obs)?;
+            timings.perceive_ms = ms(t);
+            let t = Instant::now();
+            let s = Step {
+                belief: &belief,
+                observation: &obs,
+                perception: &perception,
+            };
+            let decision = match contender {
+                Contender::Policy(p) => p.decide(&s).map_err(policy_error)?,
+                Contender::Oracle(o) => o.decide(&sim, &s),
+            };
+            timings.decide_ms = ms(t);
+            if decision.grasp().is_none() && pose != home {
+                pose = home;
+                continue;
+            }
+            break (obs, perception, decision, timings);
+        };
+        let mut record = StepRecord {
+            kind: "step",
+            step,
+            view: LoggedPose::from(&pose),
+            masks_found: perception.masks.count(),
+            target_in_sight: perception.detection.in_sight,
+            reason: decision.reason.clone(),
+            grasp: None,
+            lifted: None,
+            grasp_failure: None,
+            lifted_tag: None,
+            masks: decision
+                .masks
+                .iter()
+                .map(|m| LoggedMask {
+                    label: m.label,
+                    pixels: m.pixels,
+                    score: m.score,
+                    grasp_quality: m.grasp_quality,
+                    target_pixels: m.target_pixels,
+                })
+                .collect(),
+            robot_time_s: 0.0,
+            timings,
+        };
+        let mut outcome_lifted = None;
+        if let Action::Grasp(g) = &decision.action {
+            let t = Instant::now();
+            let outcome = sim.execute(&Grasp {
+                point_world: g.position_world,
+                angle_rad: g.yaw_rad,
+                opening_m: g.opening_m,
+            })?;
+            record.timings.execute_ms = ms(t);
+            actions += 1;
+            let p = g.position_world;
+            record.grasp = Some(LoggedGrasp {
+                label: g.label,
+                pixel: [g.pixel.u, g.pixel.v],
+                quality: g.pixel.quality as f64,
+                position: [p.x, p.y, p.z],
+                yaw_rad: g.yaw_rad,
+                opening_m: g.opening_m,
+            });
+            record.lifted = Some(match outcome.lifted {
+                Lifted::Nothing => "nothing",
+                Lifted::Distractor => "distractor",
+                Lifted::Target => "target",
+            });
+            record.grasp_failure = outcome.failure.map(failure_name);
+            record.lifted_tag = outcome.lifted_tag.as_ref().map(|e| e.0.clone());
+            if outcome.lifted == Lifted::Nothing {
+                empty += 1;
+            } else {
+                empty = 0;
+            }
+            if let Some(epc) = &outcome.lifted_tag {
+                belief.remove_tag(epc);
+            }
+            outcome_lifted = Some(outcome.lifted);
+        }
+        record.robot_time_s = sim.elapsed_s();
+        observer.step(&StepView {
+            record: &record,
+            observation: &obs,
+            perception: &perception,
+            belief: &belief,
+            decision: &decision,
+        });
+        match outcome_lifted {
+            Some(Lifted::Target) => break None,
+            Some(_) => {}
+            None => break Some(EpisodeFailure::NoGrasp),
+        }
+    };
+    Ok(EpisodeResult {
+        kind: "result",
+        policy: name,
+        scene_seed: spec.seed,
+        success: failure.is_none(),
+        actions,
+        failure,
+        time_s: sim.elapsed_s(),
+        scan_time_s,
+        n_tags,
+        n_localized,
+        target_tagged: target.epc.is_some(),
+        compute_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The simulator's reason for an empty grasp, as a short name.
+pub fn failure_name(f: GraspFailure) -> String {
+    match f {
+        GraspFailure::NothingThere => "nothing_there".into(),
+        GraspFailure::TooWide { width_m } => format!("too_wide ({width_m:.3} m)"),
+        GraspFailure::OffCentre => "off_centre".into(),
+        GraspFailure::JawBlocked => "jaw_blocked".into(),
+        GraspFailure::Buried { load_ratio } => format!("buried (load ratio {load_ratio:.2})"),
+        GraspFailure::Slipped => "slipped".into(),
+    }
+}
