@@ -1,0 +1,48 @@
+//! The benchmark bookkeeping's errors; each names the file (and line) and what was wrong.
+
+use std::path::PathBuf;
+
+/// What can go wrong while reading or writing benchmark results and pictures.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// A file or directory could not be read, created or written.
+    #[error("{path}: cannot {action}: {source}", path = .path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// What was being done ("read", "append to", …).
+        action: &'static str,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A line of a JSONL results file is not a trial record.
+    #[error("{path}:{line}: {reason}", path = .path.display())]
+    BadLine {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line number.
+        line: usize,
+        /// Why the line is rejected.
+        reason: String,
+    },
+    /// A trial record cannot be stored as written (JSON has no NaN or infinity).
+    #[error("trial {key}: {field} = {value} is not a finite number")]
+    NonFinite {
+        /// The trial, as `suite/cell/seed/policy`.
+        key: String,
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A picture could not be encoded or written.
+    #[error("{path}: cannot write the picture: {reason}", path = .path.display())]
+    Picture {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}

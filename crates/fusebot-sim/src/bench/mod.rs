@@ -1,0 +1,17 @@
+//! The benchmark's bookkeeping: what one trial produced, the statistics over many trials, and
+//! how they are reported.
+//!
+//! - [`record`]: [`record::TrialRecord`], one JSON object per line of `results.jsonl`, read
+//!   back tolerant of a run killed mid-write.
+//! - [`stats`]: numpy-style percentiles, quantile triples, success rates and a deterministic
+//!   paired bootstrap.
+//! - [`summary`]: the Markdown tables in the manner of the paper's Tables I–III (success rate,
+//!   actions and time quantiles, paired differences against FuseBot).
+//! - [`plots`]: the Fig. 6-style bar charts and the cumulative success curves as PNG images.
+//! - [`error`]: [`error::BenchError`], what reading or writing those files can fail with.
+
+pub mod error;
+pub mod plots;
+pub mod record;
+pub mod stats;
+pub mod summary;
