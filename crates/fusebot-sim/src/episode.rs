@@ -202,6 +202,9 @@ pub struct StepRecord {
     pub lifted_tag: Option<String>,
     /// Every mask's rating.
     pub masks: Vec<LoggedMask>,
+    /// The occupancy distribution's most probable voxel centre (world, metres) and its
+    /// probability, when the distribution exists.
+    pub distribution_peak: Option<([f64; 3], f64)>,
     /// Robot time so far, seconds.
     pub robot_time_s: f64,
     /// Compute timings.
@@ -327,9 +330,21 @@ pub fn run_episode(
     rules: &EpisodeRules,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<EpisodeResult, EpisodeError> {
+    let sim = Simulator::new(spec)?;
+    run_episode_in(sim, contender, perceiver, rules, observer)
+}
+
+/// Runs one episode in a scene already built (e.g. [`Simulator::arranged`]).
+pub fn run_episode_in(
+    mut sim: Simulator,
+    contender: &mut Contender,
+    perceiver: &Perceiver,
+    rules: &EpisodeRules,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<EpisodeResult, EpisodeError> {
     let started = Instant::now();
     let name = contender.name();
-    let mut sim = Simulator::new(spec)?;
+    let spec = sim.spec().clone();
     let scan = sim.scan();
     let scan_time_s = sim.elapsed_s();
     let config = sim.scan_config();
@@ -346,7 +361,7 @@ pub fn run_episode(
     }
     let tags = localize_all(&scan.reads, &config.workspace, &LocalizeParams::default()).estimates();
     let n_localized = tags.len();
-    let home = home_pose(spec);
+    let home = home_pose(&spec);
     observer.header(&EpisodeHeader {
         kind: "episode",
         policy: name,
@@ -440,6 +455,11 @@ pub fn run_episode(
                     target_pixels: m.target_pixels,
                 })
                 .collect(),
+            distribution_peak: belief.distribution().ok().map(|(d, _)| {
+                let (v, p) = d.argmax();
+                let c = d.grid().spec().centre(v);
+                ([c.x, c.y, c.z], p as f64)
+            }),
             robot_time_s: 0.0,
             timings,
         };
@@ -518,5 +538,58 @@ pub fn failure_name(f: GraspFailure) -> String {
         GraspFailure::JawBlocked => "jaw_blocked".into(),
         GraspFailure::Buried { load_ratio } => format!("buried (load ratio {load_ratio:.2})"),
         GraspFailure::Slipped => "slipped".into(),
+    }
+}
+
+/// An observer that keeps the episode's JSON Lines log: the header, one line per step and,
+/// after [`EpisodeLog::finish`], the result.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct EpisodeLog {
+    /// The lines so far, without newlines.
+    pub lines: Vec<String>,
+}
+
+impl EpisodeLog {
+    /// Appends the result line.
+    pub fn finish(&mut self, result: &EpisodeResult) {
+        self.lines
+            .push(serde_json::to_string(result).expect("a result always serializes"));
+    }
+
+    /// The whole log as text, one JSON object per line.
+    pub fn text(&self) -> String {
+        let mut s = self.lines.join("\n");
+        s.push('\n');
+        s
+    }
+}
+
+impl EpisodeObserver for EpisodeLog {
+    fn header(&mut self, header: &EpisodeHeader) {
+        self.lines
+            .push(serde_json::to_string(header).expect("a header always serializes"));
+    }
+
+    fn step(&mut self, view: &StepView<'_>) {
+        self.lines
+            .push(serde_json::to_string(view.record).expect("a step always serializes"));
+    }
+}
+
+/// Forwards to two observers.
+pub struct Both<'a>(
+    pub &'a mut dyn EpisodeObserver,
+    pub &'a mut dyn EpisodeObserver,
+);
+
+impl EpisodeObserver for Both<'_> {
+    fn header(&mut self, header: &EpisodeHeader) {
+        self.0.header(header);
+        self.1.header(header);
+    }
+
+    fn step(&mut self, view: &StepView<'_>) {
+        self.0.step(view);
+        self.1.step(view);
     }
 }

@@ -33,6 +33,10 @@ pub const MAX_LOAD_RATIO: f64 = 1.5;
 pub const BASE_SLIP: f64 = 0.03;
 /// Added slip probability per unit of load ratio.
 pub const SLIP_PER_LOAD: f64 = 0.15;
+/// A failed grasp shifts the item its jaws met by up to this, metres.
+pub const DISTURB_SHIFT_M: f64 = 0.015;
+/// … and turns it by up to this about the vertical, radians.
+pub const DISTURB_YAW_RAD: f64 = 0.3;
 /// Height of the wrist above the table while approaching a grasp, metres.
 pub const APPROACH_HEIGHT_M: f64 = 0.35;
 
@@ -213,8 +217,56 @@ impl Simulator {
             .map(|(u, toi)| (u, (TOP - toi) as f64))
     }
 
+    /// A failed grasp whose jaws met an item disturbs it: the closing jaws or the slipping item
+    /// shift it by up to [`DISTURB_SHIFT_M`] and turn it by up to [`DISTURB_YAW_RAD`], and the
+    /// pile re-settles. (Without this a failed grasp would leave the scene exactly as it was.)
+    fn disturb(&mut self, index: usize) -> Result<(), SimError> {
+        let r = DISTURB_SHIFT_M * self.grasp_rng.random::<f64>().sqrt();
+        let a = std::f64::consts::TAU * self.grasp_rng.random::<f64>();
+        let yaw = DISTURB_YAW_RAD * (2.0 * self.grasp_rng.random::<f64>() - 1.0);
+        let body = self.objects[index].body;
+        self.physics.nudge(
+            body,
+            Vec3::new((r * a.cos()) as f32, (r * a.sin()) as f32, 0.005),
+            yaw as f32,
+        );
+        let bodies: Vec<_> = self
+            .objects
+            .iter()
+            .filter(|o| o.present)
+            .map(|o| o.body)
+            .collect();
+        self.physics.settle(
+            &bodies,
+            self.spec.physics.max_settle_steps,
+            "re-settling after a failed grasp",
+        )?;
+        crate::sim::remove_fallen(
+            &mut self.physics,
+            &mut self.objects,
+            &self.spec.table.half_extent_m,
+        );
+        Ok(())
+    }
+
     #[allow(clippy::type_complexity)]
     fn decide(
+        &mut self,
+        grasp: &Grasp,
+    ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
+        let outcome = self.attempt(grasp)?;
+        if let (Lifted::Nothing, Some(f), _) = &outcome
+            && !matches!(f, GraspFailure::NothingThere)
+            && let Some((hit, _)) = self.first_below(grasp.point_world.x, grasp.point_world.y)
+            && hit != STATIC_USER_DATA
+        {
+            self.disturb(hit as usize)?;
+        }
+        Ok(outcome)
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn attempt(
         &mut self,
         grasp: &Grasp,
     ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {

@@ -65,11 +65,11 @@ pub mod truth;
 
 pub use episode::{
     CONTENDER_NAMES, Contender, EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult,
-    EpisodeRules, StepRecord, StepView, run_episode,
+    EpisodeRules, StepRecord, StepView, run_episode, run_episode_in,
 };
 pub use error::SimError;
-pub use oracle::Oracle;
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
+pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};
 pub use shapes::ItemShape;

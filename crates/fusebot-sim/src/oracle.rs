@@ -4,12 +4,13 @@
 //! Each step it looks from above the target, samples vertical lines through the target's
 //! footprint, and finds the item each line meets first. If the target itself is met, it grasps
 //! the target; otherwise it grasps the item met most often (the top of what covers the target).
-//! The grasp is the best of the perception's grasp map over that item's true pixels, so the
-//! oracle chooses perfectly but grasps with the same planner as every policy.
+//! The grasp is [`mask_grasp`] on that item's true pixels, so the oracle chooses perfectly and
+//! grasps with the same rule as every policy.
 
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
-use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, ratings};
+use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, mask_grasp, ratings};
+use fusebot_core::vision::InstanceMasks;
 use fusebot_core::{CameraPose, PointWorld};
 use nalgebra::Vector3;
 use rapier3d::glamx::Vec3;
@@ -29,39 +30,81 @@ impl Oracle {
         CameraPose::looking_down(Vector3::new(x, y, home.centre_world().z))
     }
 
-    /// The next grasp: the target when nothing covers part of it, else the item on top of it.
+    /// The next grasp: the target when nothing covers part of it, else an item on top of it
+    /// (or on top of what lies on it) whose grasp is clear, preferring the items that cover
+    /// most of the target.
     pub fn decide(&self, sim: &Simulator, step: &Step<'_>) -> Decision {
         let rated = ratings(step.perception, &[]);
-        let Some(object) = top_item_over_target(sim) else {
+        if !sim.target_present() {
             return Decision::stop("the target is no longer on the table", rated);
-        };
+        }
+        let obs = step.observation;
+        let ids = sim.instances(&obs.pose);
         let target_id = sim.objects[sim.target].id;
-        let id = sim.objects[object].id;
-        let ids = sim.instances(&step.observation.pose);
-        let grasps = &step.perception.grasps;
-        let best = grasps.best_where(|i| ids[i] == id);
-        let reason = if id == target_id {
-            "oracle: the target is uncovered".to_owned()
+        let over_target = first_hits_over(sim, sim.target);
+        let mut candidates: Vec<(usize, usize)> = if over_target.contains_key(&sim.target) {
+            vec![(sim.target, usize::MAX)]
         } else {
-            format!("oracle: item {id} lies on the target")
+            over_target.iter().map(|(&i, &n)| (i, n)).collect()
         };
+        // What lies on the covering items comes next (it may be what buries them).
+        let level1: Vec<usize> = candidates.iter().map(|c| c.0).collect();
+        for i in level1 {
+            if i == sim.target {
+                continue;
+            }
+            for j in first_hits_over(sim, i).into_keys() {
+                if j != sim.target && !candidates.iter().any(|c| c.0 == j) {
+                    candidates.push((j, 0));
+                }
+            }
+        }
+        let grasps = &step.perception.grasps;
         let labels = step.perception.masks.labels();
-        match best.and_then(|g| {
+        let mut best: Option<(bool, usize, PlannedGrasp, u16)> = None;
+        for (index, hits) in candidates {
+            let id = sim.objects[index].id;
+            let Ok(truth_masks) = InstanceMasks::from_labels(
+                obs.depth.width(),
+                obs.depth.height(),
+                ids.iter().map(|&i| u16::from(i == id)).collect(),
+            ) else {
+                continue;
+            };
+            let quality = grasps
+                .best_where(|i| ids[i] == id)
+                .map_or(0.0, |g| g.quality);
+            let Some((g, clear)) = mask_grasp(obs, &truth_masks, 1, quality) else {
+                continue;
+            };
             let label = labels[g.v * grasps.image_width + g.u];
-            PlannedGrasp::on_frame(step.observation, &g, (label > 0).then_some(label))
-        }) {
-            Some(g) => Decision {
+            let Some(planned) = PlannedGrasp::on_frame(obs, &g, (label > 0).then_some(label))
+            else {
+                continue;
+            };
+            if best.as_ref().is_none_or(|b| (clear, hits) > (b.0, b.1)) {
+                best = Some((clear, hits, planned, id));
+            }
+        }
+        match best {
+            Some((_, _, g, id)) => Decision {
                 action: Action::Grasp(g),
-                reason,
+                reason: if id == target_id {
+                    "oracle: the target is uncovered".to_owned()
+                } else {
+                    format!("oracle: item {id} lies on the target or on what covers it")
+                },
                 masks: rated,
             },
-            None => Decision::stop(format!("{reason}, but it is not in view"), rated),
+            None => Decision::stop("oracle: nothing over the target is in view", rated),
         }
     }
 }
 
-fn target_points(sim: &Simulator) -> Vec<PointWorld> {
-    let t = &sim.objects[sim.target];
+/// Sample points over an object's footprint (world frame): its centroid and the points 40 %
+/// and 80 % of the way to each vertex.
+fn footprint_points(sim: &Simulator, index: usize) -> Vec<PointWorld> {
+    let t = &sim.objects[index];
     let pose = sim.physics.pose(t.body);
     let pts: Vec<Vec3> = t
         .mesh
@@ -81,31 +124,21 @@ fn target_points(sim: &Simulator) -> Vec<PointWorld> {
     out
 }
 
-fn target_centre_xy(sim: &Simulator) -> [f64; 2] {
-    let c = target_points(sim)[0];
-    [c.x, c.y]
-}
-
-/// The object index met most often by vertical lines through the target's footprint; the
-/// target's own index as soon as one line meets it first. `None` once the target is gone.
-fn top_item_over_target(sim: &Simulator) -> Option<usize> {
-    if !sim.target_present() {
-        return None;
-    }
-    let mut hits: BTreeMap<usize, usize> = BTreeMap::new();
-    for p in target_points(sim) {
+/// How often each object is met first by vertical lines through `index`'s footprint (the
+/// object itself where it is exposed).
+fn first_hits_over(sim: &Simulator, index: usize) -> BTreeMap<usize, usize> {
+    let mut hits = BTreeMap::new();
+    for p in footprint_points(sim, index) {
         if let Some((u, _)) = sim.first_below(p.x, p.y)
             && u != STATIC_USER_DATA
         {
-            let index = u as usize;
-            if index == sim.target {
-                return Some(index);
-            }
-            *hits.entry(index).or_default() += 1;
+            *hits.entry(u as usize).or_default() += 1;
         }
     }
-    hits.into_iter()
-        .max_by_key(|&(i, n)| (n, std::cmp::Reverse(i)))
-        .map(|(i, _)| i)
-        .or(Some(sim.target))
+    hits
+}
+
+fn target_centre_xy(sim: &Simulator) -> [f64; 2] {
+    let c = footprint_points(sim, sim.target)[0];
+    [c.x, c.y]
 }

@@ -222,6 +222,18 @@ impl Physics {
         })
     }
 
+    /// Moves a body by `shift` (world frame, metres) and turns it by `yaw` radians about world
+    /// z, then wakes everything so the pile re-settles around it.
+    pub fn nudge(&mut self, body: RigidBodyHandle, shift: Vector, yaw: f32) {
+        if let Some(b) = self.world.bodies.get_mut(body) {
+            let mut p = *b.position();
+            p.translation += shift;
+            p.rotation = Rotation::from_rotation_z(yaw) * p.rotation;
+            b.set_position(p, true);
+        }
+        self.world.wake_up_all(true);
+    }
+
     /// The body's pose `T_world_body`.
     pub fn pose(&self, body: RigidBodyHandle) -> Pose {
         *self.world.bodies[body].position()

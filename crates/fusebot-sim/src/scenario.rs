@@ -6,7 +6,7 @@
 //! ```toml
 //! seed = 0                 # overridden by `fusebot render --seed`
 //! piles = 2                # 1 to 3
-//! distractors = 20         # 10 to 40
+//! distractors = 20         # 10 to 45
 //! tagged = 3               # tagged distractors, 0 to 10
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
 //! fully_occluded = true    # re-draw until no scan view sees the target
@@ -41,7 +41,7 @@ pub struct ScenarioSpec {
     pub seed: u64,
     /// Number of piles, 1 to 3.
     pub piles: usize,
-    /// Number of distractor items (everything but the target), 10 to 40.
+    /// Number of distractor items (everything but the target), 10 to 45 (the paper: 10–40, and 42 in Fig. 6a).
     pub distractors: usize,
     /// Number of tagged distractors, 0 to 10 (the target's own tag is set in `target`).
     pub tagged: usize,
@@ -195,12 +195,12 @@ pub struct ScanSpec {
 impl Default for ScanSpec {
     fn default() -> Self {
         Self {
-            height_m: 0.65,
-            side_m: 0.40,
+            height_m: 0.75,
+            side_m: 0.50,
             stops_per_side: 2,
             antenna_offset_m: [0.0, 0.05, 0.0],
-            workspace_min_m: [-0.4, -0.4, 0.0],
-            workspace_max_m: [0.4, 0.4, 0.3],
+            workspace_min_m: [-0.45, -0.45, 0.0],
+            workspace_max_m: [0.45, 0.45, 0.25],
         }
     }
 }
@@ -339,8 +339,12 @@ impl ScenarioSpec {
         if !(1..=3).contains(&self.piles) {
             return Err(bad("piles", self.piles, "must be 1 to 3"));
         }
-        if !(10..=40).contains(&self.distractors) {
-            return Err(bad("distractors", self.distractors, "must be 10 to 40"));
+        if !(10..=45).contains(&self.distractors) {
+            return Err(bad(
+                "distractors",
+                self.distractors,
+                "must be 10 to 45 (the paper: 10 to 40, and 42 in Fig. 6a)",
+            ));
         }
         if self.tagged > 10 || self.tagged > self.distractors {
             return Err(bad(

@@ -920,7 +920,7 @@ fn footprint(physics: &Physics, o: &SimObject) -> ([f32; 2], [f32; 2]) {
     ([lo[0] + q[0], lo[1] + q[1]], [hi[0] - q[0], hi[1] - q[1]])
 }
 
-fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 2]) {
+pub(crate) fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 2]) {
     for o in objects.iter_mut().filter(|o| o.present) {
         let p = physics.pose(o.body).translation;
         if p.z < FALLEN_Z_M || p.x.abs() > half[0] as f32 || p.y.abs() > half[1] as f32 {

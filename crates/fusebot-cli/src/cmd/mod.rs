@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
 pub mod demo;
 pub mod distribution;
 pub mod example;
@@ -13,6 +14,7 @@ pub mod map;
 pub mod perception_eval;
 pub mod plan;
 pub mod render;
+pub mod run_episode;
 pub mod scan_map;
 pub mod segment;
 
@@ -54,6 +56,10 @@ enum Command {
     Render(render::Args),
     /// Measure segmentation and best-grasp success on simulated scenes against ground truth.
     PerceptionEval(perception_eval::Args),
+    /// Run a benchmark suite (table1, table2, table3, fig6a, fig6b, fig6c, all) on simulated scenes; `bench merge` joins shards.
+    Bench(bench::Args),
+    /// One simulated search with a picture per step and the step log (log.jsonl).
+    Run(run_episode::Args),
 }
 
 /// Runs the parsed command.
@@ -73,5 +79,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Plan(a) => plan::run(a),
         Command::PerceptionEval(a) => perception_eval::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Run(a) => run_episode::run(a),
     }
 }

@@ -9,13 +9,12 @@ use super::segment::{find_frame, input_error};
 use crate::exit::BadInput;
 use fusebot_core::io::ScanError;
 use fusebot_core::io::error::write_bytes;
-use fusebot_core::occupancy::{DistributionMode, compute_distribution};
-use fusebot_core::policy::{DEFAULT_GAMMA, DEFAULT_TAU, MaskCandidate, choose_mask, mask_scores};
-use fusebot_core::vision::grasp::{AnalyticParams, Grasp, GraspEstimator};
-use fusebot_core::vision::{
-    DepthSegmenter, MaskSource, VisionSettings, detect_target, segment_frame,
+use fusebot_core::occupancy::DistributionMode;
+use fusebot_core::policy::{
+    Belief, DEFAULT_GAMMA, DEFAULT_TAU, FuseBot, Perception, PlannedGrasp, Policy, Step,
 };
-use fusebot_core::{DepthImage, Observation};
+use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
+use fusebot_core::vision::{DepthSegmenter, MaskSource, VisionSettings, segment_frame};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
@@ -45,35 +44,19 @@ pub struct Args {
     pub gamma: f64,
 }
 
-/// A grasp in the world: the centre (metres, world frame), the closing axis (unit vector,
-/// world frame, horizontal for a camera looking down) and the opening (metres).
-fn grasp_json(obs: &Observation, g: &Grasp) -> Option<Value> {
-    let d = obs.depth.at(g.u, g.v);
-    if !DepthImage::is_valid(d) {
-        return None;
-    }
-    let k = &obs.intrinsics;
-    let d = d as f64;
-    let centre = obs
-        .pose
-        .camera_to_world(&k.deproject(g.u as f64, g.v as f64, d));
-    // The maps' closing axis is (cos θ, −sin θ) in image (u, v): the world vector from the
-    // centre to the point one pixel along it, at the same depth.
-    let (s, c) = (g.angle as f64).sin_cos();
-    let along = obs
-        .pose
-        .camera_to_world(&k.deproject(g.u as f64 + c, g.v as f64 - s, d));
-    let dir = (along - centre).normalize();
-    let opening = g.opening_m(d, k.fx);
-    Some(json!({
-        "pixel": [g.u, g.v],
-        "position": [centre.x, centre.y, centre.z],
-        "closing_axis": [dir.x, dir.y, dir.z],
-        "yaw_rad": dir.y.atan2(dir.x),
+/// A planned grasp in the world: centre (metres, world frame), closing axis (unit vector,
+/// world frame), yaw about +z, opening (metres), and the pixel it was planned on.
+fn grasp_json(g: &PlannedGrasp) -> Value {
+    let (p, a) = (g.position_world, g.closing_axis_world);
+    json!({
+        "pixel": [g.pixel.u, g.pixel.v],
+        "position": [p.x, p.y, p.z],
+        "closing_axis": [a.x, a.y, a.z],
+        "yaw_rad": g.yaw_rad,
         "approach": [0.0, 0.0, -1.0],
-        "opening_m": opening,
-        "quality": g.quality,
-    }))
+        "opening_m": g.opening_m,
+        "quality": g.pixel.quality,
+    })
 }
 
 /// Runs `fusebot plan`.
@@ -102,57 +85,55 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         GraspEstimator::from_models(a.models.as_deref()).map_err(input_error)?
     };
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
-    let best = maps.best_per_instance(&masks).map_err(input_error)?;
-    let detection = detect_target(&obs, &settings.target).map_err(input_error)?;
-    let target_px = detection.pixels_per_instance(&masks).map_err(input_error)?;
-
+    let model = maps.model;
+    let perception =
+        Perception::from_parts(&obs, masks, maps, &settings.target).map_err(input_error)?;
     let (tags, tag_source) = scan_tags(scan, false)?;
-    let (dist, report) = compute_distribution(&m.map.uncertainty(), &tags, &scan.catalog, &target)
-        .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
-    let scores = mask_scores(&masks, &obs, &dist, a.gamma).map_err(input_error)?;
-
-    let candidates: Vec<MaskCandidate> = scores
-        .iter()
-        .map(|s| MaskCandidate {
-            label: s.label,
-            score: s.score,
-            grasp_quality: best
-                .get(s.label as usize - 1)
-                .copied()
-                .flatten()
-                .map_or(0.0, |g| g.quality as f64),
+    let mut belief = Belief::from_map(m.map, scan.config.max_range, scan.catalog.clone(), target);
+    belief.set_tags(tags);
+    let mut policy = FuseBot {
+        gamma: a.gamma,
+        tau: a.tau,
+        move_camera: false,
+    };
+    let decision = policy
+        .decide(&Step {
+            belief: &belief,
+            observation: &obs,
+            perception: &perception,
         })
-        .collect();
-    let selection = choose_mask(&candidates, detection.in_sight, &target_px, a.tau);
-    let chosen = selection.map(|s| s.label);
-    let chosen_json = chosen.map(|l| {
-        let c = candidates.iter().find(|c| c.label == l);
-        let grasp = best.get(l as usize - 1).copied().flatten().and_then(|g| grasp_json(&obs, &g));
-        json!({"label": l, "score": c.map(|c| c.score), "grasp_quality": c.map(|c| c.grasp_quality), "grasp": grasp})
+        .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
+    let (_, report) = belief
+        .distribution()
+        .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
+    let chosen = decision.grasp();
+    let chosen_json = chosen.map(|g| {
+        let r = decision.masks.iter().find(|r| Some(r.label) == g.label);
+        json!({"label": g.label, "score": r.and_then(|r| r.score),
+               "grasp_quality": r.map(|r| r.grasp_quality), "grasp": grasp_json(g)})
     });
-    let masks_json: Vec<Value> = scores
+    let masks_json: Vec<Value> = decision
+        .masks
         .iter()
-        .zip(&candidates)
-        .map(|(s, c)| {
-            json!({"label": s.label, "pixels": s.pixels, "columns": s.columns, "top_layer": s.top_layer,
-                   "score": s.score, "grasp_quality": c.grasp_quality,
-                   "target_pixels": target_px.get(s.label as usize - 1).copied().unwrap_or(0)})
+        .map(|r| {
+            json!({"label": r.label, "pixels": r.pixels, "score": r.score,
+                   "grasp_quality": r.grasp_quality, "target_pixels": r.target_pixels})
         })
         .collect();
     let mode = match &report.mode {
         DistributionMode::Untagged => json!("untagged"),
         DistributionMode::TaggedTarget(e) => json!({"tagged_target": e.0}),
     };
-    let decision = json!({
+    let out = json!({
         "frame": index,
         "action": if chosen.is_some() { "grasp" } else { "none" },
-        "reason": selection.map_or("no masks in this frame", |s| s.reason.describe()),
+        "reason": decision.reason,
         "chosen": chosen_json,
         "masks": masks_json,
-        "target_in_sight": detection.in_sight,
-        "target_pixels": detection.pixel_count,
+        "target_in_sight": perception.detection.in_sight,
+        "target_pixels": perception.detection.pixel_count,
         "segmentation": match source { MaskSource::External(_) => "external", MaskSource::Segmenter => "depth" },
-        "grasp_model": maps.model.name(),
+        "grasp_model": model.name(),
         "tau": a.tau,
         "gamma": a.gamma,
         "distribution": {"mode": mode, "tag_source": tag_source.name(),
@@ -160,19 +141,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     });
     write_bytes(
         &a.out,
-        serde_json::to_string_pretty(&decision)
-            .expect("json")
-            .as_bytes(),
+        serde_json::to_string_pretty(&out).expect("json").as_bytes(),
     )?;
     match chosen {
-        Some(l) => println!(
-            "plan: grasp mask {l} of {} ({}); grasp model {}; wrote {}",
-            masks.count(),
-            selection.map_or("", |s| s.reason.describe()),
-            maps.model.name(),
+        Some(g) => println!(
+            "plan: grasp mask {} of {} ({}); grasp model {}; wrote {}",
+            g.label.unwrap_or(0),
+            perception.masks.count(),
+            decision.reason,
+            model.name(),
             a.out.display()
         ),
-        None => println!("plan: no masks in frame {index}; wrote {}", a.out.display()),
+        None => println!(
+            "plan: {} in frame {index}; wrote {}",
+            decision.reason,
+            a.out.display()
+        ),
     }
     Ok(())
 }

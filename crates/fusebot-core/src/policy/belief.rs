@@ -45,6 +45,24 @@ impl Belief {
         }
     }
 
+    /// A belief starting from a map built elsewhere (e.g. from a recorded scan).
+    pub fn from_map(
+        map: VisibilityMap,
+        max_range_m: f64,
+        catalog: Catalog,
+        target: TargetSpec,
+    ) -> Self {
+        Self {
+            map,
+            max_range_m,
+            tags: Vec::new(),
+            catalog,
+            target,
+            frames: 0,
+            distribution: OnceCell::new(),
+        }
+    }
+
     /// Adds one frame to the visibility map (later frames override earlier ones where the pile
     /// has changed, by the map's log-odds fusion).
     pub fn integrate(&mut self, obs: &Observation) -> IntegrationStats {
@@ -102,17 +120,22 @@ impl Belief {
     }
 
     /// The target's occupancy distribution `P` from the current map and tags (computed once per
-    /// change of either).
+    /// change of either). When the tags' kernels leave no voxel with positive weight, the
+    /// distribution of the map alone (its report then lists no kernels).
     pub fn distribution(&self) -> Result<&(Distribution, DistributionReport), PolicyError> {
         self.distribution
             .get_or_init(|| {
-                compute_distribution(
-                    &self.map.uncertainty(),
-                    &self.tags,
-                    &self.catalog,
-                    &self.target,
-                )
-                .map_err(|e| e.to_string())
+                let c = self.map.uncertainty();
+                compute_distribution(&c, &self.tags, &self.catalog, &self.target)
+                    .or_else(|e| {
+                        // The RF kernels can cancel every unobserved voxel (tags localized
+                        // inside the only hiding places): fall back to vision alone.
+                        if self.tags.is_empty() {
+                            return Err(e);
+                        }
+                        compute_distribution(&c, &[], &self.catalog, &self.target)
+                    })
+                    .map_err(|e| e.to_string())
             })
             .as_ref()
             .map_err(|e| PolicyError::Distribution(e.clone()))

@@ -22,12 +22,11 @@ pub struct PlannedGrasp {
     pub closing_axis_world: Vector3<f64>,
     /// The closing axis's angle about world +z from world +x, radians.
     pub yaw_rad: f64,
-    /// Jaw opening before closing, metres, in `(0, MAX_OPENING_M]`.
+    /// Jaw opening before closing, metres: the gripper's widest, [`MAX_OPENING_M`]. A mask
+    /// often shows only part of its item, so its visible width underestimates the item's; the
+    /// Robotiq 2F-85 opens fully before each top-down grasp.
     pub opening_m: f64,
 }
-
-/// Openings narrower than this are widened to it: a jaw must clear its item, metres.
-pub const MIN_OPENING_M: f64 = 0.02;
 
 impl PlannedGrasp {
     /// Lifts an image grasp on `obs` into the world with the frame's depth and pose. `None` when
@@ -54,12 +53,7 @@ impl PlannedGrasp {
         } else {
             Vector3::x()
         };
-        let opening = grasp.opening_m(d, k.fx);
-        let opening = if opening.is_finite() {
-            opening.clamp(MIN_OPENING_M, MAX_OPENING_M)
-        } else {
-            MAX_OPENING_M
-        };
+        let opening = MAX_OPENING_M;
         Some(Self {
             label,
             pixel: *grasp,

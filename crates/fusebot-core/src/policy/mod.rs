@@ -28,12 +28,12 @@ mod view;
 mod xray;
 
 pub use belief::Belief;
-pub use decision::{Action, Decision, MIN_OPENING_M, MaskRating, PlannedGrasp};
+pub use decision::{Action, Decision, MaskRating, PlannedGrasp};
 pub use fusebot::FuseBot;
 pub use largest_first::LargestFirst;
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
 pub use naive::{NAIVE_RADIUS_M, Naive};
-pub use perception::{Perceiver, Perception};
+pub use perception::{Perceiver, Perception, mask_grasp};
 pub use random::RandomMask;
 pub use selection::{
     DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, choose_mask, select_mask,

@@ -16,8 +16,11 @@ pub struct Perception {
     pub masks: InstanceMasks,
     /// Grasp maps over the whole frame.
     pub grasps: GraspMaps,
-    /// The best grasp inside each mask (`g_i` of eq. 2 with its pixel), `None` for masks
-    /// without pixels.
+    /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
+    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), its quality
+    /// the best grasp quality inside the mask (`g_i` of eq. 2), or 0 when no closing axis lets
+    /// both jaws descend clear of the surroundings with the item between them (a grasp that
+    /// collides is not a grasp).
     pub best: Vec<Option<Grasp>>,
     /// Target-coloured pixels.
     pub detection: TargetDetection,
@@ -34,7 +37,26 @@ impl Perception {
         grasps: GraspMaps,
         target_color: &TargetColor,
     ) -> Result<Self, VisionError> {
-        let best = grasps.best_per_instance(&masks)?;
+        let size = (grasps.image_width, grasps.image_height);
+        if (masks.width(), masks.height()) != size {
+            return Err(VisionError::size(
+                "instance masks",
+                size,
+                (masks.width(), masks.height()),
+            ));
+        }
+        let quality = grasps.best_per_instance(&masks)?;
+        let best = (1..=masks.count() as u16)
+            .map(|l| {
+                let q = quality[l as usize - 1]?;
+                let (g, clear) = mask_grasp(obs, &masks, l, q.quality)?;
+                Some(if clear {
+                    g
+                } else {
+                    Grasp { quality: 0.0, ..g }
+                })
+            })
+            .collect();
         let detection = detect_target(obs, target_color)?;
         let target_pixels = detection.pixels_per_instance(&masks)?;
         Ok(Self {
@@ -57,6 +79,189 @@ impl Perception {
             .checked_sub(1)
             .and_then(|i| self.best.get(i).copied().flatten())
     }
+}
+
+/// Closing-axis candidates tried by [`mask_grasp`], evenly over 180°.
+pub const GRASP_AXES: usize = 36;
+/// A jaw is blocked where the surface beside the item rises above the item's top minus this,
+/// metres (the jaws close this far below the top).
+pub const JAW_DEPTH_M: f64 = 0.025;
+/// Half the width of a jaw pad across the closing axis, metres (Robotiq 2F-85: 22 mm pads).
+pub const JAW_HALF_WIDTH_M: f64 = 0.011;
+
+/// A top-down parallel-jaw grasp from a mask's shape and the depth around it. Candidate centres
+/// are the centroid of the mask's depth points (world x–y) and four points along its major
+/// axis; for each and each of [`GRASP_AXES`] closing axes, the jaws (fully open) are centred on
+/// the mask's chord under the jaw pads, and the depth image is checked where each jaw descends:
+/// the surface there must be lower than the mask's top minus [`JAW_DEPTH_M`], and the chord
+/// must fit the gripper. Feasible grasps win, then the centre nearest the centroid, then the
+/// narrowest chord. The grasp's pixel is the mask pixel nearest the centre, its width (pixels) the
+/// extent; `quality` is carried as given. Also returns whether the chosen axis is clear and
+/// fits the gripper. `None` when the mask has no valid depth pixel.
+///
+/// Why not GG-CNN's own pixel and angle: on simulated piles the Cornell-trained network's best
+/// pixel sits near mask edges and its angle often runs along an item's long side, so the jaws
+/// land on the item; GG-CNN's quality still rates each mask (eq. 2).
+pub fn mask_grasp(
+    obs: &Observation,
+    masks: &InstanceMasks,
+    label: u16,
+    quality: f32,
+) -> Option<(Grasp, bool)> {
+    use crate::image::DepthImage;
+    use crate::vision::grasp::MAX_OPENING_M;
+    let (w, h) = (masks.width(), masks.height());
+    let labels = masks.labels();
+    let k = &obs.intrinsics;
+    let world = |u: usize, v: usize| {
+        let d = obs.depth.at(u, v);
+        DepthImage::is_valid(d).then(|| {
+            obs.pose
+                .camera_to_world(&k.deproject(u as f64, v as f64, d as f64))
+        })
+    };
+    let mut pts: Vec<(usize, crate::geometry::PointWorld)> = Vec::new();
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if labels[i] == label
+                && let Some(p) = world(u, v)
+            {
+                pts.push((i, p));
+            }
+        }
+    }
+    if pts.is_empty() {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (cx, cy) = pts
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (_, p)| (a + p.x, b + p.y));
+    let (cx, cy) = (cx / n, cy / n);
+    let top = pts
+        .iter()
+        .map(|(_, p)| p.z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    // The surface height (world z) under a world x–y point, from the depth image: the highest
+    // valid reading within a pixel of its projection at the item's top height.
+    let surface = |x: f64, y: f64| -> Option<f64> {
+        let (pu, pv) = k.project(&obs.pose.world_to_camera(&nalgebra::Point3::new(x, y, top)))?;
+        let (pu, pv) = (pu.round() as i64, pv.round() as i64);
+        let mut best: Option<f64> = None;
+        for dv in -1..=1 {
+            for du in -1..=1 {
+                let (u, v) = (pu + du, pv + dv);
+                if u < 0 || v < 0 || u >= w as i64 || v >= h as i64 {
+                    continue;
+                }
+                if let Some(p) = world(u as usize, v as usize) {
+                    best = Some(best.map_or(p.z, |b: f64| b.max(p.z)));
+                }
+            }
+        }
+        best
+    };
+    // Candidate centres: the centroid and points along the mask's major axis, so that a mask
+    // holding two items (or an item partly hidden) can still be taken by one part.
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (_, p) in &pts {
+        let (dx, dy) = (p.x - cx, p.y - cy);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    let major = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let (mx, my) = (major.cos(), major.sin());
+    let (mlo, mhi) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, p)| {
+            let s = (p.x - cx) * mx + (p.y - cy) * my;
+            (lo.min(s), hi.max(s))
+        });
+    let mut centres = vec![(0.0, [cx, cy])];
+    for f in [-2.0 / 3.0, -1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0] {
+        let off = if f < 0.0 { -f * mlo } else { f * mhi };
+        centres.push((off.abs(), [cx + off * mx, cy + off * my]));
+    }
+    // (blocked or too wide, distance from the centroid, width): smaller is better.
+    type Rank = (bool, f64, f64);
+    let mut best: Option<(Rank, f64, [f64; 2], f64)> = None;
+    for &(offset, [ox, oy]) in &centres {
+        for a in 0..GRASP_AXES {
+            let phi = a as f64 * std::f64::consts::PI / GRASP_AXES as f64;
+            let (ax, ay) = (phi.cos(), phi.sin());
+            // The chord under the jaws' band through the candidate centre.
+            let (lo, hi) =
+                pts.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, p)| {
+                        let (dx, dy) = (p.x - ox, p.y - oy);
+                        if (-dx * ay + dy * ax).abs() > JAW_HALF_WIDTH_M {
+                            return (lo, hi);
+                        }
+                        let s = dx * ax + dy * ay;
+                        (lo.min(s), hi.max(s))
+                    });
+            if lo > hi {
+                continue;
+            }
+            let width = hi - lo;
+            let mid = 0.5 * (lo + hi);
+            let centre = [ox + mid * ax, oy + mid * ay];
+            let too_wide = width > MAX_OPENING_M - 0.005;
+            let reach = 0.5 * MAX_OPENING_M + 0.006;
+            let blocked = [-1.0, 1.0].iter().any(|side| {
+                [-JAW_HALF_WIDTH_M, 0.0, JAW_HALF_WIDTH_M].iter().any(|t| {
+                    let x = centre[0] + side * reach * ax - t * ay;
+                    let y = centre[1] + side * reach * ay + t * ax;
+                    surface(x, y).is_some_and(|z| z > top - JAW_DEPTH_M)
+                })
+            });
+            let key = (blocked || too_wide, offset, width);
+            if best.is_none_or(|(b, ..)| key.partial_cmp(&b) == Some(std::cmp::Ordering::Less)) {
+                best = Some((key, phi, centre, width));
+            }
+        }
+    }
+    let ((infeasible, _, _), phi, centre, width) = best?;
+    let (centre_index, _) = *pts
+        .iter()
+        .min_by(|a, b| {
+            let da = (a.1.x - centre[0]).powi(2) + (a.1.y - centre[1]).powi(2);
+            let db = (b.1.x - centre[0]).powi(2) + (b.1.y - centre[1]).powi(2);
+            da.total_cmp(&db)
+        })
+        .expect("non-empty");
+    let (u, v) = (centre_index % w, centre_index / w);
+    let d = obs.depth.at(u, v) as f64;
+    let c_world = obs
+        .pose
+        .camera_to_world(&k.deproject(u as f64, v as f64, d));
+    let along = nalgebra::Point3::new(
+        c_world.x + 0.01 * phi.cos(),
+        c_world.y + 0.01 * phi.sin(),
+        c_world.z,
+    );
+    let (pu, pv) = k.project(&obs.pose.world_to_camera(&along))?;
+    // The grasp maps' convention: the axis is (cos θ, −sin θ) in (u, v); θ in (−π/2, π/2].
+    let angle = (-(pv - v as f64)).atan2(pu - u as f64);
+    let angle = if angle > std::f64::consts::FRAC_PI_2 {
+        angle - std::f64::consts::PI
+    } else if angle <= -std::f64::consts::FRAC_PI_2 {
+        angle + std::f64::consts::PI
+    } else {
+        angle
+    };
+    Some((
+        Grasp {
+            u,
+            v,
+            quality,
+            angle: angle as f32,
+            width: (width * k.fx / d) as f32,
+        },
+        !infeasible,
+    ))
 }
 
 /// The perception pipeline: a depth segmenter, a grasp estimator and the target's colour.

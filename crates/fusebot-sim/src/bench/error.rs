@@ -45,4 +45,28 @@ pub enum BenchError {
         /// Why.
         reason: String,
     },
+    /// A suite name that does not exist.
+    #[error("unknown suite `{name}` (known: {known})")]
+    UnknownSuite {
+        /// The name given.
+        name: String,
+        /// The known names.
+        known: String,
+    },
+    /// A policy name that does not exist.
+    #[error("unknown policy `{name}` (known: {known})")]
+    UnknownPolicy {
+        /// The name given.
+        name: String,
+        /// The known names.
+        known: String,
+    },
+    /// A shard that is not `i/n` with `i < n`.
+    #[error("shard `{value}`: {reason}")]
+    BadShard {
+        /// The value given.
+        value: String,
+        /// Why.
+        reason: String,
+    },
 }

@@ -8,10 +8,14 @@
 //! - [`summary`]: the Markdown tables in the manner of the paper's Tables I–III (success rate,
 //!   actions and time quantiles, paired differences against FuseBot).
 //! - [`plots`]: the Fig. 6-style bar charts and the cumulative success curves as PNG images.
+//! - [`suite`]: the suites and their cells (which scenes, which policies).
+//! - [`runner`]: running a plan in parallel, resumable and sharded, and merging shards.
 //! - [`error`]: [`error::BenchError`], what reading or writing those files can fail with.
 
 pub mod error;
 pub mod plots;
 pub mod record;
+pub mod runner;
 pub mod stats;
+pub mod suite;
 pub mod summary;

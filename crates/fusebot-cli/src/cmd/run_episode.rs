@@ -1,0 +1,170 @@
+//! `fusebot run SCENARIO --seed N --policy P --out DIR`: one simulated search, with a picture
+//! per step (`step_NN.png`: colour and grasp, masks, distribution projection, mask scores) and
+//! the step log (`log.jsonl`: the episode header, one line per step, the result).
+//!
+//! SCENARIO is a scenario TOML file, or a benchmark cell named `SUITE/CELL` (e.g.
+//! `table1/untagged`, `fig6a/3x42`), or `default`.
+
+use super::bench::perceiver;
+use crate::exit::BadInput;
+use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::viz::step_picture;
+use fusebot_sim::bench::suite::suite_cells;
+use fusebot_sim::episode::{Both, EpisodeLog};
+use fusebot_sim::{
+    CONTENDER_NAMES, Contender, EpisodeObserver, EpisodeRules, ScenarioSpec, StepView, run_episode,
+};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `fusebot run`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A scenario TOML file, a benchmark cell `SUITE/CELL` (e.g. table1/untagged), or `default`.
+    pub scenario: String,
+    /// The scene seed (overrides the scenario's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The policy: fusebot, xray, naive, largest-first, random, or oracle (ground truth).
+    #[arg(long, default_value = "fusebot")]
+    pub policy: String,
+    /// Output directory (log.jsonl, step_NN.png, scenario.toml).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The models directory or GG-CNN weights file (default: $FUSEBOT_MODELS, then
+    /// ../shared/models; the analytic grasp model when none holds weights).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Use the analytic grasp model even when GG-CNN weights are available.
+    #[arg(long)]
+    pub analytic: bool,
+    /// Do not draw the step pictures.
+    #[arg(long)]
+    pub no_pictures: bool,
+}
+
+/// The scenario named by `name` (a file, `SUITE/CELL` or `default`) with `seed` applied.
+pub fn resolve_scenario(name: &str, seed: Option<u64>) -> anyhow::Result<ScenarioSpec> {
+    let path = Path::new(name);
+    let mut spec = if path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| BadInput(format!("cannot read scenario {}: {e}", path.display())))?;
+        ScenarioSpec::from_toml_str(&text)
+            .map_err(|e| BadInput(format!("scenario {}: {e}", path.display())))?
+    } else if name == "default" {
+        ScenarioSpec::default()
+    } else if let Some((suite, cell)) = name.split_once('/') {
+        let cells = suite_cells(suite).map_err(|e| BadInput(format!("scenario {name}: {e}")))?;
+        let c = cells.iter().find(|c| c.name == cell).ok_or_else(|| {
+            let known: Vec<&str> = cells.iter().map(|c| c.name).collect();
+            BadInput(format!(
+                "scenario {name}: suite {suite} has no cell `{cell}` (cells: {})",
+                known.join(", ")
+            ))
+        })?;
+        c.scenario(seed.unwrap_or(0))
+    } else {
+        return Err(BadInput(format!(
+            "scenario {name}: no such file, and not `default` or a benchmark cell SUITE/CELL"
+        ))
+        .into());
+    };
+    if let Some(s) = seed {
+        spec.seed = s;
+    }
+    Ok(spec)
+}
+
+struct Pictures {
+    dir: PathBuf,
+    policy: &'static str,
+    error: Option<String>,
+}
+
+impl EpisodeObserver for Pictures {
+    fn step(&mut self, view: &StepView<'_>) {
+        if self.error.is_some() {
+            return;
+        }
+        let r = view.record;
+        let dist = view.belief.distribution().ok().map(|(d, _)| d);
+        let title = format!(
+            "{} STEP {}: {}",
+            self.policy.to_uppercase(),
+            r.step,
+            r.lifted.unwrap_or("no grasp").to_uppercase()
+        );
+        let image = step_picture(
+            view.observation,
+            view.perception,
+            dist,
+            view.decision,
+            &title,
+        );
+        let path = self.dir.join(format!("step_{:02}.png", r.step));
+        if let Err(e) = write_rgb_png(&path, &image) {
+            self.error = Some(e.to_string());
+        }
+    }
+}
+
+/// Runs `fusebot run`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let spec = resolve_scenario(&a.scenario, a.seed)?;
+    let mut contender = Contender::by_name(&a.policy, spec.seed).ok_or_else(|| {
+        BadInput(format!(
+            "unknown policy `{}` (known: {})",
+            a.policy,
+            CONTENDER_NAMES.join(", ")
+        ))
+    })?;
+    let perceiver = perceiver(a.models.as_deref(), a.analytic)?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
+    std::fs::write(a.out.join("scenario.toml"), spec.to_toml_string())?;
+    let mut log = EpisodeLog::default();
+    let mut pictures = Pictures {
+        dir: a.out.clone(),
+        policy: contender.name(),
+        error: None,
+    };
+    let mut none = ();
+    let observer: &mut dyn EpisodeObserver = if a.no_pictures {
+        &mut none
+    } else {
+        &mut pictures
+    };
+    let result = run_episode(
+        &spec,
+        &mut contender,
+        &perceiver,
+        &EpisodeRules::default(),
+        &mut Both(&mut log, observer),
+    )
+    .map_err(|e| match e {
+        fusebot_sim::EpisodeError::Sim(fusebot_sim::SimError::Spec(s)) => {
+            anyhow::Error::new(BadInput(format!("scenario {}: {s}", a.scenario)))
+        }
+        other => anyhow::Error::new(other),
+    })?;
+    log.finish(&result);
+    std::fs::write(a.out.join("log.jsonl"), log.text())?;
+    if let Some(e) = pictures.error {
+        anyhow::bail!("writing a step picture: {e}");
+    }
+    println!(
+        "run {} seed {}: {} after {} actions ({:.0} s robot time, {:.0} s of it scanning; {} of {} tags localized); wrote {}",
+        result.policy,
+        result.scene_seed,
+        match result.failure {
+            None => "target retrieved".to_owned(),
+            Some(f) => format!("failed ({})", f.name()),
+        },
+        result.actions,
+        result.time_s,
+        result.scan_time_s,
+        result.n_localized,
+        result.n_tags,
+        a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,371 @@
+//! Running a suite: the trials (cell × scene seed × policy), in parallel, resumable, sharded,
+//! each appended to `results.jsonl` as it finishes; then `summary.md` and the plots.
+//!
+//! Output directory:
+//! - `results.jsonl`: one [`TrialRecord`] per line.
+//! - `summary.md`: [`super::summary::summary_markdown`] of every record in the file.
+//! - `<suite>_actions.png`, `<suite>_cdf.png`: [`super::plots`].
+//! - `logs/<suite>/<cell>/<seed>_<policy>.jsonl`: each episode's step log (unless disabled).
+
+use super::error::BenchError;
+use super::plots::write_plots;
+use super::record::{TrialKey, TrialRecord, append_jsonl, read_jsonl};
+use super::suite::{Cell, SUITES, suite_cells};
+use super::summary::summary_markdown;
+use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, EpisodeRules, run_episode};
+use fusebot_core::policy::Perceiver;
+use rayon::prelude::*;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// One part of a sweep split over `count` machines: trial `k` of the full plan belongs to shard
+/// `k mod count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard, `0 ≤ index < count`.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = BenchError;
+
+    fn from_str(s: &str) -> Result<Self, BenchError> {
+        let bad = |reason: &str| BenchError::BadShard {
+            value: s.to_owned(),
+            reason: reason.to_owned(),
+        };
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| bad("expected i/n, e.g. 0/4"))?;
+        let index: usize = i.trim().parse().map_err(|_| bad("i is not a number"))?;
+        let count: usize = n.trim().parse().map_err(|_| bad("n is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(bad("need 0 <= i < n"));
+        }
+        Ok(Self { index, count })
+    }
+}
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// A suite of [`SUITES`] or `"all"`.
+    pub suite: String,
+    /// Scenes per cell.
+    pub trials: usize,
+    /// The first scene seed; scenes are `seed, seed + 1, …`.
+    pub seed: u64,
+    /// Episodes run at once.
+    pub jobs: usize,
+    /// Only this shard of the plan.
+    pub shard: Option<Shard>,
+    /// Replace every cell's policies with these.
+    pub policies: Option<Vec<String>>,
+    /// The output directory.
+    pub out: PathBuf,
+    /// Write each episode's step log under `logs/`.
+    pub logs: bool,
+    /// The stopping rules.
+    pub rules: EpisodeRules,
+}
+
+/// One planned trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    /// Its cell.
+    pub cell: Cell,
+    /// The scene seed.
+    pub scene_seed: u64,
+    /// The policy.
+    pub policy: String,
+}
+
+impl Trial {
+    /// The key its record will have.
+    pub fn key(&self) -> TrialKey {
+        TrialKey {
+            suite: self.cell.suite.to_owned(),
+            cell: self.cell.name.to_owned(),
+            scene_seed: self.scene_seed,
+            policy: self.policy.clone(),
+        }
+    }
+}
+
+/// The full plan in canonical order (cell, seed, policy), restricted to `shard`.
+pub fn plan_trials(opts: &BenchOptions) -> Result<Vec<Trial>, BenchError> {
+    if let Some(ps) = &opts.policies {
+        for p in ps {
+            if !CONTENDER_NAMES.contains(&p.as_str()) {
+                return Err(BenchError::UnknownPolicy {
+                    name: p.clone(),
+                    known: CONTENDER_NAMES.join(", "),
+                });
+            }
+        }
+    }
+    let mut plan = Vec::new();
+    for cell in suite_cells(&opts.suite)? {
+        let policies: Vec<String> = match &opts.policies {
+            Some(ps) => ps.clone(),
+            None => cell.policies.iter().map(|p| (*p).to_owned()).collect(),
+        };
+        for i in 0..opts.trials as u64 {
+            for p in &policies {
+                plan.push(Trial {
+                    cell: cell.clone(),
+                    scene_seed: opts.seed.wrapping_add(i),
+                    policy: p.clone(),
+                });
+            }
+        }
+    }
+    Ok(match opts.shard {
+        Some(s) => plan
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| k % s.count == s.index)
+            .map(|(_, t)| t)
+            .collect(),
+        None => plan,
+    })
+}
+
+/// Runs one trial; an episode that errors is a failed trial whose `failure` says why.
+pub fn run_trial(
+    trial: &Trial,
+    perceiver: &Perceiver,
+    rules: &EpisodeRules,
+    log_dir: Option<&Path>,
+) -> Result<TrialRecord, BenchError> {
+    let spec = trial.cell.scenario(trial.scene_seed);
+    let mut contender = Contender::by_name(&trial.policy, trial.scene_seed).ok_or_else(|| {
+        BenchError::UnknownPolicy {
+            name: trial.policy.clone(),
+            known: CONTENDER_NAMES.join(", "),
+        }
+    })?;
+    let mut log = EpisodeLog::default();
+    let started = std::time::Instant::now();
+    let result = run_episode(&spec, &mut contender, perceiver, rules, &mut log);
+    let mut record = TrialRecord {
+        suite: trial.cell.suite.to_owned(),
+        cell: trial.cell.name.to_owned(),
+        scene_seed: trial.scene_seed,
+        policy: trial.policy.clone(),
+        target_tagged: spec.target.tagged,
+        n_tags: spec.tagged + usize::from(spec.target.tagged),
+        n_localized: 0,
+        piles: spec.piles,
+        distractors: spec.distractors,
+        success: false,
+        actions: 0,
+        time_s: 0.0,
+        scan_time_s: 0.0,
+        failure: None,
+        compute_s: 0.0,
+    };
+    match &result {
+        Ok(r) => {
+            log.finish(r);
+            record.n_tags = r.n_tags;
+            record.n_localized = r.n_localized;
+            record.success = r.success;
+            record.actions = r.actions;
+            record.time_s = r.time_s;
+            record.scan_time_s = r.scan_time_s;
+            record.failure = r.failure.map(|f| f.name().to_owned());
+        }
+        Err(e) => {
+            record.failure = Some(format!("error: {e}"));
+            log.lines
+                .push(serde_json::json!({"type": "error", "error": e.to_string()}).to_string());
+        }
+    }
+    record.compute_s = started.elapsed().as_secs_f64();
+    if let Some(dir) = log_dir {
+        let dir = dir.join(&record.suite).join(&record.cell);
+        std::fs::create_dir_all(&dir).map_err(|source| BenchError::Io {
+            path: dir.clone(),
+            action: "create",
+            source,
+        })?;
+        let path = dir.join(format!("{}_{}.jsonl", record.scene_seed, record.policy));
+        std::fs::write(&path, log.text()).map_err(|source| BenchError::Io {
+            path,
+            action: "write",
+            source,
+        })?;
+    }
+    Ok(record)
+}
+
+/// Sorts records as the plan orders them: suite, cell, scene seed, policy.
+pub fn canonical_sort(records: &mut [TrialRecord]) {
+    let cells: Vec<(String, String)> = suite_cells("all")
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| (c.suite.to_owned(), c.name.to_owned()))
+        .collect();
+    let rank = |r: &TrialRecord| {
+        let suite = SUITES
+            .iter()
+            .position(|s| *s == r.suite)
+            .unwrap_or(usize::MAX);
+        let cell = cells
+            .iter()
+            .position(|(s, c)| *s == r.suite && *c == r.cell)
+            .unwrap_or(usize::MAX);
+        let policy = CONTENDER_NAMES
+            .iter()
+            .position(|p| *p == r.policy)
+            .unwrap_or(usize::MAX);
+        (
+            suite,
+            r.suite.clone(),
+            cell,
+            r.cell.clone(),
+            policy,
+            r.policy.clone(),
+            r.scene_seed,
+        )
+    };
+    records.sort_by_cached_key(rank);
+}
+
+/// What a bench run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchReport {
+    /// Trials planned (this shard).
+    pub planned: usize,
+    /// Trials skipped because `results.jsonl` already had them.
+    pub skipped: usize,
+    /// Trials run now.
+    pub ran: usize,
+    /// The summary (also in `summary.md`).
+    pub summary: String,
+    /// Files written besides `results.jsonl`.
+    pub written: Vec<PathBuf>,
+}
+
+fn results_path(dir: &Path) -> PathBuf {
+    dir.join("results.jsonl")
+}
+
+/// Runs the plan of `opts`: trials already in `OUT/results.jsonl` are skipped, the others run
+/// `opts.jobs` at a time and are appended as they finish; `progress(record, done, total)` is
+/// called after each. Then the summary and plots of every record in the file are written.
+pub fn run_bench(
+    opts: &BenchOptions,
+    perceiver: &Perceiver,
+    progress: &(dyn Fn(&TrialRecord, usize, usize) + Sync),
+) -> Result<BenchReport, BenchError> {
+    let plan = plan_trials(opts)?;
+    std::fs::create_dir_all(&opts.out).map_err(|source| BenchError::Io {
+        path: opts.out.clone(),
+        action: "create",
+        source,
+    })?;
+    let results = results_path(&opts.out);
+    let done: BTreeSet<TrialKey> = if results.exists() {
+        read_jsonl(&results)?.iter().map(TrialRecord::key).collect()
+    } else {
+        BTreeSet::new()
+    };
+    let todo: Vec<&Trial> = plan.iter().filter(|t| !done.contains(&t.key())).collect();
+    let skipped = plan.len() - todo.len();
+    let log_dir = opts.logs.then(|| opts.out.join("logs"));
+    let sink = Mutex::new(0usize);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .map_err(|e| BenchError::Io {
+            path: opts.out.clone(),
+            action: "start worker threads for",
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    let total = todo.len();
+    pool.install(|| {
+        todo.par_iter().with_max_len(1).try_for_each(|t| {
+            let record = run_trial(t, perceiver, &opts.rules, log_dir.as_deref())?;
+            let mut n = sink.lock().unwrap_or_else(|e| e.into_inner());
+            append_jsonl(&results, &record)?;
+            *n += 1;
+            progress(&record, *n, total);
+            Ok::<(), BenchError>(())
+        })
+    })?;
+    let mut records = read_jsonl(&results)?;
+    let (summary, written) = write_reports(&mut records, &opts.out)?;
+    Ok(BenchReport {
+        planned: plan.len(),
+        skipped,
+        ran: total,
+        summary,
+        written,
+    })
+}
+
+/// Writes `summary.md` and the plots of `records` (sorted canonically first) into `dir`.
+pub fn write_reports(
+    records: &mut [TrialRecord],
+    dir: &Path,
+) -> Result<(String, Vec<PathBuf>), BenchError> {
+    canonical_sort(records);
+    let summary = summary_markdown(records);
+    let path = dir.join("summary.md");
+    std::fs::write(&path, &summary).map_err(|source| BenchError::Io {
+        path: path.clone(),
+        action: "write",
+        source,
+    })?;
+    let mut written = vec![path];
+    written.extend(write_plots(records, dir)?);
+    Ok((summary, written))
+}
+
+/// Merges the `results.jsonl` of several output directories (shards) into `out`: one record
+/// per trial (the first seen wins), then the summary and plots. Returns the record count and
+/// the summary.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchError> {
+    let mut seen = BTreeSet::new();
+    let mut records = Vec::new();
+    for dir in inputs {
+        let file = if dir.is_dir() {
+            results_path(dir)
+        } else {
+            dir.clone()
+        };
+        for r in read_jsonl(&file)? {
+            if seen.insert(r.key()) {
+                records.push(r);
+            }
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|source| BenchError::Io {
+        path: out.to_owned(),
+        action: "create",
+        source,
+    })?;
+    canonical_sort(&mut records);
+    let merged = results_path(out);
+    let mut text = String::new();
+    for r in &records {
+        text.push_str(&serde_json::to_string(r).map_err(|e| BenchError::BadLine {
+            path: merged.clone(),
+            line: 0,
+            reason: e.to_string(),
+        })?);
+        text.push('\n');
+    }
+    std::fs::write(&merged, text).map_err(|source| BenchError::Io {
+        path: merged.clone(),
+        action: "write",
+        source,
+    })?;
+    let (summary, _) = write_reports(&mut records, out)?;
+    Ok((records.len(), summary))
+}

@@ -1,0 +1,192 @@
+//! Closed-loop episodes on small fixed scenes: what every sensible policy does, the stopping
+//! rules, and determinism.
+
+use fusebot_core::policy::{FuseBot, Perceiver};
+use fusebot_core::vision::VisionSettings;
+use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
+use fusebot_sim::episode::EpisodeLog;
+use fusebot_sim::{
+    ArrangedItem, CONTENDER_NAMES, Contender, EpisodeFailure, EpisodeRules, ItemShape,
+    ScenarioSpec, Simulator, run_episode, run_episode_in,
+};
+
+fn perceiver() -> Perceiver {
+    Perceiver::new(
+        VisionSettings::default(),
+        GraspEstimator::Analytic(AnalyticParams::default()),
+    )
+}
+
+fn item(sides: [f64; 3], at: [f64; 3], tagged: bool) -> ArrangedItem {
+    ArrangedItem {
+        shape: ItemShape::Box {
+            half_m: sides.map(|s| s / 2.0),
+        },
+        position_world: at,
+        yaw_rad: 0.0,
+        tagged,
+    }
+}
+
+/// The target (5 × 5 × 3 cm) under one flat box that overhangs it on every side.
+fn target_under_one_box(spec: &ScenarioSpec) -> Simulator {
+    Simulator::arranged(
+        spec,
+        &[
+            item([0.05, 0.05, 0.03], [0.02, 0.01, 0.016], false),
+            item([0.12, 0.07, 0.025], [0.02, 0.01, 0.045], false),
+        ],
+    )
+    .unwrap()
+}
+
+fn episode(
+    sim: Simulator,
+    policy: &str,
+    rules: &EpisodeRules,
+) -> (fusebot_sim::EpisodeResult, EpisodeLog) {
+    let mut c = Contender::by_name(policy, 5).unwrap();
+    let mut log = EpisodeLog::default();
+    let r = run_episode_in(sim, &mut c, &perceiver(), rules, &mut log).unwrap();
+    log.finish(&r);
+    (r, log)
+}
+
+#[test]
+fn a_target_under_one_box_takes_every_policy_two_actions() {
+    let spec = ScenarioSpec {
+        tagged: 0,
+        ..Default::default()
+    };
+    for name in CONTENDER_NAMES {
+        let (r, log) = episode(target_under_one_box(&spec), name, &EpisodeRules::default());
+        assert!(r.success, "{name}: {r:?}\n{}", log.text());
+        assert_eq!(r.actions, 2, "{name}: {}", log.text());
+        assert!(r.time_s > r.scan_time_s && r.scan_time_s > 0.0);
+    }
+}
+
+#[test]
+fn fusebot_digs_in_the_untagged_pile_first() {
+    let spec = ScenarioSpec::default();
+    // Pile A (x < 0): two tagged boxes side by side, nothing under them. Pile B (x > 0): the
+    // target under an untagged box of the same size.
+    let sim = Simulator::arranged(
+        &spec,
+        &[
+            item([0.05, 0.05, 0.03], [0.15, 0.0, 0.016], false),
+            item([0.12, 0.07, 0.04], [0.15, 0.0, 0.05], false),
+            item([0.12, 0.07, 0.04], [-0.15, 0.0, 0.021], true),
+            item([0.12, 0.07, 0.04], [-0.15, 0.0, 0.062], true),
+        ],
+    )
+    .unwrap();
+    // Both boxes are equally graspable; the analytic model rates them near τ = 0.8, one just
+    // above and one just below, so τ is lowered here to test the scores alone (the τ rule has
+    // its own tests in fusebot-core).
+    let mut c = Contender::Policy(Box::new(FuseBot {
+        tau: 0.5,
+        ..FuseBot::default()
+    }));
+    let mut log = EpisodeLog::default();
+    let r = run_episode_in(
+        sim,
+        &mut c,
+        &perceiver(),
+        &EpisodeRules::default(),
+        &mut log,
+    )
+    .unwrap();
+    let first = log
+        .lines
+        .iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|v| v["type"] == "step")
+        .unwrap();
+    let x = first["grasp"]["position"][0].as_f64().unwrap();
+    assert!(x > 0.0, "first grasp at x = {x}: {}", log.text());
+    assert!(r.n_localized >= 1, "{r:?}");
+}
+
+#[test]
+fn five_empty_grasps_in_a_row_end_the_episode() {
+    let spec = ScenarioSpec {
+        tagged: 0,
+        ..Default::default()
+    };
+    // The cover is wider than the gripper in every direction: every grasp lifts nothing.
+    let sim = Simulator::arranged(
+        &spec,
+        &[
+            item([0.05, 0.05, 0.03], [0.0, 0.0, 0.016], false),
+            item([0.13, 0.13, 0.025], [0.0, 0.0, 0.045], false),
+        ],
+    )
+    .unwrap();
+    let (r, log) = episode(sim, "fusebot", &EpisodeRules::default());
+    assert_eq!(
+        r.failure,
+        Some(EpisodeFailure::EmptyGrasps),
+        "{}",
+        log.text()
+    );
+    assert_eq!(r.actions, 5);
+    assert!(!r.success);
+}
+
+#[test]
+fn the_action_cap_ends_the_episode() {
+    let spec = ScenarioSpec {
+        tagged: 0,
+        ..Default::default()
+    };
+    let rules = EpisodeRules {
+        max_actions: 1,
+        ..Default::default()
+    };
+    let (r, _) = episode(target_under_one_box(&spec), "largest-first", &rules);
+    assert_eq!(r.failure, Some(EpisodeFailure::MaxActions));
+    assert_eq!(r.actions, 1);
+}
+
+/// The log without its wall-clock parts.
+fn replayable(log: &EpisodeLog) -> Vec<serde_json::Value> {
+    log.lines
+        .iter()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("timings");
+                o.remove("compute_s");
+            }
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn the_same_seed_gives_the_same_episode() {
+    let spec = ScenarioSpec {
+        seed: 11,
+        piles: 1,
+        distractors: 10,
+        tagged: 2,
+        ..Default::default()
+    };
+    let run = |policy: &str| {
+        let mut c = Contender::by_name(policy, spec.seed).unwrap();
+        let mut log = EpisodeLog::default();
+        let rules = EpisodeRules {
+            max_actions: 3,
+            ..Default::default()
+        };
+        let r = run_episode(&spec, &mut c, &perceiver(), &rules, &mut log).unwrap();
+        log.finish(&r);
+        replayable(&log)
+    };
+    for policy in ["fusebot", "random"] {
+        let a = run(policy);
+        assert!(a.len() >= 3, "{a:?}");
+        assert_eq!(a, run(policy), "{policy}");
+    }
+}
