@@ -320,16 +320,33 @@ impl Simulator {
                 return fail(GraspFailure::JawBlocked);
             }
         }
-        // Load: the mass of items in contact whose centre is above this item's centre.
+        // Load: the mass of items in contact that rest on this one: their centre above this
+        // item's centre and over its footprint (an item leaning on its side does not pin it).
         let own_mass = self.physics.mass(obj.body) as f64;
         let centre_z = pose.translation.z;
+        let world: Vec<Vec3> = obj
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| pose.transform_point(Vec3::from_array(*v)))
+            .collect();
+        let (lo, hi) = world.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
         let load: f64 = self
             .physics
             .touching(obj.collider)
             .into_iter()
             .filter(|u| *u != STATIC_USER_DATA)
             .map(|u| &self.objects[u as usize])
-            .filter(|o| o.present && self.physics.pose(o.body).translation.z > centre_z + 0.005)
+            .filter(|o| {
+                let c = self.physics.pose(o.body).translation;
+                o.present
+                    && c.z > centre_z + 0.005
+                    && (lo.x..=hi.x).contains(&c.x)
+                    && (lo.y..=hi.y).contains(&c.y)
+            })
             .map(|o| self.physics.mass(o.body) as f64)
             .sum();
         let load_ratio = load / own_mass.max(1e-9);

@@ -2,8 +2,9 @@
 //! simulator's ground truth to know where the target is and removes only what covers it.
 //!
 //! Each step it looks from above the target, samples vertical lines through the target's
-//! footprint, and finds the item each line meets first. If the target itself is met, it grasps
-//! the target; otherwise it grasps the item met most often (the top of what covers the target).
+//! footprint, and finds the item each line meets first. When every line meets the target, it
+//! grasps the target; otherwise one of the items met (or of the items lying on those) whose
+//! grasp is clear, preferring those that cover most of the target.
 //! The grasp is [`mask_grasp`] on that item's true pixels, so the oracle chooses perfectly and
 //! grasps with the same rule as every policy.
 
@@ -30,9 +31,9 @@ impl Oracle {
         CameraPose::looking_down(Vector3::new(x, y, home.centre_world().z))
     }
 
-    /// The next grasp: the target when nothing covers part of it, else an item on top of it
-    /// (or on top of what lies on it) whose grasp is clear, preferring the items that cover
-    /// most of the target.
+    /// The next grasp: the target once nothing lies over any part of it; until then, among the
+    /// items met first over its footprint and the items on top of those, the one whose grasp is
+    /// clear, preferring the items covering most of the target.
     pub fn decide(&self, sim: &Simulator, step: &Step<'_>) -> Decision {
         let rated = ratings(step.perception, &[]);
         if !sim.target_present() {
@@ -42,11 +43,15 @@ impl Oracle {
         let ids = sim.instances(&obs.pose);
         let target_id = sim.objects[sim.target].id;
         let over_target = first_hits_over(sim, sim.target);
-        let mut candidates: Vec<(usize, usize)> = if over_target.contains_key(&sim.target) {
-            vec![(sim.target, usize::MAX)]
-        } else {
-            over_target.iter().map(|(&i, &n)| (i, n)).collect()
-        };
+        // The target once nothing lies over any part of it; until then, what covers it.
+        let mut candidates: Vec<(usize, usize)> = over_target
+            .iter()
+            .filter(|(i, _)| **i != sim.target)
+            .map(|(&i, &n)| (i, n))
+            .collect();
+        if candidates.is_empty() {
+            candidates.push((sim.target, usize::MAX));
+        }
         // What lies on the covering items comes next (it may be what buries them).
         let level1: Vec<usize> = candidates.iter().map(|c| c.0).collect();
         for i in level1 {

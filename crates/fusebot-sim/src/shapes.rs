@@ -217,6 +217,17 @@ impl ItemShape {
 
     /// A random item of `kind` with sides within 3–20 cm.
     pub fn random<R: Rng + ?Sized>(kind: ShapeKind, rng: &mut R) -> Self {
+        Self::random_with_middle(kind, 0.08, rng)
+    }
+
+    /// A random target of `kind`: as [`ItemShape::random`], but its middle side stays at most
+    /// 70 mm, 15 mm under the gripper's opening, so that the target resting on its largest face
+    /// can be taken across it (the paper's targets are items its gripper can pick).
+    pub fn random_target<R: Rng + ?Sized>(kind: ShapeKind, rng: &mut R) -> Self {
+        Self::random_with_middle(kind, 0.07, rng)
+    }
+
+    fn random_with_middle<R: Rng + ?Sized>(kind: ShapeKind, middle: f64, rng: &mut R) -> Self {
         let kind = match kind {
             ShapeKind::Random => [
                 ShapeKind::Box,
@@ -228,24 +239,23 @@ impl ItemShape {
             ][rng.random_range(0..6)],
             k => k,
         };
-        // Sides as (long, middle, short): the middle side stays at most 70 mm, 15 mm below the
-        // 85 mm opening, so an item resting on its largest face can be taken across it with
-        // room for the jaws to close around it, as in a warehouse bin.
+        // Sides as (long, middle, short): the middle side stays below the 85 mm opening so an
+        // item resting on its largest face can be taken across it, as in a warehouse bin.
         let mut side = |lo: f64, hi: f64| rng.random_range(lo..=hi);
         let dims = match kind {
-            ShapeKind::Box => [side(0.06, 0.20), side(0.04, 0.07), side(0.03, 0.07)],
-            ShapeKind::FlatBox => [side(0.10, 0.20), side(0.05, 0.07), side(0.02, 0.04)],
+            ShapeKind::Box => [side(0.06, 0.20), side(0.04, middle), side(0.03, 0.07)],
+            ShapeKind::FlatBox => [side(0.10, 0.20), side(0.05, middle), side(0.02, 0.04)],
             ShapeKind::Cylinder => {
-                let d = side(0.04, 0.07);
+                let d = side(0.04, middle);
                 [d, d, side(0.06, 0.18)]
             }
             ShapeKind::Capsule => {
                 let d = side(0.03, 0.06);
                 [d, d, side(d + 0.03, 0.16)]
             }
-            ShapeKind::Ball => [side(0.05, 0.07); 3],
+            ShapeKind::Ball => [side(0.05, middle); 3],
             ShapeKind::Convex | ShapeKind::Random => {
-                [side(0.05, 0.14), side(0.04, 0.07), side(0.03, 0.07)]
+                [side(0.05, 0.14), side(0.04, middle), side(0.03, 0.07)]
             }
         };
         let dims = dims.map(|d| d.clamp(MIN_ITEM_SIDE_M, MAX_ITEM_SIDE_M));

@@ -150,7 +150,7 @@ impl Simulator {
         // The target first, resting on the table at the first pile's centre.
         let target_shape = match spec.target.dims_m {
             Some(d) => ItemShape::with_dims(spec.target.shape, d, &mut rng),
-            None => ItemShape::random(spec.target.shape, &mut rng),
+            None => ItemShape::random_target(spec.target.shape, &mut rng),
         };
         let yaw = Quat::from_rotation_z(rng.random_range(0.0..2.0 * PI));
         // The target rests on its largest face: its shortest bounding-box side vertical

@@ -11,7 +11,7 @@ fn small_spec(seed: u64) -> ScenarioSpec {
     ScenarioSpec {
         seed,
         piles: 1,
-        distractors: 12,
+        distractors: 16,
         tagged: 2,
         ..Default::default()
     }

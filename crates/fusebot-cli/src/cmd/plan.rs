@@ -12,6 +12,7 @@ use fusebot_core::io::error::write_bytes;
 use fusebot_core::occupancy::DistributionMode;
 use fusebot_core::policy::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, FuseBot, Perception, PlannedGrasp, Policy, Step,
+    mask_scores,
 };
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
 use fusebot_core::vision::{DepthSegmenter, MaskSource, VisionSettings, segment_frame};
@@ -112,12 +113,20 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         json!({"label": g.label, "score": r.and_then(|r| r.score),
                "grasp_quality": r.map(|r| r.grasp_quality), "grasp": grasp_json(g)})
     });
+    // Eq. 1's geometry of each mask (its voxel columns and top layer), for the record.
+    let (dist, _) = belief
+        .distribution()
+        .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
+    let geometry = mask_scores(&perception.masks, &obs, dist, a.gamma).map_err(input_error)?;
     let masks_json: Vec<Value> = decision
         .masks
         .iter()
         .map(|r| {
-            json!({"label": r.label, "pixels": r.pixels, "score": r.score,
-                   "grasp_quality": r.grasp_quality, "target_pixels": r.target_pixels})
+            let g = geometry.iter().find(|g| g.label == r.label);
+            json!({"label": r.label, "pixels": r.pixels,
+                   "columns": g.map(|g| g.columns), "top_layer": g.and_then(|g| g.top_layer),
+                   "score": r.score, "grasp_quality": r.grasp_quality,
+                   "target_pixels": r.target_pixels})
         })
         .collect();
     let mode = match &report.mode {

@@ -2,7 +2,8 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
-    choose_mask, grasp_mask, mask_scores, ratings, view_over_most_likely_region,
+    grasp_mask, grasp_target_in_sight, mask_scores, ratings, select_mask,
+    view_over_most_likely_region,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
@@ -70,12 +71,10 @@ impl Policy for FuseBot {
                 grasp_quality: r.grasp_quality,
             })
             .collect();
-        match choose_mask(
-            &candidates,
-            p.detection.in_sight,
-            &p.target_pixels,
-            self.tau,
-        ) {
+        if let Some(d) = grasp_target_in_sight(step, &rated) {
+            return Ok(d);
+        }
+        match select_mask(&candidates, self.tau) {
             Some(s) => Ok(grasp_mask(step, s.label, s.reason.describe(), rated)),
             None => Ok(Decision::stop("no masks in this frame", rated)),
         }

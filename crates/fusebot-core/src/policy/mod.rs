@@ -9,7 +9,8 @@
 //! - [`LargestFirst`] (Mechanical Search, 2019) and [`RandomMask`].
 //!
 //! Every policy grasps the target as soon as it is in sight (the end of Algorithm 1's loop),
-//! each through the mask holding most target-coloured pixels.
+//! each through the mask holding most target-coloured pixels, once that mask has a grasp whose
+//! jaws can close around it ([`target_mask`]).
 //!
 //! A policy receives only robot-side types: images with poses, tag estimates, the catalog and
 //! the target's description. This crate has no simulator in it, so a policy cannot reach a
@@ -33,7 +34,9 @@ pub use fusebot::FuseBot;
 pub use largest_first::LargestFirst;
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
 pub use naive::{NAIVE_RADIUS_M, Naive};
-pub use perception::{Perceiver, Perception, mask_grasp};
+pub use perception::{
+    COVER_STEP_M, MAX_COVERED_FRACTION, Perceiver, Perception, covered_fractions, mask_grasp,
+};
 pub use random::RandomMask;
 pub use selection::{
     DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, choose_mask, select_mask,
@@ -128,12 +131,17 @@ pub fn ratings(perception: &Perception, scores: &[Option<f64>]) -> Vec<MaskRatin
         .collect()
 }
 
-/// The mask holding most target pixels when the target is in sight (ties to the lower label).
+/// The mask holding most target pixels when the target is in sight (ties to the lower label)
+/// and that mask has a grasp (quality above 0: the jaws can close around it clear of the
+/// surroundings). A target that shows only a sliver under other items is left until they are
+/// removed.
 pub fn target_mask(perception: &Perception) -> Option<u16> {
     if !perception.detection.in_sight {
         return None;
     }
-    choose_mask(&[], true, &perception.target_pixels, DEFAULT_TAU).map(|s| s.label)
+    choose_mask(&[], true, &perception.target_pixels, DEFAULT_TAU)
+        .map(|s| s.label)
+        .filter(|&l| perception.grasp_quality(l) > 0.0)
 }
 
 /// A decision to grasp mask `label` at its best grasp; a stop when the mask has no grasp with

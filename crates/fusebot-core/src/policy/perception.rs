@@ -20,7 +20,8 @@ pub struct Perception {
     /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), its quality
     /// the best grasp quality inside the mask (`g_i` of eq. 2), or 0 when no closing axis lets
     /// both jaws descend clear of the surroundings with the item between them (a grasp that
-    /// collides is not a grasp).
+    /// collides is not a grasp), or when another item lies on this one
+    /// ([`covered_fractions`] at least [`MAX_COVERED_FRACTION`]: it would not come free).
     pub best: Vec<Option<Grasp>>,
     /// Target-coloured pixels.
     pub detection: TargetDetection,
@@ -46,11 +47,13 @@ impl Perception {
             ));
         }
         let quality = grasps.best_per_instance(&masks)?;
+        let under = covered_fractions(obs, &masks);
         let best = (1..=masks.count() as u16)
             .map(|l| {
                 let q = quality[l as usize - 1]?;
                 let (g, clear) = mask_grasp(obs, &masks, l, q.quality)?;
-                Some(if clear {
+                let free = under[l as usize] < MAX_COVERED_FRACTION;
+                Some(if clear && free {
                     g
                 } else {
                     Grasp { quality: 0.0, ..g }
@@ -79,6 +82,75 @@ impl Perception {
             .checked_sub(1)
             .and_then(|i| self.best.get(i).copied().flatten())
     }
+}
+
+/// A mask whose edge runs under a higher neighbour over at least this fraction of its length is
+/// taken to lie under that neighbour.
+pub const MAX_COVERED_FRACTION: f64 = 0.15;
+/// A neighbour counts as lying on a mask where it is this much higher right across the mask's
+/// edge, metres.
+pub const COVER_STEP_M: f64 = 0.01;
+
+/// For each label (index = label; 0 unused), the fraction of the mask's edge pixels that touch,
+/// within two pixels, a pixel of another mask at least [`COVER_STEP_M`] higher (world z): how much
+/// of the item's outline runs under something else.
+pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
+    let (w, h) = (masks.width(), masks.height());
+    let labels = masks.labels();
+    let k = &obs.intrinsics;
+    let z: Vec<f64> = (0..w * h)
+        .map(|i| {
+            let (u, v) = (i % w, i / w);
+            let d = obs.depth.at(u, v);
+            if crate::image::DepthImage::is_valid(d) {
+                obs.pose
+                    .camera_to_world(&k.deproject(u as f64, v as f64, d as f64))
+                    .z
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    let n = masks.count() + 1;
+    let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            let l = labels[i];
+            if l == 0 || z[i].is_nan() {
+                continue;
+            }
+            let mut on_edge = false;
+            let mut under = false;
+            for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                for step in 1..=2i64 {
+                    let (x, y) = (u as i64 + du * step, v as i64 + dv * step);
+                    if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                        break;
+                    }
+                    let j = y as usize * w + x as usize;
+                    if labels[j] == l {
+                        continue;
+                    }
+                    on_edge = true;
+                    if labels[j] != 0 && z[j] > z[i] + COVER_STEP_M {
+                        under = true;
+                    }
+                    break;
+                }
+            }
+            if on_edge {
+                edge[l as usize] += 1;
+                if under {
+                    covered[l as usize] += 1;
+                }
+            }
+        }
+    }
+    edge.iter()
+        .zip(&covered)
+        .map(|(&e, &c)| if e == 0 { 0.0 } else { c as f64 / e as f64 })
+        .collect()
 }
 
 /// Closing-axis candidates tried by [`mask_grasp`], evenly over 180°.

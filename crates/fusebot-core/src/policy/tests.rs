@@ -7,7 +7,7 @@ use crate::example::{BoxScene, camera_above};
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
 use crate::rf::TagEstimate;
-use crate::vision::grasp::{AnalyticParams, analytic_grasp_maps};
+use crate::vision::grasp::{GraspMaps, GraspModel};
 use crate::vision::{InstanceMasks, TargetColor};
 use nalgebra::Point3;
 
@@ -19,12 +19,13 @@ fn k() -> Intrinsics {
     Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5)
 }
 
-/// Two equal piles (one wide box each) at x = ∓0.2 m; the second pile's box optionally red.
+/// Two equal piles (one box each, 7 cm across so the gripper can take it) at x = ∓0.2 m; the
+/// second pile's box optionally red.
 fn scene(b_color: [u8; 3]) -> BoxScene {
     BoxScene {
         boxes: vec![
-            SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.081], A),
-            SceneBox::on_table(0.2, 0.0, [0.16, 0.16, 0.081], b_color),
+            SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.081], A),
+            SceneBox::on_table(0.2, 0.0, [0.07, 0.16, 0.081], b_color),
         ],
         target: None,
     }
@@ -76,7 +77,17 @@ fn tag(epc: &str, x: f64, y: f64, z: f64) -> TagEstimate {
 
 fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
     let obs = scene.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    let maps = analytic_grasp_maps(&obs, &AnalyticParams::default());
+    // A uniform grasp quality: these tests are about the scores and the rules, and the masks'
+    // own grasp check (`mask_grasp`) still applies.
+    let n = obs.depth.width() * obs.depth.height();
+    let maps = GraspMaps {
+        image_width: obs.depth.width(),
+        image_height: obs.depth.height(),
+        quality: vec![0.9; n],
+        angle: vec![0.0; n],
+        width: vec![30.0; n],
+        model: GraspModel::Analytic,
+    };
     let perception =
         Perception::from_parts(&obs, masks(&obs), maps, &TargetColor::default()).unwrap();
     policy
@@ -207,4 +218,54 @@ fn no_masks_means_stop() {
         let d = decide(by_name(name, 1).unwrap().as_mut(), &s, &b);
         assert_eq!(d.action, Action::Stop, "{name}");
     }
+}
+
+fn grasp_of(boxes: Vec<SceneBox>) -> (Option<(crate::vision::Grasp, bool)>, Vec<f64>, Observation) {
+    let s = BoxScene {
+        boxes,
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let m = masks(&obs);
+    (
+        mask_grasp(&obs, &m, 1, 0.9),
+        covered_fractions(&obs, &m),
+        obs,
+    )
+}
+
+#[test]
+fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
+    // 16 cm along y, 7 cm along x: the jaws close along x.
+    let (g, cover, obs) = grasp_of(vec![SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A)]);
+    let (g, clear) = g.unwrap();
+    assert!(clear);
+    let p = PlannedGrasp::on_frame(&obs, &g, Some(1)).unwrap();
+    assert!(p.closing_axis_world.x.abs() > 0.99, "{p:?}");
+    assert!(
+        (p.position_world.x + 0.2).abs() < 0.01 && p.position_world.y.abs() < 0.02,
+        "{p:?}"
+    );
+    assert!(cover[1] < MAX_COVERED_FRACTION);
+    // Too wide every way: a grasp is returned but marked infeasible.
+    let (g, _, _) = grasp_of(vec![SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.05], A)]);
+    assert!(!g.unwrap().1);
+    // A taller box right beside both long sides leaves no room for a jaw.
+    let (g, _, _) = grasp_of(vec![
+        SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A),
+        SceneBox::on_table(-0.27, 0.0, [0.06, 0.3, 0.1], B),
+        SceneBox::on_table(-0.13, 0.0, [0.06, 0.3, 0.1], B),
+    ]);
+    assert!(!g.unwrap().1);
+}
+
+#[test]
+fn a_mask_under_another_item_counts_as_covered() {
+    // The second box lies across the first one's middle, higher.
+    let (_, cover, _) = grasp_of(vec![
+        SceneBox::on_table(-0.2, 0.0, [0.07, 0.2, 0.04], A),
+        SceneBox::from_corners([-0.26, -0.03, 0.04], [-0.14, 0.03, 0.08], B),
+    ]);
+    assert!(cover[1] >= MAX_COVERED_FRACTION, "{cover:?}");
+    assert!(cover[2] < MAX_COVERED_FRACTION, "{cover:?}");
 }

@@ -55,6 +55,8 @@ impl Cell {
         let mut spec = ScenarioSpec {
             seed: scene_seed,
             fully_occluded: true,
+            // Small piles rarely hide the target from all eight views: allow more draws.
+            max_attempts: 1000,
             ..ScenarioSpec::default()
         };
         match self.kind {

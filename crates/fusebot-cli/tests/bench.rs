@@ -1,0 +1,230 @@
+//! `fusebot bench` and `fusebot run` end to end: outputs, resume, shards and merge, bad input.
+
+mod common;
+use common::{fresh_dir, fusebot};
+
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+fn ok(args: &[&str]) -> String {
+    let r = fusebot(args);
+    assert!(
+        r.status.success(),
+        "{args:?}: {}\n{}",
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    String::from_utf8_lossy(&r.stdout).into_owned()
+}
+
+fn records(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn key(v: &Value) -> (String, String, u64, String) {
+    (
+        v["suite"].as_str().unwrap().to_owned(),
+        v["cell"].as_str().unwrap().to_owned(),
+        v["scene_seed"].as_u64().unwrap(),
+        v["policy"].as_str().unwrap().to_owned(),
+    )
+}
+
+#[test]
+fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
+    let out = fresh_dir("bench3");
+    let o = out.to_str().unwrap();
+    let args = [
+        "bench",
+        "table1",
+        "--trials",
+        "3",
+        "--seed",
+        "7",
+        "--out",
+        o,
+        "--jobs",
+        "2",
+        "--analytic",
+        "--quiet",
+        "--policies",
+        "fusebot,xray",
+    ];
+    let stdout = ok(&args);
+    assert!(stdout.contains("## table1"), "{stdout}");
+    let recs = records(&out);
+    assert_eq!(recs.len(), 2 * 3 * 2, "2 cells × 3 scenes × 2 policies");
+    for r in &recs {
+        for field in [
+            "suite",
+            "scene_seed",
+            "policy",
+            "target_tagged",
+            "n_tags",
+            "success",
+            "actions",
+            "time_s",
+        ] {
+            assert!(!r[field].is_null(), "{field} missing in {r}");
+        }
+        assert_eq!(r["target_tagged"], r["cell"] == "tagged", "{r}");
+        let a = r["actions"].as_u64().unwrap();
+        assert!(a <= 15, "{r}");
+        if r["success"] == true {
+            assert!(a >= 1 && r["failure"].is_null(), "{r}");
+        } else {
+            assert!(r["failure"].is_string(), "{r}");
+        }
+    }
+    // Paired: both policies met the same scenes.
+    let seeds = |p: &str| -> BTreeSet<(String, u64)> {
+        recs.iter()
+            .filter(|r| r["policy"] == p)
+            .map(|r| {
+                (
+                    r["cell"].as_str().unwrap().to_owned(),
+                    r["scene_seed"].as_u64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(seeds("fusebot"), seeds("xray"));
+    assert_eq!(
+        seeds("xray").iter().map(|s| s.1).collect::<BTreeSet<_>>(),
+        [7, 8, 9].into()
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("| untagged | fusebot | 3 |"), "{summary}");
+    assert!(summary.contains("fusebot − xray"), "{summary}");
+    for f in ["table1_actions.png", "table1_cdf.png"] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 1000, "{f}");
+    }
+    let log = out.join("logs/table1/untagged/7_fusebot.jsonl");
+    let lines: Vec<Value> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.first().unwrap()["type"], "episode");
+    assert_eq!(lines.last().unwrap()["type"], "result");
+    let steps = lines.iter().filter(|l| l["type"] == "step").count() as u64;
+    let first = recs
+        .iter()
+        .find(|r| r["cell"] == "untagged" && r["policy"] == "fusebot" && r["scene_seed"] == 7)
+        .unwrap();
+    assert!(steps >= first["actions"].as_u64().unwrap());
+
+    // Resume: nothing runs again, nothing is lost.
+    let again = ok(&args);
+    assert!(again.contains("0 run now"), "{again}");
+    assert_eq!(records(&out), recs);
+}
+
+#[test]
+fn shards_cover_the_plan_once_and_merge_into_one_summary() {
+    let root = fresh_dir("shards");
+    let mut all = Vec::new();
+    for i in 0..2 {
+        let d = root.join(format!("s{i}"));
+        let shard = format!("{i}/2");
+        ok(&[
+            "bench",
+            "table3",
+            "--trials",
+            "2",
+            "--out",
+            d.to_str().unwrap(),
+            "--shard",
+            &shard,
+            "--analytic",
+            "--quiet",
+            "--no-logs",
+        ]);
+        let r = records(&d);
+        assert_eq!(r.len(), 2, "shard {i}: 4 trials split in two");
+        all.extend(r);
+    }
+    let keys: BTreeSet<_> = all.iter().map(key).collect();
+    assert_eq!(keys.len(), 4, "no trial in two shards");
+    let merged = root.join("merged");
+    let s0 = root.join("s0");
+    let s1 = root.join("s1");
+    let stdout = ok(&[
+        "bench",
+        "merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(stdout.contains("merged 4 trials"), "{stdout}");
+    let m: BTreeSet<_> = records(&merged).iter().map(key).collect();
+    assert_eq!(m, keys);
+    assert!(merged.join("summary.md").exists() && merged.join("table3_cdf.png").exists());
+}
+
+#[test]
+fn run_writes_a_picture_per_step_and_the_log() {
+    let out = fresh_dir("run");
+    let stdout = ok(&[
+        "run",
+        "table1/untagged",
+        "--seed",
+        "2",
+        "--policy",
+        "xray",
+        "--out",
+        out.to_str().unwrap(),
+        "--analytic",
+    ]);
+    assert!(stdout.starts_with("run xray seed 2:"), "{stdout}");
+    let log = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
+    let steps = log
+        .lines()
+        .filter(|l| l.contains("\"type\":\"step\""))
+        .count();
+    assert!(steps >= 1);
+    for k in 1..=steps {
+        assert!(out.join(format!("step_{k:02}.png")).exists(), "step {k}");
+    }
+    assert!(out.join("scenario.toml").exists());
+}
+
+#[test]
+fn bad_bench_and_run_arguments_are_input_errors() {
+    let out = fresh_dir("bad");
+    let o = out.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["bench", "table9", "--out", o],
+            "unknown suite `table9`",
+        ),
+        (
+            vec!["bench", "table1", "--out", o, "--shard", "2/2"],
+            "shard `2/2`",
+        ),
+        (
+            vec!["bench", "table1", "--out", o, "--policies", "magic"],
+            "unknown policy `magic`",
+        ),
+        (
+            vec!["bench", "table1", "--out", o, "--trials", "0"],
+            "--trials",
+        ),
+        (vec!["run", "no/such", "--out", o], "no/such"),
+        (
+            vec!["run", "table1/untagged", "--policy", "magic", "--out", o],
+            "magic",
+        ),
+    ] {
+        let r = fusebot(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
