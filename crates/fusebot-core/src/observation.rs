@@ -18,3 +18,18 @@ pub struct Observation {
     /// `T_world_camera` when the frame was taken.
     pub pose: CameraPose,
 }
+
+impl Observation {
+    /// The world-frame point (metres) seen at pixel `(u, v)`: its depth reading deprojected
+    /// and moved by the pose. `None` outside the image or where the depth is invalid.
+    pub fn point_world(&self, u: usize, v: usize) -> Option<crate::geometry::PointWorld> {
+        if u >= self.depth.width() || v >= self.depth.height() {
+            return None;
+        }
+        let d = self.depth.at(u, v);
+        DepthImage::is_valid(d).then(|| {
+            self.pose
+                .camera_to_world(&self.intrinsics.deproject(u as f64, v as f64, d as f64))
+        })
+    }
+}

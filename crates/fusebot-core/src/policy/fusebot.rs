@@ -3,7 +3,6 @@
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
     grasp_mask, grasp_target_in_sight, mask_scores, ratings, select_mask,
-    view_over_most_likely_region,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
@@ -44,11 +43,7 @@ impl Policy for FuseBot {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        if !self.move_camera {
-            return Ok(*home);
-        }
-        let (dist, _) = belief.distribution()?;
-        Ok(view_over_most_likely_region(dist, home, intrinsics).0)
+        super::region_view(self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {

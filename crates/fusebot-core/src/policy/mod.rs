@@ -42,7 +42,7 @@ pub use selection::{
     DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, choose_mask, select_mask,
 };
 pub use view::{
-    CLUSTER_FRACTION, Region, most_likely_region, sees_whole_workspace,
+    CLUSTER_FRACTION, Region, most_likely_region, region_view, sees_whole_workspace,
     view_over_most_likely_region,
 };
 pub use xray::{XRay, placement_counts};

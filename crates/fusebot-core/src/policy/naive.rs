@@ -3,10 +3,9 @@
 
 use super::{
     Action, Belief, Decision, PlannedGrasp, Policy, PolicyError, Step, grasp_mask,
-    grasp_target_in_sight, ratings, view_over_most_likely_region,
+    grasp_target_in_sight, ratings,
 };
 use crate::geometry::{CameraPose, Intrinsics};
-use crate::image::DepthImage;
 
 /// Grasps within this horizontal distance of the most probable voxel count, metres (paper: 5 cm).
 pub const NAIVE_RADIUS_M: f64 = 0.05;
@@ -44,11 +43,7 @@ impl Policy for Naive {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        if !self.move_camera {
-            return Ok(*home);
-        }
-        let (dist, _) = belief.distribution()?;
-        Ok(view_over_most_likely_region(dist, home, intrinsics).0)
+        super::region_view(self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
@@ -74,13 +69,9 @@ impl Policy for Naive {
                 if labels[i] == 0 {
                     continue;
                 }
-                let d = obs.depth.at(u, v);
-                if !DepthImage::is_valid(d) {
+                let Some(q) = obs.point_world(u, v) else {
                     continue;
-                }
-                let q = obs
-                    .pose
-                    .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+                };
                 let r = (q.x - peak.x).hypot(q.y - peak.y);
                 if nearest.is_none_or(|(_, b)| r < b) {
                     nearest = Some((i, r));

@@ -97,19 +97,8 @@ pub const COVER_STEP_M: f64 = 0.01;
 pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
     let (w, h) = (masks.width(), masks.height());
     let labels = masks.labels();
-    let k = &obs.intrinsics;
     let z: Vec<f64> = (0..w * h)
-        .map(|i| {
-            let (u, v) = (i % w, i / w);
-            let d = obs.depth.at(u, v);
-            if crate::image::DepthImage::is_valid(d) {
-                obs.pose
-                    .camera_to_world(&k.deproject(u as f64, v as f64, d as f64))
-                    .z
-            } else {
-                f64::NAN
-            }
-        })
+        .map(|i| obs.point_world(i % w, i / w).map_or(f64::NAN, |p| p.z))
         .collect();
     let n = masks.count() + 1;
     let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
@@ -180,18 +169,11 @@ pub fn mask_grasp(
     label: u16,
     quality: f32,
 ) -> Option<(Grasp, bool)> {
-    use crate::image::DepthImage;
     use crate::vision::grasp::MAX_OPENING_M;
     let (w, h) = (masks.width(), masks.height());
     let labels = masks.labels();
     let k = &obs.intrinsics;
-    let world = |u: usize, v: usize| {
-        let d = obs.depth.at(u, v);
-        DepthImage::is_valid(d).then(|| {
-            obs.pose
-                .camera_to_world(&k.deproject(u as f64, v as f64, d as f64))
-        })
-    };
+    let world = |u: usize, v: usize| obs.point_world(u, v);
     let mut pts: Vec<(usize, crate::geometry::PointWorld)> = Vec::new();
     for v in 0..h {
         for u in 0..w {

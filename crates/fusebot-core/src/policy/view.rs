@@ -130,6 +130,21 @@ pub fn view_over_most_likely_region(
     }
 }
 
+/// The view of a policy that moves the camera over the most likely region of its belief's
+/// distribution when `move_camera`, else `home`.
+pub fn region_view(
+    move_camera: bool,
+    belief: &super::Belief,
+    home: &CameraPose,
+    intrinsics: &Intrinsics,
+) -> Result<CameraPose, super::PolicyError> {
+    if !move_camera {
+        return Ok(*home);
+    }
+    let (dist, _) = belief.distribution()?;
+    Ok(view_over_most_likely_region(dist, home, intrinsics).0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,7 +11,6 @@
 use super::{Decision, Policy, PolicyError, Step, grasp_mask, grasp_target_in_sight, ratings};
 use crate::catalog::BoxDims;
 use crate::grid::GridSpec;
-use crate::image::DepthImage;
 use crate::observation::Observation;
 use std::collections::BTreeSet;
 
@@ -67,13 +66,9 @@ fn height_map(obs: &Observation, min_xy: [f64; 2], cell: f64, shape: [usize; 2])
     let (w, ht) = (obs.depth.width(), obs.depth.height());
     for v in 0..ht {
         for u in 0..w {
-            let d = obs.depth.at(u, v);
-            if !DepthImage::is_valid(d) {
+            let Some(p) = obs.point_world(u, v) else {
                 continue;
-            }
-            let p = obs
-                .pose
-                .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+            };
             let fx = ((p.x - min_xy[0]) / cell).floor();
             let fy = ((p.y - min_xy[1]) / cell).floor();
             if fx < 0.0 || fy < 0.0 || fx >= nx as f64 || fy >= ny as f64 {
@@ -199,14 +194,9 @@ impl Policy for XRay {
             if l == 0 {
                 continue;
             }
-            let (u, v) = (i % w, i / w);
-            let d = obs.depth.at(u, v);
-            if !DepthImage::is_valid(d) {
+            let Some(q) = obs.point_world(i % w, i / w) else {
                 continue;
-            }
-            let q = obs
-                .pose
-                .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+            };
             if let Some(c) = map.cell(q.x, q.y) {
                 cells[l as usize - 1].insert(c);
             }

@@ -4,7 +4,7 @@
 
 use super::canvas::Canvas;
 use super::colormap::viridis;
-use crate::image::{DepthImage, RgbImage};
+use crate::image::RgbImage;
 use crate::observation::Observation;
 use crate::occupancy::Distribution;
 use crate::policy::{Decision, Perception};
@@ -34,13 +34,9 @@ fn projected_mass(obs: &Observation, dist: &Distribution) -> Vec<f32> {
     let mut out = vec![0f32; w * h];
     for v in 0..h {
         for u in 0..w {
-            let d = obs.depth.at(u, v);
-            if !DepthImage::is_valid(d) {
+            let Some(q) = obs.point_world(u, v) else {
                 continue;
-            }
-            let q = obs
-                .pose
-                .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+            };
             let fx = ((q.x - spec.min()[0]) / spec.resolution()).floor();
             let fy = ((q.y - spec.min()[1]) / spec.resolution()).floor();
             if fx < 0.0 || fy < 0.0 || fx >= nx as f64 || fy >= ny as f64 {
