@@ -12,7 +12,23 @@ fn the_buried_target_is_among_the_most_probable_voxels() {
     let root: PathBuf = std::env::temp_dir().join(format!("fusebot-e2e-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let scan = root.join("scan");
-    let r = fusebot(&["render", "--seed", "1", "--out", scan.to_str().unwrap()]);
+    // Tags only in the other pile: a tagged item touching the target would (rightly) push the
+    // distribution away from it (paper Fig. 6c).
+    std::fs::create_dir_all(&root).unwrap();
+    let scenario = root.join("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "piles = 2\ndistractors = 20\ntagged = 3\nnearest_tag = \"other_piles\"\n",
+    )
+    .unwrap();
+    let r = fusebot(&[
+        "render",
+        scenario.to_str().unwrap(),
+        "--seed",
+        "1",
+        "--out",
+        scan.to_str().unwrap(),
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let p = root.join("p.npy");
     let r = fusebot(&[

@@ -122,8 +122,12 @@ fn phase_reads_on_request() {
     );
     let reads = read_rfid_csv(&dir.join("rfid.csv")).unwrap();
     let catalog = Scan::open(&dir).unwrap().catalog;
-    // 3 tags × 80 antenna positions × 4 channels, every one a wrapped phase.
-    assert_eq!(reads.len(), catalog.len() * 80 * 4);
+    // Every tag × every antenna position of the default square scan × 4 channels, every one a
+    // wrapped phase.
+    let stops = fusebot_sim::ScanPlan::square(&fusebot_sim::ScenarioSpec::default().scan)
+        .antenna_path
+        .len();
+    assert_eq!(reads.len(), catalog.len() * stops * 4);
     assert!(reads.iter().all(|r| matches!(
         r.measurement,
         fusebot_core::rf::Measurement::Phase { phase_rad, frequency_hz }
