@@ -227,9 +227,10 @@ pub struct EpisodeResult {
     pub actions: u32,
     /// Why it failed (`null` on success).
     pub failure: Option<EpisodeFailure>,
-    /// Robot motion time including the scan, seconds (paper Table II).
+    /// Robot motion time, seconds (paper Table II): including the scan for policies that use
+    /// it, without it for vision-only ones ([`Policy::uses_scan`]).
     pub time_s: f64,
-    /// Time of the scan alone, seconds.
+    /// Time of the scan charged to this policy, seconds (0 for vision-only policies).
     pub scan_time_s: f64,
     /// Tagged items in the scene (including a tagged target).
     pub n_tags: usize,
@@ -513,6 +514,12 @@ pub fn run_episode_in(
             None => break Some(EpisodeFailure::NoGrasp),
         }
     };
+    // A vision-only policy's robot would not have scanned: its time starts at the overview.
+    let uses_scan = match contender {
+        Contender::Policy(p) => p.uses_scan(),
+        Contender::Oracle(_) => true,
+    };
+    let charged_scan_s = if uses_scan { scan_time_s } else { 0.0 };
     Ok(EpisodeResult {
         kind: "result",
         policy: name,
@@ -520,8 +527,8 @@ pub fn run_episode_in(
         success: failure.is_none(),
         actions,
         failure,
-        time_s: sim.elapsed_s(),
-        scan_time_s,
+        time_s: sim.elapsed_s() - scan_time_s + charged_scan_s,
+        scan_time_s: charged_scan_s,
         n_tags,
         n_localized,
         target_tagged: target.epc.is_some(),

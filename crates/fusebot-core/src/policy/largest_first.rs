@@ -11,6 +11,10 @@ impl Policy for LargestFirst {
         "largest-first"
     }
 
+    fn uses_scan(&self) -> bool {
+        false
+    }
+
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let areas: Vec<Option<f64>> = step
             .perception

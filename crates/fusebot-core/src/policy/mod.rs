@@ -94,6 +94,13 @@ pub trait Policy: Send {
 
     /// The next action.
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError>;
+
+    /// Whether the policy uses the square scan (the map of all scan frames and the RFID tags).
+    /// Vision-only policies that decide on the latest frame alone say no: a robot running them
+    /// would not spend the scan's time (paper Table II charges the scan to FuseBot only).
+    fn uses_scan(&self) -> bool {
+        true
+    }
 }
 
 /// The names [`by_name`] knows.

@@ -25,6 +25,10 @@ impl Policy for RandomMask {
         "random"
     }
 
+    fn uses_scan(&self) -> bool {
+        false
+    }
+
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let rated = ratings(step.perception, &[]);
         if let Some(d) = grasp_target_in_sight(step, &rated) {

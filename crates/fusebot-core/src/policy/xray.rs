@@ -176,6 +176,10 @@ impl Policy for XRay {
         "xray"
     }
 
+    fn uses_scan(&self) -> bool {
+        false
+    }
+
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
         let obs = step.observation;

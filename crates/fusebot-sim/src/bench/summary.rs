@@ -217,7 +217,7 @@ fn write_suite(out: &mut String, suite: &str, trials: &[&TrialRecord]) -> fmt::R
     writeln!(out)?;
     writeln!(
         out,
-        "Actions (grasp attempts) and time (robot motion incl. the scan) are p10 / median / p90 over successful trials only; failed trials count in the success rate."
+        "Actions (grasp attempts) and time (robot motion, incl. the scan for policies that use it) are p10 / median / p90 over successful trials only; failed trials count in the success rate."
     )?;
     if index.repeats > 0 {
         writeln!(out)?;
