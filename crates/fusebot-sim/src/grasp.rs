@@ -230,22 +230,7 @@ impl Simulator {
             Vec3::new((r * a.cos()) as f32, (r * a.sin()) as f32, 0.005),
             yaw as f32,
         );
-        let bodies: Vec<_> = self
-            .objects
-            .iter()
-            .filter(|o| o.present)
-            .map(|o| o.body)
-            .collect();
-        self.physics.settle(
-            &bodies,
-            self.spec.physics.max_settle_steps,
-            "re-settling after a failed grasp",
-        )?;
-        crate::sim::remove_fallen(
-            &mut self.physics,
-            &mut self.objects,
-            &self.spec.table.half_extent_m,
-        );
+        self.settle_present("re-settling after a failed grasp")?;
         Ok(())
     }
 

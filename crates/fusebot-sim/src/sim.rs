@@ -769,17 +769,21 @@ impl Simulator {
         o.present = false;
         o.pose_when_removed = Some(self.physics.pose(o.body));
         self.physics.remove(o.body);
+        self.settle_present("re-settling after a grasp")
+    }
+
+    /// Steps until every item still on the table sleeps, then drops those that left it.
+    /// Returns the steps taken.
+    pub(crate) fn settle_present(&mut self, stage: &'static str) -> Result<usize, SimError> {
         let bodies: Vec<_> = self
             .objects
             .iter()
             .filter(|o| o.present)
             .map(|o| o.body)
             .collect();
-        let steps = self.physics.settle(
-            &bodies,
-            self.spec.physics.max_settle_steps,
-            "re-settling after a grasp",
-        )?;
+        let steps = self
+            .physics
+            .settle(&bodies, self.spec.physics.max_settle_steps, stage)?;
         remove_fallen(
             &mut self.physics,
             &mut self.objects,
@@ -920,7 +924,7 @@ fn footprint(physics: &Physics, o: &SimObject) -> ([f32; 2], [f32; 2]) {
     ([lo[0] + q[0], lo[1] + q[1]], [hi[0] - q[0], hi[1] - q[1]])
 }
 
-pub(crate) fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 2]) {
+fn remove_fallen(physics: &mut Physics, objects: &mut [SimObject], half: &[f64; 2]) {
     for o in objects.iter_mut().filter(|o| o.present) {
         let p = physics.pose(o.body).translation;
         if p.z < FALLEN_Z_M || p.x.abs() > half[0] as f32 || p.y.abs() > half[1] as f32 {

@@ -62,7 +62,10 @@ fn a_target_under_one_box_takes_every_policy_two_actions() {
         let (r, log) = episode(target_under_one_box(&spec), name, &EpisodeRules::default());
         assert!(r.success, "{name}: {r:?}\n{}", log.text());
         assert_eq!(r.actions, 2, "{name}: {}", log.text());
-        assert!(r.time_s > r.scan_time_s && r.scan_time_s > 0.0);
+        assert!(r.time_s > r.scan_time_s);
+        // Vision-only policies are not charged the square scan (paper Table II).
+        let vision_only = matches!(name, "xray" | "largest-first" | "random");
+        assert_eq!(r.scan_time_s == 0.0, vision_only, "{name}: {r:?}");
     }
 }
 

@@ -34,15 +34,7 @@ impl Belief {
         catalog: Catalog,
         target: TargetSpec,
     ) -> Self {
-        Self {
-            map: VisibilityMap::new(workspace),
-            max_range_m,
-            tags: Vec::new(),
-            catalog,
-            target,
-            frames: 0,
-            distribution: OnceCell::new(),
-        }
+        Self::from_map(VisibilityMap::new(workspace), max_range_m, catalog, target)
     }
 
     /// A belief starting from a map built elsewhere (e.g. from a recorded scan).
