@@ -309,12 +309,7 @@ impl Simulator {
         // item's centre and over its footprint (an item leaning on its side does not pin it).
         let own_mass = self.physics.mass(obj.body) as f64;
         let centre_z = pose.translation.z;
-        let world: Vec<Vec3> = obj
-            .mesh
-            .vertices
-            .iter()
-            .map(|v| pose.transform_point(Vec3::from_array(*v)))
-            .collect();
+        let world = obj.mesh.vertices_in(&pose);
         let (lo, hi) = world.iter().fold(
             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),

@@ -111,12 +111,7 @@ impl Oracle {
 fn footprint_points(sim: &Simulator, index: usize) -> Vec<PointWorld> {
     let t = &sim.objects[index];
     let pose = sim.physics.pose(t.body);
-    let pts: Vec<Vec3> = t
-        .mesh
-        .vertices
-        .iter()
-        .map(|v| pose.transform_point(Vec3::from_array(*v)))
-        .collect();
+    let pts = t.mesh.vertices_in(&pose);
     let n = pts.len().max(1) as f32;
     let c = pts.iter().fold(Vec3::ZERO, |a, p| a + *p) / n;
     let mut out = vec![PointWorld::new(c.x as f64, c.y as f64, c.z as f64)];

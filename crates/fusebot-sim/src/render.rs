@@ -127,18 +127,8 @@ pub fn rasterize_window(
     let mut tris = Vec::new();
     for item in items {
         let t_camera_body = t_camera_world * item.pose_world;
-        let world: Vec<Vec3> = item
-            .mesh
-            .vertices
-            .iter()
-            .map(|p| item.pose_world.transform_point(Vec3::from_array(*p)))
-            .collect();
-        let cam: Vec<Vec3> = item
-            .mesh
-            .vertices
-            .iter()
-            .map(|p| t_camera_body.transform_point(Vec3::from_array(*p)))
-            .collect();
+        let world = item.mesh.vertices_in(&item.pose_world);
+        let cam = item.mesh.vertices_in(&t_camera_body);
         for t in &item.mesh.triangles {
             let [a, b, c] = t.map(|i| cam[i as usize]);
             if a.z < NEAR_PLANE_M || b.z < NEAR_PLANE_M || c.z < NEAR_PLANE_M {

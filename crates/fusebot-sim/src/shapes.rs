@@ -280,6 +280,14 @@ impl ItemShape {
 }
 
 impl LocalMesh {
+    /// The vertices moved by `pose` (e.g. `T_world_body` gives world-frame vertices), metres.
+    pub fn vertices_in(&self, pose: &rapier3d::glamx::Pose3) -> Vec<rapier3d::glamx::Vec3> {
+        self.vertices
+            .iter()
+            .map(|v| pose.transform_point(rapier3d::glamx::Vec3::from_array(*v)))
+            .collect()
+    }
+
     /// A uniformly random point on the surface, local frame (metres).
     pub fn random_surface_point<R: Rng + ?Sized>(&self, rng: &mut R) -> [f64; 3] {
         let v = |i: u32| {

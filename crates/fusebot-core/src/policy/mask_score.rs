@@ -6,7 +6,6 @@
 //! the object as seen). Each column under the mask counts once; the sum over z runs from the
 //! bottom of the grid up to `z_mi`, discounted by `γ` per voxel below the top.
 
-use crate::DepthImage;
 use crate::observation::Observation;
 use crate::occupancy::Distribution;
 use crate::vision::{InstanceMasks, VisionError};
@@ -69,13 +68,9 @@ pub fn mask_scores(
                 top: None,
             });
             a.pixels += 1;
-            let d = depth.at(u, v);
-            if !DepthImage::is_valid(d) {
+            let Some(p) = obs.point_world(u, v) else {
                 continue;
-            }
-            let p = obs
-                .pose
-                .camera_to_world(&obs.intrinsics.deproject(u as f64, v as f64, d as f64));
+            };
             let f = |axis: usize| ((p[axis] - spec.min()[axis]) / spec.resolution()).floor();
             let (fx, fy, fz) = (f(0), f(1), f(2));
             if fx < 0.0 || fy < 0.0 || fx >= nx as f64 || fy >= ny as f64 {

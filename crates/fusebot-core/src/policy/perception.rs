@@ -38,14 +38,7 @@ impl Perception {
         grasps: GraspMaps,
         target_color: &TargetColor,
     ) -> Result<Self, VisionError> {
-        let size = (grasps.image_width, grasps.image_height);
-        if (masks.width(), masks.height()) != size {
-            return Err(VisionError::size(
-                "instance masks",
-                size,
-                (masks.width(), masks.height()),
-            ));
-        }
+        // Fails first when the masks and the maps differ in size.
         let quality = grasps.best_per_instance(&masks)?;
         let under = covered_fractions(obs, &masks);
         let best = (1..=masks.count() as u16)
