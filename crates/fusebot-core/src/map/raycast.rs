@@ -33,7 +33,7 @@ pub fn trace_segment(
 /// `floor(x)` as an integer without a libm call (baseline x86-64 has no rounding instruction);
 /// saturates far outside the `i64` range, which the callers clamp anyway.
 #[inline]
-fn floor_i64(x: f64) -> i64 {
+pub(crate) fn floor_i64(x: f64) -> i64 {
     let t = x as i64;
     if (t as f64) > x { t - 1 } else { t }
 }
@@ -70,6 +70,23 @@ impl GridUnits {
         ]
     }
 
+    /// The flat index of the voxel holding `e` (voxel units), if it is inside the grid.
+    #[inline]
+    pub(crate) fn flat_of(&self, e: [f64; 3]) -> Option<usize> {
+        let (n, shape) = (self.n, self.shape);
+        let inside = (e[0] >= 0.0) & (e[0] < n[0]) & (e[1] >= 0.0) & (e[1] < n[1]);
+        // Through i64: a float-to-unsigned conversion costs a branch sequence on x86-64.
+        (inside & (e[2] >= 0.0) & (e[2] < n[2])).then(|| {
+            ((e[0] as i64 as usize) * shape[1] + e[1] as i64 as usize) * shape[2]
+                + e[2] as i64 as usize
+        })
+    }
+
+    /// The grid's shape, voxels along x, y, z.
+    pub(crate) fn shape(&self) -> [usize; 3] {
+        self.shape
+    }
+
     /// Traces `o → e` given in voxel units.
     #[inline]
     pub(crate) fn trace(
@@ -80,13 +97,9 @@ impl GridUnits {
     ) -> SegmentEnd {
         let n = self.n;
         let shape = self.shape;
-        let inside = (0..3).all(|a| e[a] >= 0.0 && e[a] < n[a]);
-        let end_state = if inside {
-            SegmentEnd::InGrid(
-                (e[0] as usize * shape[1] + e[1] as usize) * shape[2] + e[2] as usize,
-            )
-        } else {
-            SegmentEnd::Outside
+        let end_state = match self.flat_of(e) {
+            Some(i) => SegmentEnd::InGrid(i),
+            None => SegmentEnd::Outside,
         };
         let d = [e[0] - o[0], e[1] - o[1], e[2] - o[2]];
         let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];

@@ -10,9 +10,11 @@
 //! built here classifies voxels as an OctoMap built from the same frames would. A voxel once
 //! observed stays observed.
 
+use super::frame_marks::FrameMarks;
+use super::pixel_rays::{PixelRays, Segment, clip_to_range};
+use super::projective;
 use super::raycast::{GridUnits, SegmentEnd};
 use crate::grid::{Grid, GridSpec};
-use crate::image::DepthImage;
 use crate::observation::Observation;
 use rayon::prelude::*;
 
@@ -67,6 +69,9 @@ pub struct IntegrationStats {
     pub surface_voxels: usize,
     /// Distinct voxels marked free (and not surface) in this frame.
     pub free_voxels: usize,
+    /// The frame was integrated by tracing every ray voxel by voxel: the slow path, taken for
+    /// point clouds and when part of the workspace is not in front of the camera.
+    pub traced_rays: bool,
 }
 
 /// The 3D visibility map over a workspace grid.
@@ -79,76 +84,25 @@ pub struct VisibilityMap {
     observed: Vec<bool>,
 }
 
-/// One bit per voxel.
-#[derive(Debug, Clone)]
-struct BitSet(Vec<u64>);
-
-impl BitSet {
-    fn new(n: usize) -> Self {
-        Self(vec![0; n.div_ceil(64)])
-    }
-    #[inline]
-    fn set(&mut self, i: usize) {
-        self.0[i >> 6] |= 1u64 << (i & 63);
-    }
-    fn union(mut self, other: &Self) -> Self {
-        for (a, b) in self.0.iter_mut().zip(&other.0) {
-            *a |= *b;
-        }
-        self
-    }
-}
-
-/// Free and surface marks of one frame.
-#[derive(Debug, Clone)]
-struct FrameMarks {
-    free: BitSet,
-    hit: BitSet,
-    rays: usize,
-    truncated: usize,
-}
-
-impl FrameMarks {
-    fn new(n: usize) -> Self {
-        Self {
-            free: BitSet::new(n),
-            hit: BitSet::new(n),
-            rays: 0,
-            truncated: 0,
-        }
-    }
-    fn merge(mut self, other: Self) -> Self {
-        self.free = self.free.union(&other.free);
-        self.hit = self.hit.union(&other.hit);
-        self.rays += other.rays;
-        self.truncated += other.truncated;
-        self
-    }
-}
-
 /// Traces one ray `o → p` (voxel units) into the frame's marks; a ray longer than
 /// `range_units` clears space along its first `range_units` only.
 #[inline]
 fn trace_point(g: &GridUnits, o: [f64; 3], p: [f64; 3], range_units: f64, m: &mut FrameMarks) {
-    let dv = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
-    let len = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
-    if !len.is_finite() {
-        return;
+    if let Some(seg) = clip_to_range(o, p, range_units) {
+        trace_segment_into(g, o, seg, m);
     }
+}
+
+/// Traces one pixel's segment into the frame's marks.
+#[inline]
+fn trace_segment_into(g: &GridUnits, o: [f64; 3], seg: Segment, m: &mut FrameMarks) {
     m.rays += 1;
     let free = &mut m.free;
-    if len <= range_units {
-        if let SegmentEnd::InGrid(i) = g.trace(o, p, |i| free.set(i)) {
-            m.hit.set(i);
-        }
-    } else {
+    let end = g.trace(o, seg.end, |i| free.set(i));
+    if seg.truncated {
         m.truncated += 1;
-        let s = range_units / len;
-        g.trace(
-            o,
-            [o[0] + dv[0] * s, o[1] + dv[1] * s, o[2] + dv[2] * s],
-            |i| free.set(i),
-        );
+    } else if let SegmentEnd::InGrid(i) = end {
+        m.hit.set(i);
     }
 }
 
@@ -208,68 +162,54 @@ impl VisibilityMap {
                 },
             )
             .reduce(|| FrameMarks::new(n), FrameMarks::merge);
+        self.apply(FrameMarks {
+            traced: true,
+            ..marks
+        })
+    }
+
+    /// Integrates one depth frame as [`integrate`](Self::integrate) does, but always by tracing
+    /// every pixel's ray voxel by voxel (OctoMap's way). The result is the same up to segments
+    /// that graze a voxel edge exactly; this is the reference the faster path is tested against.
+    pub fn integrate_by_rays(&mut self, obs: &Observation, max_range: f64) -> IntegrationStats {
+        let g = GridUnits::new(&self.spec);
+        let rays = PixelRays::new(obs, &g, self.spec.resolution(), max_range);
+        let marks = self.trace_rays(&g, &rays);
         self.apply(marks)
     }
 
     fn trace_frame(&self, obs: &Observation, max_range: f64) -> FrameMarks {
-        let n = self.spec.len();
-        let depth: &DepthImage = &obs.depth;
-        let k = &obs.intrinsics;
-        let iso = obs.pose.isometry();
-        let r = iso.rotation.to_rotation_matrix();
-        let r = r.matrix();
-        let t = iso.translation.vector;
         let g = GridUnits::new(&self.spec);
-        let o = g.units_of([t.x, t.y, t.z]);
-        let inv_res = 1.0 / self.spec.resolution();
-        let range_units = max_range * inv_res;
-        let (w, h) = (depth.width(), depth.height());
-        // Camera-frame ray of pixel (u, v) at unit depth is (a_u, b_v, 1); its world direction is
-        // a_u·R₀ + b_v·R₁ + R₂ with Rᵢ the rotation's columns.
-        let a: Vec<f64> = (0..w).map(|u| (u as f64 - k.ppx) / k.fx).collect();
-        // Directions in voxel units per metre of depth.
-        let c0 = [
-            r[(0, 0)] * inv_res,
-            r[(1, 0)] * inv_res,
-            r[(2, 0)] * inv_res,
-        ];
-        let c1 = [
-            r[(0, 1)] * inv_res,
-            r[(1, 1)] * inv_res,
-            r[(2, 1)] * inv_res,
-        ];
-        let c2 = [
-            r[(0, 2)] * inv_res,
-            r[(1, 2)] * inv_res,
-            r[(2, 2)] * inv_res,
-        ];
-        let rows: Vec<usize> = (0..h).step_by(ROWS_PER_TASK).collect();
-        rows.par_iter()
+        let rays = PixelRays::new(obs, &g, self.spec.resolution(), max_range);
+        projective::frame_marks(&self.spec, &g, obs, &rays)
+            .unwrap_or_else(|| self.trace_rays(&g, &rays))
+    }
+
+    fn trace_rays(&self, g: &GridUnits, rays: &PixelRays) -> FrameMarks {
+        let n = self.spec.len();
+        let (w, h) = (rays.width(), rays.height());
+        let o = rays.origin;
+        let bands: Vec<usize> = (0..h).step_by(ROWS_PER_TASK).collect();
+        let marks = bands
+            .par_iter()
             .fold(
                 || FrameMarks::new(n),
                 |mut m, &row0| {
                     for v in row0..(row0 + ROWS_PER_TASK).min(h) {
-                        let b = (v as f64 - k.ppy) / k.fy;
-                        let base = [b * c1[0] + c2[0], b * c1[1] + c2[1], b * c1[2] + c2[2]];
-                        let line = &depth.as_slice()[v * w..(v + 1) * w];
-                        for (u, &d) in line.iter().enumerate() {
-                            if !DepthImage::is_valid(d) {
-                                continue;
+                        for u in 0..w {
+                            if let Some(seg) = rays.segment(u, v) {
+                                trace_segment_into(g, o, seg, &mut m);
                             }
-                            let d = d as f64;
-                            let au = a[u];
-                            let p = [
-                                o[0] + d * (au * c0[0] + base[0]),
-                                o[1] + d * (au * c0[1] + base[1]),
-                                o[2] + d * (au * c0[2] + base[2]),
-                            ];
-                            trace_point(&g, o, p, range_units, &mut m);
                         }
                     }
                     m
                 },
             )
-            .reduce(|| FrameMarks::new(n), FrameMarks::merge)
+            .reduce(|| FrameMarks::new(n), FrameMarks::merge);
+        FrameMarks {
+            traced: true,
+            ..marks
+        }
     }
 
     fn apply(&mut self, marks: FrameMarks) -> IntegrationStats {
@@ -277,6 +217,7 @@ impl VisibilityMap {
         let mut stats = IntegrationStats {
             rays: marks.rays,
             truncated: marks.truncated,
+            traced_rays: marks.traced,
             ..Default::default()
         };
         for (w, (&hw, &fw)) in marks.hit.0.iter().zip(&marks.free.0).enumerate() {

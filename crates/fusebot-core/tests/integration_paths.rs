@@ -1,0 +1,191 @@
+//! The per-voxel integrator (`VisibilityMap::integrate`) against the per-ray reference
+//! (`VisibilityMap::integrate_by_rays`, OctoMap's traversal) on frames of every kind: looking
+//! down and oblique, near and far, lattice-aligned and not, with holes and truncated rays.
+
+use fusebot_core::example::{BoxScene, SceneBox, example_scan};
+use fusebot_core::map::VisibilityMap;
+use fusebot_core::{CameraPose, GridSpec, Intrinsics, Observation};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+/// Both maps after integrating `frames` each way, checking which path `integrate` took and that
+/// the frames' statistics agree (the free count only when `same_free`).
+fn both(
+    spec: GridSpec,
+    frames: &[Observation],
+    max_range: f64,
+    expect_traced: bool,
+    same_free: bool,
+) -> (VisibilityMap, VisibilityMap) {
+    let mut fast = VisibilityMap::new(spec);
+    let mut slow = VisibilityMap::new(spec);
+    for f in frames {
+        let a = fast.integrate(f, max_range);
+        let b = slow.integrate_by_rays(f, max_range);
+        assert_eq!(a.traced_rays, expect_traced, "path taken by integrate");
+        assert!(b.traced_rays);
+        assert_eq!(
+            (a.rays, a.truncated, a.surface_voxels),
+            (b.rays, b.truncated, b.surface_voxels)
+        );
+        if same_free {
+            assert_eq!(a.free_voxels, b.free_voxels);
+        }
+    }
+    (fast, slow)
+}
+
+/// Asserts that every voxel has the same class in both maps; returns how many were observed.
+fn assert_same_classes(spec: GridSpec, frames: &[Observation], max_range: f64) -> usize {
+    let (fast, slow) = both(spec, frames, max_range, false, true);
+    let (ca, cb) = (fast.classes(), slow.classes());
+    for (i, (a, b)) in ca.as_slice().iter().zip(cb.as_slice()).enumerate() {
+        assert_eq!(
+            a,
+            b,
+            "voxel {:?}: per voxel {a}, per ray {b}",
+            spec.unflat(i)
+        );
+    }
+    cb.as_slice().iter().filter(|&&c| c != 0).count()
+}
+
+/// Boxes in two piles from a seeded LCG.
+fn piles(seed: u64, n: usize) -> BoxScene {
+    let mut s = seed;
+    let mut rnd = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut boxes = Vec::new();
+    for i in 0..n {
+        let pile = if i % 2 == 0 {
+            (-0.12, -0.05)
+        } else {
+            (0.15, 0.08)
+        };
+        let (cx, cy) = (pile.0 + 0.2 * (rnd() - 0.5), pile.1 + 0.2 * (rnd() - 0.5));
+        let (hx, hy, hz) = (
+            0.02 + 0.05 * rnd(),
+            0.02 + 0.05 * rnd(),
+            0.01 + 0.03 * rnd(),
+        );
+        let z0 = 0.06 * rnd() * (i / 2 % 4) as f64;
+        let mut b = SceneBox::from_corners(
+            [cx - hx, cy - hy, z0],
+            [cx + hx, cy + hy, z0 + 2.0 * hz],
+            [120, 120, 120],
+        );
+        b.yaw = rnd() * 3.0;
+        boxes.push(b);
+    }
+    BoxScene {
+        boxes,
+        target: None,
+    }
+}
+
+/// A camera at `eye` looking at `at` (world, metres).
+fn look_at(eye: [f64; 3], at: [f64; 3]) -> CameraPose {
+    // nalgebra's face_towards points +z at the target; image y must point away from world +z.
+    let iso = Isometry3::face_towards(
+        &Point3::from(eye),
+        &Point3::from(at),
+        &Vector3::new(0.0, 0.0, -1.0),
+    );
+    CameraPose::from_isometry(iso)
+}
+
+#[test]
+fn frames_from_above_agree() {
+    let k = Intrinsics::d415_default();
+    let scene = piles(3, 30);
+    let spec = GridSpec::from_bounds([-0.5, -0.5, -0.025], [0.5, 0.5, 0.4], 0.025).unwrap();
+    let frames: Vec<_> = [
+        [0.0031, 0.0017, 0.7],
+        [0.1337, -0.2093, 0.6],
+        [-0.3011, 0.2049, 0.9],
+    ]
+    .iter()
+    .map(|&c| scene.render(&k, &CameraPose::looking_down(Vector3::from(c))))
+    .collect();
+    for res in [0.025, 0.01] {
+        let spec = GridSpec::from_bounds(spec.min(), spec.max(), res).unwrap();
+        let observed = assert_same_classes(spec, &frames, 2.0);
+        assert!(observed > spec.len() / 10, "{observed} of {}", spec.len());
+    }
+}
+
+#[test]
+fn oblique_frames_with_holes_and_truncation_agree() {
+    let k = Intrinsics::pinhole(320, 240, 300.0, 300.0, 160.2, 119.7);
+    let scene = piles(11, 24);
+    let spec = GridSpec::from_bounds([-0.45, -0.4, 0.0], [0.45, 0.4, 0.3], 0.02).unwrap();
+    let mut frames = Vec::new();
+    for eye in [[0.6, 0.1, 0.5], [-0.2, -0.7, 0.45], [0.05, 0.4, 0.8]] {
+        let mut f = scene.render(&k, &look_at(eye, [0.0, 0.0, 0.05]));
+        // Holes: a stripe of invalid depth and scattered NaNs.
+        for v in 100..110 {
+            for u in 0..320 {
+                f.depth.set(u, v, 0.0);
+            }
+        }
+        for i in (0..320 * 240).step_by(97) {
+            f.depth.set(i % 320, i / 320, f32::NAN);
+        }
+        frames.push(f);
+    }
+    let f = VisibilityMap::new(spec).integrate(&frames[2], 0.75);
+    assert!(
+        f.truncated > 1000,
+        "the far frame must have truncated rays: {f:?}"
+    );
+    let observed = assert_same_classes(spec, &frames, 0.75);
+    assert!(observed > 1000, "{observed}");
+}
+
+#[test]
+fn lattice_aligned_box_agrees() {
+    // Box faces, the table and the camera's x and y all on voxel faces.
+    let spec = GridSpec::from_bounds([0.3, 0.3, -0.025], [0.7, 0.7, 0.2], 0.025).unwrap();
+    let boxes = vec![
+        SceneBox::on_table(0.5, 0.5, [0.2, 0.2, 0.1125], [9, 9, 9]),
+        SceneBox::on_table(0.375, 0.625, [0.05, 0.1, 0.075], [9, 9, 9]),
+    ];
+    let scene = BoxScene {
+        boxes,
+        target: None,
+    };
+    let k = Intrinsics::d415_default();
+    let frames =
+        [2.0, 0.5].map(|z| scene.render(&k, &CameraPose::looking_down(Vector3::new(0.5, 0.5, z))));
+    // End points on the table plane z = 0, a voxel face, are where the traversal's accumulated
+    // rounding may step one voxel past the end; that voxel lies below the table, so the
+    // uncertainty C, and every class at or above the table, still agree.
+    let (fast, slow) = both(spec, &frames, 3.0, false, false);
+    assert_eq!(fast.uncertainty().as_slice(), slow.uncertainty().as_slice());
+    let (ca, cb) = (fast.classes(), slow.classes());
+    for v in spec.voxels().filter(|v| !spec.layer_below_table(v.iz)) {
+        assert_eq!(ca.get(v), cb.get(v), "voxel {v:?}");
+    }
+}
+
+#[test]
+fn example_scan_agrees() {
+    let ex = example_scan(1);
+    assert_same_classes(ex.config.workspace, &ex.observations, 2.0);
+}
+
+#[test]
+fn a_camera_inside_the_workspace_falls_back_to_rays() {
+    let scene = piles(5, 10);
+    let spec = GridSpec::from_bounds([-0.5, -0.5, 0.0], [0.5, 0.5, 1.0], 0.05).unwrap();
+    let pose = CameraPose::from_isometry(Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 0.6),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.6),
+    ));
+    let f = scene.render(&Intrinsics::d415_default(), &pose);
+    let (fast, slow) = both(spec, &[f], 2.0, true, true);
+    assert_eq!(fast.classes().as_slice(), slow.classes().as_slice());
+}
