@@ -1,5 +1,6 @@
-//! Mapping benchmarks: integrating one 640×480 frame into a 1 m × 1 m × 0.5 m workspace, and the
-//! occupancy distribution of a 10-tag scene, at 2.5 cm and 1 cm, on one thread and on all.
+//! Mapping benchmarks: integrating one 640×480 frame into a 1 m × 1 m × 0.5 m workspace (and, for
+//! comparison, the same frame by per-ray traversal), and the occupancy distribution of a 10-tag
+//! scene, at 2.5 cm and 1 cm, on one thread and on all.
 //!
 //! `cargo bench -p fusebot-core --bench mapping`
 
@@ -75,6 +76,16 @@ fn integrate_frame_1_thread(bencher: Bencher, resolution: f64) {
     bencher
         .with_inputs(|| VisibilityMap::new(workspace(resolution)))
         .bench_local_values(|mut map| pool.install(|| map.integrate(&obs, 2.0)));
+}
+
+/// The per-ray reference (OctoMap's algorithm) on the same frame, for comparison.
+#[divan::bench(args = [0.025, 0.01])]
+fn integrate_frame_by_rays_1_thread(bencher: Bencher, resolution: f64) {
+    let obs = frame();
+    let pool = single_thread();
+    bencher
+        .with_inputs(|| VisibilityMap::new(workspace(resolution)))
+        .bench_local_values(|mut map| pool.install(|| map.integrate_by_rays(&obs, 2.0)));
 }
 
 #[divan::bench(args = [0.025, 0.01])]

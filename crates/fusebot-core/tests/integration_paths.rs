@@ -3,6 +3,7 @@
 //! down and oblique, near and far, lattice-aligned and not, with holes and truncated rays.
 
 use fusebot_core::example::{BoxScene, SceneBox, example_scan};
+use fusebot_core::image::DepthImage;
 use fusebot_core::map::VisibilityMap;
 use fusebot_core::{CameraPose, GridSpec, Intrinsics, Observation};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -188,4 +189,28 @@ fn a_camera_inside_the_workspace_falls_back_to_rays() {
     let f = scene.render(&Intrinsics::d415_default(), &pose);
     let (fast, slow) = both(spec, &[f], 2.0, true, true);
     assert_eq!(fast.classes().as_slice(), slow.classes().as_slice());
+}
+
+#[test]
+fn an_empty_or_invalid_frame_marks_nothing() {
+    let spec = GridSpec::from_bounds([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], 0.02).unwrap();
+    let pose = CameraPose::looking_down(Vector3::new(0.0031, 0.0017, 0.6));
+    let empty = Observation {
+        depth: DepthImage::new(0, 0, Vec::new()).unwrap(),
+        color: None,
+        intrinsics: Intrinsics::pinhole(0, 0, 300.0, 300.0, 0.0, 0.0),
+        pose,
+    };
+    let holes = Observation {
+        depth: DepthImage::new(4, 3, vec![0.0, f32::NAN, -1.0, f32::INFINITY].repeat(3)).unwrap(),
+        color: None,
+        intrinsics: Intrinsics::pinhole(4, 3, 3.0, 3.0, 1.5, 1.0),
+        pose,
+    };
+    for f in [empty, holes] {
+        let mut map = VisibilityMap::new(spec);
+        let s = map.integrate(&f, 2.0);
+        assert_eq!((s.rays, s.surface_voxels, s.free_voxels), (0, 0, 0));
+        assert_eq!(map.class_counts()[0], spec.len());
+    }
 }

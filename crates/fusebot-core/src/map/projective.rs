@@ -175,7 +175,8 @@ fn near_ends_body(row: &RowRays, g: &GridUnits, ends: &mut [u32], z: &mut [f32])
 }
 
 /// The frame's marks computed voxel by voxel, or `None` when some of the workspace is not in
-/// front of the camera or the grid has 2³¹ voxels or more (then the caller traces rays).
+/// front of the camera, the grid has 2³¹ voxels or more, or the image is empty (then the caller
+/// traces rays).
 pub(crate) fn frame_marks(
     spec: &GridSpec,
     g: &GridUnits,
@@ -186,7 +187,7 @@ pub(crate) fn frame_marks(
     let axes = iso.rotation.to_rotation_matrix().matrix().transpose();
     let centre = iso.translation.vector;
     // Flat indices are kept in `u32`/`i32` lanes.
-    if spec.len() >= i32::MAX as usize {
+    if spec.len() >= i32::MAX as usize || rays.width() == 0 || rays.height() == 0 {
         return None;
     }
     let (lo, hi) = (spec.min(), spec.max());

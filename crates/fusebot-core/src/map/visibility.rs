@@ -9,6 +9,11 @@
 //! (hit +0.85, miss −0.41, clamped to [−2, 3.5]; surface when the log-odds is ≥ 0), so a map
 //! built here classifies voxels as an OctoMap built from the same frames would. A voxel once
 //! observed stays observed.
+//!
+//! A depth frame is integrated voxel by voxel (`projective.rs`), which computes the same free
+//! and surface sets as tracing every ray (`raycast.rs`) at a fraction of the cost; the ray
+//! tracer remains for point clouds, for frames whose camera is inside or beside the workspace,
+//! and as the reference ([`VisibilityMap::integrate_by_rays`]).
 
 use super::frame_marks::FrameMarks;
 use super::pixel_rays::{PixelRays, Segment, clip_to_range};
@@ -131,8 +136,10 @@ impl VisibilityMap {
     }
 
     /// Integrates one depth frame taken from `obs.pose`; points farther than `max_range` metres
-    /// from the camera centre only clear space. Uses the current rayon pool (run inside a
-    /// one-thread pool for single-threaded timing).
+    /// from the camera centre only clear space. Voxel by voxel when the whole workspace lies in
+    /// front of the camera, else by tracing every ray ([`IntegrationStats::traced_rays`] tells
+    /// which). Uses the current rayon pool (run inside a one-thread pool for single-threaded
+    /// timing).
     pub fn integrate(&mut self, obs: &Observation, max_range: f64) -> IntegrationStats {
         let marks = self.trace_frame(obs, max_range);
         self.apply(marks)
@@ -169,8 +176,9 @@ impl VisibilityMap {
     }
 
     /// Integrates one depth frame as [`integrate`](Self::integrate) does, but always by tracing
-    /// every pixel's ray voxel by voxel (OctoMap's way). The result is the same up to segments
-    /// that graze a voxel edge exactly; this is the reference the faster path is tested against.
+    /// every pixel's ray voxel by voxel (OctoMap's way). The result is the same up to lattice
+    /// coincidences (a segment grazing a voxel edge exactly, an end point exactly on a voxel
+    /// face); this is the reference the faster path is tested against.
     pub fn integrate_by_rays(&mut self, obs: &Observation, max_range: f64) -> IntegrationStats {
         let g = GridUnits::new(&self.spec);
         let rays = PixelRays::new(obs, &g, self.spec.resolution(), max_range);
