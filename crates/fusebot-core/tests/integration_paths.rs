@@ -202,7 +202,7 @@ fn an_empty_or_invalid_frame_marks_nothing() {
         pose,
     };
     let holes = Observation {
-        depth: DepthImage::new(4, 3, vec![0.0, f32::NAN, -1.0, f32::INFINITY].repeat(3)).unwrap(),
+        depth: DepthImage::new(4, 3, [0.0, f32::NAN, -1.0, f32::INFINITY].repeat(3)).unwrap(),
         color: None,
         intrinsics: Intrinsics::pinhole(4, 3, 3.0, 3.0, 1.5, 1.0),
         pose,
