@@ -214,3 +214,80 @@ fn an_empty_or_invalid_frame_marks_nothing() {
         assert_eq!(map.class_counts()[0], spec.len());
     }
 }
+
+/// The frame seen through a mirrored model: image flipped left-right (and/or up-down) with the
+/// focal length negated, so every pixel keeps its ray.
+fn mirrored(f: &Observation, flip_u: bool, flip_v: bool) -> Observation {
+    let (w, h) = (f.depth.width(), f.depth.height());
+    let mut depth = DepthImage::empty(w, h);
+    for v in 0..h {
+        for u in 0..w {
+            let (su, sv) = (
+                if flip_u { w - 1 - u } else { u },
+                if flip_v { h - 1 - v } else { v },
+            );
+            depth.set(u, v, f.depth.at(su, sv));
+        }
+    }
+    let k = &f.intrinsics;
+    let (fx, ppx) = if flip_u {
+        (-k.fx, (w - 1) as f64 - k.ppx)
+    } else {
+        (k.fx, k.ppx)
+    };
+    let (fy, ppy) = if flip_v {
+        (-k.fy, (h - 1) as f64 - k.ppy)
+    } else {
+        (k.fy, k.ppy)
+    };
+    Observation {
+        depth,
+        color: None,
+        intrinsics: Intrinsics::pinhole(w, h, fx, fy, ppx, ppy),
+        pose: f.pose,
+    }
+}
+
+#[test]
+fn a_mirrored_camera_model_gives_the_same_map() {
+    let k = Intrinsics::pinhole(160, 120, 150.0, 150.0, 80.3, 59.6);
+    let scene = piles(7, 16);
+    let spec = GridSpec::from_bounds([-0.4, -0.4, 0.0], [0.4, 0.4, 0.3], 0.02).unwrap();
+    let f = scene.render(&k, &look_at([0.31, -0.22, 0.7], [0.0, 0.0, 0.0]));
+    let mut plain = VisibilityMap::new(spec);
+    plain.integrate(&f, 2.0);
+    for (fu, fv) in [(true, false), (false, true), (true, true)] {
+        let m = mirrored(&f, fu, fv);
+        assert_same_classes(spec, std::slice::from_ref(&m), 2.0);
+        let mut map = VisibilityMap::new(spec);
+        map.integrate(&m, 2.0);
+        assert_eq!(
+            map.classes().as_slice(),
+            plain.classes().as_slice(),
+            "flip u {fu}, flip v {fv}"
+        );
+    }
+}
+
+#[test]
+fn a_pose_or_model_with_nan_marks_nothing_and_does_not_panic() {
+    let spec = GridSpec::from_bounds([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], 0.02).unwrap();
+    let scene = piles(9, 6);
+    let k = Intrinsics::pinhole(64, 48, 60.0, 60.0, 31.7, 23.2);
+    let good = scene.render(
+        &k,
+        &CameraPose::looking_down(Vector3::new(0.0031, 0.0017, 0.6)),
+    );
+    let mut bad_pose = good.clone();
+    bad_pose.pose = CameraPose::looking_down(Vector3::new(f64::NAN, 0.0017, 0.6));
+    let mut bad_model = good.clone();
+    bad_model.intrinsics = Intrinsics::pinhole(64, 48, f64::NAN, 60.0, 31.7, 23.2);
+    for f in [bad_pose, bad_model] {
+        let mut a = VisibilityMap::new(spec);
+        let mut b = VisibilityMap::new(spec);
+        let (sa, sb) = (a.integrate(&f, 2.0), b.integrate_by_rays(&f, 2.0));
+        assert!(sa.traced_rays);
+        assert_eq!((sa.surface_voxels, sa.free_voxels), (0, 0));
+        assert_eq!(sa, sb);
+    }
+}

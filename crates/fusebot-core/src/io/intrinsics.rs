@@ -23,12 +23,17 @@ pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, ScanError> {
     let fx = doc.f64("fx")?;
     let fy = doc.f64("fy")?;
     for (name, f) in [("fx", fx), ("fy", fy)] {
-        if f <= 0.0 {
-            return Err(doc.err(name, f, "focal length must be positive"));
+        if !(f > 0.0 && f.is_finite()) {
+            return Err(doc.err(name, f, "focal length must be positive and finite"));
         }
     }
     let ppx = doc.f64("ppx")?;
     let ppy = doc.f64("ppy")?;
+    for (name, c) in [("ppx", ppx), ("ppy", ppy)] {
+        if !c.is_finite() {
+            return Err(doc.err(name, c, "principal point must be finite"));
+        }
+    }
     let model = doc.str_opt("model")?.unwrap_or("none").to_owned();
     let coeffs = if doc.get("coeffs").is_some() {
         doc.array::<5>("coeffs")?

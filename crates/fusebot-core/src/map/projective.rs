@@ -54,11 +54,14 @@ impl Camera {
         width: usize,
         height: usize,
     ) -> Self {
-        // Pixel-centre rays span x/z ∈ [a0, a1] and y/z ∈ [b0, b1].
-        let a0 = -k.ppx / k.fx;
-        let a1 = (width as f64 - 1.0 - k.ppx) / k.fx;
-        let b0 = -k.ppy / k.fy;
-        let b1 = (height as f64 - 1.0 - k.ppy) / k.fy;
+        // Pixel-centre rays span x/z ∈ [a0, a1] and y/z ∈ [b0, b1] (a focal length may be
+        // negative: a mirrored image).
+        let slopes = |first: f64, last: f64, c: f64, f: f64| {
+            let (s0, s1) = ((first - c) / f, (last - c) / f);
+            (s0.min(s1), s0.max(s1))
+        };
+        let (a0, a1) = slopes(0.0, width as f64 - 1.0, k.ppx, k.fx);
+        let (b0, b1) = slopes(0.0, height as f64 - 1.0, k.ppy, k.fy);
         let sides = [
             Vector3::new(1.0, 0.0, -a0),
             Vector3::new(-1.0, 0.0, a1),
@@ -186,8 +189,16 @@ pub(crate) fn frame_marks(
     let iso = obs.pose.isometry();
     let axes = iso.rotation.to_rotation_matrix().matrix().transpose();
     let centre = iso.translation.vector;
-    // Flat indices are kept in `u32`/`i32` lanes.
-    if spec.len() >= i32::MAX as usize || rays.width() == 0 || rays.height() == 0 {
+    // Flat indices are kept in `u32`/`i32` lanes; the camera model must be usable.
+    let k = &obs.intrinsics;
+    let finite = [k.fx, k.fy, k.ppx, k.ppy].iter().all(|x| x.is_finite());
+    if spec.len() >= i32::MAX as usize
+        || rays.width() == 0
+        || rays.height() == 0
+        || !finite
+        || k.fx == 0.0
+        || k.fy == 0.0
+    {
         return None;
     }
     let (lo, hi) = (spec.min(), spec.max());
@@ -197,14 +208,16 @@ pub(crate) fn frame_marks(
             if c & 2 == 0 { lo[1] } else { hi[1] },
             if c & 4 == 0 { lo[2] } else { hi[2] },
         );
-        if (axes * (x - centre)).z < MIN_DEPTH_M {
+        // A NaN pose goes to the fallback too.
+        let depth = (axes * (x - centre)).z;
+        if depth.is_nan() || depth < MIN_DEPTH_M {
             return None;
         }
     }
     let n = spec.len();
     let res = spec.resolution();
     let (w, h) = (rays.width(), rays.height());
-    let cam = Camera::new(axes, &obs.intrinsics, w, h);
+    let cam = Camera::new(axes, k, w, h);
     let o = rays.origin;
     let z_axis = [axes[(2, 0)], axes[(2, 1)], axes[(2, 2)]];
 
@@ -309,11 +322,16 @@ pub(crate) fn frame_marks(
             v_min = v_min.min(cv);
             v_max = v_max.max(cv);
         }
-        // Pixel centres in the box, one more on each side against rounding.
-        let (u0, v0) = (floor_i64(u_min).max(0), floor_i64(v_min).max(0));
+        // Pixel centres in the box, one more on each side against rounding; clamped first so
+        // that no value is out of the integers' range.
+        let (wf, hf) = (w as f64, h as f64);
+        let (u0, v0) = (
+            floor_i64(u_min.clamp(-1.0, wf)).max(0),
+            floor_i64(v_min.clamp(-1.0, hf)).max(0),
+        );
         let (u1, v1) = (
-            (floor_i64(u_max) + 1).min(w as i64 - 1),
-            (floor_i64(v_max) + 1).min(h as i64 - 1),
+            (floor_i64(u_max.clamp(-1.0, wf)) + 1).min(w as i64 - 1),
+            (floor_i64(v_max.clamp(-1.0, hf)) + 1).min(h as i64 - 1),
         );
         if u0 > u1 || v0 > v1 {
             return false;

@@ -35,7 +35,11 @@ pub fn trace_segment(
 #[inline]
 pub(crate) fn floor_i64(x: f64) -> i64 {
     let t = x as i64;
-    if (t as f64) > x { t - 1 } else { t }
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
 }
 
 /// A grid's geometry in voxel units, precomputed for tracing many rays.
@@ -219,6 +223,10 @@ mod tests {
         for x in [-2.5, -2.0, -0.0, 0.0, 0.3, 1.0, 1.999_999, -1e-300, 7.0e12] {
             assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
         }
+        // Saturates, without overflowing, far outside the range.
+        assert_eq!(floor_i64(f64::NEG_INFINITY), i64::MIN);
+        assert_eq!(floor_i64(-1e300), i64::MIN);
+        assert_eq!(floor_i64(f64::INFINITY), i64::MAX);
     }
 
     #[test]
