@@ -49,6 +49,18 @@ impl FrameMarks {
         }
     }
 
+    /// Marks with an empty `free` set (no storage): for a pass that finds end points only
+    /// and leaves the free set to be filled in afterwards.
+    pub(crate) fn ends_only(n: usize) -> Self {
+        Self {
+            free: BitSet(Vec::new()),
+            hit: BitSet::new(n),
+            rays: 0,
+            truncated: 0,
+            traced: false,
+        }
+    }
+
     pub(crate) fn merge(mut self, other: Self) -> Self {
         self.free = self.free.union(&other.free);
         self.hit = self.hit.union(&other.hit);

@@ -228,7 +228,7 @@ pub(crate) fn frame_marks(
         .par_chunks_mut(ROWS_PER_TASK * w)
         .enumerate()
         .fold(
-            || FrameMarks::new(n),
+            || FrameMarks::ends_only(n),
             |mut m, (chunk, out)| {
                 let mut ends = vec![u32::MAX; w];
                 for (row, line) in out.chunks_mut(w).enumerate() {
@@ -267,7 +267,7 @@ pub(crate) fn frame_marks(
                 m
             },
         )
-        .reduce(|| FrameMarks::new(n), FrameMarks::merge);
+        .reduce(|| FrameMarks::ends_only(n), FrameMarks::merge);
     let pyramid = RangePyramid::new(w, h, end_depth);
 
     // Camera coordinates (metres) of voxel (0, 0, 0)'s centre and of one step along each axis.
