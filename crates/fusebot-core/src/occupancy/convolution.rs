@@ -198,6 +198,15 @@ fn transform_yx(s: &mut Spectrum, planner: &mut FftPlanner<f64>, inverse: bool) 
         });
 }
 
+/// `n` zeros written out now. `vec![0.0; n]` takes lazily zeroed pages from the system, and
+/// the real FFT, which works in its input, would then fault on each of them with a copy and
+/// a TLB flush on every core: with two threads that was half the convolution's time.
+fn zeroed_written(n: usize) -> Vec<f64> {
+    let mut v = Vec::with_capacity(n);
+    v.resize(n, 0.0);
+    v
+}
+
 /// FFT convolution in `f64` on a grid zero-padded to 2·3·5-smooth sizes.
 pub fn convolve_fft(input: &Grid<f32>, kernel: &Kernel3) -> Grid<f32> {
     let spec = *input.spec();
@@ -209,7 +218,7 @@ pub fn convolve_fft(input: &Grid<f32>, kernel: &Kernel3) -> Grid<f32> {
     let mut planner_r = RealFftPlanner::<f64>::new();
     let mut planner_c = FftPlanner::<f64>::new();
 
-    let mut a = vec![0f64; px * py * pz];
+    let mut a = zeroed_written(px * py * pz);
     let src = input.as_slice();
     for x in 0..nx {
         for y in 0..ny {
@@ -220,7 +229,7 @@ pub fn convolve_fft(input: &Grid<f32>, kernel: &Kernel3) -> Grid<f32> {
             }
         }
     }
-    let mut b = vec![0f64; px * py * pz];
+    let mut b = zeroed_written(px * py * pz);
     for (dx, dy, dz, w) in kernel.taps() {
         let i = |d: i64, p: usize| d.rem_euclid(p as i64) as usize;
         b[(i(dx, px) * py + i(dy, py)) * pz + i(dz, pz)] += w as f64;
