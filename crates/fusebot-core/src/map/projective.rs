@@ -177,6 +177,11 @@ fn near_ends_body(row: &RowRays, g: &GridUnits, ends: &mut [u32], z: &mut [f32])
     count
 }
 
+/// Corner `c` (0–7, bit `a` choosing `hi` on axis `a`) of the box `[lo, hi]`.
+fn box_corner(c: usize, lo: [f64; 3], hi: [f64; 3]) -> Vector3<f64> {
+    Vector3::from_fn(|a, _| if c >> a & 1 == 0 { lo[a] } else { hi[a] })
+}
+
 /// The frame's marks computed voxel by voxel, or `None` when some of the workspace is not in
 /// front of the camera, the grid has 2³¹ voxels or more, or the image is empty (then the caller
 /// traces rays).
@@ -203,11 +208,7 @@ pub(crate) fn frame_marks(
     }
     let (lo, hi) = (spec.min(), spec.max());
     for c in 0..8 {
-        let x = Vector3::new(
-            if c & 1 == 0 { lo[0] } else { hi[0] },
-            if c & 2 == 0 { lo[1] } else { hi[1] },
-            if c & 4 == 0 { lo[2] } else { hi[2] },
-        );
+        let x = box_corner(c, lo, hi);
         // A NaN pose goes to the fallback too.
         let depth = (axes * (x - centre)).z;
         if depth.is_nan() || depth < MIN_DEPTH_M {
@@ -276,14 +277,8 @@ pub(crate) fn frame_marks(
     let step = [0, 1, 2].map(|a| cam.axes.column(a) * res);
     // The corners relative to the centre, and how far a corner can be nearer than the centre.
     let half = 0.5 * res;
-    let corners: [Vector3<f64>; 8] = std::array::from_fn(|c| {
-        cam.axes
-            * Vector3::new(
-                if c & 1 == 0 { -half } else { half },
-                if c & 2 == 0 { -half } else { half },
-                if c & 4 == 0 { -half } else { half },
-            )
-    });
+    let corners: [Vector3<f64>; 8] =
+        std::array::from_fn(|c| cam.axes * box_corner(c, [-half; 3], [half; 3]));
     let half_depth = half * (z_axis[0].abs() + z_axis[1].abs() + z_axis[2].abs());
     let radius = half * 3f64.sqrt();
     let [_, ny, nz] = g.shape();
