@@ -23,6 +23,7 @@
 pub mod catalog;
 pub mod example;
 pub mod geometry;
+pub mod grasp_success;
 pub mod grid;
 pub mod image;
 pub mod io;

@@ -1,0 +1,92 @@
+//! What the robot sees of one planned top-down grasp, as numbers a grasp-success model can
+//! weigh. Every feature is computed from the frame the grasp was planned on (depth, pose,
+//! intrinsics, the instance masks and the grasp maps): nothing here needs a simulator.
+//!
+//! Lengths are metres, heights are world z (the table top at z = 0), areas m².
+
+use serde::{Deserialize, Serialize};
+
+/// The features of one planned grasp on one mask.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspFeatures {
+    /// The best grasp-map quality inside the mask (GG-CNN's or the analytic model's raw
+    /// output, clipped to `[0, 2]`); `None` when no grasp map was computed.
+    pub map_quality: Option<f64>,
+    /// The smallest clearance over the jaw sample points of the chosen closing axis: the
+    /// mask's top minus the jaw depth minus the surface height where a jaw descends, metres
+    /// (positive: clear; negative: a jaw would land on something), clipped to `[-0.1, 0.1]`.
+    pub jaw_clearance_m: f64,
+    /// The mask's chord under the jaw pads along the chosen closing axis, metres.
+    pub chord_width_m: f64,
+    /// The gripper's opening minus the chord, metres (negative: too wide to close around).
+    pub width_margin_m: f64,
+    /// The fraction of the mask's outline that runs under a higher neighbouring mask.
+    pub covered_fraction: f64,
+    /// How many distinct neighbouring masks are higher than this one across its outline.
+    pub higher_neighbours: u32,
+    /// The mask's area on the item's surface, m² (each pixel's footprint at its depth).
+    pub mask_area_m2: f64,
+    /// The mask's highest point above the table, metres.
+    pub top_height_m: f64,
+    /// The mask's top minus the highest surface around it where the jaws descend, metres.
+    pub height_above_jaws_m: f64,
+    /// Distance from the mask's centroid to the chosen grasp centre, metres.
+    pub centre_offset_m: f64,
+    /// The mask's minor over major spread (square root of the eigenvalue ratio of its
+    /// world x–y covariance), in `[0, 1]`.
+    pub roundness: f64,
+    /// The fraction of the mask's pixels with a valid depth reading.
+    pub valid_depth_fraction: f64,
+    /// Whether the mask touches the image border (the item may continue out of view).
+    pub at_image_border: bool,
+}
+
+/// The names of the numeric inputs [`GraspFeatures::values`] gives, in order.
+pub const FEATURE_NAMES: [&str; 13] = [
+    "map_quality",
+    "has_map_quality",
+    "jaw_clearance_m",
+    "chord_width_m",
+    "width_margin_m",
+    "covered_fraction",
+    "higher_neighbours",
+    "mask_area_m2",
+    "top_height_m",
+    "height_above_jaws_m",
+    "centre_offset_m",
+    "roundness",
+    "valid_depth_fraction",
+];
+
+impl GraspFeatures {
+    /// The features as numbers, in [`FEATURE_NAMES`] order (`at_image_border` is read by
+    /// [`GraspFeatures::value`] as `"at_image_border"`).
+    pub fn values(&self) -> [f64; 13] {
+        [
+            self.map_quality.unwrap_or(0.0),
+            f64::from(u8::from(self.map_quality.is_some())),
+            self.jaw_clearance_m,
+            self.chord_width_m,
+            self.width_margin_m,
+            self.covered_fraction,
+            f64::from(self.higher_neighbours),
+            self.mask_area_m2,
+            self.top_height_m,
+            self.height_above_jaws_m,
+            self.centre_offset_m,
+            self.roundness,
+            self.valid_depth_fraction,
+        ]
+    }
+
+    /// One feature by name (the names of [`FEATURE_NAMES`] and `"at_image_border"`); `None` for
+    /// an unknown name.
+    pub fn value(&self, name: &str) -> Option<f64> {
+        if name == "at_image_border" {
+            return Some(f64::from(u8::from(self.at_image_border)));
+        }
+        let i = FEATURE_NAMES.iter().position(|n| *n == name)?;
+        Some(self.values()[i])
+    }
+}
