@@ -53,12 +53,14 @@ pub enum Contender {
 }
 
 /// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
-pub const CONTENDER_NAMES: [&str; 6] = [
+pub const CONTENDER_NAMES: [&str; 8] = [
     POLICY_NAMES[0],
     POLICY_NAMES[1],
     POLICY_NAMES[2],
     POLICY_NAMES[3],
     POLICY_NAMES[4],
+    POLICY_NAMES[5],
+    POLICY_NAMES[6],
     Oracle::NAME,
 ];
 

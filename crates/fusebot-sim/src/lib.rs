@@ -48,6 +48,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+mod burial;
 pub mod episode;
 pub mod error;
 pub mod grasp;
@@ -71,7 +72,7 @@ pub use error::SimError;
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
 pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};
-pub use scenario::{NearestTag, ScenarioSpec, ShapeKind};
+pub use scenario::{Burial, NearestTag, ScenarioSpec, ShapeKind};
 pub use shapes::ItemShape;
 pub use sim::{ArrangedItem, ScanResult, Simulator};
 pub use truth::Truth;

@@ -79,9 +79,10 @@ impl Oracle {
             let quality = grasps
                 .best_where(|i| ids[i] == id)
                 .map_or(0.0, |g| g.quality);
-            let Some((g, clear)) = mask_grasp(obs, &truth_masks, 1, quality) else {
+            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(quality)) else {
                 continue;
             };
+            let (g, clear) = (mg.grasp, mg.clear);
             let label = labels[g.v * grasps.image_width + g.u];
             let Some(planned) = PlannedGrasp::on_frame(obs, &g, (label > 0).then_some(label))
             else {

@@ -10,6 +10,7 @@
 //! tagged = 3               # tagged distractors, 0 to 10
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
 //! fully_occluded = true    # re-draw until no scan view sees the target
+//! burial = "paper"         # "paper": 1–4 items laid over the target | "deep": two thirds of its pile
 //! max_attempts = 250       # scene draws before giving up
 //!
 //! [target]
@@ -49,6 +50,8 @@ pub struct ScenarioSpec {
     pub nearest_tag: NearestTag,
     /// Re-draw scenes until the target is hidden from every scan view.
     pub fully_occluded: bool,
+    /// How the target is hidden when `fully_occluded` (see [`Burial`]).
+    pub burial: Burial,
     /// How many scenes to draw before [`crate::SimError::NoValidScene`].
     pub max_attempts: usize,
     /// The target item.
@@ -76,6 +79,7 @@ impl Default for ScenarioSpec {
             tagged: 3,
             nearest_tag: NearestTag::Any,
             fully_occluded: true,
+            burial: Burial::Paper,
             max_attempts: 250,
             target: TargetShapeSpec::default(),
             table: TableSpec::default(),
@@ -87,6 +91,33 @@ impl Default for ScenarioSpec {
         }
     }
 }
+
+/// How the scene generator hides the target (with `fully_occluded`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Burial {
+    /// As the paper's experiments are set up by hand: the target in its pile with the pile's
+    /// other items around it (not on it), then 1 to [`MAX_PAPER_COVERS`] items laid over it, one
+    /// at a time, until no scan view sees it.
+    #[default]
+    Paper,
+    /// The generator before 2026-12-16: flat cover strips across the target and two thirds of
+    /// its pile dropped over its footprint (scenes much deeper than the paper's).
+    Deep,
+}
+
+impl Burial {
+    /// The name used in scenario files and results (`"paper"`, `"deep"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Deep => "deep",
+        }
+    }
+}
+
+/// The most items [`Burial::Paper`] lays over the target before it re-draws the scene.
+pub const MAX_PAPER_COVERS: usize = 4;
 
 /// The category of the tagged item nearest to the target (paper Fig. 6c).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -10,7 +10,7 @@ use crate::mesh::MeshLibrary;
 use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
 use crate::render::{Raster, RenderItem, TablePlane, Window, rasterize, rasterize_window};
 use crate::robot::{MotionClock, ScanPlan};
-use crate::scenario::{NearestTag, ScenarioSpec};
+use crate::scenario::{Burial, NearestTag, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::truth::{ObjectTruth, PoseTruth, TagTruth, Truth};
@@ -65,12 +65,14 @@ pub struct Simulator {
     pub(crate) clock: MotionClock,
     pub(crate) attempts: usize,
     pub(crate) settle_steps: usize,
+    /// Items the `paper` burial laid over the target.
+    pub(crate) covers_laid: Option<usize>,
     /// Tray walls: surface and `T_world_wall`, rendered as table (id 0).
     pub(crate) walls: Vec<(LocalMesh, Pose3)>,
 }
 
 /// Why a drawn scene was thrown away (it is re-drawn).
-enum Draw {
+pub(crate) enum Draw {
     Reject(String),
     Fatal(SimError),
 }
@@ -91,7 +93,7 @@ fn sub_seed(seed: u64, stream: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn random_rotation<R: Rng + ?Sized>(rng: &mut R) -> Quat {
+pub(crate) fn random_rotation<R: Rng + ?Sized>(rng: &mut R) -> Quat {
     // Shoemake's uniform quaternion.
     let (u1, u2, u3): (f32, f32, f32) = (rng.random(), rng.random(), rng.random());
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
@@ -104,7 +106,7 @@ fn random_rotation<R: Rng + ?Sized>(rng: &mut R) -> Quat {
     .normalize()
 }
 
-fn bounding_radius(mesh: &LocalMesh) -> f32 {
+pub(crate) fn bounding_radius(mesh: &LocalMesh) -> f32 {
     mesh.vertices
         .iter()
         .map(|v| Vec3::from_array(*v).length())
@@ -153,26 +155,21 @@ impl Simulator {
             None => ItemShape::random_target(spec.target.shape, &mut rng),
         };
         let yaw = Quat::from_rotation_z(rng.random_range(0.0..2.0 * PI));
-        // The target rests on its largest face: its shortest bounding-box side vertical
-        // (cylinders and capsules, axis local y, lie on their side).
-        let sides = target_shape.bbox_sides_m();
-        let shortest = (0..3)
-            .min_by(|&a, &b| sides[a].total_cmp(&sides[b]))
-            .unwrap_or(2);
-        let lying = match (&target_shape, shortest) {
-            (ItemShape::Cylinder { .. } | ItemShape::Capsule { .. }, _) => Quat::IDENTITY,
-            (_, 0) => Quat::from_rotation_y(PI / 2.0),
-            (_, 1) => Quat::from_rotation_x(PI / 2.0),
-            _ => Quat::IDENTITY,
-        };
-        let rotation = yaw * lying;
+        // The target rests on its largest face.
+        let rotation = yaw * resting_rotation(&target_shape);
         let mesh = target_shape.local_mesh();
         let lowest = mesh
             .vertices
             .iter()
             .map(|v| (rotation * Vec3::from_array(*v)).z)
             .fold(0.0, f32::min);
-        let c0 = centres[0];
+        let mut c0 = centres[0];
+        if spec.burial == Burial::Paper {
+            // Somewhere in its pile, not always at the pile's centre.
+            let r = 0.5 * spec.table.pile_radius_m as f32 * rng.random::<f32>().sqrt();
+            let a = rng.random_range(0.0..2.0 * PI);
+            c0 = [c0[0] + r * a.cos(), c0[1] + r * a.sin()];
+        }
         add_object(
             &mut physics,
             &mut objects,
@@ -194,10 +191,39 @@ impl Simulator {
         for i in (1..assignment.len()).rev() {
             assignment.swap(i, rng.random_range(0..=i));
         }
+        let mut covers_laid = None;
+        if spec.burial == Burial::Paper {
+            let walls = wall_meshes(spec);
+            let intrinsics = Intrinsics::d415_default();
+            let viewer = crate::burial::Viewer {
+                spec,
+                intrinsics: &intrinsics,
+                walls: &walls,
+            };
+            let mut draw_shape = |rng: &mut ChaCha8Rng| {
+                ItemShape::random_distractor(rng, meshes, spec.meshes.fraction)
+            };
+            let in_target_pile = assignment.iter().filter(|&&p| p == 0).count();
+            let (steps, used) = crate::burial::build_target_pile(
+                &mut physics,
+                &mut objects,
+                &viewer,
+                in_target_pile,
+                &mut rng,
+                &mut draw_shape,
+            )?;
+            settle_steps += steps;
+            covers_laid = Some(used);
+            assignment.retain(|&p| p != 0);
+        }
         // The first drops of the target's pile land on the target's footprint, to bury it.
         let (fp_lo, fp_hi) = footprint(&physics, &objects[0]);
-        let mut onto_target = (2 * spec.distractors / spec.piles / 3).clamp(2, 14);
-        let mut covers = if spec.fully_occluded {
+        let mut onto_target = if spec.burial == Burial::Deep {
+            (2 * spec.distractors / spec.piles / 3).clamp(2, 14)
+        } else {
+            0
+        };
+        let mut covers = if spec.fully_occluded && spec.burial == Burial::Deep {
             cover_strips(fp_lo, fp_hi, &mut rng)
         } else {
             Vec::new()
@@ -303,7 +329,8 @@ impl Simulator {
             objects[i].tag = Some((epc, p, offsets));
         }
 
-        let sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
+        let mut sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
+        sim.covers_laid = covers_laid;
         if spec.fully_occluded {
             for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
                 let seen = sim.target_pixels(pose);
@@ -341,15 +368,8 @@ impl Simulator {
             ),
             attempts,
             settle_steps,
-            walls: crate::physics::tray_walls(spec)
-                .into_iter()
-                .map(|(c, half)| {
-                    let shape = ItemShape::Box {
-                        half_m: [half.x as f64, half.y as f64, half.z as f64],
-                    };
-                    (shape.local_mesh(), Pose3::from_translation(c))
-                })
-                .collect(),
+            covers_laid: None,
+            walls: wall_meshes(spec),
         }
     }
 
@@ -440,20 +460,7 @@ impl Simulator {
     }
 
     fn render_items(&self) -> Vec<RenderItem<'_>> {
-        self.objects
-            .iter()
-            .filter(|o| o.present)
-            .map(|o| RenderItem {
-                id: o.id,
-                mesh: &o.mesh,
-                pose_world: self.physics.pose(o.body),
-            })
-            .chain(self.walls.iter().map(|(mesh, pose)| RenderItem {
-                id: 0,
-                mesh,
-                pose_world: *pose,
-            }))
-            .collect()
+        render_items_of(&self.objects, &self.physics, &self.walls)
     }
 
     fn table_plane(&self) -> TablePlane {
@@ -520,40 +527,14 @@ impl Simulator {
         if !t.present {
             return 0;
         }
-        let k = &self.intrinsics;
-        let body = self.physics.pose(t.body);
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for v in &t.mesh.vertices {
-            let w = body.transform_point(Vec3::from_array(*v));
-            let c = pose.world_to_camera(&Point3::new(w.x as f64, w.y as f64, w.z as f64));
-            let Some((u, v)) = k.project(&c) else {
-                // Part of the target behind the camera: count on the whole image.
-                return self.instances(pose).iter().filter(|&&i| i == t.id).count();
-            };
-            lo = [lo[0].min(u), lo[1].min(v)];
-            hi = [hi[0].max(u), hi[1].max(v)];
-        }
-        let u0 = lo[0].floor().max(0.0);
-        let v0 = lo[1].floor().max(0.0);
-        let u1 = hi[0].ceil().min((k.width - 1) as f64);
-        let v1 = hi[1].ceil().min((k.height - 1) as f64);
-        if u1 < u0 || v1 < v0 {
-            return 0;
-        }
-        let window = Window {
-            u0: u0 as usize,
-            u1: u1 as usize,
-            v0: v0 as usize,
-            v1: v1 as usize,
-        };
-        let r = rasterize_window(
+        target_pixels_among(
             &self.render_items(),
-            Some(&self.table_plane()),
-            k,
+            t,
+            &self.physics,
+            &self.table_plane(),
+            &self.intrinsics,
             pose,
-            Some(window),
-        );
-        r.id.iter().filter(|&&i| i == t.id).count()
+        )
     }
 
     /// A frame and its instance image rendered from the same raster (for writing datasets).
@@ -740,6 +721,7 @@ impl Simulator {
         Truth {
             seed: self.spec.seed,
             draws: self.attempts,
+            covers_laid: self.covers_laid,
             target_id: self.objects[self.target].id,
             objects,
             tags,
@@ -793,6 +775,100 @@ impl Simulator {
     }
 }
 
+/// The render items of the present objects and the tray walls (walls render as table, id 0).
+pub(crate) fn render_items_of<'a>(
+    objects: &'a [SimObject],
+    physics: &Physics,
+    walls: &'a [(LocalMesh, Pose3)],
+) -> Vec<RenderItem<'a>> {
+    objects
+        .iter()
+        .filter(|o| o.present)
+        .map(|o| RenderItem {
+            id: o.id,
+            mesh: &o.mesh,
+            pose_world: physics.pose(o.body),
+        })
+        .chain(walls.iter().map(|(mesh, pose)| RenderItem {
+            id: 0,
+            mesh,
+            pose_world: *pose,
+        }))
+        .collect()
+}
+
+/// How many pixels of the image from `pose` show `target` among `items` (ground truth).
+/// Renders only the window around the target's projection; inside it the result equals the
+/// full instance image's.
+pub(crate) fn target_pixels_among(
+    items: &[RenderItem<'_>],
+    target: &SimObject,
+    physics: &Physics,
+    table: &TablePlane,
+    k: &Intrinsics,
+    pose: &CameraPose,
+) -> usize {
+    let body = physics.pose(target.body);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for v in &target.mesh.vertices {
+        let w = body.transform_point(Vec3::from_array(*v));
+        let c = pose.world_to_camera(&Point3::new(w.x as f64, w.y as f64, w.z as f64));
+        let Some((u, v)) = k.project(&c) else {
+            // Part of the target behind the camera: count on the whole image.
+            return rasterize(items, Some(table), k, pose)
+                .id
+                .iter()
+                .filter(|&&i| i == target.id)
+                .count();
+        };
+        lo = [lo[0].min(u), lo[1].min(v)];
+        hi = [hi[0].max(u), hi[1].max(v)];
+    }
+    let u0 = lo[0].floor().max(0.0);
+    let v0 = lo[1].floor().max(0.0);
+    let u1 = hi[0].ceil().min((k.width - 1) as f64);
+    let v1 = hi[1].ceil().min((k.height - 1) as f64);
+    if u1 < u0 || v1 < v0 {
+        return 0;
+    }
+    let window = Window {
+        u0: u0 as usize,
+        u1: u1 as usize,
+        v0: v0 as usize,
+        v1: v1 as usize,
+    };
+    let r = rasterize_window(items, Some(table), k, pose, Some(window));
+    r.id.iter().filter(|&&i| i == target.id).count()
+}
+
+/// The tray walls of a scenario as render meshes with `T_world_wall`.
+fn wall_meshes(spec: &ScenarioSpec) -> Vec<(LocalMesh, Pose3)> {
+    crate::physics::tray_walls(spec)
+        .into_iter()
+        .map(|(c, half)| {
+            let shape = ItemShape::Box {
+                half_m: [half.x as f64, half.y as f64, half.z as f64],
+            };
+            (shape.local_mesh(), Pose3::from_translation(c))
+        })
+        .collect()
+}
+
+/// The rotation that rests an item on its largest face: its shortest bounding-box side
+/// vertical (cylinders and capsules, axis local y, lie on their side).
+pub(crate) fn resting_rotation(shape: &ItemShape) -> Quat {
+    let sides = shape.bbox_sides_m();
+    let shortest = (0..3)
+        .min_by(|&a, &b| sides[a].total_cmp(&sides[b]))
+        .unwrap_or(2);
+    match (shape, shortest) {
+        (ItemShape::Cylinder { .. } | ItemShape::Capsule { .. }, _) => Quat::IDENTITY,
+        (_, 0) => Quat::from_rotation_y(PI / 2.0),
+        (_, 1) => Quat::from_rotation_x(PI / 2.0),
+        _ => Quat::IDENTITY,
+    }
+}
+
 /// An item of [`Simulator::arranged`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArrangedItem {
@@ -825,7 +901,7 @@ fn rolls(shape: &ItemShape) -> bool {
     )
 }
 
-fn add_object(
+pub(crate) fn add_object(
     physics: &mut Physics,
     objects: &mut Vec<SimObject>,
     shape: ItemShape,
@@ -858,7 +934,7 @@ fn add_object(
 
 /// The highest vertex of any present item whose bounding circle (in xy) may overlap one of `radius`
 /// dropped at `xy` (world frame, metres), or 0 for the bare table.
-fn spawn_floor(physics: &Physics, objects: &[SimObject], xy: [f32; 2], radius: f32) -> f32 {
+pub(crate) fn spawn_floor(physics: &Physics, objects: &[SimObject], xy: [f32; 2], radius: f32) -> f32 {
     let mut top = 0.0f32;
     for o in objects.iter().filter(|o| o.present) {
         let pose = physics.pose(o.body);

@@ -68,6 +68,8 @@ pub struct Truth {
     pub seed: u64,
     /// How many scenes were drawn to find this one.
     pub draws: usize,
+    /// How many items the `paper` burial laid over the target (`None` for other burials).
+    pub covers_laid: Option<usize>,
     /// All items, by id.
     pub objects: Vec<ObjectTruth>,
     /// The target's id.

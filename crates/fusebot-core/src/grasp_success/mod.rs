@@ -2,5 +2,7 @@
 //! what the robot sees ([`GraspFeatures`]).
 
 mod features;
+mod predictor;
 
 pub use features::{FEATURE_NAMES, GraspFeatures};
+pub use predictor::SuccessPredictor;

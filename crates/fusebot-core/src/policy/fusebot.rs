@@ -2,14 +2,15 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
-    grasp_mask, grasp_target_in_sight, mask_scores, ratings, select_mask,
+    TargetRule, TauRule, grasp_mask, grasp_target_in_sight, mask_scores, ratings,
+    select_mask_with,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
 /// RF-Visual extraction: score every mask by the discounted vertical projection of the
-/// occupancy distribution (eq. 1, discount `gamma` per voxel), take each mask's best grasp
-/// quality (eq. 2), and grasp the highest-scoring mask among those with quality above `tau`,
-/// else the highest-scoring mask. The target, once in sight, is grasped at once. With a tagged
+/// occupancy distribution (eq. 1, discount `gamma` per voxel), take each mask's grasp quality
+/// (eq. 2), and choose by the τ rule (`tau_rule`: the paper's, or the bounded rule of
+/// [`super::selection`]). The target, once in sight, is acted on by `target_rule`. With a tagged
 /// and localized target, the distribution is the target's own RF kernel (paper §IV-C).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FuseBot {
@@ -20,6 +21,10 @@ pub struct FuseBot {
     /// Move the camera over the most likely region before each decision when the workspace is
     /// larger than the view (paper §V).
     pub move_camera: bool,
+    /// What to do once the target is in sight.
+    pub target_rule: TargetRule,
+    /// How τ enters the choice.
+    pub tau_rule: TauRule,
 }
 
 impl Default for FuseBot {
@@ -28,13 +33,32 @@ impl Default for FuseBot {
             gamma: DEFAULT_GAMMA,
             tau: DEFAULT_TAU,
             move_camera: true,
+            target_rule: TargetRule::Uncover,
+            tau_rule: TauRule::default(),
+        }
+    }
+}
+
+impl FuseBot {
+    /// Algorithm 1 as the paper writes it: the target grasped at once when seen, the paper's
+    /// τ rule.
+    pub fn paper() -> Self {
+        Self {
+            target_rule: TargetRule::Paper,
+            tau_rule: TauRule::Paper,
+            ..Self::default()
         }
     }
 }
 
 impl Policy for FuseBot {
     fn name(&self) -> &'static str {
-        "fusebot"
+        match (self.target_rule, self.tau_rule) {
+            (TargetRule::Paper, TauRule::Paper) => "fusebot-paper",
+            (TargetRule::Uncover, TauRule::Paper) => "fusebot-target",
+            (TargetRule::Paper, TauRule::Bounded { .. }) => "fusebot-tau",
+            (TargetRule::Uncover, TauRule::Bounded { .. }) => "fusebot",
+        }
     }
 
     fn view(
@@ -66,10 +90,11 @@ impl Policy for FuseBot {
                 grasp_quality: r.grasp_quality,
             })
             .collect();
-        if let Some(d) = grasp_target_in_sight(step, &rated) {
+        if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
             return Ok(d);
         }
-        match select_mask(&candidates, self.tau) {
+        let blockers = |l: u16| p.blockers_of(l).to_vec();
+        match select_mask_with(&candidates, self.tau, self.tau_rule, &blockers) {
             Some(s) => Ok(grasp_mask(step, s.label, s.reason.describe(), rated)),
             None => Ok(Decision::stop("no masks in this frame", rated)),
         }

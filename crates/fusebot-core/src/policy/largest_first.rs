@@ -24,7 +24,7 @@ impl Policy for LargestFirst {
             .map(|a| Some(a as f64))
             .collect();
         let rated = ratings(step.perception, &areas);
-        if let Some(d) = grasp_target_in_sight(step, &rated) {
+        if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);
         }
         let largest = rated.iter().fold(None::<(u16, usize)>, |b, r| match b {

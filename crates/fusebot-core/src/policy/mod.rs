@@ -8,9 +8,10 @@
 //! - [`Naive`]: paper §VIII-B.3: the most probable voxel, the best grasp within 5 cm of it.
 //! - [`LargestFirst`] (Mechanical Search, 2019) and [`RandomMask`].
 //!
-//! Every policy grasps the target as soon as it is in sight (the end of Algorithm 1's loop),
-//! each through the mask holding most target-coloured pixels, once that mask has a grasp whose
-//! jaws can close around it ([`target_mask`]).
+//! Every policy acts on the target as soon as it is in sight, by one shared [`TargetRule`]
+//! (the end of Algorithm 1's loop): the target's mask is the one holding most target-coloured
+//! pixels ([`target_mask`]); by default it is grasped when its grasp is feasible, and what blocks
+//! it is removed first otherwise ([`target_choice`]).
 //!
 //! A policy receives only robot-side types: images with poses, tag estimates, the catalog and
 //! the target's description. This crate has no simulator in it, so a policy cannot reach a
@@ -35,11 +36,13 @@ pub use largest_first::LargestFirst;
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
 pub use naive::{NAIVE_RADIUS_M, Naive};
 pub use perception::{
-    COVER_STEP_M, MAX_COVERED_FRACTION, Perceiver, Perception, covered_fractions, mask_grasp,
+    COVER_STEP_M, CoverGraph, GraspScoring, MAX_COVERED_FRACTION, MaskGrasp, Perceiver,
+    Perception, covered_fractions, mask_grasp,
 };
 pub use random::RandomMask;
 pub use selection::{
-    DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, choose_mask, select_mask,
+    DEFAULT_MIN_SCORE_RATIO, DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, TauRule,
+    choose_mask, select_mask, select_mask_with,
 };
 pub use view::{
     CLUSTER_FRACTION, Region, most_likely_region, region_view, sees_whole_workspace,
@@ -104,13 +107,28 @@ pub trait Policy: Send {
 }
 
 /// The names [`by_name`] knows.
-pub const POLICY_NAMES: [&str; 5] = ["fusebot", "xray", "naive", "largest-first", "random"];
+pub const POLICY_NAMES: [&str; 7] = [
+    "fusebot",
+    "fusebot-paper",
+    "fusebot-target",
+    "xray",
+    "naive",
+    "largest-first",
+    "random",
+];
 
-/// A policy with its paper defaults by name; `seed` drives the random policy. `None` for an
-/// unknown name.
+/// A policy with its defaults by name; `seed` drives the random policy. `None` for an unknown
+/// name. `fusebot` is RF-Visual extraction with the target rule and the bounded τ rule;
+/// `fusebot-paper` is Algorithm 1 as written; `fusebot-target` adds only the target rule (the
+/// ablation's middle row).
 pub fn by_name(name: &str, seed: u64) -> Option<Box<dyn Policy>> {
     Some(match name {
         "fusebot" => Box::new(FuseBot::default()),
+        "fusebot-paper" => Box::new(FuseBot::paper()),
+        "fusebot-target" => Box::new(FuseBot {
+            tau_rule: TauRule::Paper,
+            ..FuseBot::default()
+        }),
         "xray" => Box::new(XRay::default()),
         "naive" => Box::new(Naive::default()),
         "largest-first" => Box::new(LargestFirst),
@@ -138,17 +156,63 @@ pub fn ratings(perception: &Perception, scores: &[Option<f64>]) -> Vec<MaskRatin
         .collect()
 }
 
-/// The mask holding most target pixels when the target is in sight (ties to the lower label)
-/// and that mask has a grasp (quality above 0: the jaws can close around it clear of the
-/// surroundings). A target that shows only a sliver under other items is left until they are
-/// removed.
+/// How a policy acts once the target is in sight.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TargetRule {
+    /// Algorithm 1 as written: grasp the target's mask at once, whatever lies on it.
+    Paper,
+    /// The target, once seen, is the goal: grasp it when its grasp is feasible; otherwise
+    /// remove what blocks it (masks lying on it, or under its jaws' descent), nearest first,
+    /// preferring those whose own grasp is feasible; the target itself when nothing is seen
+    /// blocking it.
+    #[default]
+    Uncover,
+}
+
+impl TargetRule {
+    /// The name recorded in results (`"paper"`, `"uncover"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Uncover => "uncover",
+        }
+    }
+}
+
+/// The mask holding most target pixels when the target is in sight (ties to the lower label).
 pub fn target_mask(perception: &Perception) -> Option<u16> {
     if !perception.detection.in_sight {
         return None;
     }
-    choose_mask(&[], true, &perception.target_pixels, DEFAULT_TAU)
-        .map(|s| s.label)
-        .filter(|&l| perception.grasp_quality(l) > 0.0)
+    choose_mask(&[], true, &perception.target_pixels, DEFAULT_TAU).map(|s| s.label)
+}
+
+/// What to grasp when the target is in sight, under `rule`, and why; `None` when it is not in
+/// sight.
+pub fn target_choice(perception: &Perception, rule: TargetRule) -> Option<(u16, String)> {
+    let t = target_mask(perception)?;
+    if rule == TargetRule::Paper {
+        return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
+    }
+    if perception.is_feasible(t) {
+        return Some((t, "target in sight: its grasp is feasible".to_owned()));
+    }
+    let blockers = perception.blockers_of(t);
+    let pick = blockers
+        .iter()
+        .copied()
+        .find(|&b| perception.is_feasible(b))
+        .or_else(|| blockers.first().copied());
+    Some(match pick {
+        Some(b) => (
+            b,
+            format!("target in sight in mask {t}, blocked: remove mask {b} (nearest blocker)"),
+        ),
+        None => (
+            t,
+            "target in sight, grasp not feasible and nothing seen blocking it: grasp it".to_owned(),
+        ),
+    })
 }
 
 /// A decision to grasp mask `label` at its best grasp; a stop when the mask has no grasp with
@@ -177,16 +241,14 @@ pub fn grasp_mask(
     }
 }
 
-/// The shared end of Algorithm 1's loop: when the target is in sight, grasp it.
-pub fn grasp_target_in_sight(step: &Step<'_>, masks: &[MaskRating]) -> Option<Decision> {
-    target_mask(step.perception).map(|l| {
-        grasp_mask(
-            step,
-            l,
-            SelectionReason::TargetInSight.describe(),
-            masks.to_vec(),
-        )
-    })
+/// The shared end of Algorithm 1's loop: when the target is in sight, act on it by `rule`
+/// ([`target_choice`]).
+pub fn grasp_target_in_sight(
+    step: &Step<'_>,
+    masks: &[MaskRating],
+    rule: TargetRule,
+) -> Option<Decision> {
+    target_choice(step.perception, rule).map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
 }
 
 #[cfg(test)]

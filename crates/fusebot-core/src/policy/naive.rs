@@ -49,7 +49,7 @@ impl Policy for Naive {
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
         let rated = ratings(p, &[]);
-        if let Some(d) = grasp_target_in_sight(step, &rated) {
+        if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);
         }
         if rated.is_empty() {

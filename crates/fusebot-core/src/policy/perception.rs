@@ -2,6 +2,8 @@
 //! instance masks (depth segmentation), per-pixel grasp maps (GG-CNN or the analytic model),
 //! the best grasp inside each mask, and the target-colour detection.
 
+use crate::grasp_success::{GraspFeatures, SuccessPredictor};
+use std::sync::Arc;
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
 use crate::vision::{
@@ -17,40 +19,124 @@ pub struct Perception {
     /// Grasp maps over the whole frame.
     pub grasps: GraspMaps,
     /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
-    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), its quality
-    /// the best grasp quality inside the mask (`g_i` of eq. 2), or 0 when no closing axis lets
-    /// both jaws descend clear of the surroundings with the item between them (a grasp that
-    /// collides is not a grasp), or when another item lies on this one
-    /// ([`covered_fractions`] at least [`MAX_COVERED_FRACTION`]: it would not come free).
+    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side); its
+    /// quality is `g_i` of eq. 2 as the perception's [`GraspScoring`] gives it: the best raw
+    /// grasp-map quality inside a feasible mask (0 when infeasible), or the calibrated
+    /// probability that the grasp lifts the item.
     pub best: Vec<Option<Grasp>>,
+    /// Whether each mask's grasp is feasible: some closing axis lets both jaws descend clear
+    /// of the surroundings with the item between them, and no neighbour lies on the item
+    /// ([`CoverGraph::covered_fraction`] under [`MAX_COVERED_FRACTION`]).
+    pub feasible: Vec<bool>,
+    /// What the robot sees of each mask's grasp (`None` without a depth reading).
+    pub features: Vec<Option<GraspFeatures>>,
+    /// For each mask, the masks that block it, nearest first: neighbours lying on it (higher
+    /// across its outline) and masks under its jaws' descent.
+    pub blockers: Vec<Vec<u16>>,
+    /// Each mask's centroid (world x, y, metres; `None` without a depth reading).
+    pub centroids: Vec<Option<[f64; 2]>>,
     /// Target-coloured pixels.
     pub detection: TargetDetection,
     /// Target-coloured pixels inside each mask.
     pub target_pixels: Vec<usize>,
 }
 
+/// How the perception turns a mask's grasp into `g_i`, the grasp quality the policies weigh.
+#[derive(Debug, Clone, Default)]
+pub enum GraspScoring {
+    /// The raw grasp-map quality (GG-CNN's or the analytic model's) at the best pixel of a
+    /// feasible mask; 0 for an infeasible one (the rule before calibrated models).
+    #[default]
+    RawMap,
+    /// The calibrated probability that the grasp lifts its item.
+    Calibrated(Arc<dyn SuccessPredictor>),
+}
+
+impl GraspScoring {
+    /// The name recorded in results: `"raw"` or the model's own name.
+    pub fn name(&self) -> String {
+        match self {
+            Self::RawMap => "raw".to_owned(),
+            Self::Calibrated(m) => m.name(),
+        }
+    }
+}
+
 impl Perception {
     /// Computes everything from masks and maps that were made elsewhere (e.g. a robot's own
-    /// segmentation network). Fails when their sizes disagree with the frame's.
+    /// segmentation network), with the raw grasp-map quality as `g_i`. Fails when their sizes
+    /// disagree with the frame's.
     pub fn from_parts(
         obs: &Observation,
         masks: InstanceMasks,
         grasps: GraspMaps,
         target_color: &TargetColor,
     ) -> Result<Self, VisionError> {
+        Self::from_parts_scored(obs, masks, grasps, target_color, &GraspScoring::RawMap)
+    }
+
+    /// As [`Perception::from_parts`], with `g_i` from `scoring`.
+    pub fn from_parts_scored(
+        obs: &Observation,
+        masks: InstanceMasks,
+        grasps: GraspMaps,
+        target_color: &TargetColor,
+        scoring: &GraspScoring,
+    ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
         let quality = grasps.best_per_instance(&masks)?;
-        let under = covered_fractions(obs, &masks);
-        let best = (1..=masks.count() as u16)
+        let cover = CoverGraph::new(obs, &masks);
+        let n = masks.count();
+        let mut best = Vec::with_capacity(n);
+        let mut feasible = Vec::with_capacity(n);
+        let mut features = Vec::with_capacity(n);
+        let mut jaw_blockers = Vec::with_capacity(n);
+        let mut centroids = Vec::with_capacity(n);
+        for l in 1..=n as u16 {
+            let map_q = quality[l as usize - 1].map(|g| g.quality);
+            let Some(mg) = map_q.and_then(|q| mask_grasp(obs, &masks, l, Some(q))) else {
+                best.push(None);
+                feasible.push(false);
+                features.push(None);
+                jaw_blockers.push(Vec::new());
+                centroids.push(None);
+                continue;
+            };
+            let mut f = mg.features;
+            f.covered_fraction = cover.covered_fraction[l as usize];
+            f.higher_neighbours = cover.covers[l as usize].len() as u32;
+            let ok = mg.clear && f.covered_fraction < MAX_COVERED_FRACTION;
+            let q = match scoring {
+                GraspScoring::RawMap if ok => mg.grasp.quality,
+                GraspScoring::RawMap => 0.0,
+                GraspScoring::Calibrated(m) => m.predict(&f) as f32,
+            };
+            best.push(Some(Grasp {
+                quality: q,
+                ..mg.grasp
+            }));
+            feasible.push(ok);
+            features.push(Some(f));
+            jaw_blockers.push(mg.jaw_blockers);
+            centroids.push(Some(mg.centroid_world));
+        }
+        let blockers = (1..=n)
             .map(|l| {
-                let q = quality[l as usize - 1]?;
-                let (g, clear) = mask_grasp(obs, &masks, l, q.quality)?;
-                let free = under[l as usize] < MAX_COVERED_FRACTION;
-                Some(if clear && free {
-                    g
-                } else {
-                    Grasp { quality: 0.0, ..g }
-                })
+                let mut b: Vec<u16> = cover.covers[l].iter().map(|&(m, _)| m).collect();
+                for &m in &jaw_blockers[l - 1] {
+                    if !b.contains(&m) {
+                        b.push(m);
+                    }
+                }
+                // Nearest first (centroid to centroid), ties to the lower label.
+                if let Some(c) = centroids[l - 1] {
+                    let d = |m: u16| {
+                        centroids[m as usize - 1]
+                            .map_or(f64::INFINITY, |o| (o[0] - c[0]).hypot(o[1] - c[1]))
+                    };
+                    b.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
+                }
+                b
             })
             .collect();
         let detection = detect_target(obs, target_color)?;
@@ -59,21 +145,49 @@ impl Perception {
             masks,
             grasps,
             best,
+            feasible,
+            features,
+            blockers,
+            centroids,
             detection,
             target_pixels,
         })
     }
 
-    /// The best grasp quality inside mask `label` (0 when it has none).
+    /// The grasp quality `g_i` of mask `label` (0 when it has none).
     pub fn grasp_quality(&self, label: u16) -> f64 {
         self.best_grasp(label).map_or(0.0, |g| g.quality as f64)
     }
 
-    /// The best grasp inside mask `label`.
+    /// The grasp of mask `label`.
     pub fn best_grasp(&self, label: u16) -> Option<Grasp> {
         (label as usize)
             .checked_sub(1)
             .and_then(|i| self.best.get(i).copied().flatten())
+    }
+
+    /// Whether mask `label`'s grasp is feasible (see [`Perception::feasible`]).
+    pub fn is_feasible(&self, label: u16) -> bool {
+        (label as usize)
+            .checked_sub(1)
+            .and_then(|i| self.feasible.get(i).copied())
+            .unwrap_or(false)
+    }
+
+    /// The masks blocking mask `label`, nearest first (see [`Perception::blockers`]).
+    pub fn blockers_of(&self, label: u16) -> &[u16] {
+        (label as usize)
+            .checked_sub(1)
+            .and_then(|i| self.blockers.get(i))
+            .map_or(&[], Vec::as_slice)
+    }
+
+    /// The features of mask `label`'s grasp.
+    pub fn features_of(&self, label: u16) -> Option<&GraspFeatures> {
+        (label as usize)
+            .checked_sub(1)
+            .and_then(|i| self.features.get(i))
+            .and_then(Option::as_ref)
     }
 }
 
@@ -84,55 +198,89 @@ pub const MAX_COVERED_FRACTION: f64 = 0.15;
 /// edge, metres.
 pub const COVER_STEP_M: f64 = 0.01;
 
+/// Which masks lie on which, from depth: a neighbour lies on a mask where it is at least
+/// [`COVER_STEP_M`] higher (world z) right across the mask's outline (within two pixels).
+/// Vectors are indexed by label (index 0 unused).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoverGraph {
+    /// The fraction of each mask's outline pixels that run under a higher neighbour.
+    pub covered_fraction: Vec<f64>,
+    /// For each mask, the neighbours higher across its outline with their count of outline
+    /// pixels, most first (ties to the lower label).
+    pub covers: Vec<Vec<(u16, usize)>>,
+}
+
+impl CoverGraph {
+    /// The cover relations of `masks` on the frame `obs`.
+    pub fn new(obs: &Observation, masks: &InstanceMasks) -> Self {
+        let (w, h) = (masks.width(), masks.height());
+        let labels = masks.labels();
+        let z: Vec<f64> = (0..w * h)
+            .map(|i| obs.point_world(i % w, i / w).map_or(f64::NAN, |p| p.z))
+            .collect();
+        let n = masks.count() + 1;
+        let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
+        let mut by: Vec<std::collections::BTreeMap<u16, usize>> = vec![Default::default(); n];
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let l = labels[i];
+                if l == 0 || z[i].is_nan() {
+                    continue;
+                }
+                let mut on_edge = false;
+                let mut over: Option<u16> = None;
+                for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                    for step in 1..=2i64 {
+                        let (x, y) = (u as i64 + du * step, v as i64 + dv * step);
+                        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                            break;
+                        }
+                        let j = y as usize * w + x as usize;
+                        if labels[j] == l {
+                            continue;
+                        }
+                        on_edge = true;
+                        if labels[j] != 0 && z[j] > z[i] + COVER_STEP_M && over.is_none() {
+                            over = Some(labels[j]);
+                        }
+                        break;
+                    }
+                }
+                if on_edge {
+                    edge[l as usize] += 1;
+                    if let Some(m) = over {
+                        covered[l as usize] += 1;
+                        *by[l as usize].entry(m).or_default() += 1;
+                    }
+                }
+            }
+        }
+        let covered_fraction = edge
+            .iter()
+            .zip(&covered)
+            .map(|(&e, &c)| if e == 0 { 0.0 } else { c as f64 / e as f64 })
+            .collect();
+        let covers = by
+            .into_iter()
+            .map(|m| {
+                let mut v: Vec<(u16, usize)> = m.into_iter().collect();
+                v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+                v
+            })
+            .collect();
+        Self {
+            covered_fraction,
+            covers,
+        }
+    }
+}
+
 /// For each label (index = label; 0 unused), the fraction of the mask's edge pixels that touch,
 /// within two pixels, a pixel of another mask at least [`COVER_STEP_M`] higher (world z): how much
 /// of the item's outline runs under something else.
 pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
-    let (w, h) = (masks.width(), masks.height());
-    let labels = masks.labels();
-    let z: Vec<f64> = (0..w * h)
-        .map(|i| obs.point_world(i % w, i / w).map_or(f64::NAN, |p| p.z))
-        .collect();
-    let n = masks.count() + 1;
-    let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
-    for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
-            let l = labels[i];
-            if l == 0 || z[i].is_nan() {
-                continue;
-            }
-            let mut on_edge = false;
-            let mut under = false;
-            for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
-                for step in 1..=2i64 {
-                    let (x, y) = (u as i64 + du * step, v as i64 + dv * step);
-                    if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                        break;
-                    }
-                    let j = y as usize * w + x as usize;
-                    if labels[j] == l {
-                        continue;
-                    }
-                    on_edge = true;
-                    if labels[j] != 0 && z[j] > z[i] + COVER_STEP_M {
-                        under = true;
-                    }
-                    break;
-                }
-            }
-            if on_edge {
-                edge[l as usize] += 1;
-                if under {
-                    covered[l as usize] += 1;
-                }
-            }
-        }
-    }
-    edge.iter()
-        .zip(&covered)
-        .map(|(&e, &c)| if e == 0 { 0.0 } else { c as f64 / e as f64 })
-        .collect()
+    CoverGraph::new(obs, masks).covered_fraction
 }
 
 /// Closing-axis candidates tried by [`mask_grasp`], evenly over 180°.
@@ -143,6 +291,22 @@ pub const JAW_DEPTH_M: f64 = 0.025;
 /// Half the width of a jaw pad across the closing axis, metres (Robotiq 2F-85: 22 mm pads).
 pub const JAW_HALF_WIDTH_M: f64 = 0.011;
 
+/// A mask's planned grasp with what the robot sees of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskGrasp {
+    /// The grasp in the image (quality: the grasp-map quality given, or 0 without one).
+    pub grasp: Grasp,
+    /// Whether the chosen axis is clear (both jaws descend free) and the chord fits the gripper.
+    pub clear: bool,
+    /// Its features; `covered_fraction` and `higher_neighbours` are 0 here (they need every
+    /// mask: see [`CoverGraph`]).
+    pub features: GraspFeatures,
+    /// Masks under the jaws' descent on the chosen axis (other than this one).
+    pub jaw_blockers: Vec<u16>,
+    /// The centroid of the mask's depth points, world x–y, metres.
+    pub centroid_world: [f64; 2],
+}
+
 /// A top-down parallel-jaw grasp from a mask's shape and the depth around it. Candidate centres
 /// are the centroid of the mask's depth points (world x–y) and four points along its major
 /// axis; for each and each of [`GRASP_AXES`] closing axes, the jaws (fully open) are centred on
@@ -150,8 +314,8 @@ pub const JAW_HALF_WIDTH_M: f64 = 0.011;
 /// the surface there must be lower than the mask's top minus [`JAW_DEPTH_M`], and the chord
 /// must fit the gripper. Feasible grasps win, then the centre nearest the centroid, then the
 /// narrowest chord. The grasp's pixel is the mask pixel nearest the centre, its width (pixels) the
-/// extent; `quality` is carried as given. Also returns whether the chosen axis is clear and
-/// fits the gripper. `None` when the mask has no valid depth pixel.
+/// extent; its quality is `map_quality` (0 without one). `None` when the mask has no valid
+/// depth pixel.
 ///
 /// Why not GG-CNN's own pixel and angle: on simulated piles the Cornell-trained network's best
 /// pixel sits near mask edges and its angle often runs along an item's long side, so the jaws
@@ -160,21 +324,28 @@ pub fn mask_grasp(
     obs: &Observation,
     masks: &InstanceMasks,
     label: u16,
-    quality: f32,
-) -> Option<(Grasp, bool)> {
+    map_quality: Option<f32>,
+) -> Option<MaskGrasp> {
     use crate::vision::grasp::MAX_OPENING_M;
     let (w, h) = (masks.width(), masks.height());
     let labels = masks.labels();
     let k = &obs.intrinsics;
     let world = |u: usize, v: usize| obs.point_world(u, v);
     let mut pts: Vec<(usize, crate::geometry::PointWorld)> = Vec::new();
+    let mut mask_pixels = 0usize;
+    let mut at_border = false;
+    let mut area = 0.0;
     for v in 0..h {
         for u in 0..w {
             let i = v * w + u;
-            if labels[i] == label
-                && let Some(p) = world(u, v)
-            {
-                pts.push((i, p));
+            if labels[i] == label {
+                mask_pixels += 1;
+                at_border |= u == 0 || v == 0 || u + 1 == w || v + 1 == h;
+                if let Some(p) = world(u, v) {
+                    let d = obs.depth.at(u, v) as f64;
+                    area += (d / k.fx).abs() * (d / k.fy).abs();
+                    pts.push((i, p));
+                }
             }
         }
     }
@@ -191,19 +362,22 @@ pub fn mask_grasp(
         .map(|(_, p)| p.z)
         .fold(f64::NEG_INFINITY, f64::max);
     // The surface height (world z) under a world x–y point, from the depth image: the highest
-    // valid reading within a pixel of its projection at the item's top height.
-    let surface = |x: f64, y: f64| -> Option<f64> {
+    // valid reading within a pixel of its projection at the item's top height, and its label.
+    let surface = |x: f64, y: f64| -> Option<(f64, u16)> {
         let (pu, pv) = k.project(&obs.pose.world_to_camera(&nalgebra::Point3::new(x, y, top)))?;
         let (pu, pv) = (pu.round() as i64, pv.round() as i64);
-        let mut best: Option<f64> = None;
+        let mut best: Option<(f64, u16)> = None;
         for dv in -1..=1 {
             for du in -1..=1 {
                 let (u, v) = (pu + du, pv + dv);
                 if u < 0 || v < 0 || u >= w as i64 || v >= h as i64 {
                     continue;
                 }
-                if let Some(p) = world(u as usize, v as usize) {
-                    best = Some(best.map_or(p.z, |b: f64| b.max(p.z)));
+                let (u, v) = (u as usize, v as usize);
+                if let Some(p) = world(u, v)
+                    && best.is_none_or(|b| p.z > b.0)
+                {
+                    best = Some((p.z, labels[v * w + u]));
                 }
             }
         }
@@ -234,6 +408,19 @@ pub fn mask_grasp(
     // (blocked or too wide, distance from the centroid, width): smaller is better.
     type Rank = (bool, f64, f64);
     let mut best: Option<(Rank, f64, [f64; 2], f64)> = None;
+    let reach = 0.5 * MAX_OPENING_M + 0.006;
+    let jaw_points = |centre: [f64; 2], ax: f64, ay: f64| {
+        [-1.0, 1.0].into_iter().flat_map(move |side| {
+            [-JAW_HALF_WIDTH_M, 0.0, JAW_HALF_WIDTH_M]
+                .into_iter()
+                .map(move |t| {
+                    (
+                        centre[0] + side * reach * ax - t * ay,
+                        centre[1] + side * reach * ay + t * ax,
+                    )
+                })
+        })
+    };
     for &(offset, [ox, oy]) in &centres {
         for a in 0..GRASP_AXES {
             let phi = a as f64 * std::f64::consts::PI / GRASP_AXES as f64;
@@ -256,14 +443,8 @@ pub fn mask_grasp(
             let mid = 0.5 * (lo + hi);
             let centre = [ox + mid * ax, oy + mid * ay];
             let too_wide = width > MAX_OPENING_M - 0.005;
-            let reach = 0.5 * MAX_OPENING_M + 0.006;
-            let blocked = [-1.0, 1.0].iter().any(|side| {
-                [-JAW_HALF_WIDTH_M, 0.0, JAW_HALF_WIDTH_M].iter().any(|t| {
-                    let x = centre[0] + side * reach * ax - t * ay;
-                    let y = centre[1] + side * reach * ay + t * ax;
-                    surface(x, y).is_some_and(|z| z > top - JAW_DEPTH_M)
-                })
-            });
+            let blocked = jaw_points(centre, ax, ay)
+                .any(|(x, y)| surface(x, y).is_some_and(|(z, _)| z > top - JAW_DEPTH_M));
             let key = (blocked || too_wide, offset, width);
             if best.is_none_or(|(b, ..)| key.partial_cmp(&b) == Some(std::cmp::Ordering::Less)) {
                 best = Some((key, phi, centre, width));
@@ -271,6 +452,20 @@ pub fn mask_grasp(
         }
     }
     let ((infeasible, _, _), phi, centre, width) = best?;
+    // What the chosen axis's jaws meet.
+    let (ax, ay) = (phi.cos(), phi.sin());
+    let mut clearance = 0.1f64;
+    let mut highest_jaw = f64::NEG_INFINITY;
+    let mut jaw_blockers = Vec::new();
+    for (x, y) in jaw_points(centre, ax, ay) {
+        if let Some((z, l)) = surface(x, y) {
+            clearance = clearance.min(top - JAW_DEPTH_M - z);
+            highest_jaw = highest_jaw.max(z);
+            if z > top - JAW_DEPTH_M && l != 0 && l != label && !jaw_blockers.contains(&l) {
+                jaw_blockers.push(l);
+            }
+        }
+    }
     let (centre_index, _) = *pts
         .iter()
         .min_by(|a, b| {
@@ -299,16 +494,48 @@ pub fn mask_grasp(
     } else {
         angle
     };
-    Some((
-        Grasp {
+    // The spread of the mask across and along its major axis.
+    let tr = sxx + syy;
+    let det = sxx * syy - sxy * sxy;
+    let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+    let (l_max, l_min) = (0.5 * tr + disc, (0.5 * tr - disc).max(0.0));
+    let roundness = if l_max > 0.0 {
+        (l_min / l_max).sqrt()
+    } else {
+        1.0
+    };
+    let features = GraspFeatures {
+        map_quality: map_quality.map(|q| (q as f64).clamp(0.0, 2.0)),
+        jaw_clearance_m: clearance.clamp(-0.1, 0.1),
+        chord_width_m: width,
+        width_margin_m: MAX_OPENING_M - width,
+        covered_fraction: 0.0,
+        higher_neighbours: 0,
+        mask_area_m2: area,
+        top_height_m: top,
+        height_above_jaws_m: if highest_jaw.is_finite() {
+            top - highest_jaw
+        } else {
+            top
+        },
+        centre_offset_m: (centre[0] - cx).hypot(centre[1] - cy),
+        roundness,
+        valid_depth_fraction: pts.len() as f64 / mask_pixels as f64,
+        at_image_border: at_border,
+    };
+    Some(MaskGrasp {
+        grasp: Grasp {
             u,
             v,
-            quality,
+            quality: map_quality.unwrap_or(0.0),
             angle: angle as f32,
             width: (width * k.fx / d) as f32,
         },
-        !infeasible,
-    ))
+        clear: !infeasible,
+        features,
+        jaw_blockers,
+        centroid_world: [cx, cy],
+    })
 }
 
 /// The perception pipeline: a depth segmenter, a grasp estimator and the target's colour.
@@ -317,6 +544,7 @@ pub struct Perceiver {
     segmenter: DepthSegmenter,
     estimator: GraspEstimator,
     target_color: TargetColor,
+    scoring: GraspScoring,
 }
 
 impl Perceiver {
@@ -326,7 +554,18 @@ impl Perceiver {
             segmenter: DepthSegmenter::new(settings.segment),
             estimator,
             target_color: settings.target,
+            scoring: GraspScoring::RawMap,
         }
+    }
+
+    /// The same pipeline with `g_i` from `scoring`.
+    pub fn with_scoring(self, scoring: GraspScoring) -> Self {
+        Self { scoring, ..self }
+    }
+
+    /// How `g_i` is scored.
+    pub fn scoring(&self) -> &GraspScoring {
+        &self.scoring
     }
 
     /// The grasp model in use.
@@ -338,6 +577,6 @@ impl Perceiver {
     pub fn perceive(&self, obs: &Observation) -> Result<Perception, VisionError> {
         let masks = self.segmenter.segment(obs)?;
         let grasps = self.estimator.grasp_maps(obs)?;
-        Perception::from_parts(obs, masks, grasps, &self.target_color)
+        Perception::from_parts_scored(obs, masks, grasps, &self.target_color, &self.scoring)
     }
 }

@@ -31,7 +31,7 @@ impl Policy for RandomMask {
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let rated = ratings(step.perception, &[]);
-        if let Some(d) = grasp_target_in_sight(step, &rated) {
+        if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);
         }
         if rated.is_empty() {

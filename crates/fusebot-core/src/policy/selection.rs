@@ -1,9 +1,53 @@
 //! The selection rule of Algorithm 1: a target in sight is grasped at once; otherwise, among
 //! masks whose best grasp quality `g_i = max q` exceeds τ, the one with the highest score
-//! (eq. 1); if none does, the highest score overall.
+//! (eq. 1); if none does, the highest score overall ([`TauRule::Paper`]).
+//!
+//! [`TauRule::Bounded`] keeps the τ filter from sending the robot to worthless masks. Let B be
+//! the best-scoring mask. When `g_B > τ`, B. Otherwise the best-scoring mask A with `g_A > τ`
+//! is taken only when `s_A ≥ ρ · s_B` (ρ = [`DEFAULT_MIN_SCORE_RATIO`]); else the nearest mask
+//! blocking B (lying on it or under its jaws) with `g > τ`, else B itself. Why: eq. 1's score
+//! is the probability mass a removal can reveal, and an action spent on A instead of B is worth
+//! it only when A can reveal a comparable share. Two actions (remove what blocks B, then B)
+//! reach B's mass; so an A below half of B's score does less per action than going for B, and
+//! a graspable mask with almost no mass (the paper's rule with `g_B = 0` takes even a score of
+//! 0) does nothing for the search.
 
 /// The paper's grasp-quality threshold (§V, footnote 5).
 pub const DEFAULT_TAU: f64 = 0.8;
+
+/// ρ of [`TauRule::Bounded`]: a graspable alternative must score at least this fraction of the
+/// best mask's score.
+pub const DEFAULT_MIN_SCORE_RATIO: f64 = 0.5;
+
+/// How the grasp-quality threshold τ enters the choice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TauRule {
+    /// Algorithm 1 as written: the best score among masks with `g > τ`, else the best score.
+    Paper,
+    /// The bounded rule of this module's documentation.
+    Bounded {
+        /// ρ: the least fraction of the best score a graspable alternative must hold.
+        min_score_ratio: f64,
+    },
+}
+
+impl Default for TauRule {
+    fn default() -> Self {
+        Self::Bounded {
+            min_score_ratio: DEFAULT_MIN_SCORE_RATIO,
+        }
+    }
+}
+
+impl TauRule {
+    /// The name recorded in results: `"paper"` or `"bounded(ρ)"`.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Paper => "paper".to_owned(),
+            Self::Bounded { min_score_ratio } => format!("bounded({min_score_ratio})"),
+        }
+    }
+}
 
 /// A mask with its score `s_i` and best grasp quality `g_i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +69,12 @@ pub enum SelectionReason {
     GraspableBestScore,
     /// No mask's grasp quality exceeds τ: the highest score overall.
     BestScore,
+    /// The best mask's quality is not above τ and no graspable mask scores at least ρ of it:
+    /// a mask blocking it (lying on it or under its jaws), nearest first.
+    BlockerOfBest,
+    /// The best mask's quality is not above τ, no graspable mask scores at least ρ of it and
+    /// nothing graspable blocks it: the best mask itself.
+    BestDespiteQuality,
 }
 
 impl SelectionReason {
@@ -34,6 +84,12 @@ impl SelectionReason {
             Self::TargetInSight => "target in sight",
             Self::GraspableBestScore => "highest score among masks with grasp quality above tau",
             Self::BestScore => "no grasp quality above tau: highest score",
+            Self::BlockerOfBest => {
+                "best mask not graspable, no graspable mask near its score: remove what blocks it"
+            }
+            Self::BestDespiteQuality => {
+                "best mask not graspable, nothing graspable near its score or blocking it: grasp it"
+            }
         }
     }
 }
@@ -67,6 +123,54 @@ pub fn select_mask(candidates: &[MaskCandidate], tau: f64) -> Option<Selection> 
                 reason: SelectionReason::BestScore,
             })
         })
+}
+
+/// The score rule under `rule`: [`select_mask`] for [`TauRule::Paper`]; for
+/// [`TauRule::Bounded`] the rule of this module's documentation, with `blockers(l)` the masks
+/// blocking mask `l`, nearest first. `None` when there are no candidates.
+pub fn select_mask_with(
+    candidates: &[MaskCandidate],
+    tau: f64,
+    rule: TauRule,
+    blockers: &dyn Fn(u16) -> Vec<u16>,
+) -> Option<Selection> {
+    let TauRule::Bounded { min_score_ratio } = rule else {
+        return select_mask(candidates, tau);
+    };
+    let better = |b: &MaskCandidate, c: &MaskCandidate| {
+        c.score > b.score || (c.score == b.score && c.label < b.label)
+    };
+    let best = candidates
+        .iter()
+        .fold(None::<&MaskCandidate>, |b, c| match b {
+            Some(b) if !better(b, c) => Some(b),
+            _ => Some(c),
+        })?;
+    let pick = |label, reason| Some(Selection { label, reason });
+    if best.grasp_quality > tau {
+        return pick(best.label, SelectionReason::GraspableBestScore);
+    }
+    let alternative = candidates
+        .iter()
+        .filter(|c| c.grasp_quality > tau)
+        .fold(None::<&MaskCandidate>, |b, c| match b {
+            Some(b) if !better(b, c) => Some(b),
+            _ => Some(c),
+        });
+    if let Some(a) = alternative
+        && a.score >= min_score_ratio * best.score
+    {
+        return pick(a.label, SelectionReason::GraspableBestScore);
+    }
+    let graspable = |l: u16| {
+        candidates
+            .iter()
+            .any(|c| c.label == l && c.grasp_quality > tau)
+    };
+    match blockers(best.label).into_iter().find(|&l| graspable(l)) {
+        Some(l) => pick(l, SelectionReason::BlockerOfBest),
+        None => pick(best.label, SelectionReason::BestDespiteQuality),
+    }
 }
 
 /// Algorithm 1's whole choice: when the target is in sight, the mask holding most target pixels
@@ -139,6 +243,39 @@ mod tests {
             label(select_mask(&[c(4, 0.5, 0.9), c(2, 0.5, 0.9)], 0.8)),
             Some(2)
         );
+    }
+
+    #[test]
+    fn the_bounded_rule_takes_an_alternative_only_near_the_best_score() {
+        let none = |_: u16| Vec::new();
+        let rule = TauRule::default();
+        // The best mask is graspable: taken.
+        let masks = [c(1, 0.9, 0.9), c(2, 0.5, 0.95)];
+        assert_eq!(label(select_mask_with(&masks, 0.8, rule, &none)), Some(1));
+        // Not graspable; the alternative holds more than half its score: the alternative.
+        let masks = [c(1, 0.8, 0.0), c(2, 0.5, 0.95)];
+        assert_eq!(label(select_mask_with(&masks, 0.8, rule, &none)), Some(2));
+        // The alternative holds almost nothing (the paper's rule would take it).
+        let masks = [c(1, 0.8, 0.0), c(2, 0.02, 0.95), c(3, 0.1, 0.3)];
+        assert_eq!(label(select_mask(&masks, 0.8)), Some(2));
+        let chosen = select_mask_with(&masks, 0.8, rule, &none).unwrap();
+        assert_eq!(
+            (chosen.label, chosen.reason),
+            (1, SelectionReason::BestDespiteQuality)
+        );
+        // ... unless something graspable blocks the best mask: the nearest such blocker.
+        let blockers = |l: u16| if l == 1 { vec![3, 2] } else { Vec::new() };
+        let chosen = select_mask_with(&masks, 0.8, rule, &blockers).unwrap();
+        assert_eq!(
+            (chosen.label, chosen.reason),
+            (2, SelectionReason::BlockerOfBest)
+        );
+        // The paper's rule under `select_mask_with`.
+        assert_eq!(
+            label(select_mask_with(&masks, 0.8, TauRule::Paper, &blockers)),
+            Some(2)
+        );
+        assert_eq!(select_mask_with(&[], 0.8, rule, &none), None);
     }
 
     #[test]

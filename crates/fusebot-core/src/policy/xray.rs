@@ -210,7 +210,7 @@ impl Policy for XRay {
             .map(|cs| Some(cs.iter().map(|&c| map.counts[c] as f64).sum()))
             .collect();
         let rated = ratings(p, &scores);
-        if let Some(d) = grasp_target_in_sight(step, &rated) {
+        if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);
         }
         // The largest sum; ties (e.g. nothing could hide the target) to the larger mask.

@@ -1,0 +1,14 @@
+//! The seam between perception and a grasp-success model: anything that turns what the robot
+//! sees of a planned grasp into the probability that it lifts the item.
+
+use super::GraspFeatures;
+
+/// A grasp-success predictor: the probability, in `[0, 1]`, that a planned top-down grasp
+/// with these features lifts its item.
+pub trait SuccessPredictor: Send + Sync + std::fmt::Debug {
+    /// `P(lift | features)`, in `[0, 1]`.
+    fn predict(&self, features: &GraspFeatures) -> f64;
+
+    /// A short name recorded with every result (e.g. the model file's stem and its hash).
+    fn name(&self) -> String;
+}

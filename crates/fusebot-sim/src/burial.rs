@@ -1,0 +1,299 @@
+//! How the target's pile is built for [`Burial::Paper`](crate::scenario::Burial::Paper): the
+//! way mechanical-search experiments are set up by hand. The target rests in its pile; the
+//! pile's other items are dropped around it, not onto it; then items are laid over it one at a
+//! time, each aimed at the part of the target still exposed from above, until no scan view sees
+//! a target pixel (at most [`MAX_PAPER_COVERS`]; the scene is re-drawn if that is not enough).
+//! Items reserved for covers but not needed go around the pile too.
+//!
+//! World frame, metres (z up, the table top at z = 0).
+
+use crate::physics::{Physics, STATIC_USER_DATA, Spawn};
+use crate::render::{RenderItem, TablePlane};
+use crate::robot::ScanPlan;
+use crate::scenario::{MAX_PAPER_COVERS, ScenarioSpec};
+use crate::sensor::hsv_to_rgb;
+use crate::shapes::{ItemShape, LocalMesh};
+use crate::sim::{Draw, SimObject, add_object, bounding_radius, resting_rotation, spawn_floor};
+use fusebot_core::Intrinsics;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::glamx::{Quat, Vec3};
+use std::f32::consts::PI;
+
+/// What the pile builder needs to look at the scene from the scan views.
+pub(crate) struct Viewer<'a> {
+    pub spec: &'a ScenarioSpec,
+    pub intrinsics: &'a Intrinsics,
+    pub walls: &'a [(LocalMesh, rapier3d::glamx::Pose3)],
+}
+
+impl Viewer<'_> {
+    /// Target pixels seen from each scan view (ground truth, scene building only), with the
+    /// view's camera centre (world x, y).
+    fn target_pixels(&self, physics: &Physics, objects: &[SimObject]) -> Vec<(usize, [f32; 2])> {
+        let items: Vec<RenderItem<'_>> = crate::sim::render_items_of(objects, physics, self.walls);
+        let table = TablePlane {
+            half_extent_m: self.spec.table.half_extent_m.map(|h| h as f32),
+        };
+        ScanPlan::square(&self.spec.scan)
+            .camera_poses
+            .iter()
+            .map(|pose| {
+                let c = pose.centre_world();
+                (
+                    crate::sim::target_pixels_among(
+                        &items,
+                        &objects[0],
+                        physics,
+                        &table,
+                        self.intrinsics,
+                        pose,
+                    ),
+                    [c.x as f32, c.y as f32],
+                )
+            })
+            .collect()
+    }
+
+    /// Whether any scan view sees a target pixel.
+    fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> bool {
+        self.target_pixels(physics, objects).iter().any(|(n, _)| *n > 0)
+    }
+}
+
+/// The drop point of the next item around the target (world xy): just outside the target's
+/// horizontal extent, in a random direction, so that it rests beside the target (or leans on
+/// it) rather than on top of it.
+fn around_xy(centre: [f32; 2], target_radius: f32, item_radius: f32, rng: &mut ChaCha8Rng) -> [f32; 2] {
+    let a = rng.random_range(0.0..2.0 * PI);
+    let d = target_radius + item_radius * rng.random_range(0.55..1.1);
+    [centre[0] + d * a.cos(), centre[1] + d * a.sin()]
+}
+
+/// World xy points over the target's footprint (a 7 × 7 lattice over its horizontal bounding
+/// box) where a vertical ray meets the target first: where it is still exposed from above.
+fn exposed_points(physics: &Physics, target: &SimObject) -> Vec<[f32; 2]> {
+    let pose = physics.pose(target.body);
+    let pts = target.mesh.vertices_in(&pose);
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for p in &pts {
+        lo = [lo[0].min(p.x), lo[1].min(p.y)];
+        hi = [hi[0].max(p.x), hi[1].max(p.y)];
+    }
+    let mut out = Vec::new();
+    for i in 0..7 {
+        for j in 0..7 {
+            let x = lo[0] + (hi[0] - lo[0]) * (i as f32 + 0.5) / 7.0;
+            let y = lo[1] + (hi[1] - lo[1]) * (j as f32 + 0.5) / 7.0;
+            if let Some((u, _)) =
+                physics.cast_ray(Vec3::new(x, y, 3.0), Vec3::new(0.0, 0.0, -1.0), 4.0)
+                && u != STATIC_USER_DATA
+                && u == 0
+            {
+                out.push([x, y]);
+            }
+        }
+    }
+    out
+}
+
+/// The horizontal centre, radius (the farthest vertex from the centre in x–y) and the yaw of
+/// the long horizontal axis (the principal axis of the vertices in x–y) of an item, world
+/// frame, metres and radians.
+fn horizontal_extent(physics: &Physics, o: &SimObject) -> ([f32; 2], f32, f32) {
+    let pose = physics.pose(o.body);
+    let pts = o.mesh.vertices_in(&pose);
+    let n = pts.len().max(1) as f32;
+    let c = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p.x, a[1] + p.y]);
+    let c = [c[0] / n, c[1] / n];
+    let (mut sxx, mut sxy, mut syy, mut r) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    for p in &pts {
+        let (dx, dy) = (p.x - c[0], p.y - c[1]);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+        r = r.max(dx.hypot(dy));
+    }
+    (c, r, 0.5 * (2.0 * sxy).atan2(sxx - syy))
+}
+
+/// The yaw that turns an item at `rotation` so that its longer horizontal side runs along
+/// world +x (radians).
+fn long_side_yaw(shape: &ItemShape, rotation: Quat) -> f32 {
+    let mesh = shape.local_mesh();
+    let (mut sxx, mut sxy, mut syy) = (0.0f32, 0.0f32, 0.0f32);
+    for v in &mesh.vertices {
+        let p = rotation * Vec3::from_array(*v);
+        sxx += p.x * p.x;
+        sxy += p.x * p.y;
+        syy += p.y * p.y;
+    }
+    -0.5 * (2.0 * sxy).atan2(sxx - syy)
+}
+
+/// A cover: the largest-footprint of five random distractors (it is laid on its largest face).
+fn cover_shape(rng: &mut ChaCha8Rng, draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape) -> ItemShape {
+    let footprint = |s: &ItemShape| {
+        let mut d = s.bbox_sides_m();
+        d.sort_by(f64::total_cmp);
+        d[1] * d[2]
+    };
+    let mut best = draw(rng);
+    for _ in 0..4 {
+        let s = draw(rng);
+        if footprint(&s) > footprint(&best) {
+            best = s;
+        }
+    }
+    best
+}
+
+/// Drops one item at `xy` with `rotation`, just above whatever lies under it, and steps the
+/// scene for the spec's steps between drops.
+#[allow(clippy::too_many_arguments)]
+fn drop_item(
+    physics: &mut Physics,
+    objects: &mut Vec<SimObject>,
+    spec: &ScenarioSpec,
+    shape: ItemShape,
+    xy: [f32; 2],
+    rotation: Quat,
+    pile: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<usize, Draw> {
+    let mesh = shape.local_mesh();
+    let radius = bounding_radius(&mesh);
+    let top = spawn_floor(physics, objects, xy, radius);
+    let lowest = mesh
+        .vertices
+        .iter()
+        .map(|v| (rotation * Vec3::from_array(*v)).z)
+        .fold(0.0, f32::min);
+    let color = hsv_to_rgb(
+        rng.random_range(45.0..315.0),
+        rng.random_range(0.35..0.85),
+        rng.random_range(0.45..0.95),
+    );
+    add_object(
+        physics,
+        objects,
+        shape,
+        mesh,
+        Spawn {
+            position: Vec3::new(xy[0], xy[1], top - lowest + 0.01),
+            rotation,
+        },
+        color,
+        pile,
+    )?;
+    for _ in 0..spec.physics.steps_between_drops {
+        physics.step();
+    }
+    Ok(spec.physics.steps_between_drops)
+}
+
+/// Builds the target's pile (pile 0) around and over the target (`objects[0]`, already
+/// settled): `n` items, of which up to [`MAX_PAPER_COVERS`] may be laid over it when the
+/// scenario wants it hidden. `draw` gives the next random distractor shape. Returns the physics
+/// steps taken and the covers laid; rejects the draw when the covers cannot hide the target.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_target_pile(
+    physics: &mut Physics,
+    objects: &mut Vec<SimObject>,
+    viewer: &Viewer<'_>,
+    n: usize,
+    rng: &mut ChaCha8Rng,
+    draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape,
+) -> Result<(usize, usize), Draw> {
+    let spec = viewer.spec;
+    let (centre, target_radius, target_yaw) = horizontal_extent(physics, &objects[0]);
+    let reserve = if spec.fully_occluded {
+        MAX_PAPER_COVERS.min(n)
+    } else {
+        0
+    };
+    let mut steps = 0;
+    // The pile around the target.
+    for _ in 0..n - reserve {
+        let shape = draw(rng);
+        let r = bounding_radius(&shape.local_mesh());
+        let xy = around_xy(centre, target_radius, r, rng);
+        let rotation = crate::sim::random_rotation(rng);
+        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+    }
+    let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
+    steps += physics
+        .settle(&bodies, spec.physics.max_settle_steps, "settling around the target")
+        .map_err(|e| Draw::Reject(e.to_string()))?;
+    // Covers, one at a time, until no scan view sees the target: over the part still exposed
+    // from above, else beside the side that the view seeing most of the target looks at.
+    let mut used = 0;
+    while used < reserve {
+        let views = viewer.target_pixels(physics, objects);
+        if used > 0 && views.iter().all(|(n, _)| *n == 0) {
+            break;
+        }
+        let exposed = exposed_points(physics, &objects[0]);
+        let shape = cover_shape(rng, draw);
+        let jitter = 0.01;
+        let (xy, rotation) = if used == 0 || !exposed.is_empty() {
+            let aim = if exposed.is_empty() || used == 0 {
+                centre
+            } else {
+                let n = exposed.len() as f32;
+                let s = exposed.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+                [s[0] / n, s[1] / n]
+            };
+            // Lying on its largest face, its long side along the target's for the first
+            // cover (it hides most), at a random yaw for the later ones.
+            let rest = resting_rotation(&shape);
+            let yaw = if used == 0 {
+                target_yaw + long_side_yaw(&shape, rest) + rng.random_range(-0.2..0.2)
+            } else {
+                rng.random_range(0.0..2.0 * PI)
+            };
+            (
+                [
+                    aim[0] + rng.random_range(-jitter..jitter),
+                    aim[1] + rng.random_range(-jitter..jitter),
+                ],
+                Quat::from_rotation_z(yaw) * rest,
+            )
+        } else {
+            // Hidden from above but seen from the side: an item against that side.
+            let (_, cam) = views
+                .iter()
+                .copied()
+                .max_by_key(|(n, _)| *n)
+                .unwrap_or((0, centre));
+            let (dx, dy) = (cam[0] - centre[0], cam[1] - centre[1]);
+            let d = dx.hypot(dy).max(1e-3);
+            let r = bounding_radius(&shape.local_mesh());
+            let off = target_radius + 0.5 * r;
+            (
+                [centre[0] + off * dx / d, centre[1] + off * dy / d],
+                crate::sim::random_rotation(rng),
+            )
+        };
+        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
+        steps += physics
+            .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
+            .map_err(|e| Draw::Reject(e.to_string()))?;
+        used += 1;
+    }
+    if reserve > 0 && viewer.sees_target(physics, objects) {
+        return Err(Draw::Reject(format!(
+            "{used} covers laid over the target still leave it in view"
+        )));
+    }
+    // Reserved items not needed as covers go around the pile's edge.
+    for _ in used..reserve {
+        let shape = draw(rng);
+        let r = bounding_radius(&shape.local_mesh());
+        let xy = around_xy(centre, target_radius + 0.5 * r + 0.03, r, rng);
+        let rotation = crate::sim::random_rotation(rng);
+        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+    }
+    Ok((steps, used))
+}
