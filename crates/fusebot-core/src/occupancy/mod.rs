@@ -1,17 +1,23 @@
 //! The RF-Visual occupancy distribution (paper §IV-B, §IV-C):
-//! `U = C + R`, `R = Σ m_i` (RF kernels, ≤ 0), `P = normalize(max(0, U ⊛ k))` with `k` the
-//! target kernel; for a tagged target `P ∝ max(0, −m_target)`.
+//! `U = C + R` with `R ≤ 0` the RF term of the localized tags, `P = normalize(max(0, U ⊛ k))`
+//! with `k` the target kernel; for a tagged target `P ∝` its own RF kernel, `C` ignored.
+//!
+//! Two RF kernel models ([`RfKernelModel`]): the default [`OccupancyKernel`], the probability
+//! `K_i ∈ [0, 1]` that tagged item `i` occupies a point, combined as
+//! `R = −(1 − Π_i (1 − K_i))`; and the paper's literal [`RfKernel`] `m_i`, `R = Σ m_i`.
 
 pub mod convolution;
 mod distribution;
 mod kernel;
+mod occupancy_kernel;
 mod rf_kernel;
 mod target_kernel;
 
 pub use distribution::{
     Distribution, DistributionError, DistributionMode, DistributionReport, SkippedTag,
-    compute_distribution,
+    compute_distribution, compute_distribution_with,
 };
 pub use kernel::Kernel3;
-pub use rf_kernel::RfKernel;
+pub use occupancy_kernel::{MAX_SIGMA_M, OccupancyKernel};
+pub use rf_kernel::{RfKernel, RfKernelModel, UnknownRfKernelModel};
 pub use target_kernel::target_kernel;

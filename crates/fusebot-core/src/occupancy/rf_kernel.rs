@@ -9,6 +9,64 @@ use crate::catalog::BoxDims;
 use crate::geometry::PointWorld;
 use crate::grid::Grid;
 
+/// Which RF kernel turns a localized tag into the RF term `R` of `U = C + R`.
+///
+/// Serialized as `"occupancy"` or `"paper"`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum RfKernelModel {
+    /// The default: the probability `K_i(p) ∈ [0, 1]` that tagged item `i` occupies the world
+    /// point `p` (see [`super::OccupancyKernel`]); several tags combine as the probability that
+    /// some tagged item occupies `p`, `R = −(1 − Π_i (1 − K_i))` ∈ [−1, 0]; a tagged target
+    /// gives `P ∝ K_target`.
+    #[default]
+    Occupancy,
+    /// The paper's literal formula ([`RfKernel`]): `R = Σ m_i`, `P ∝ max(0, −m_target)` for a
+    /// tagged target. Kept for ablation: with metres it is dimensionally inconsistent (a width
+    /// of `sqrt(d_s)` = 14–26 cm, a peak 2–4× the visual term).
+    Paper,
+}
+
+impl RfKernelModel {
+    /// Every model, the default first.
+    pub const ALL: [RfKernelModel; 2] = [RfKernelModel::Occupancy, RfKernelModel::Paper];
+
+    /// The model's name, as serialized and as accepted by [`std::str::FromStr`].
+    pub fn name(self) -> &'static str {
+        match self {
+            RfKernelModel::Occupancy => "occupancy",
+            RfKernelModel::Paper => "paper",
+        }
+    }
+}
+
+impl std::fmt::Display for RfKernelModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not an [`RfKernelModel`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown RF kernel model {value:?} (known: occupancy, paper)")]
+pub struct UnknownRfKernelModel {
+    /// The name given.
+    pub value: String,
+}
+
+impl std::str::FromStr for RfKernelModel {
+    type Err = UnknownRfKernelModel;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownRfKernelModel { value: s.into() })
+    }
+}
+
 /// The negative kernel of a tagged item around its tag.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RfKernel {
@@ -77,6 +135,24 @@ mod tests {
     use super::*;
     use crate::grid::GridSpec;
     use nalgebra::Point3;
+
+    #[test]
+    fn model_names_round_trip_and_the_default_is_occupancy() {
+        assert_eq!(RfKernelModel::default(), RfKernelModel::Occupancy);
+        for m in RfKernelModel::ALL {
+            assert_eq!(m.name().parse::<RfKernelModel>(), Ok(m));
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{}\"", m.name()));
+            assert_eq!(
+                serde_json::from_str::<RfKernelModel>(&format!("\"{m}\"")).unwrap(),
+                m
+            );
+        }
+        let err = "gaussian".parse::<RfKernelModel>().unwrap_err().to_string();
+        assert!(
+            err.contains("gaussian") && err.contains("occupancy") && err.contains("paper"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn values_match_hand_computation() {
