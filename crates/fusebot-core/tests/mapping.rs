@@ -4,7 +4,9 @@ use fusebot_core::example::{BoxScene, SceneBox, example_scan};
 use fusebot_core::io::TargetSpec;
 use fusebot_core::map::{VisibilityMap, VoxelClass};
 use fusebot_core::occupancy::convolution::{convolve_direct, convolve_fft};
-use fusebot_core::occupancy::{DistributionMode, compute_distribution, target_kernel};
+use fusebot_core::occupancy::{
+    DistributionMode, RfKernelModel, compute_distribution, compute_distribution_with, target_kernel,
+};
 use fusebot_core::{
     BoxDims, CameraPose, Catalog, CatalogItem, Epc, GridSpec, Intrinsics, TagEstimate, VoxelIndex,
 };
@@ -196,14 +198,15 @@ fn distribution_sums_to_one_and_is_zero_where_observed_far_from_uncertainty() {
     );
 }
 
-#[test]
-fn a_tag_beside_the_target_lowers_its_probability() {
+/// The example with one tagged neighbour of the target: the distribution without and with its
+/// tag, at the voxels of the target's centre and of the tag.
+fn neighbour_case(model: RfKernelModel) -> [f32; 4] {
     let map = example_map(None);
     let c = map.uncertainty();
     // The example's target sits at (-0.16, -0.01, 0.025), buried in pile 1.
     let spec = *c.spec();
     let truth = spec.voxel_at(&Point3::new(-0.16, -0.01, 0.025)).unwrap();
-    let (plain, _) = compute_distribution(&c, &[], &Catalog::new(), &target()).unwrap();
+    let (plain, _) = compute_distribution_with(&c, &[], &Catalog::new(), &target(), model).unwrap();
     let epc = Epc("NEIGHBOUR".into());
     let mut catalog = Catalog::new();
     catalog.insert(CatalogItem {
@@ -211,18 +214,39 @@ fn a_tag_beside_the_target_lowers_its_probability() {
         dims: BoxDims::new([0.1, 0.08, 0.04]).unwrap(),
         name: None,
     });
+    let tag_at = Point3::new(-0.12, 0.02, 0.05);
     let tag = TagEstimate {
         epc,
-        position: Point3::new(-0.12, 0.02, 0.05),
+        position: tag_at,
         covariance: None,
     };
-    let (with_tag, report) = compute_distribution(&c, &[tag], &catalog, &target()).unwrap();
+    let (with_tag, report) =
+        compute_distribution_with(&c, &[tag], &catalog, &target(), model).unwrap();
     assert_eq!(report.kernels.len(), 1);
-    assert!(
-        with_tag.probability(truth) < 0.5 * plain.probability(truth),
-        "{} vs {}",
+    assert_eq!(report.rf_kernel, model);
+    let at_tag = spec.voxel_at(&tag_at).unwrap();
+    let q = [
+        plain.probability(truth),
         with_tag.probability(truth),
-        plain.probability(truth)
+        plain.probability(at_tag),
+        with_tag.probability(at_tag),
+    ];
+    q
+}
+
+#[test]
+fn a_tag_beside_the_target_lowers_its_probability() {
+    // The paper's kernel (peak 2.5 against C = 1, 20 cm wide) more than halves it.
+    let [plain, with_tag, ..] = neighbour_case(RfKernelModel::Paper);
+    assert!(with_tag < 0.5 * plain, "{with_tag} vs {plain}");
+    // The occupancy kernel lowers it by the chance that the neighbour (10×8×4 cm, any
+    // orientation) reaches the target's centre 5.6 cm from its tag, and lowers the voxel at the
+    // tag (where that chance is 1/2) much more.
+    let [plain, with_tag, plain_at_tag, with_tag_at_tag] = neighbour_case(RfKernelModel::Occupancy);
+    assert!(with_tag < 0.95 * plain, "{with_tag} vs {plain}");
+    assert!(
+        with_tag_at_tag < 0.75 * plain_at_tag,
+        "{with_tag_at_tag} vs {plain_at_tag}"
     );
 }
 
@@ -240,18 +264,30 @@ fn a_tagged_target_concentrates_probability_at_its_tag() {
         position: tag_pos,
         covariance: None,
     };
-    let (d, report) =
-        compute_distribution(&map.uncertainty(), &[tag], &Catalog::new(), &t).unwrap();
-    assert_eq!(report.mode, DistributionMode::TaggedTarget(epc));
-    let (v, _) = d.argmax();
-    assert!((d.grid().spec().centre(v) - tag_pos).norm() < 0.025);
-    // Zero beyond the sphere of radius d_l = 0.12 m.
-    let far = d
-        .grid()
-        .spec()
-        .voxel_at(&Point3::new(0.3, 0.2, 0.05))
+    for model in RfKernelModel::ALL {
+        let (d, report) = compute_distribution_with(
+            &map.uncertainty(),
+            std::slice::from_ref(&tag),
+            &Catalog::new(),
+            &t,
+            model,
+        )
         .unwrap();
-    assert_eq!(d.probability(far), 0.0);
+        assert_eq!(report.mode, DistributionMode::TaggedTarget(epc.clone()));
+        let (v, _) = d.argmax();
+        assert!(
+            (d.grid().spec().centre(v) - tag_pos).norm() < 0.025,
+            "{model}"
+        );
+        // Zero beyond the sphere of radius d_l = 0.12 m (paper) or the box's diagonal,
+        // 0.152 m (occupancy, no covariance).
+        let far = d
+            .grid()
+            .spec()
+            .voxel_at(&Point3::new(0.3, 0.2, 0.05))
+            .unwrap();
+        assert_eq!(d.probability(far), 0.0, "{model}");
+    }
 }
 
 #[test]

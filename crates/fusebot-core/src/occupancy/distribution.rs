@@ -127,13 +127,7 @@ pub fn compute_distribution(
     catalog: &Catalog,
     target: &TargetSpec,
 ) -> Result<(Distribution, DistributionReport), DistributionError> {
-    compute_distribution_with(
-        uncertainty,
-        tags,
-        catalog,
-        target,
-        RfKernelModel::default(),
-    )
+    compute_distribution_with(uncertainty, tags, catalog, target, RfKernelModel::default())
 }
 
 /// [`compute_distribution`] with a chosen RF kernel model. Both models sample their kernels at
@@ -341,8 +335,14 @@ mod tests {
         let tagged = target(Some("E1"));
         let (d, report) =
             compute_distribution_with(&c, &tags, &catalog, &tagged, RfKernelModel::Paper).unwrap();
-        assert_eq!(report.mode, DistributionMode::TaggedTarget(Epc("E1".into())));
-        assert_eq!(bits(&d), bits(&paper_reference(&c, &tags, &catalog, &tagged)));
+        assert_eq!(
+            report.mode,
+            DistributionMode::TaggedTarget(Epc("E1".into()))
+        );
+        assert_eq!(
+            bits(&d),
+            bits(&paper_reference(&c, &tags, &catalog, &tagged))
+        );
     }
 
     #[test]
@@ -351,14 +351,9 @@ mod tests {
         let (tags, catalog) = tags_and_catalog(2);
         let (d, report) = compute_distribution(&c, &tags, &catalog, &target(None)).unwrap();
         assert_eq!(report.rf_kernel, RfKernelModel::Occupancy);
-        let (e, _) = compute_distribution_with(
-            &c,
-            &tags,
-            &catalog,
-            &target(None),
-            RfKernelModel::Occupancy,
-        )
-        .unwrap();
+        let (e, _) =
+            compute_distribution_with(&c, &tags, &catalog, &target(None), RfKernelModel::Occupancy)
+                .unwrap();
         assert_eq!(bits(&d), bits(&e));
         let (p, _) =
             compute_distribution_with(&c, &tags, &catalog, &target(None), RfKernelModel::Paper)

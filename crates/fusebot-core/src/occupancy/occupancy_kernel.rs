@@ -199,13 +199,7 @@ fn cached_table(key: TableKey) -> Arc<RadialTable> {
     let table = Arc::new(if key.sigma_mm == 0 {
         exact_table(key)
     } else {
-        blurred_table(
-            key,
-            &cached_table(TableKey {
-                sigma_mm: 0,
-                ..key
-            }),
-        )
+        blurred_table(key, &cached_table(TableKey { sigma_mm: 0, ..key }))
     });
     cache
         .lock()
@@ -379,7 +373,11 @@ mod tests {
 
     #[test]
     fn the_kernel_is_a_probability_everywhere() {
-        for d in [dims(0.1, 0.06, 0.05), dims(0.3, 0.02, 0.2), dims(0.01, 0.01, 0.01)] {
+        for d in [
+            dims(0.1, 0.06, 0.05),
+            dims(0.3, 0.02, 0.2),
+            dims(0.01, 0.01, 0.01),
+        ] {
             for cov in [None, Some(Matrix3::identity() * 4e-4)] {
                 let k = OccupancyKernel::new(Point3::origin(), cov.as_ref(), &d);
                 let (values, _) = k.table();
@@ -394,7 +392,11 @@ mod tests {
 
     #[test]
     fn the_kernel_is_one_half_at_the_tag() {
-        for d in [dims(0.1, 0.06, 0.05), dims(0.05, 0.05, 0.05), dims(0.4, 0.3, 0.01)] {
+        for d in [
+            dims(0.1, 0.06, 0.05),
+            dims(0.05, 0.05, 0.05),
+            dims(0.4, 0.3, 0.01),
+        ] {
             let k0 = exact(&d).radial(0.0);
             assert!((k0 - 0.5).abs() < 1e-9, "{d:?}: {k0}");
             // Near a flat face the box is a half space: still about 1/2 a millimetre away.
@@ -495,15 +497,47 @@ mod tests {
     #[test]
     fn for_each_voxel_visits_exactly_the_positive_voxels() {
         let spec = GridSpec::from_bounds([-0.3; 3], [0.3; 3], 0.025).unwrap();
-        let k = OccupancyKernel::new(
-            Point3::new(0.013, -0.04, 0.1),
-            None,
-            &dims(0.1, 0.06, 0.05),
-        );
+        let k = OccupancyKernel::new(Point3::new(0.013, -0.04, 0.1), None, &dims(0.1, 0.06, 0.05));
         let mut seen = vec![0.0f64; spec.len()];
         k.for_each_voxel(&spec, |i, v| seen[i] = v);
         for v in spec.voxels() {
             assert_eq!(seen[spec.flat(v)], k.value_at(&spec.centre(v)), "{v:?}");
+        }
+    }
+
+    #[test]
+    fn tables_are_computed_deterministically() {
+        let key = TableKey::new(&dims(0.1, 0.06, 0.05), 0.0);
+        let (a, b) = (exact_table(key), exact_table(key));
+        assert_eq!(a.values, b.values);
+        let key_s = TableKey::new(&dims(0.1, 0.06, 0.05), 0.02);
+        assert_eq!(
+            blurred_table(key_s, &a).values,
+            blurred_table(key_s, &b).values
+        );
+    }
+
+    /// Run with `cargo test -p fusebot-core -- --ignored --nocapture kernel_profile`.
+    #[test]
+    #[ignore = "a print of the kernel, not a check"]
+    fn print_the_kernel_profile_of_a_10_by_6_by_5_cm_box() {
+        let d = dims(0.10, 0.06, 0.05);
+        for sigma in [0.0, 0.02] {
+            let cov = Matrix3::identity() * sigma * sigma;
+            let k = OccupancyKernel::new(Point3::origin(), (sigma > 0.0).then_some(&cov), &d);
+            let (values, step) = k.table();
+            let profile: Vec<String> = [0.0, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2]
+                .iter()
+                .map(|&r| format!("{r}: {:.4}", k.radial(r)))
+                .collect();
+            println!(
+                "σ = {sigma} m: peak {:.4}, support {:.4} m, {} bins of {} m; {}",
+                k.radial(0.0),
+                k.support_radius(),
+                values.len(),
+                step,
+                profile.join(", ")
+            );
         }
     }
 }

@@ -141,7 +141,10 @@ mod tests {
         assert_eq!(RfKernelModel::default(), RfKernelModel::Occupancy);
         for m in RfKernelModel::ALL {
             assert_eq!(m.name().parse::<RfKernelModel>(), Ok(m));
-            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{}\"", m.name()));
+            assert_eq!(
+                serde_json::to_string(&m).unwrap(),
+                format!("\"{}\"", m.name())
+            );
             assert_eq!(
                 serde_json::from_str::<RfKernelModel>(&format!("\"{m}\"")).unwrap(),
                 m
