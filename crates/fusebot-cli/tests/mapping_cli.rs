@@ -243,19 +243,23 @@ fn the_tagged_pile_loses_probability_to_the_untagged_one() {
     // The example buries the target in pile 1 (x < 0); pile 2 (x > 0) holds the tagged boxes.
     let scan = example("piles");
     let dir = scan.parent().unwrap();
-    let with = dir.join("with.npy");
-    assert!(
-        fusebot(&["distribution", s(&scan), "--out", s(&with)])
-            .status
-            .success()
-    );
+    let run = |out: &Path, model: &str| {
+        let r = fusebot(&[
+            "distribution",
+            s(&scan),
+            "--out",
+            s(out),
+            "--rf-kernel",
+            model,
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    };
+    let (with, with_paper) = (dir.join("with.npy"), dir.join("with-paper.npy"));
+    run(&with, "occupancy");
+    run(&with_paper, "paper");
     std::fs::remove_file(scan.join("rfid.csv")).unwrap();
     let without = dir.join("without.npy");
-    assert!(
-        fusebot(&["distribution", s(&scan), "--out", s(&without)])
-            .status
-            .success()
-    );
+    run(&without, "occupancy");
     // Pile 2 spans x in [0.10, 0.30] m, y in [-0.04, 0.20] m: voxels ix 20..28, iy 10..20 of the
     // (32, 24, 12) grid whose min is (-0.4, -0.3, 0).
     let pile2 = |p: &Path| {
@@ -270,10 +274,57 @@ fn the_tagged_pile_loses_probability_to_the_untagged_one() {
             .map(|(_, &x)| x as f64)
             .sum::<f64>()
     };
+    // The paper's kernel (peak 2–4 against C = 1, 14–26 cm wide) clears most of the pile.
     assert!(
-        pile2(&with) < 0.5 * pile2(&without),
+        pile2(&with_paper) < 0.5 * pile2(&without),
+        "{} vs {}",
+        pile2(&with_paper),
+        pile2(&without)
+    );
+    // The occupancy kernel removes only where the three tagged boxes may be (at most 1/2 at a
+    // tag, any orientation): about a fifth of the pile's mass.
+    assert!(
+        pile2(&with) < 0.9 * pile2(&without),
         "{} vs {}",
         pile2(&with),
         pile2(&without)
     );
+    assert!(pile2(&with_paper) < pile2(&with));
+}
+
+#[test]
+fn the_rf_kernel_flag_picks_the_model_and_rejects_unknown_names() {
+    let scan = example("rf-kernel");
+    let dir = scan.parent().unwrap();
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["distribution", s(&scan), "--out", s(out)];
+        args.extend_from_slice(extra);
+        let r = fusebot(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        std::fs::read(out).unwrap()
+    };
+    let default = run(&dir.join("default.npy"), &[]);
+    assert_eq!(sidecar(&dir.join("default.npy"))["rf_kernel"], "occupancy");
+    let occupancy = run(&dir.join("occ.npy"), &["--rf-kernel", "occupancy"]);
+    assert_eq!(default, occupancy);
+    let paper = run(&dir.join("paper.npy"), &["--rf-kernel", "paper"]);
+    assert_eq!(sidecar(&dir.join("paper.npy"))["rf_kernel"], "paper");
+    assert_ne!(paper, occupancy, "the example has tags: the models differ");
+    let bad = dir.join("bad.npy");
+    let r = fusebot(&[
+        "distribution",
+        s(&scan),
+        "--out",
+        s(&bad),
+        "--rf-kernel",
+        "gaussian",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--rf-kernel") && err.contains("gaussian"),
+        "{err}"
+    );
+    assert!(err.contains("occupancy") && err.contains("paper"), "{err}");
+    assert!(!bad.exists());
 }

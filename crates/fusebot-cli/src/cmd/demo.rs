@@ -34,6 +34,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         out: a.out.join("p.npy"),
         png: Some(a.out.join("p.png")),
         use_tags_json: false,
+        rf_kernel: Default::default(),
     })?;
     println!(
         "pictures: {} and {}",

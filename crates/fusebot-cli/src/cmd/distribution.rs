@@ -4,7 +4,7 @@ use super::scan_map::{map_scan, scan_tags};
 use crate::exit::BadInput;
 use fusebot_core::io::grid_file::write_grid;
 use fusebot_core::io::png_image::write_rgb_png;
-use fusebot_core::occupancy::{DistributionMode, compute_distribution};
+use fusebot_core::occupancy::{DistributionMode, RfKernelModel, compute_distribution_with};
 use fusebot_core::viz::value_picture;
 use serde_json::json;
 use std::path::PathBuf;
@@ -24,6 +24,10 @@ pub struct Args {
     /// Use an existing tags.json instead of localizing rfid.csv.
     #[arg(long)]
     pub use_tags_json: bool,
+    /// The RF kernel: `occupancy` (the probability that a tagged item occupies each voxel) or
+    /// `paper` (the paper's literal formula, for ablation).
+    #[arg(long, value_name = "MODEL", default_value_t = RfKernelModel::default())]
+    pub rf_kernel: RfKernelModel,
 }
 
 /// Runs `fusebot distribution`.
@@ -41,7 +45,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (tags, source) = scan_tags(&m.scan, a.use_tags_json)?;
     let t = Instant::now();
     let c = m.map.uncertainty();
-    let (d, report) = compute_distribution(&c, &tags, &m.scan.catalog, &target)
+    let (d, report) = compute_distribution_with(&c, &tags, &m.scan.catalog, &target, a.rf_kernel)
         .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
     let dist_s = t.elapsed().as_secs_f64();
     let (best, p) = d.argmax();
@@ -65,6 +69,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "kind": "distribution",
             "mode": mode,
             "tag_source": source.name(),
+            "rf_kernel": report.rf_kernel,
             "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>(),
             "skipped": skipped,
             "argmax": {"voxel": [best.ix, best.iy, best.iz], "centre": [centre.x, centre.y, centre.z], "p": p},
@@ -77,11 +82,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         )?;
     }
     println!(
-        "distribution: {} frames, {} tags ({}), {} RF kernels, mode {}; most likely voxel {:?} at ({:.3}, {:.3}, {:.3}) m with p = {:.5}; integration {:.1} ms, distribution {:.1} ms",
+        "distribution: {} frames, {} tags ({}), {} RF kernels ({}), mode {}; most likely voxel {:?} at ({:.3}, {:.3}, {:.3}) m with p = {:.5}; integration {:.1} ms, distribution {:.1} ms",
         m.scan.frames.len(),
         tags.len(),
         source.name(),
         report.kernels.len(),
+        report.rf_kernel,
         mode,
         [best.ix, best.iy, best.iz],
         centre.x,
