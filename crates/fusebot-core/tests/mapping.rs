@@ -225,13 +225,12 @@ fn neighbour_case(model: RfKernelModel) -> [f32; 4] {
     assert_eq!(report.kernels.len(), 1);
     assert_eq!(report.rf_kernel, model);
     let at_tag = spec.voxel_at(&tag_at).unwrap();
-    let q = [
+    [
         plain.probability(truth),
         with_tag.probability(truth),
         plain.probability(at_tag),
         with_tag.probability(at_tag),
-    ];
-    q
+    ]
 }
 
 #[test]
