@@ -9,6 +9,7 @@ pub mod example;
 pub mod export_points;
 pub mod ggcnn;
 pub mod grasp_map;
+pub mod grasp_model;
 pub mod localize;
 pub mod map;
 pub mod perception_eval;
@@ -48,6 +49,8 @@ enum Command {
     Segment(segment::Args),
     /// Grasp quality, angle and opening maps of one frame (GG-CNN, or the analytic fallback).
     GraspMap(grasp_map::Args),
+    /// Fit a grasp-success model to logged grasp attempts (`fit`), or measure one (`eval`).
+    GraspModel(grasp_model::Args),
     /// Run the raw GG-CNN network on a normalized 300×300 float32 .npy.
     Ggcnn(ggcnn::Args),
     /// The next grasp for a recorded scan (RF-Visual extraction's choice), as decision.json.
@@ -75,6 +78,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::LocalizeAccuracy(a) => localize::run_accuracy_cmd(a),
         Command::Segment(a) => segment::run(a),
         Command::GraspMap(a) => grasp_map::run(a),
+        Command::GraspModel(a) => grasp_model::run(a),
         Command::Ggcnn(a) => ggcnn::run(a),
         Command::Render(a) => render::run(a),
         Command::Plan(a) => plan::run(a),

@@ -263,15 +263,22 @@ pub fn fit(attempts: &[Attempt], options: &FitOptions) -> Result<GraspSuccessMod
     let n = attempts.len() as f64;
     let mut mean = vec![0.0; k];
     for row in &raw {
-        for j in 0..k {
-            mean[j] += row[j];
+        for (m, x) in mean.iter_mut().zip(row) {
+            *m += x;
         }
     }
     mean.iter_mut().for_each(|m| *m /= n);
+    // A constant feature's mean is its value exactly, so it standardizes to exactly 0 (and
+    // keeps a weight of exactly 0) rather than to rounding noise.
+    for (j, m) in mean.iter_mut().enumerate() {
+        if raw.iter().all(|r| r[j] == raw[0][j]) {
+            *m = raw[0][j];
+        }
+    }
     let mut var = vec![0.0; k];
     for row in &raw {
-        for j in 0..k {
-            var[j] += (row[j] - mean[j]).powi(2);
+        for ((v, x), m) in var.iter_mut().zip(row).zip(&mean) {
+            *v += (x - m).powi(2);
         }
     }
     let scale: Vec<f64> = var
@@ -470,8 +477,8 @@ pub(crate) mod tests {
     fn a_constant_feature_gets_scale_one_and_no_weight() {
         let attempts = synthetic(200, 3);
         let m = fit(&attempts, &options(&["jaw_clearance_m", "roundness"])).unwrap();
-        assert_eq!(m.scale()[1], 1.0);
-        assert!(m.weights()[1].abs() < 1e-9);
+        assert_eq!((m.mean()[1], m.scale()[1]), (0.7, 1.0));
+        assert_eq!(m.weights()[1], 0.0);
         // Even without a penalty.
         let mut opts = options(&["jaw_clearance_m", "roundness"]);
         opts.l2 = 0.0;

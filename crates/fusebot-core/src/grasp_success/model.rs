@@ -126,7 +126,6 @@ impl GraspSuccessModel {
     /// A model from its parts; `Err` names the first part at fault (an unknown or repeated
     /// feature name, lengths that disagree with `features`, a non-finite number, a scale ≤ 0,
     /// a negative `l2`). Errors name the file `<parts>`.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         features: Vec<String>,
         mean: Vec<f64>,
@@ -299,8 +298,8 @@ impl GraspSuccessModel {
     pub fn logit(&self, f: &GraspFeatures) -> f64 {
         let row = feature_row(f);
         let mut z = self.bias;
-        for j in 0..self.columns.len() {
-            z += self.weights[j] * (row[self.columns[j]] - self.mean[j]) / self.scale[j];
+        for (j, &c) in self.columns.iter().enumerate() {
+            z += self.weights[j] * (row[c] - self.mean[j]) / self.scale[j];
         }
         z
     }
