@@ -462,9 +462,11 @@ pub(crate) mod tests {
     #[test]
     fn the_same_attempts_give_the_same_bytes() {
         let attempts = synthetic(300, 5);
-        let mut opts = FitOptions::default();
-        opts.sources = vec!["b.jsonl".into(), "a.jsonl".into()];
-        opts.command = "fusebot grasp-model fit".into();
+        let opts = FitOptions {
+            sources: vec!["b.jsonl".into(), "a.jsonl".into()],
+            command: "fusebot grasp-model fit".into(),
+            ..FitOptions::default()
+        };
         let a = fit(&attempts, &opts).unwrap().to_json_string();
         let b = fit(&attempts, &opts).unwrap().to_json_string();
         assert_eq!(a, b);
@@ -507,8 +509,10 @@ pub(crate) mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("\"jaw_width\""), "{msg}");
-        let mut opts = FitOptions::default();
-        opts.l2 = -1.0;
+        let opts = FitOptions {
+            l2: -1.0,
+            ..FitOptions::default()
+        };
         assert!(matches!(
             fit(&attempts, &opts),
             Err(FitError::Option { option: "l2", .. })
