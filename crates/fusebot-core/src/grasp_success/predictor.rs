@@ -12,3 +12,20 @@ pub trait SuccessPredictor: Send + Sync + std::fmt::Debug {
     /// A short name recorded with every result (e.g. the model file's stem and its hash).
     fn name(&self) -> String;
 }
+
+impl SuccessPredictor for super::GraspSuccessModel {
+    fn predict(&self, features: &GraspFeatures) -> f64 {
+        super::GraspSuccessModel::predict(self, features)
+    }
+
+    /// `calibrated-<16 hex digits>`: FNV-1a (64 bit) of the model's JSON text, so that two
+    /// results name the same model exactly when they used the same file contents.
+    fn name(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in self.to_json_string().bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("calibrated-{h:016x}")
+    }
+}
