@@ -61,12 +61,28 @@ impl Viewer<'_> {
     }
 }
 
-/// The drop point of the next item around the target (world xy): just outside the target's
-/// horizontal extent, in a random direction, so that it rests beside the target (or leans on
-/// it) rather than on top of it.
-fn around_xy(centre: [f32; 2], target_radius: f32, item_radius: f32, rng: &mut ChaCha8Rng) -> [f32; 2] {
-    let a = rng.random_range(0.0..2.0 * PI);
-    let d = target_radius + item_radius * rng.random_range(0.55..1.1);
+/// Items of the first ring around the target, evenly spaced in direction so that they shield
+/// its sides from every scan view.
+const RING: usize = 6;
+
+/// The drop point of item `i` around the target (world xy): the first [`RING`] evenly spaced
+/// in direction (from a random start), the rest in random directions; at the target's
+/// horizontal radius plus part of the item's, so that it rests beside the target or leans on
+/// it rather than on top of it.
+fn around_xy(
+    centre: [f32; 2],
+    target_radius: f32,
+    item_radius: f32,
+    i: usize,
+    start: f32,
+    rng: &mut ChaCha8Rng,
+) -> [f32; 2] {
+    let a = if i < RING {
+        start + 2.0 * PI * i as f32 / RING as f32 + rng.random_range(-0.2..0.2)
+    } else {
+        rng.random_range(0.0..2.0 * PI)
+    };
+    let d = target_radius + item_radius * rng.random_range(0.35..0.8);
     [centre[0] + d * a.cos(), centre[1] + d * a.sin()]
 }
 
@@ -131,17 +147,23 @@ fn long_side_yaw(shape: &ItemShape, rotation: Quat) -> f32 {
     -0.5 * (2.0 * sxy).atan2(sxx - syy)
 }
 
-/// A cover: the largest-footprint of five random distractors (it is laid on its largest face).
-fn cover_shape(rng: &mut ChaCha8Rng, draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape) -> ItemShape {
-    let footprint = |s: &ItemShape| {
+/// A cover: of eight random distractors, the one whose largest face best spans `over` (the
+/// target's two longer sides, metres): the largest shortfall of its two longer sides under
+/// those is smallest; it is laid on that face.
+fn cover_shape(
+    over: [f64; 2],
+    rng: &mut ChaCha8Rng,
+    draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape,
+) -> ItemShape {
+    let shortfall = |s: &ItemShape| {
         let mut d = s.bbox_sides_m();
-        d.sort_by(f64::total_cmp);
-        d[1] * d[2]
+        d.sort_by(|a, b| b.total_cmp(a));
+        (over[0] - d[0]).max(over[1] - d[1])
     };
     let mut best = draw(rng);
-    for _ in 0..4 {
+    for _ in 0..7 {
         let s = draw(rng);
-        if footprint(&s) > footprint(&best) {
+        if shortfall(&s) < shortfall(&best) {
             best = s;
         }
     }
@@ -213,11 +235,17 @@ pub(crate) fn build_target_pile(
         0
     };
     let mut steps = 0;
+    let over = {
+        let mut d = objects[0].shape.bbox_sides_m();
+        d.sort_by(|a, b| b.total_cmp(a));
+        [d[0], d[1]]
+    };
     // The pile around the target.
-    for _ in 0..n - reserve {
+    let start = rng.random_range(0.0..2.0 * PI);
+    for i in 0..n - reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(centre, target_radius, r, rng);
+        let xy = around_xy(centre, target_radius, r, i, start, rng);
         let rotation = crate::sim::random_rotation(rng);
         steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
     }
@@ -234,7 +262,7 @@ pub(crate) fn build_target_pile(
             break;
         }
         let exposed = exposed_points(physics, &objects[0]);
-        let shape = cover_shape(rng, draw);
+        let shape = cover_shape(over, rng, draw);
         let jitter = 0.01;
         let (xy, rotation) = if used == 0 || !exposed.is_empty() {
             let aim = if exposed.is_empty() || used == 0 {
@@ -291,7 +319,7 @@ pub(crate) fn build_target_pile(
     for _ in used..reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(centre, target_radius + 0.5 * r + 0.03, r, rng);
+        let xy = around_xy(centre, target_radius + 0.5 * r + 0.03, r, RING, 0.0, rng);
         let rotation = crate::sim::random_rotation(rng);
         steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
     }

@@ -18,9 +18,12 @@ use crate::oracle::Oracle;
 use crate::scenario::ScenarioSpec;
 use crate::sim::Simulator;
 use fusebot_core::policy::{
-    Action, Belief, Decision, POLICY_NAMES, Perceiver, Perception, Policy, PolicyError, Step,
+    Action, Belief, Decision, POLICY_NAMES, Perceiver, Perception, Policy, PolicyError,
+    PolicySettings, Step,
 };
+use fusebot_core::occupancy::RfKernelModel;
 use fusebot_core::rf::{LocalizeParams, localize_all};
+use fusebot_core::grasp_success::GraspFeatures;
 use fusebot_core::{CameraPose, Observation};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -42,6 +45,16 @@ impl Default for EpisodeRules {
             max_empty_grasps: 5,
         }
     }
+}
+
+/// Everything about a search that is not the scene or the policy: the stopping rules and how
+/// the robot's map turns tags into RF kernels.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SearchSettings {
+    /// The stopping rules.
+    pub rules: EpisodeRules,
+    /// The RF kernel model of the occupancy distribution.
+    pub rf_kernel: RfKernelModel,
 }
 
 /// Who chooses the grasps: a policy, or the ground-truth oracle (a lower bound).
@@ -67,10 +80,15 @@ pub const CONTENDER_NAMES: [&str; 8] = [
 impl Contender {
     /// A contender by name (see [`CONTENDER_NAMES`]); `seed` drives the random policy.
     pub fn by_name(name: &str, seed: u64) -> Option<Self> {
+        Self::by_name_with(name, seed, &PolicySettings::default())
+    }
+
+    /// A contender by name with the given policy settings.
+    pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<Self> {
         if name == Oracle::NAME {
             return Some(Self::Oracle(Oracle));
         }
-        fusebot_core::policy::by_name(name, seed).map(Self::Policy)
+        fusebot_core::policy::by_name_with(name, seed, settings).map(Self::Policy)
     }
 
     /// Its name.
@@ -146,6 +164,12 @@ pub struct LoggedGrasp {
     pub yaw_rad: f64,
     /// Jaw opening, metres.
     pub opening_m: f64,
+    /// Whether the mask's grasp passed the geometric check (jaws clear, chord fits, nothing
+    /// lying on it); `null` when the grasp was not planned on a mask.
+    pub feasible: Option<bool>,
+    /// What the robot saw of the grasp (the grasp-success model's inputs); `null` when the
+    /// grasp was not planned on a mask.
+    pub features: Option<GraspFeatures>,
 }
 
 /// One mask's rating in the log.
@@ -256,6 +280,10 @@ pub struct EpisodeHeader {
     pub scene_seed: u64,
     /// The grasp model of the perception.
     pub grasp_model: &'static str,
+    /// How `g_i` is scored (`"raw"` or the calibrated model's name).
+    pub grasp_scoring: String,
+    /// The RF kernel model of the distribution.
+    pub rf_kernel: &'static str,
     /// Frames of the scan.
     pub scan_frames: usize,
     /// RFID reads of the scan.
@@ -330,11 +358,11 @@ pub fn run_episode(
     spec: &ScenarioSpec,
     contender: &mut Contender,
     perceiver: &Perceiver,
-    rules: &EpisodeRules,
+    settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<EpisodeResult, EpisodeError> {
     let sim = Simulator::new(spec)?;
-    run_episode_in(sim, contender, perceiver, rules, observer)
+    run_episode_in(sim, contender, perceiver, settings, observer)
 }
 
 /// Runs one episode in a scene already built (e.g. [`Simulator::arranged`]).
@@ -342,9 +370,10 @@ pub fn run_episode_in(
     mut sim: Simulator,
     contender: &mut Contender,
     perceiver: &Perceiver,
-    rules: &EpisodeRules,
+    settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<EpisodeResult, EpisodeError> {
+    let rules = &settings.rules;
     let started = Instant::now();
     let name = contender.name();
     let spec = sim.spec().clone();
@@ -358,7 +387,8 @@ pub fn run_episode_in(
         config.max_range,
         sim.catalog(),
         target.clone(),
-    );
+    )
+    .with_rf_kernel(settings.rf_kernel);
     for obs in &scan.observations {
         belief.integrate(obs);
     }
@@ -370,6 +400,8 @@ pub fn run_episode_in(
         policy: name,
         scene_seed: spec.seed,
         grasp_model: perceiver.grasp_model().name(),
+        grasp_scoring: perceiver.scoring().name(),
+        rf_kernel: settings.rf_kernel.name(),
         scan_frames: scan.observations.len(),
         rfid_reads: scan.reads.len(),
         tags: tags
@@ -484,6 +516,8 @@ pub fn run_episode_in(
                 position: [p.x, p.y, p.z],
                 yaw_rad: g.yaw_rad,
                 opening_m: g.opening_m,
+                feasible: g.label.map(|l| perception.is_feasible(l)),
+                features: g.label.and_then(|l| perception.features_of(l).copied()),
             });
             record.lifted = Some(match outcome.lifted {
                 Lifted::Nothing => "nothing",

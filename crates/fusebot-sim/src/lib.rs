@@ -66,7 +66,7 @@ pub mod truth;
 
 pub use episode::{
     CONTENDER_NAMES, Contender, EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult,
-    EpisodeRules, StepRecord, StepView, run_episode, run_episode_in,
+    EpisodeRules, SearchSettings, StepRecord, StepView, run_episode, run_episode_in,
 };
 pub use error::SimError;
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};

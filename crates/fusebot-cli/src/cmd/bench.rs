@@ -4,10 +4,7 @@
 //! results of shards.
 
 use crate::exit::BadInput;
-use fusebot_core::policy::Perceiver;
-use fusebot_core::vision::VisionSettings;
-use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
-use fusebot_sim::EpisodeRules;
+use super::search_args::SearchArgs;
 use fusebot_sim::bench::error::BenchError;
 use fusebot_sim::bench::runner::{BenchOptions, Shard, merge, run_bench};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -68,13 +65,9 @@ pub struct RunArgs {
     /// random, oracle).
     #[arg(long, value_delimiter = ',')]
     pub policies: Option<Vec<String>>,
-    /// The models directory or GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models; the analytic grasp model when none holds weights).
-    #[arg(long)]
-    pub models: Option<PathBuf>,
-    /// Use the analytic grasp model even when GG-CNN weights are available.
-    #[arg(long)]
-    pub analytic: bool,
+    /// Perception, RF kernel, τ and burial.
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// Do not write the per-episode step logs under logs/.
     #[arg(long)]
     pub no_logs: bool,
@@ -88,19 +81,10 @@ fn bench_error(e: BenchError) -> anyhow::Error {
         BenchError::UnknownSuite { .. }
         | BenchError::UnknownPolicy { .. }
         | BenchError::BadShard { .. }
-        | BenchError::BadLine { .. } => BadInput(e.to_string()).into(),
+        | BenchError::BadLine { .. }
+        | BenchError::MixedProvenance { .. } => BadInput(e.to_string()).into(),
         other => other.into(),
     }
-}
-
-/// The perception pipeline the benchmark and `fusebot run` use.
-pub fn perceiver(models: Option<&std::path::Path>, analytic: bool) -> anyhow::Result<Perceiver> {
-    let estimator = if analytic {
-        GraspEstimator::Analytic(AnalyticParams::default())
-    } else {
-        GraspEstimator::from_models(models).map_err(|e| BadInput(e.to_string()))?
-    };
-    Ok(Perceiver::new(VisionSettings::default(), estimator))
 }
 
 /// Runs `fusebot bench`.
@@ -136,9 +120,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         policies: r.policies.clone(),
         out: r.out.clone(),
         logs: !r.no_logs,
-        rules: EpisodeRules::default(),
+        settings: r.search.search(),
+        policy: r.search.policy()?,
+        burial: r.search.burial().unwrap_or_default(),
     };
-    let perceiver = perceiver(r.models.as_deref(), r.analytic)?;
+    let perceiver = r.search.perceiver()?;
     let started = std::time::Instant::now();
     let bar = if r.quiet {
         ProgressBar::hidden()
@@ -172,14 +158,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     println!("{}", report.summary);
     println!(
-        "bench {}: {} trials planned, {} already done, {} run now in {:.1} s with {} jobs ({} grasp model); wrote {}",
+        "bench {}: {} trials planned, {} already done, {} run now in {:.1} s with {} jobs ({}); wrote {}",
         opts.suite,
         report.planned,
         report.skipped,
         report.ran,
         started.elapsed().as_secs_f64(),
         jobs,
-        perceiver.grasp_model().name(),
+        opts.provenance(&perceiver),
         opts.out.display()
     );
     Ok(())

@@ -17,6 +17,7 @@ pub mod plan;
 pub mod render;
 pub mod run_episode;
 pub mod scan_map;
+pub mod search_args;
 pub mod segment;
 
 /// RF-Visual mechanical search: mapping, planning and benchmarks.

@@ -96,6 +96,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         gamma: a.gamma,
         tau: a.tau,
         move_camera: false,
+        ..FuseBot::default()
     };
     let decision = policy
         .decide(&Step {

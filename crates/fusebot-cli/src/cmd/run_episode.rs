@@ -5,14 +5,14 @@
 //! SCENARIO is a scenario TOML file, or a benchmark cell named `SUITE/CELL` (e.g.
 //! `table1/untagged`, `fig6a/3x42`), or `default`.
 
-use super::bench::perceiver;
+use super::search_args::SearchArgs;
 use crate::exit::BadInput;
 use fusebot_core::io::png_image::write_rgb_png;
 use fusebot_core::viz::step_picture;
 use fusebot_sim::bench::suite::suite_cells;
 use fusebot_sim::episode::{Both, EpisodeLog};
 use fusebot_sim::{
-    CONTENDER_NAMES, Contender, EpisodeObserver, EpisodeRules, ScenarioSpec, StepView, run_episode,
+    CONTENDER_NAMES, Contender, EpisodeObserver, ScenarioSpec, StepView, run_episode,
 };
 use std::path::{Path, PathBuf};
 
@@ -24,19 +24,16 @@ pub struct Args {
     /// The scene seed (overrides the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// The policy: fusebot, xray, naive, largest-first, random, or oracle (ground truth).
+    /// The policy: fusebot, fusebot-paper, fusebot-target, xray, naive, largest-first, random,
+    /// or oracle (ground truth).
     #[arg(long, default_value = "fusebot")]
     pub policy: String,
     /// Output directory (log.jsonl, step_NN.png, scenario.toml).
     #[arg(long)]
     pub out: PathBuf,
-    /// The models directory or GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models; the analytic grasp model when none holds weights).
-    #[arg(long)]
-    pub models: Option<PathBuf>,
-    /// Use the analytic grasp model even when GG-CNN weights are available.
-    #[arg(long)]
-    pub analytic: bool,
+    /// Perception, RF kernel, τ and burial.
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// Do not draw the step pictures.
     #[arg(long)]
     pub no_pictures: bool,
@@ -109,15 +106,19 @@ impl EpisodeObserver for Pictures {
 
 /// Runs `fusebot run`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let spec = resolve_scenario(&a.scenario, a.seed)?;
-    let mut contender = Contender::by_name(&a.policy, spec.seed).ok_or_else(|| {
+    let mut spec = resolve_scenario(&a.scenario, a.seed)?;
+    if let Some(b) = a.search.burial() {
+        spec.burial = b;
+    }
+    let policy_settings = a.search.policy()?;
+    let mut contender = Contender::by_name_with(&a.policy, spec.seed, &policy_settings).ok_or_else(|| {
         BadInput(format!(
             "unknown policy `{}` (known: {})",
             a.policy,
             CONTENDER_NAMES.join(", ")
         ))
     })?;
-    let perceiver = perceiver(a.models.as_deref(), a.analytic)?;
+    let perceiver = a.search.perceiver()?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
     std::fs::write(a.out.join("scenario.toml"), spec.to_toml_string())?;
@@ -137,7 +138,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &spec,
         &mut contender,
         &perceiver,
-        &EpisodeRules::default(),
+        &a.search.search(),
         &mut Both(&mut log, observer),
     )
     .map_err(|e| match e {

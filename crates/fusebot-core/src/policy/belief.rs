@@ -9,7 +9,9 @@ use crate::grid::GridSpec;
 use crate::io::TargetSpec;
 use crate::map::{IntegrationStats, VisibilityMap};
 use crate::observation::Observation;
-use crate::occupancy::{Distribution, DistributionReport, compute_distribution};
+use crate::occupancy::{
+    Distribution, DistributionReport, RfKernelModel, compute_distribution_with,
+};
 use crate::rf::TagEstimate;
 use std::cell::OnceCell;
 
@@ -22,6 +24,7 @@ pub struct Belief {
     catalog: Catalog,
     target: TargetSpec,
     frames: usize,
+    rf_kernel: RfKernelModel,
     distribution: OnceCell<Result<(Distribution, DistributionReport), String>>,
 }
 
@@ -51,8 +54,21 @@ impl Belief {
             catalog,
             target,
             frames: 0,
+            rf_kernel: RfKernelModel::default(),
             distribution: OnceCell::new(),
         }
+    }
+
+    /// The same belief with the RF kernels of `model` (default: [`RfKernelModel::Occupancy`]).
+    pub fn with_rf_kernel(mut self, model: RfKernelModel) -> Self {
+        self.rf_kernel = model;
+        self.distribution = OnceCell::new();
+        self
+    }
+
+    /// The RF kernel model of the distribution.
+    pub fn rf_kernel(&self) -> RfKernelModel {
+        self.rf_kernel
     }
 
     /// Adds one frame to the visibility map (later frames override earlier ones where the pile
@@ -118,14 +134,14 @@ impl Belief {
         self.distribution
             .get_or_init(|| {
                 let c = self.map.uncertainty();
-                compute_distribution(&c, &self.tags, &self.catalog, &self.target)
+                compute_distribution_with(&c, &self.tags, &self.catalog, &self.target, self.rf_kernel)
                     .or_else(|e| {
                         // The RF kernels can cancel every unobserved voxel (tags localized
                         // inside the only hiding places): fall back to vision alone.
                         if self.tags.is_empty() {
                             return Err(e);
                         }
-                        compute_distribution(&c, &[], &self.catalog, &self.target)
+                        compute_distribution_with(&c, &[], &self.catalog, &self.target, self.rf_kernel)
                     })
                     .map_err(|e| e.to_string())
             })

@@ -117,6 +117,38 @@ pub const POLICY_NAMES: [&str; 7] = [
     "random",
 ];
 
+/// Settings shared by the policies that use them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolicySettings {
+    /// The grasp-quality threshold τ of FuseBot's variants (paper: 0.8).
+    pub tau: f64,
+}
+
+impl Default for PolicySettings {
+    fn default() -> Self {
+        Self { tau: DEFAULT_TAU }
+    }
+}
+
+/// [`by_name`] with `settings` applied.
+pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<Box<dyn Policy>> {
+    let fusebot = |f: FuseBot| -> Box<dyn Policy> {
+        Box::new(FuseBot {
+            tau: settings.tau,
+            ..f
+        })
+    };
+    Some(match name {
+        "fusebot" => fusebot(FuseBot::default()),
+        "fusebot-paper" => fusebot(FuseBot::paper()),
+        "fusebot-target" => fusebot(FuseBot {
+            tau_rule: TauRule::Paper,
+            ..FuseBot::default()
+        }),
+        _ => by_name(name, seed)?,
+    })
+}
+
 /// A policy with its defaults by name; `seed` drives the random policy. `None` for an unknown
 /// name. `fusebot` is RF-Visual extraction with the target rule and the bounded τ rule;
 /// `fusebot-paper` is Algorithm 1 as written; `fusebot-target` adds only the target rule (the

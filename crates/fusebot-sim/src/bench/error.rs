@@ -61,6 +61,16 @@ pub enum BenchError {
         /// The known names.
         known: String,
     },
+    /// Records of different provenance (grasp model, RF kernel, τ, burial) would be mixed.
+    #[error("{path}: its trials were made with {existing}, the others with {requested}: results of different configurations are not mixed (use another output directory)", path = .path.display())]
+    MixedProvenance {
+        /// The results file (or input) holding the other records.
+        path: PathBuf,
+        /// What made the records of `path`.
+        existing: String,
+        /// What made the others.
+        requested: String,
+    },
     /// A shard that is not `i/n` with `i < n`.
     #[error("shard `{value}`: {reason}")]
     BadShard {

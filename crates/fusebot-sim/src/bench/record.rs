@@ -49,6 +49,40 @@ pub struct TrialRecord {
     pub failure: Option<String>,
     /// Wall-clock compute time of the episode, seconds.
     pub compute_s: f64,
+    /// What made the result besides the scene and the policy (grasp model, RF kernel, τ,
+    /// burial); empty in records written before it was recorded.
+    #[serde(flatten)]
+    pub provenance: Provenance,
+}
+
+/// What made a trial's result besides its scene seed and its policy (the policy name is the
+/// policy variant). Records of different provenance are never mixed in one results file.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Provenance {
+    /// The grasp-map model and how `g_i` is scored, e.g. `"ggcnn/calibrated-…"`,
+    /// `"analytic/raw"`.
+    pub grasp_model: String,
+    /// The RF kernel model (`"occupancy"` or `"paper"`).
+    pub rf_kernel: String,
+    /// The grasp-quality threshold τ, as text (`"0.8"`).
+    pub tau: String,
+    /// How the target is hidden (`"paper"` or `"deep"`).
+    pub burial: String,
+}
+
+impl fmt::Display for Provenance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let or_none = |s: &str| if s.is_empty() { "(not recorded)".to_owned() } else { s.to_owned() };
+        write!(
+            f,
+            "grasp model {}, RF kernel {}, tau {}, burial {}",
+            or_none(&self.grasp_model),
+            or_none(&self.rf_kernel),
+            or_none(&self.tau),
+            or_none(&self.burial)
+        )
+    }
 }
 
 /// What identifies a trial: the same key twice in one results file is the same trial run twice.

@@ -9,11 +9,12 @@
 
 use super::error::BenchError;
 use super::plots::write_plots;
-use super::record::{TrialKey, TrialRecord, append_jsonl, read_jsonl};
+use super::record::{Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl};
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
-use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, EpisodeRules, run_episode};
-use fusebot_core::policy::Perceiver;
+use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
+use crate::scenario::Burial;
+use fusebot_core::policy::{Perceiver, PolicySettings};
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -68,8 +69,28 @@ pub struct BenchOptions {
     pub out: PathBuf,
     /// Write each episode's step log under `logs/`.
     pub logs: bool,
-    /// The stopping rules.
-    pub rules: EpisodeRules,
+    /// The stopping rules and the RF kernel model.
+    pub settings: SearchSettings,
+    /// The policies' settings (τ).
+    pub policy: PolicySettings,
+    /// How every scene hides its target.
+    pub burial: Burial,
+}
+
+impl BenchOptions {
+    /// What every record of this run will say made it, with `perceiver`'s grasp model.
+    pub fn provenance(&self, perceiver: &Perceiver) -> Provenance {
+        Provenance {
+            grasp_model: format!(
+                "{}/{}",
+                perceiver.grasp_model().name(),
+                perceiver.scoring().name()
+            ),
+            rf_kernel: self.settings.rf_kernel.name().to_owned(),
+            tau: self.policy.tau.to_string(),
+            burial: self.burial.name().to_owned(),
+        }
+    }
 }
 
 /// One planned trial.
@@ -138,19 +159,20 @@ pub fn plan_trials(opts: &BenchOptions) -> Result<Vec<Trial>, BenchError> {
 pub fn run_trial(
     trial: &Trial,
     perceiver: &Perceiver,
-    rules: &EpisodeRules,
+    opts: &BenchOptions,
     log_dir: Option<&Path>,
 ) -> Result<TrialRecord, BenchError> {
-    let spec = trial.cell.scenario(trial.scene_seed);
-    let mut contender = Contender::by_name(&trial.policy, trial.scene_seed).ok_or_else(|| {
-        BenchError::UnknownPolicy {
+    let mut spec = trial.cell.scenario(trial.scene_seed);
+    spec.burial = opts.burial;
+    let settings = &opts.settings;
+    let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &opts.policy)
+        .ok_or_else(|| BenchError::UnknownPolicy {
             name: trial.policy.clone(),
             known: CONTENDER_NAMES.join(", "),
-        }
-    })?;
+        })?;
     let mut log = EpisodeLog::default();
     let started = std::time::Instant::now();
-    let result = run_episode(&spec, &mut contender, perceiver, rules, &mut log);
+    let result = run_episode(&spec, &mut contender, perceiver, settings, &mut log);
     let mut record = TrialRecord {
         suite: trial.cell.suite.to_owned(),
         cell: trial.cell.name.to_owned(),
@@ -167,6 +189,7 @@ pub fn run_trial(
         scan_time_s: 0.0,
         failure: None,
         compute_s: 0.0,
+        provenance: opts.provenance(perceiver),
     };
     match &result {
         Ok(r) => {
@@ -270,8 +293,17 @@ pub fn run_bench(
         source,
     })?;
     let results = results_path(&opts.out);
+    let provenance = opts.provenance(perceiver);
     let done: BTreeSet<TrialKey> = if results.exists() {
-        read_jsonl(&results)?.iter().map(TrialRecord::key).collect()
+        let existing = read_jsonl(&results)?;
+        if let Some(other) = existing.iter().find(|r| r.provenance != provenance) {
+            return Err(BenchError::MixedProvenance {
+                path: results,
+                existing: other.provenance.to_string(),
+                requested: provenance.to_string(),
+            });
+        }
+        existing.iter().map(TrialRecord::key).collect()
     } else {
         BTreeSet::new()
     };
@@ -290,7 +322,7 @@ pub fn run_bench(
     let total = todo.len();
     pool.install(|| {
         todo.par_iter().with_max_len(1).try_for_each(|t| {
-            let record = run_trial(t, perceiver, &opts.rules, log_dir.as_deref())?;
+            let record = run_trial(t, perceiver, opts, log_dir.as_deref())?;
             let mut n = sink.lock().unwrap_or_else(|e| e.into_inner());
             append_jsonl(&results, &record)?;
             *n += 1;
@@ -332,7 +364,7 @@ pub fn write_reports(
 /// the summary.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchError> {
     let mut seen = BTreeSet::new();
-    let mut records = Vec::new();
+    let mut records: Vec<TrialRecord> = Vec::new();
     for dir in inputs {
         let file = if dir.is_dir() {
             results_path(dir)
@@ -340,6 +372,15 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchErr
             dir.clone()
         };
         for r in read_jsonl(&file)? {
+            if let Some(first) = records.first()
+                && first.provenance != r.provenance
+            {
+                return Err(BenchError::MixedProvenance {
+                    path: file,
+                    existing: r.provenance.to_string(),
+                    requested: first.provenance.to_string(),
+                });
+            }
             if seen.insert(r.key()) {
                 records.push(r);
             }

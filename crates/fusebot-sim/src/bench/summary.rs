@@ -93,6 +93,16 @@ fn write_summary(out: &mut String, records: &[TrialRecord]) -> fmt::Result {
             .collect::<Vec<_>>()
             .join(", ")
     )?;
+    let mut provenances: Vec<&super::record::Provenance> = Vec::new();
+    for r in records {
+        if !provenances.contains(&&r.provenance) {
+            provenances.push(&r.provenance);
+        }
+    }
+    writeln!(out)?;
+    for p in provenances {
+        writeln!(out, "Made with: {p}; the policy name is the policy variant.")?;
+    }
     for suite in suites {
         let trials: Vec<&TrialRecord> = records.iter().filter(|r| r.suite == suite).collect();
         writeln!(out)?;
