@@ -1,9 +1,11 @@
 //! How the target's pile is built for [`Burial::Paper`](crate::scenario::Burial::Paper): the
-//! way mechanical-search experiments are set up by hand. The target rests in its pile; the
-//! pile's other items are dropped around it, not onto it; then items are laid over it one at a
-//! time, each aimed at the part of the target still exposed from above, until no scan view sees
-//! a target pixel (at most [`MAX_PAPER_COVERS`]; the scene is re-drawn if that is not enough).
-//! Items reserved for covers but not needed go around the pile too.
+//! way mechanical-search experiments are set up by hand. The target rests in its pile; items
+//! are laid over it one at a time (the first along its long side, each later one over the part
+//! still exposed from above) until nothing of it shows from above; the pile's other items are
+//! dropped around it (a first ring against its sides, the rest beyond), not onto it; if a scan
+//! view still sees a target pixel, the covers left are laid against the side that view sees.
+//! At most [`MAX_PAPER_COVERS`] covers in all; the scene is re-drawn when they are not enough.
+//! Items reserved for covers but not needed go around the pile's edge.
 //!
 //! World frame, metres (z up, the table top at z = 0).
 
@@ -70,8 +72,8 @@ const RING: usize = 6;
 /// horizontal radius plus part of the item's, so that it rests beside the target or leans on
 /// it rather than on top of it.
 fn around_xy(
-    centre: [f32; 2],
-    target_radius: f32,
+    target: &Footprint,
+    margin: f32,
     item_radius: f32,
     i: usize,
     start: f32,
@@ -82,8 +84,38 @@ fn around_xy(
     } else {
         rng.random_range(0.0..2.0 * PI)
     };
-    let d = target_radius + item_radius * rng.random_range(0.35..0.8);
-    [centre[0] + d * a.cos(), centre[1] + d * a.sin()]
+    let dir = [a.cos(), a.sin()];
+    // The first ring leans on the target's sides; the rest of the pile lies beyond it.
+    let (near, far) = if i < RING { (0.35, 0.8) } else { (0.7, 1.3) };
+    let d = target.reach(dir) + margin + item_radius * rng.random_range(near..far);
+    [target.centre[0] + d * dir[0], target.centre[1] + d * dir[1]]
+}
+
+/// The target's outline seen from above: its vertices in world x–y around their centroid.
+struct Footprint {
+    centre: [f32; 2],
+    offsets: Vec<[f32; 2]>,
+}
+
+impl Footprint {
+    fn of(physics: &Physics, o: &SimObject) -> Self {
+        let pts = o.mesh.vertices_in(&physics.pose(o.body));
+        let n = pts.len().max(1) as f32;
+        let c = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p.x, a[1] + p.y]);
+        let centre = [c[0] / n, c[1] / n];
+        Self {
+            centre,
+            offsets: pts.iter().map(|p| [p.x - centre[0], p.y - centre[1]]).collect(),
+        }
+    }
+
+    /// How far the outline reaches from its centre along the unit direction `dir`, metres.
+    fn reach(&self, dir: [f32; 2]) -> f32 {
+        self.offsets
+            .iter()
+            .map(|o| o[0] * dir[0] + o[1] * dir[1])
+            .fold(0.0, f32::max)
+    }
 }
 
 /// World xy points over the target's footprint (a 7 × 7 lattice over its horizontal bounding
@@ -228,7 +260,8 @@ pub(crate) fn build_target_pile(
     draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape,
 ) -> Result<(usize, usize), Draw> {
     let spec = viewer.spec;
-    let (centre, target_radius, target_yaw) = horizontal_extent(physics, &objects[0]);
+    let (centre, _, target_yaw) = horizontal_extent(physics, &objects[0]);
+    let outline = Footprint::of(physics, &objects[0]);
     let reserve = if spec.fully_occluded {
         MAX_PAPER_COVERS.min(n)
     } else {
@@ -240,12 +273,48 @@ pub(crate) fn build_target_pile(
         d.sort_by(|a, b| b.total_cmp(a));
         [d[0], d[1]]
     };
-    // The pile around the target.
     let start = rng.random_range(0.0..2.0 * PI);
+    let mut used = 0;
+    // Covers laid over the target until nothing of it is exposed from above (as a person sets
+    // the scene up: the target, what hides it, then the rest of the pile around).
+    while used < reserve {
+        let exposed = exposed_points(physics, &objects[0]);
+        if used > 0 && exposed.is_empty() {
+            break;
+        }
+        let shape = cover_shape(over, rng, draw);
+        let aim = if used == 0 || exposed.is_empty() {
+            centre
+        } else {
+            let n = exposed.len() as f32;
+            let s = exposed.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+            [s[0] / n, s[1] / n]
+        };
+        // Lying on its largest face, its long side along the target's for the first cover
+        // (it hides most), at a random yaw for the later ones.
+        let rest = resting_rotation(&shape);
+        let yaw = if used == 0 {
+            target_yaw + long_side_yaw(&shape, rest) + rng.random_range(-0.2..0.2)
+        } else {
+            rng.random_range(0.0..2.0 * PI)
+        };
+        let jitter = 0.01;
+        let xy = [
+            aim[0] + rng.random_range(-jitter..jitter),
+            aim[1] + rng.random_range(-jitter..jitter),
+        ];
+        steps += drop_item(physics, objects, spec, shape, xy, Quat::from_rotation_z(yaw) * rest, 0, rng)?;
+        let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
+        steps += physics
+            .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
+            .map_err(|e| Draw::Reject(e.to_string()))?;
+        used += 1;
+    }
+    // The pile around the target: the first ring against its sides, the rest beyond.
     for i in 0..n - reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(centre, target_radius, r, i, start, rng);
+        let xy = around_xy(&outline, 0.0, r, i, start, rng);
         let rotation = crate::sim::random_rotation(rng);
         steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
     }
@@ -253,56 +322,21 @@ pub(crate) fn build_target_pile(
     steps += physics
         .settle(&bodies, spec.physics.max_settle_steps, "settling around the target")
         .map_err(|e| Draw::Reject(e.to_string()))?;
-    // Covers, one at a time, until no scan view sees the target: over the part still exposed
-    // from above, else beside the side that the view seeing most of the target looks at.
-    let mut used = 0;
+    // Seen from a side by some scan view: the covers left go against that side, one at a time.
     while used < reserve {
         let views = viewer.target_pixels(physics, objects);
-        if used > 0 && views.iter().all(|(n, _)| *n == 0) {
+        let Some(&(_, cam)) = views.iter().filter(|(n, _)| *n > 0).max_by_key(|(n, _)| *n)
+        else {
             break;
-        }
-        let exposed = exposed_points(physics, &objects[0]);
-        let shape = cover_shape(over, rng, draw);
-        let jitter = 0.01;
-        let (xy, rotation) = if used == 0 || !exposed.is_empty() {
-            let aim = if exposed.is_empty() || used == 0 {
-                centre
-            } else {
-                let n = exposed.len() as f32;
-                let s = exposed.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
-                [s[0] / n, s[1] / n]
-            };
-            // Lying on its largest face, its long side along the target's for the first
-            // cover (it hides most), at a random yaw for the later ones.
-            let rest = resting_rotation(&shape);
-            let yaw = if used == 0 {
-                target_yaw + long_side_yaw(&shape, rest) + rng.random_range(-0.2..0.2)
-            } else {
-                rng.random_range(0.0..2.0 * PI)
-            };
-            (
-                [
-                    aim[0] + rng.random_range(-jitter..jitter),
-                    aim[1] + rng.random_range(-jitter..jitter),
-                ],
-                Quat::from_rotation_z(yaw) * rest,
-            )
-        } else {
-            // Hidden from above but seen from the side: an item against that side.
-            let (_, cam) = views
-                .iter()
-                .copied()
-                .max_by_key(|(n, _)| *n)
-                .unwrap_or((0, centre));
-            let (dx, dy) = (cam[0] - centre[0], cam[1] - centre[1]);
-            let d = dx.hypot(dy).max(1e-3);
-            let r = bounding_radius(&shape.local_mesh());
-            let off = target_radius + 0.5 * r;
-            (
-                [centre[0] + off * dx / d, centre[1] + off * dy / d],
-                crate::sim::random_rotation(rng),
-            )
         };
+        let shape = cover_shape(over, rng, draw);
+        let (dx, dy) = (cam[0] - centre[0], cam[1] - centre[1]);
+        let d = dx.hypot(dy).max(1e-3);
+        let dir = [dx / d, dy / d];
+        let r = bounding_radius(&shape.local_mesh());
+        let off = outline.reach(dir) + 0.4 * r;
+        let xy = [centre[0] + off * dir[0], centre[1] + off * dir[1]];
+        let rotation = crate::sim::random_rotation(rng);
         steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
         let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
         steps += physics
@@ -319,7 +353,7 @@ pub(crate) fn build_target_pile(
     for _ in used..reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(centre, target_radius + 0.5 * r + 0.03, r, RING, 0.0, rng);
+        let xy = around_xy(&outline, 0.5 * r + 0.03, r, RING, 0.0, rng);
         let rotation = crate::sim::random_rotation(rng);
         steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
     }

@@ -250,18 +250,16 @@ impl Simulator {
         Ok(outcome)
     }
 
-    #[allow(clippy::type_complexity)]
-    fn attempt(
-        &mut self,
-        grasp: &Grasp,
-    ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
-        let fail = |f| Ok((Lifted::Nothing, Some(f), None));
+    /// What a grasp would meet, by the simulator's geometry alone: the object index it would
+    /// take and the load ratio on it, or why it cannot lift anything (slip aside). Changes
+    /// nothing; the oracle uses it to plan (ground truth).
+    pub(crate) fn check(&self, grasp: &Grasp) -> Result<(usize, f64), GraspFailure> {
         let (cx, cy) = (grasp.point_world.x, grasp.point_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {
-            return fail(GraspFailure::NothingThere);
+            return Err(GraspFailure::NothingThere);
         };
         if hit == STATIC_USER_DATA {
-            return fail(GraspFailure::NothingThere);
+            return Err(GraspFailure::NothingThere);
         }
         let index = hit as usize;
         let obj = &self.objects[index];
@@ -289,10 +287,10 @@ impl Simulator {
         let width = hi - lo;
         let half = grasp.opening_m / 2.0;
         if width > grasp.opening_m {
-            return fail(GraspFailure::TooWide { width_m: width });
+            return Err(GraspFailure::TooWide { width_m: width });
         }
         if lo < -half || hi > half {
-            return fail(GraspFailure::OffCentre);
+            return Err(GraspFailure::OffCentre);
         }
         // The jaws descend beside the item down to the grasp height.
         for side in [-1.0, 1.0] {
@@ -302,7 +300,7 @@ impl Simulator {
                 && other != STATIC_USER_DATA
                 && z > grasp_z + 0.005
             {
-                return fail(GraspFailure::JawBlocked);
+                return Err(GraspFailure::JawBlocked);
             }
         }
         // Load: the mass of items in contact that rest on this one: their centre above this
@@ -331,11 +329,23 @@ impl Simulator {
             .sum();
         let load_ratio = load / own_mass.max(1e-9);
         if load_ratio > MAX_LOAD_RATIO {
-            return fail(GraspFailure::Buried { load_ratio });
+            return Err(GraspFailure::Buried { load_ratio });
         }
+        Ok((index, load_ratio))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn attempt(
+        &mut self,
+        grasp: &Grasp,
+    ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
+        let (index, load_ratio) = match self.check(grasp) {
+            Ok(taken) => taken,
+            Err(f) => return Ok((Lifted::Nothing, Some(f), None)),
+        };
         let p_slip = BASE_SLIP + SLIP_PER_LOAD * load_ratio;
         if self.grasp_rng.random::<f64>() < p_slip {
-            return fail(GraspFailure::Slipped);
+            return Ok((Lifted::Nothing, Some(GraspFailure::Slipped), None));
         }
         let lifted = if index == self.target {
             Lifted::Target

@@ -2,8 +2,8 @@
 //! simulator's ground truth to know where the target is and removes only what covers it.
 //!
 //! Each step it looks from above the target, samples vertical lines through the target's
-//! footprint, and finds the item each line meets first. When every line meets the target, it
-//! grasps the target; otherwise one of the items met (or of the items lying on those) whose
+//! footprint, and finds the item each line meets first. When every line meets the target, or
+//! the target's grasp would lift it by the simulator's own geometry, it grasps the target; otherwise one of the items met (or of the items lying on those) whose
 //! grasp is clear, preferring those that cover most of the target.
 //! The grasp is [`mask_grasp`] on that item's true pixels, so the oracle chooses perfectly and
 //! grasps with the same rule as every policy.
@@ -31,9 +31,10 @@ impl Oracle {
         CameraPose::looking_down(Vector3::new(x, y, home.centre_world().z))
     }
 
-    /// The next grasp: the target once nothing lies over any part of it; until then, among the
-    /// items met first over its footprint and the items on top of those, the one whose grasp is
-    /// clear, preferring the items covering most of the target.
+    /// The next grasp: the target once its grasp would lift it by the simulator's geometry
+    /// (or nothing lies over it); until then, among the items met first over its footprint and
+    /// the items on top of those, one whose grasp would take it, then one whose grasp is clear,
+    /// preferring the items covering most of the target.
     pub fn decide(&self, sim: &Simulator, step: &Step<'_>) -> Decision {
         let rated = ratings(step.perception, &[]);
         if !sim.target_present() {
@@ -49,9 +50,10 @@ impl Oracle {
             .filter(|(i, _)| **i != sim.target)
             .map(|(&i, &n)| (i, n))
             .collect();
-        if candidates.is_empty() {
-            candidates.push((sim.target, usize::MAX));
-        }
+        let bare = candidates.is_empty();
+        // The target itself whenever it shows: taken first once the simulator's geometry says
+        // its grasp would lift it (see below), even if something still touches its footprint.
+        candidates.push((sim.target, if bare { usize::MAX } else { 0 }));
         // What lies on the covering items comes next (it may be what buries them).
         let level1: Vec<usize> = candidates.iter().map(|c| c.0).collect();
         for i in level1 {
@@ -66,7 +68,7 @@ impl Oracle {
         }
         let grasps = &step.perception.grasps;
         let labels = step.perception.masks.labels();
-        let mut best: Option<(bool, usize, PlannedGrasp, u16)> = None;
+        let mut best: Option<((bool, bool, bool, usize), PlannedGrasp, u16)> = None;
         for (index, hits) in candidates {
             let id = sim.objects[index].id;
             let Ok(truth_masks) = InstanceMasks::from_labels(
@@ -88,12 +90,22 @@ impl Oracle {
             else {
                 continue;
             };
-            if best.as_ref().is_none_or(|b| (clear, hits) > (b.0, b.1)) {
-                best = Some((clear, hits, planned, id));
+            // A well-planned grasp: the simulator's own geometry says it takes this item (slip
+            // aside); ground truth, as everywhere in the oracle.
+            let takes_it = sim
+                .check(&crate::grasp::Grasp {
+                    point_world: planned.position_world,
+                    angle_rad: planned.yaw_rad,
+                    opening_m: planned.opening_m,
+                })
+                .is_ok_and(|(i, _)| i == index);
+            let rank = (takes_it, takes_it && index == sim.target, clear, hits);
+            if best.as_ref().is_none_or(|b| rank > b.0) {
+                best = Some((rank, planned, id));
             }
         }
         match best {
-            Some((_, _, g, id)) => Decision {
+            Some((_, g, id)) => Decision {
                 action: Action::Grasp(g),
                 reason: if id == target_id {
                     "oracle: the target is uncovered".to_owned()
