@@ -119,10 +119,91 @@ fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
         .unwrap();
     assert!(steps >= first["actions"].as_u64().unwrap());
 
+    // Every record names what made it.
+    for r in &recs {
+        assert!(
+            r["grasp_model"]
+                .as_str()
+                .unwrap()
+                .starts_with("analytic/calibrated-"),
+            "{r}"
+        );
+        assert_eq!(r["rf_kernel"], "occupancy", "{r}");
+        assert_eq!(r["tau"], "0.8", "{r}");
+        assert_eq!(r["burial"], "paper", "{r}");
+    }
+    assert!(summary.contains("Made with: grasp model analytic/calibrated-"), "{summary}");
+    // The step log carries what the robot saw of each grasp.
+    let grasped: Vec<&Value> = lines
+        .iter()
+        .filter(|l| l["type"] == "step" && !l["grasp"].is_null())
+        .collect();
+    assert!(!grasped.is_empty());
+    for l in grasped {
+        let f = &l["grasp"]["features"];
+        if !f.is_null() {
+            assert!(f["jaw_clearance_m"].is_number() && f["mask_area_m2"].is_number(), "{l}");
+        }
+    }
+
     // Resume: nothing runs again, nothing is lost.
     let again = ok(&args);
     assert!(again.contains("0 run now"), "{again}");
     assert_eq!(records(&out), recs);
+
+    // Another configuration does not mix into the same results.
+    let mut other = args.to_vec();
+    other.extend(["--rf-kernel", "paper"]);
+    let r = fusebot(&other);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("RF kernel occupancy") && err.contains("RF kernel paper"),
+        "{err}"
+    );
+    assert_eq!(records(&out), recs);
+}
+
+#[test]
+fn merge_refuses_results_of_different_configurations() {
+    let root = fresh_dir("mixed");
+    let a = root.join("a");
+    let b = root.join("b");
+    let run = |dir: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "table3",
+            "--trials",
+            "1",
+            "--seed",
+            "3",
+            "--out",
+            dir.to_str().unwrap(),
+            "--jobs",
+            "1",
+            "--quiet",
+            "--no-logs",
+            "--policies",
+            "largest-first",
+        ];
+        args.extend(extra);
+        ok(&args);
+    };
+    run(&a, &[]);
+    run(&b, &["--tau", "0.5"]);
+    let merged = root.join("merged");
+    let r = fusebot(&[
+        "bench",
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("tau 0.5") && err.contains("tau 0.8"), "{err}");
+    assert!(!merged.join("results.jsonl").exists());
 }
 
 #[test]

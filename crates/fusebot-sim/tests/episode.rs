@@ -7,7 +7,7 @@ use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
 use fusebot_sim::episode::EpisodeLog;
 use fusebot_sim::{
     ArrangedItem, CONTENDER_NAMES, Contender, EpisodeFailure, EpisodeRules, ItemShape,
-    ScenarioSpec, Simulator, run_episode, run_episode_in,
+    ScenarioSpec, SearchSettings, Simulator, run_episode, run_episode_in,
 };
 
 fn perceiver() -> Perceiver {
@@ -47,7 +47,11 @@ fn episode(
 ) -> (fusebot_sim::EpisodeResult, EpisodeLog) {
     let mut c = Contender::by_name(policy, 5).unwrap();
     let mut log = EpisodeLog::default();
-    let r = run_episode_in(sim, &mut c, &perceiver(), rules, &mut log).unwrap();
+    let settings = SearchSettings {
+        rules: *rules,
+        ..Default::default()
+    };
+    let r = run_episode_in(sim, &mut c, &perceiver(), &settings, &mut log).unwrap();
     log.finish(&r);
     (r, log)
 }
@@ -96,7 +100,7 @@ fn fusebot_digs_in_the_untagged_pile_first() {
         sim,
         &mut c,
         &perceiver(),
-        &EpisodeRules::default(),
+        &SearchSettings::default(),
         &mut log,
     )
     .unwrap();
@@ -170,9 +174,9 @@ fn replayable(log: &EpisodeLog) -> Vec<serde_json::Value> {
 #[test]
 fn the_same_seed_gives_the_same_episode() {
     let spec = ScenarioSpec {
-        seed: 11,
+        seed: 12,
         piles: 1,
-        distractors: 10,
+        distractors: 12,
         tagged: 2,
         ..Default::default()
     };
@@ -183,7 +187,11 @@ fn the_same_seed_gives_the_same_episode() {
             max_actions: 3,
             ..Default::default()
         };
-        let r = run_episode(&spec, &mut c, &perceiver(), &rules, &mut log).unwrap();
+        let settings = SearchSettings {
+            rules,
+            ..Default::default()
+        };
+        let r = run_episode(&spec, &mut c, &perceiver(), &settings, &mut log).unwrap();
         log.finish(&r);
         replayable(&log)
     };

@@ -81,6 +81,30 @@ fn target_is_hidden_from_every_scan_view_when_asked() {
 }
 
 #[test]
+fn paper_burial_lays_one_to_four_covers_and_deep_burial_lays_none() {
+    use fusebot_sim::Burial;
+    assert_eq!(ScenarioSpec::default().burial, Burial::Paper);
+    let spec = ScenarioSpec::from_toml_str("burial = \"deep\"\n").unwrap();
+    assert_eq!(spec.burial, Burial::Deep);
+    assert!(ScenarioSpec::from_toml_str("burial = \"shallow\"\n").is_err());
+    for seed in [3, 5] {
+        let sim = Simulator::new(&small_spec(seed)).unwrap();
+        let covers = sim.truth().covers_laid.unwrap();
+        assert!((1..=4).contains(&covers), "seed {seed}: {covers}");
+        for pose in sim.scan_plan().camera_poses {
+            assert_eq!(sim.target_pixels(&pose), 0, "seed {seed}");
+        }
+    }
+    let deep = Simulator::new(&ScenarioSpec {
+        burial: Burial::Deep,
+        ..small_spec(3)
+    })
+    .unwrap();
+    assert_eq!(deep.truth().covers_laid, None);
+    assert_eq!(deep.truth().objects.len(), 17);
+}
+
+#[test]
 fn removed_item_leaves_the_depth_image() {
     let mut sim = Simulator::new(&small_spec(5)).unwrap();
     let pose = CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.6));

@@ -147,7 +147,7 @@ fn every_policy_grasps_the_target_once_in_sight() {
         let mut p = by_name(name, 7).unwrap();
         let d = decide(p.as_mut(), &s, &b);
         assert_eq!(chosen(&d), Some(2), "{name}: {d:?}");
-        assert_eq!(d.reason, "target in sight", "{name}");
+        assert!(d.reason.starts_with("target in sight"), "{name}: {}", d.reason);
         let g = d.grasp().unwrap();
         assert!(
             g.position_world.x > 0.1 && g.opening_m > 0.0,
@@ -220,7 +220,7 @@ fn no_masks_means_stop() {
     }
 }
 
-fn grasp_of(boxes: Vec<SceneBox>) -> (Option<(crate::vision::Grasp, bool)>, Vec<f64>, Observation) {
+fn grasp_of(boxes: Vec<SceneBox>) -> (Option<MaskGrasp>, Vec<f64>, Observation) {
     let s = BoxScene {
         boxes,
         target: None,
@@ -228,7 +228,7 @@ fn grasp_of(boxes: Vec<SceneBox>) -> (Option<(crate::vision::Grasp, bool)>, Vec<
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let m = masks(&obs);
     (
-        mask_grasp(&obs, &m, 1, 0.9),
+        mask_grasp(&obs, &m, 1, Some(0.9)),
         covered_fractions(&obs, &m),
         obs,
     )
@@ -238,9 +238,17 @@ fn grasp_of(boxes: Vec<SceneBox>) -> (Option<(crate::vision::Grasp, bool)>, Vec<
 fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
     // 16 cm along y, 7 cm along x: the jaws close along x.
     let (g, cover, obs) = grasp_of(vec![SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A)]);
-    let (g, clear) = g.unwrap();
-    assert!(clear);
-    let p = PlannedGrasp::on_frame(&obs, &g, Some(1)).unwrap();
+    let mg = g.unwrap();
+    assert!(mg.clear);
+    assert!(mg.jaw_blockers.is_empty());
+    let f = mg.features;
+    assert!(f.jaw_clearance_m > 0.0, "{f:?}");
+    assert!((f.chord_width_m - 0.07).abs() < 0.01, "{f:?}");
+    assert!((f.top_height_m - 0.05).abs() < 0.01, "{f:?}");
+    assert!((f.mask_area_m2 - 0.07 * 0.16).abs() < 0.002, "{f:?}");
+    assert!(f.roundness < 0.6 && f.valid_depth_fraction > 0.99, "{f:?}");
+    assert_eq!(f.map_quality, Some(0.9f32 as f64));
+    let p = PlannedGrasp::on_frame(&obs, &mg.grasp, Some(1)).unwrap();
     assert!(p.closing_axis_world.x.abs() > 0.99, "{p:?}");
     assert!(
         (p.position_world.x + 0.2).abs() < 0.01 && p.position_world.y.abs() < 0.02,
@@ -249,14 +257,18 @@ fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
     assert!(cover[1] < MAX_COVERED_FRACTION);
     // Too wide every way: a grasp is returned but marked infeasible.
     let (g, _, _) = grasp_of(vec![SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.05], A)]);
-    assert!(!g.unwrap().1);
+    let g = g.unwrap();
+    assert!(!g.clear && g.features.width_margin_m < 0.0, "{:?}", g.features);
     // A taller box right beside both long sides leaves no room for a jaw.
     let (g, _, _) = grasp_of(vec![
         SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A),
         SceneBox::on_table(-0.27, 0.0, [0.06, 0.3, 0.1], B),
         SceneBox::on_table(-0.13, 0.0, [0.06, 0.3, 0.1], B),
     ]);
-    assert!(!g.unwrap().1);
+    let g = g.unwrap();
+    assert!(!g.clear && g.features.jaw_clearance_m < 0.0, "{:?}", g.features);
+    // The taller boxes share one mask (colour B): it is what blocks the jaws.
+    assert_eq!(g.jaw_blockers, vec![2]);
 }
 
 #[test]
@@ -268,4 +280,81 @@ fn a_mask_under_another_item_counts_as_covered() {
     ]);
     assert!(cover[1] >= MAX_COVERED_FRACTION, "{cover:?}");
     assert!(cover[2] < MAX_COVERED_FRACTION, "{cover:?}");
+}
+
+/// A red target box with a (blue) box lying across it; a green box elsewhere.
+fn covered_target_scene() -> BoxScene {
+    BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.06, 0.14, 0.04], RED),
+            SceneBox::from_corners([-0.26, -0.03, 0.04], [-0.14, 0.03, 0.08], A),
+            SceneBox::on_table(0.2, 0.0, [0.07, 0.16, 0.081], B),
+        ],
+        target: None,
+    }
+}
+
+fn target_masks(obs: &Observation) -> InstanceMasks {
+    let c = obs.color.as_ref().unwrap();
+    let labels = (0..c.height())
+        .flat_map(|v| (0..c.width()).map(move |u| (u, v)))
+        .map(|(u, v)| match c.at(u, v) {
+            x if x == RED => 1,
+            x if x == A => 2,
+            x if x == B => 3,
+            _ => 0,
+        })
+        .collect();
+    InstanceMasks::from_labels(c.width(), c.height(), labels).unwrap()
+}
+
+fn perceive_covered_target() -> (Observation, Perception) {
+    let s = covered_target_scene();
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let n = obs.depth.width() * obs.depth.height();
+    let maps = GraspMaps {
+        image_width: obs.depth.width(),
+        image_height: obs.depth.height(),
+        quality: vec![0.9; n],
+        angle: vec![0.0; n],
+        width: vec![30.0; n],
+        model: GraspModel::Analytic,
+    };
+    let masks = target_masks(&obs);
+    let p = Perception::from_parts(&obs, masks, maps, &TargetColor::default()).unwrap();
+    (obs, p)
+}
+
+#[test]
+fn a_seen_but_covered_target_has_its_cover_removed_first() {
+    let (_, p) = perceive_covered_target();
+    assert!(p.detection.in_sight);
+    assert!(!p.is_feasible(1), "the target lies under mask 2");
+    assert_eq!(p.blockers_of(1), &[2]);
+    assert!(p.is_feasible(2));
+    let (label, reason) = target_choice(&p, TargetRule::Uncover).unwrap();
+    assert_eq!(label, 2, "{reason}");
+    assert!(reason.contains("remove mask 2"), "{reason}");
+    // Algorithm 1 as written grasps the target anyway.
+    assert_eq!(target_choice(&p, TargetRule::Paper).unwrap().0, 1);
+}
+
+#[test]
+fn every_policy_removes_what_covers_a_seen_target() {
+    let s = covered_target_scene();
+    let b = belief(&s, Vec::new(), None);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let (_, p) = perceive_covered_target();
+    for name in POLICY_NAMES {
+        let d = by_name(name, 1)
+            .unwrap()
+            .decide(&Step {
+                belief: &b,
+                observation: &obs,
+                perception: &p,
+            })
+            .unwrap();
+        let expected = if name == "fusebot-paper" { 1 } else { 2 };
+        assert_eq!(chosen(&d), Some(expected), "{name}: {d:?}");
+    }
 }

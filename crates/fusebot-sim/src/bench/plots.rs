@@ -577,6 +577,7 @@ mod tests {
             scan_time_s: 20.0,
             failure: actions.is_none().then(|| "max_actions".to_string()),
             compute_s: 0.1,
+            provenance: Default::default(),
         }
     }
 

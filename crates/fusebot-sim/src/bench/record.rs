@@ -333,6 +333,7 @@ mod tests {
                 Some("max_actions".into())
             },
             compute_s: 1.75,
+            provenance: Default::default(),
         }
     }
 

@@ -331,6 +331,7 @@ mod tests {
             scan_time_s: 20.0,
             failure: actions.is_none().then(|| "max_actions".to_string()),
             compute_s: 0.5,
+            provenance: Default::default(),
         }
     }
 
