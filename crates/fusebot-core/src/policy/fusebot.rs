@@ -2,7 +2,7 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
-    TargetRule, TauRule, grasp_mask, grasp_target_in_sight, mask_scores, ratings,
+    TargetRule, TargetSighting, TauRule, grasp_mask, grasp_target_in_sight, mask_scores, ratings,
     select_mask_with,
 };
 use crate::geometry::{CameraPose, Intrinsics};
@@ -10,7 +10,8 @@ use crate::geometry::{CameraPose, Intrinsics};
 /// RF-Visual extraction: score every mask by the discounted vertical projection of the
 /// occupancy distribution (eq. 1, discount `gamma` per voxel), take each mask's grasp quality
 /// (eq. 2), and choose by the τ rule (`tau_rule`: the paper's, or the bounded rule of
-/// [`super::selection`]). The target, once in sight, is acted on by `target_rule`. With a tagged
+/// [`super::selection`]). The target, once in sight, is acted on by `target_rule`; with
+/// [`TargetRule::Uncover`] the camera then stays over where it was last seen. With a tagged
 /// and localized target, the distribution is the target's own RF kernel (paper §IV-C).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FuseBot {
@@ -25,6 +26,8 @@ pub struct FuseBot {
     pub target_rule: TargetRule,
     /// How τ enters the choice.
     pub tau_rule: TauRule,
+    /// Where the target was last seen; with [`TargetRule::Uncover`] the camera stays over it.
+    pub sighting: TargetSighting,
 }
 
 impl Default for FuseBot {
@@ -35,6 +38,7 @@ impl Default for FuseBot {
             move_camera: true,
             target_rule: TargetRule::Uncover,
             tau_rule: TauRule::default(),
+            sighting: TargetSighting::default(),
         }
     }
 }
@@ -67,11 +71,17 @@ impl Policy for FuseBot {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
+        if self.target_rule == TargetRule::Uncover
+            && let Some(v) = self.sighting.view(home)
+        {
+            return Ok(v);
+        }
         super::region_view(self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
+        self.sighting.update(p);
         if p.masks.areas().iter().all(|&a| a == 0) {
             return Ok(Decision::stop("no masks in this frame", Vec::new()));
         }

@@ -45,8 +45,8 @@ pub use selection::{
     choose_mask, select_mask, select_mask_with,
 };
 pub use view::{
-    CLUSTER_FRACTION, Region, most_likely_region, region_view, sees_whole_workspace,
-    view_over_most_likely_region,
+    CLUSTER_FRACTION, Region, TargetSighting, most_likely_region, region_view,
+    sees_whole_workspace, view_over_most_likely_region,
 };
 pub use xray::{XRay, placement_counts};
 

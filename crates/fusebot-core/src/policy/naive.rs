@@ -21,6 +21,8 @@ pub struct Naive {
     pub radius_m: f64,
     /// Move the camera over the most likely region first, as FuseBot does.
     pub move_camera: bool,
+    /// Where the target was last seen: the camera stays over it, as FuseBot's does.
+    pub sighting: super::TargetSighting,
 }
 
 impl Default for Naive {
@@ -28,6 +30,7 @@ impl Default for Naive {
         Self {
             radius_m: NAIVE_RADIUS_M,
             move_camera: true,
+            sighting: super::TargetSighting::default(),
         }
     }
 }
@@ -43,11 +46,15 @@ impl Policy for Naive {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
+        if let Some(v) = self.sighting.view(home) {
+            return Ok(v);
+        }
         super::region_view(self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
+        self.sighting.update(p);
         let rated = ratings(p, &[]);
         if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);

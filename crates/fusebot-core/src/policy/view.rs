@@ -145,6 +145,38 @@ pub fn region_view(
     Ok(view_over_most_likely_region(dist, home, intrinsics).0)
 }
 
+/// Where the target was last seen (world x, y, metres): once identified, the search is over
+/// (paper §V: FuseBot "proceeds to grasping the target"), so the camera stays over it instead of
+/// following the distribution, which does not know about the sighting.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TargetSighting(Option<[f64; 2]>);
+
+impl TargetSighting {
+    /// Remembers the target's mask centroid when this frame sees the target.
+    pub fn update(&mut self, perception: &super::Perception) {
+        if let Some(t) = super::target_mask(perception)
+            && let Some(c) = perception.centroids.get(t as usize - 1).copied().flatten()
+        {
+            self.0 = Some(c);
+        }
+    }
+
+    /// Where the target was last seen.
+    pub fn last_seen(&self) -> Option<[f64; 2]> {
+        self.0
+    }
+
+    /// The camera over the last sighting at `home`'s height, looking down; `None` before one.
+    pub fn view(&self, home: &CameraPose) -> Option<CameraPose> {
+        let [x, y] = self.0?;
+        Some(CameraPose::looking_down(nalgebra::Vector3::new(
+            x,
+            y,
+            home.centre_world().z,
+        )))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
