@@ -132,7 +132,10 @@ fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
         assert_eq!(r["tau"], "0.8", "{r}");
         assert_eq!(r["burial"], "paper", "{r}");
     }
-    assert!(summary.contains("Made with: grasp model analytic/calibrated-"), "{summary}");
+    assert!(
+        summary.contains("Made with: grasp model analytic/calibrated-"),
+        "{summary}"
+    );
     // The step log carries what the robot saw of each grasp.
     let grasped: Vec<&Value> = lines
         .iter()
@@ -142,7 +145,10 @@ fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
     for l in grasped {
         let f = &l["grasp"]["features"];
         if !f.is_null() {
-            assert!(f["jaw_clearance_m"].is_number() && f["mask_area_m2"].is_number(), "{l}");
+            assert!(
+                f["jaw_clearance_m"].is_number() && f["mask_area_m2"].is_number(),
+                "{l}"
+            );
         }
     }
 

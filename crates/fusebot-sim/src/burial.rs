@@ -59,7 +59,9 @@ impl Viewer<'_> {
 
     /// Whether any scan view sees a target pixel.
     fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> bool {
-        self.target_pixels(physics, objects).iter().any(|(n, _)| *n > 0)
+        self.target_pixels(physics, objects)
+            .iter()
+            .any(|(n, _)| *n > 0)
     }
 }
 
@@ -105,7 +107,10 @@ impl Footprint {
         let centre = [c[0] / n, c[1] / n];
         Self {
             centre,
-            offsets: pts.iter().map(|p| [p.x - centre[0], p.y - centre[1]]).collect(),
+            offsets: pts
+                .iter()
+                .map(|p| [p.x - centre[0], p.y - centre[1]])
+                .collect(),
         }
     }
 
@@ -287,7 +292,9 @@ pub(crate) fn build_target_pile(
             centre
         } else {
             let n = exposed.len() as f32;
-            let s = exposed.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+            let s = exposed
+                .iter()
+                .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
             [s[0] / n, s[1] / n]
         };
         // Lying on its largest face, its long side along the target's for the first cover
@@ -303,7 +310,16 @@ pub(crate) fn build_target_pile(
             aim[0] + rng.random_range(-jitter..jitter),
             aim[1] + rng.random_range(-jitter..jitter),
         ];
-        steps += drop_item(physics, objects, spec, shape, xy, Quat::from_rotation_z(yaw) * rest, 0, rng)?;
+        steps += drop_item(
+            physics,
+            objects,
+            spec,
+            shape,
+            xy,
+            Quat::from_rotation_z(yaw) * rest,
+            0,
+            rng,
+        )?;
         let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
         steps += physics
             .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
@@ -320,13 +336,16 @@ pub(crate) fn build_target_pile(
     }
     let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
     steps += physics
-        .settle(&bodies, spec.physics.max_settle_steps, "settling around the target")
+        .settle(
+            &bodies,
+            spec.physics.max_settle_steps,
+            "settling around the target",
+        )
         .map_err(|e| Draw::Reject(e.to_string()))?;
     // Seen from a side by some scan view: the covers left go against that side, one at a time.
     while used < reserve {
         let views = viewer.target_pixels(physics, objects);
-        let Some(&(_, cam)) = views.iter().filter(|(n, _)| *n > 0).max_by_key(|(n, _)| *n)
-        else {
+        let Some(&(_, cam)) = views.iter().filter(|(n, _)| *n > 0).max_by_key(|(n, _)| *n) else {
             break;
         };
         let shape = cover_shape(over, rng, draw);
@@ -346,7 +365,7 @@ pub(crate) fn build_target_pile(
     }
     if reserve > 0 && viewer.sees_target(physics, objects) {
         return Err(Draw::Reject(format!(
-            "{used} covers laid over the target still leave it in view"
+            "{used} covers laid over the target still leave it visible from a scan view"
         )));
     }
     // Reserved items not needed as covers go around the pile's edge.

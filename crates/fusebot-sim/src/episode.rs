@@ -17,13 +17,13 @@ use crate::grasp::{Grasp, GraspFailure, Lifted};
 use crate::oracle::Oracle;
 use crate::scenario::ScenarioSpec;
 use crate::sim::Simulator;
+use fusebot_core::grasp_success::GraspFeatures;
+use fusebot_core::occupancy::RfKernelModel;
 use fusebot_core::policy::{
     Action, Belief, Decision, POLICY_NAMES, Perceiver, Perception, Policy, PolicyError,
     PolicySettings, Step,
 };
-use fusebot_core::occupancy::RfKernelModel;
 use fusebot_core::rf::{LocalizeParams, localize_all};
-use fusebot_core::grasp_success::GraspFeatures;
 use fusebot_core::{CameraPose, Observation};
 use nalgebra::Vector3;
 use serde::Serialize;

@@ -934,7 +934,12 @@ pub(crate) fn add_object(
 
 /// The highest vertex of any present item whose bounding circle (in xy) may overlap one of `radius`
 /// dropped at `xy` (world frame, metres), or 0 for the bare table.
-pub(crate) fn spawn_floor(physics: &Physics, objects: &[SimObject], xy: [f32; 2], radius: f32) -> f32 {
+pub(crate) fn spawn_floor(
+    physics: &Physics,
+    objects: &[SimObject],
+    xy: [f32; 2],
+    radius: f32,
+) -> f32 {
     let mut top = 0.0f32;
     for o in objects.iter().filter(|o| o.present) {
         let pose = physics.pose(o.body);

@@ -3,8 +3,8 @@
 //! `results.jsonl`, `summary.md` and the plots; `fusebot bench merge --out DIR IN...` joins the
 //! results of shards.
 
-use crate::exit::BadInput;
 use super::search_args::SearchArgs;
+use crate::exit::BadInput;
 use fusebot_sim::bench::error::BenchError;
 use fusebot_sim::bench::runner::{BenchOptions, Shard, merge, run_bench};
 use indicatif::{ProgressBar, ProgressStyle};

@@ -111,13 +111,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         spec.burial = b;
     }
     let policy_settings = a.search.policy()?;
-    let mut contender = Contender::by_name_with(&a.policy, spec.seed, &policy_settings).ok_or_else(|| {
-        BadInput(format!(
-            "unknown policy `{}` (known: {})",
-            a.policy,
-            CONTENDER_NAMES.join(", ")
-        ))
-    })?;
+    let mut contender = Contender::by_name_with(&a.policy, spec.seed, &policy_settings)
+        .ok_or_else(|| {
+            BadInput(format!(
+                "unknown policy `{}` (known: {})",
+                a.policy,
+                CONTENDER_NAMES.join(", ")
+            ))
+        })?;
     let perceiver = a.search.perceiver()?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;

@@ -32,5 +32,5 @@ pub use model::{
     AT_IMAGE_BORDER, GraspSuccessModel, MODEL_FORMAT, ModelError, TrainedOn, is_feature_name,
     sigmoid,
 };
-pub use reliability::{RELIABILITY_SIZE, ReliabilitySeries, reliability_diagram};
 pub use predictor::SuccessPredictor;
+pub use reliability::{RELIABILITY_SIZE, ReliabilitySeries, reliability_diagram};

@@ -134,16 +134,22 @@ impl Belief {
         self.distribution
             .get_or_init(|| {
                 let c = self.map.uncertainty();
-                compute_distribution_with(&c, &self.tags, &self.catalog, &self.target, self.rf_kernel)
-                    .or_else(|e| {
-                        // The RF kernels can cancel every unobserved voxel (tags localized
-                        // inside the only hiding places): fall back to vision alone.
-                        if self.tags.is_empty() {
-                            return Err(e);
-                        }
-                        compute_distribution_with(&c, &[], &self.catalog, &self.target, self.rf_kernel)
-                    })
-                    .map_err(|e| e.to_string())
+                compute_distribution_with(
+                    &c,
+                    &self.tags,
+                    &self.catalog,
+                    &self.target,
+                    self.rf_kernel,
+                )
+                .or_else(|e| {
+                    // The RF kernels can cancel every unobserved voxel (tags localized
+                    // inside the only hiding places): fall back to vision alone.
+                    if self.tags.is_empty() {
+                        return Err(e);
+                    }
+                    compute_distribution_with(&c, &[], &self.catalog, &self.target, self.rf_kernel)
+                })
+                .map_err(|e| e.to_string())
             })
             .as_ref()
             .map_err(|e| PolicyError::Distribution(e.clone()))

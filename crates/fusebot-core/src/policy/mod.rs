@@ -36,8 +36,8 @@ pub use largest_first::LargestFirst;
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
 pub use naive::{NAIVE_RADIUS_M, Naive};
 pub use perception::{
-    COVER_STEP_M, CoverGraph, GraspScoring, MAX_COVERED_FRACTION, MaskGrasp, Perceiver,
-    Perception, covered_fractions, mask_grasp,
+    COVER_STEP_M, CoverGraph, GraspScoring, MAX_COVERED_FRACTION, MaskGrasp, Perceiver, Perception,
+    covered_fractions, mask_grasp,
 };
 pub use random::RandomMask;
 pub use selection::{
@@ -227,7 +227,7 @@ pub fn target_choice(perception: &Perception, rule: TargetRule) -> Option<(u16, 
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
     if perception.is_feasible(t) {
-        return Some((t, "target in sight: its grasp is feasible".to_owned()));
+        return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
     let blockers = perception.blockers_of(t);
     let pick = blockers
@@ -280,7 +280,8 @@ pub fn grasp_target_in_sight(
     masks: &[MaskRating],
     rule: TargetRule,
 ) -> Option<Decision> {
-    target_choice(step.perception, rule).map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
+    target_choice(step.perception, rule)
+        .map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
 }
 
 #[cfg(test)]

@@ -3,13 +3,13 @@
 //! the best grasp inside each mask, and the target-colour detection.
 
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
-use std::sync::Arc;
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
 use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
     VisionSettings, detect_target,
 };
+use std::sync::Arc;
 
 /// The perception of one frame. Vectors indexed by mask are label − 1.
 #[derive(Debug, Clone)]

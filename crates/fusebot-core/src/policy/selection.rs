@@ -150,13 +150,14 @@ pub fn select_mask_with(
     if best.grasp_quality > tau {
         return pick(best.label, SelectionReason::GraspableBestScore);
     }
-    let alternative = candidates
-        .iter()
-        .filter(|c| c.grasp_quality > tau)
-        .fold(None::<&MaskCandidate>, |b, c| match b {
-            Some(b) if !better(b, c) => Some(b),
-            _ => Some(c),
-        });
+    let alternative =
+        candidates
+            .iter()
+            .filter(|c| c.grasp_quality > tau)
+            .fold(None::<&MaskCandidate>, |b, c| match b {
+                Some(b) if !better(b, c) => Some(b),
+                _ => Some(c),
+            });
     if let Some(a) = alternative
         && a.score >= min_score_ratio * best.score
     {

@@ -147,7 +147,11 @@ fn every_policy_grasps_the_target_once_in_sight() {
         let mut p = by_name(name, 7).unwrap();
         let d = decide(p.as_mut(), &s, &b);
         assert_eq!(chosen(&d), Some(2), "{name}: {d:?}");
-        assert!(d.reason.starts_with("target in sight"), "{name}: {}", d.reason);
+        assert!(
+            d.reason.starts_with("target in sight"),
+            "{name}: {}",
+            d.reason
+        );
         let g = d.grasp().unwrap();
         assert!(
             g.position_world.x > 0.1 && g.opening_m > 0.0,
@@ -258,7 +262,11 @@ fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
     // Too wide every way: a grasp is returned but marked infeasible.
     let (g, _, _) = grasp_of(vec![SceneBox::on_table(-0.2, 0.0, [0.16, 0.16, 0.05], A)]);
     let g = g.unwrap();
-    assert!(!g.clear && g.features.width_margin_m < 0.0, "{:?}", g.features);
+    assert!(
+        !g.clear && g.features.width_margin_m < 0.0,
+        "{:?}",
+        g.features
+    );
     // A taller box right beside both long sides leaves no room for a jaw.
     let (g, _, _) = grasp_of(vec![
         SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A),
@@ -266,7 +274,11 @@ fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
         SceneBox::on_table(-0.13, 0.0, [0.06, 0.3, 0.1], B),
     ]);
     let g = g.unwrap();
-    assert!(!g.clear && g.features.jaw_clearance_m < 0.0, "{:?}", g.features);
+    assert!(
+        !g.clear && g.features.jaw_clearance_m < 0.0,
+        "{:?}",
+        g.features
+    );
     // The taller boxes share one mask (colour B): it is what blocks the jaws.
     assert_eq!(g.jaw_blockers, vec![2]);
 }

@@ -73,7 +73,13 @@ pub struct Provenance {
 
 impl fmt::Display for Provenance {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let or_none = |s: &str| if s.is_empty() { "(not recorded)".to_owned() } else { s.to_owned() };
+        let or_none = |s: &str| {
+            if s.is_empty() {
+                "(not recorded)".to_owned()
+            } else {
+                s.to_owned()
+            }
+        };
         write!(
             f,
             "grasp model {}, RF kernel {}, tau {}, burial {}",

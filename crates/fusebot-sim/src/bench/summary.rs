@@ -101,7 +101,10 @@ fn write_summary(out: &mut String, records: &[TrialRecord]) -> fmt::Result {
     }
     writeln!(out)?;
     for p in provenances {
-        writeln!(out, "Made with: {p}; the policy name is the policy variant.")?;
+        writeln!(
+            out,
+            "Made with: {p}; the policy name is the policy variant."
+        )?;
     }
     for suite in suites {
         let trials: Vec<&TrialRecord> = records.iter().filter(|r| r.suite == suite).collect();
