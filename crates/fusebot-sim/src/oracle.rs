@@ -68,7 +68,9 @@ impl Oracle {
         }
         let grasps = &step.perception.grasps;
         let labels = step.perception.masks.labels();
-        let mut best: Option<((bool, bool, bool, usize), PlannedGrasp, u16)> = None;
+        // (takes its item, takes the target, clear in depth, footprint lines met): larger wins.
+        type Rank = (bool, bool, bool, usize);
+        let mut best: Option<(Rank, PlannedGrasp, u16)> = None;
         for (index, hits) in candidates {
             let id = sim.objects[index].id;
             let Ok(truth_masks) = InstanceMasks::from_labels(
