@@ -31,18 +31,25 @@ fn scene(b_color: [u8; 3]) -> BoxScene {
     }
 }
 
-/// Masks by colour: A → 1, B (or red) → 2.
-fn masks(obs: &Observation) -> InstanceMasks {
+/// Masks by colour: the pixels of `palette[i]`'s colours get label `i + 1`, the rest 0.
+fn masks_by(obs: &Observation, palette: &[&[[u8; 3]]]) -> InstanceMasks {
     let c = obs.color.as_ref().unwrap();
     let labels = (0..c.height())
         .flat_map(|v| (0..c.width()).map(move |u| (u, v)))
-        .map(|(u, v)| match c.at(u, v) {
-            x if x == A => 1,
-            x if x == B || x == RED => 2,
-            _ => 0,
+        .map(|(u, v)| {
+            let x = c.at(u, v);
+            palette
+                .iter()
+                .position(|colours| colours.contains(&x))
+                .map_or(0, |i| i as u16 + 1)
         })
         .collect();
     InstanceMasks::from_labels(c.width(), c.height(), labels).unwrap()
+}
+
+/// Masks by colour: A → 1, B (or red) → 2.
+fn masks(obs: &Observation) -> InstanceMasks {
+    masks_by(obs, &[&[A], &[B, RED]])
 }
 
 fn belief(scene: &BoxScene, tags: Vec<TagEstimate>, target_epc: Option<Epc>) -> Belief {
@@ -307,17 +314,7 @@ fn covered_target_scene() -> BoxScene {
 }
 
 fn target_masks(obs: &Observation) -> InstanceMasks {
-    let c = obs.color.as_ref().unwrap();
-    let labels = (0..c.height())
-        .flat_map(|v| (0..c.width()).map(move |u| (u, v)))
-        .map(|(u, v)| match c.at(u, v) {
-            x if x == RED => 1,
-            x if x == A => 2,
-            x if x == B => 3,
-            _ => 0,
-        })
-        .collect();
-    InstanceMasks::from_labels(c.width(), c.height(), labels).unwrap()
+    masks_by(obs, &[&[RED], &[A], &[B]])
 }
 
 fn perceive_covered_target() -> (Observation, Perception) {
