@@ -145,7 +145,11 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
             tau_rule: TauRule::Paper,
             ..FuseBot::default()
         }),
-        _ => by_name(name, seed)?,
+        "xray" => Box::new(XRay::default()),
+        "naive" => Box::new(Naive::default()),
+        "largest-first" => Box::new(LargestFirst),
+        "random" => Box::new(RandomMask::new(seed)),
+        _ => return None,
     })
 }
 
@@ -154,19 +158,7 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
 /// `fusebot-paper` is Algorithm 1 as written; `fusebot-target` adds only the target rule (the
 /// ablation's middle row).
 pub fn by_name(name: &str, seed: u64) -> Option<Box<dyn Policy>> {
-    Some(match name {
-        "fusebot" => Box::new(FuseBot::default()),
-        "fusebot-paper" => Box::new(FuseBot::paper()),
-        "fusebot-target" => Box::new(FuseBot {
-            tau_rule: TauRule::Paper,
-            ..FuseBot::default()
-        }),
-        "xray" => Box::new(XRay::default()),
-        "naive" => Box::new(Naive::default()),
-        "largest-first" => Box::new(LargestFirst),
-        "random" => Box::new(RandomMask::new(seed)),
-        _ => return None,
-    })
+    by_name_with(name, seed, &PolicySettings::default())
 }
 
 /// Every mask's rating with the given scores (by label − 1; `None`: not scored).
