@@ -13,12 +13,14 @@
 //! [`Simulator::truth`] and [`Simulator::instances`].
 //!
 //! How a scene is drawn ([`Simulator::new`]): pile centres at least `table.pile_spacing_m`
-//! apart; the target first, resting on its largest face at the first pile's centre; then the
+//! apart; the target first, resting on its largest face at (`deep`) or near (`paper`) the
+//! first pile's centre; then the
 //! distractors one by one, each placed just above whatever lies under its drop point, with heavy
 //! damping so the piles heap up rather than scatter (normal damping is restored afterwards).
-//! When the target must be hidden, the first items of its pile are flat boxes (≤ 7.5 cm wide,
-//! so the gripper can take them) laid side by side across it, and two thirds of that pile's
-//! items drop over its footprint. Everything steps until it sleeps; items that leave the table
+//! How the target is hidden is the scenario's `burial`: `paper` (the default) lays 1–4 items
+//! over it, then drops the rest of its pile around it (`burial.rs`); `deep` lays flat boxes
+//! (≤ 7.5 cm wide, so the gripper can take them) side by side across it and drops two thirds
+//! of its pile over its footprint. Everything steps until it sleeps; items that leave the table
 //! are dropped from the scene; tags go to distractors chosen by the nearest-tag category; the
 //! scene is re-drawn (next sub-seed) until no scan view sees a target pixel.
 //!
