@@ -9,13 +9,12 @@
 //!
 //! World frame, metres (z up, the table top at z = 0).
 
-use crate::physics::{Physics, STATIC_USER_DATA, Spawn};
+use crate::physics::{Physics, STATIC_USER_DATA};
 use crate::render::{RenderItem, TablePlane};
 use crate::robot::ScanPlan;
 use crate::scenario::{MAX_PAPER_COVERS, ScenarioSpec};
-use crate::sensor::hsv_to_rgb;
 use crate::shapes::{ItemShape, LocalMesh};
-use crate::sim::{Draw, SimObject, add_object, bounding_radius, resting_rotation, spawn_floor};
+use crate::sim::{Draw, SimObject, bounding_radius, drop_item, resting_rotation};
 use fusebot_core::Intrinsics;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -114,6 +113,17 @@ impl Footprint {
         }
     }
 
+    /// The yaw of the outline's long axis (the principal axis of its vertices), radians.
+    fn long_axis_yaw(&self) -> f32 {
+        let (mut sxx, mut sxy, mut syy) = (0.0f32, 0.0f32, 0.0f32);
+        for &[dx, dy] in &self.offsets {
+            sxx += dx * dx;
+            sxy += dx * dy;
+            syy += dy * dy;
+        }
+        0.5 * (2.0 * sxy).atan2(sxx - syy)
+    }
+
     /// How far the outline reaches from its centre along the unit direction `dir`, metres.
     fn reach(&self, dir: [f32; 2]) -> f32 {
         self.offsets
@@ -148,26 +158,6 @@ fn exposed_points(physics: &Physics, target: &SimObject) -> Vec<[f32; 2]> {
         }
     }
     out
-}
-
-/// The horizontal centre, radius (the farthest vertex from the centre in x–y) and the yaw of
-/// the long horizontal axis (the principal axis of the vertices in x–y) of an item, world
-/// frame, metres and radians.
-fn horizontal_extent(physics: &Physics, o: &SimObject) -> ([f32; 2], f32, f32) {
-    let pose = physics.pose(o.body);
-    let pts = o.mesh.vertices_in(&pose);
-    let n = pts.len().max(1) as f32;
-    let c = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p.x, a[1] + p.y]);
-    let c = [c[0] / n, c[1] / n];
-    let (mut sxx, mut sxy, mut syy, mut r) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-    for p in &pts {
-        let (dx, dy) = (p.x - c[0], p.y - c[1]);
-        sxx += dx * dx;
-        sxy += dx * dy;
-        syy += dy * dy;
-        r = r.max(dx.hypot(dy));
-    }
-    (c, r, 0.5 * (2.0 * sxy).atan2(sxx - syy))
 }
 
 /// The yaw that turns an item at `rotation` so that its longer horizontal side runs along
@@ -207,50 +197,6 @@ fn cover_shape(
     best
 }
 
-/// Drops one item at `xy` with `rotation`, just above whatever lies under it, and steps the
-/// scene for the spec's steps between drops.
-#[allow(clippy::too_many_arguments)]
-fn drop_item(
-    physics: &mut Physics,
-    objects: &mut Vec<SimObject>,
-    spec: &ScenarioSpec,
-    shape: ItemShape,
-    xy: [f32; 2],
-    rotation: Quat,
-    pile: usize,
-    rng: &mut ChaCha8Rng,
-) -> Result<usize, Draw> {
-    let mesh = shape.local_mesh();
-    let radius = bounding_radius(&mesh);
-    let top = spawn_floor(physics, objects, xy, radius);
-    let lowest = mesh
-        .vertices
-        .iter()
-        .map(|v| (rotation * Vec3::from_array(*v)).z)
-        .fold(0.0, f32::min);
-    let color = hsv_to_rgb(
-        rng.random_range(45.0..315.0),
-        rng.random_range(0.35..0.85),
-        rng.random_range(0.45..0.95),
-    );
-    add_object(
-        physics,
-        objects,
-        shape,
-        mesh,
-        Spawn {
-            position: Vec3::new(xy[0], xy[1], top - lowest + 0.01),
-            rotation,
-        },
-        color,
-        pile,
-    )?;
-    for _ in 0..spec.physics.steps_between_drops {
-        physics.step();
-    }
-    Ok(spec.physics.steps_between_drops)
-}
-
 /// Builds the target's pile (pile 0) around and over the target (`objects[0]`, already
 /// settled): `n` items, of which up to [`MAX_PAPER_COVERS`] may be laid over it when the
 /// scenario wants it hidden. `draw` gives the next random distractor shape. Returns the physics
@@ -265,8 +211,8 @@ pub(crate) fn build_target_pile(
     draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape,
 ) -> Result<(usize, usize), Draw> {
     let spec = viewer.spec;
-    let (centre, _, target_yaw) = horizontal_extent(physics, &objects[0]);
     let outline = Footprint::of(physics, &objects[0]);
+    let (centre, target_yaw) = (outline.centre, outline.long_axis_yaw());
     let reserve = if spec.fully_occluded {
         MAX_PAPER_COVERS.min(n)
     } else {
@@ -310,7 +256,7 @@ pub(crate) fn build_target_pile(
             aim[0] + rng.random_range(-jitter..jitter),
             aim[1] + rng.random_range(-jitter..jitter),
         ];
-        steps += drop_item(
+        drop_item(
             physics,
             objects,
             spec,
@@ -320,6 +266,7 @@ pub(crate) fn build_target_pile(
             0,
             rng,
         )?;
+        steps += spec.physics.steps_between_drops;
         let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
         steps += physics
             .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
@@ -332,7 +279,8 @@ pub(crate) fn build_target_pile(
         let r = bounding_radius(&shape.local_mesh());
         let xy = around_xy(&outline, 0.0, r, i, start, rng);
         let rotation = crate::sim::random_rotation(rng);
-        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        steps += spec.physics.steps_between_drops;
     }
     let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
     steps += physics
@@ -356,7 +304,8 @@ pub(crate) fn build_target_pile(
         let off = outline.reach(dir) + 0.4 * r;
         let xy = [centre[0] + off * dir[0], centre[1] + off * dir[1]];
         let rotation = crate::sim::random_rotation(rng);
-        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        steps += spec.physics.steps_between_drops;
         let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
         steps += physics
             .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
@@ -374,7 +323,8 @@ pub(crate) fn build_target_pile(
         let r = bounding_radius(&shape.local_mesh());
         let xy = around_xy(&outline, 0.5 * r + 0.03, r, RING, 0.0, rng);
         let rotation = crate::sim::random_rotation(rng);
-        steps += drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
+        steps += spec.physics.steps_between_drops;
     }
     Ok((steps, used))
 }

@@ -239,8 +239,6 @@ impl Simulator {
                 cover_xy = Some(xy);
             }
             let cover = cover_xy.is_some();
-            let mesh = shape.local_mesh();
-            let radius = bounding_radius(&mesh);
             let xy = if let Some(xy) = cover_xy {
                 xy
             } else if pile == 0 && onto_target > 0 {
@@ -257,39 +255,21 @@ impl Simulator {
                     centres[pile][1] + r * a.sin(),
                 ]
             };
-            let top = spawn_floor(&physics, &objects, xy, radius);
             let rotation = if cover {
                 Quat::IDENTITY
             } else {
                 random_rotation(&mut rng)
             };
-            // The item's lowest point under this rotation, relative to its origin.
-            let lowest = mesh
-                .vertices
-                .iter()
-                .map(|v| (rotation * Vec3::from_array(*v)).z)
-                .fold(0.0, f32::min);
-            let hue = rng.random_range(45.0..315.0);
-            let color = hsv_to_rgb(
-                hue,
-                rng.random_range(0.35..0.85),
-                rng.random_range(0.45..0.95),
-            );
-            add_object(
+            drop_item(
                 &mut physics,
                 &mut objects,
+                spec,
                 shape,
-                mesh,
-                Spawn {
-                    position: Vec3::new(xy[0], xy[1], top - lowest + 0.01),
-                    rotation,
-                },
-                color,
+                xy,
+                rotation,
                 pile,
+                &mut rng,
             )?;
-            for _ in 0..spec.physics.steps_between_drops {
-                physics.step();
-            }
             settle_steps += spec.physics.steps_between_drops;
         }
         let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
@@ -929,6 +909,52 @@ pub(crate) fn add_object(
         present: true,
         pose_when_removed: None,
     });
+    Ok(())
+}
+
+/// Drops one item at `xy` (world frame, metres) with `rotation`, its lowest point 1 cm above
+/// whatever lies under its drop point ([`spawn_floor`]), in a random distractor colour, into
+/// `pile`; then steps the scene for the spec's steps between drops. Draws the colour from
+/// `rng`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn drop_item(
+    physics: &mut Physics,
+    objects: &mut Vec<SimObject>,
+    spec: &ScenarioSpec,
+    shape: ItemShape,
+    xy: [f32; 2],
+    rotation: Quat,
+    pile: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<(), SimError> {
+    let mesh = shape.local_mesh();
+    let top = spawn_floor(physics, objects, xy, bounding_radius(&mesh));
+    // The item's lowest point under this rotation, relative to its origin.
+    let lowest = mesh
+        .vertices
+        .iter()
+        .map(|v| (rotation * Vec3::from_array(*v)).z)
+        .fold(0.0, f32::min);
+    let color = hsv_to_rgb(
+        rng.random_range(45.0..315.0),
+        rng.random_range(0.35..0.85),
+        rng.random_range(0.45..0.95),
+    );
+    add_object(
+        physics,
+        objects,
+        shape,
+        mesh,
+        Spawn {
+            position: Vec3::new(xy[0], xy[1], top - lowest + 0.01),
+            rotation,
+        },
+        color,
+        pile,
+    )?;
+    for _ in 0..spec.physics.steps_between_drops {
+        physics.step();
+    }
     Ok(())
 }
 
