@@ -2,7 +2,7 @@
 //! scored), how its map weighs tags (the RF kernel), τ, and how scenes hide their target.
 
 use crate::exit::BadInput;
-use fusebot_core::grasp_success::{AT_IMAGE_BORDER, GraspSuccessModel};
+use fusebot_core::grasp_success::GraspSuccessModel;
 use fusebot_core::occupancy::RfKernelModel;
 use fusebot_core::policy::{GraspScoring, Perceiver, PolicySettings};
 use fusebot_core::vision::VisionSettings;
@@ -91,10 +91,11 @@ impl SearchArgs {
     /// The perception pipeline: grasp maps and scoring.
     pub fn perceiver(&self) -> anyhow::Result<Perceiver> {
         let model = self.success_model()?;
+        // Only the two map-quality features read the grasp maps' quality.
         let needs_maps = model.as_ref().is_none_or(|m| {
             m.features()
                 .iter()
-                .any(|f| f != AT_IMAGE_BORDER && f.contains("map_quality"))
+                .any(|f| f == "map_quality" || f == "has_map_quality")
         });
         let estimator = if self.analytic || !needs_maps {
             GraspEstimator::Analytic(AnalyticParams::default())

@@ -193,16 +193,6 @@ pub enum TargetRule {
     Uncover,
 }
 
-impl TargetRule {
-    /// The name recorded in results (`"paper"`, `"uncover"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Paper => "paper",
-            Self::Uncover => "uncover",
-        }
-    }
-}
-
 /// The mask holding most target pixels when the target is in sight (ties to the lower label).
 pub fn target_mask(perception: &Perception) -> Option<u16> {
     if !perception.detection.in_sight {

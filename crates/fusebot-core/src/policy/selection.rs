@@ -39,16 +39,6 @@ impl Default for TauRule {
     }
 }
 
-impl TauRule {
-    /// The name recorded in results: `"paper"` or `"bounded(ρ)"`.
-    pub fn name(&self) -> String {
-        match self {
-            Self::Paper => "paper".to_owned(),
-            Self::Bounded { min_score_ratio } => format!("bounded({min_score_ratio})"),
-        }
-    }
-}
-
 /// A mask with its score `s_i` and best grasp quality `g_i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaskCandidate {

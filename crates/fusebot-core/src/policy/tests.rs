@@ -82,21 +82,29 @@ fn tag(epc: &str, x: f64, y: f64, z: f64) -> TagEstimate {
     }
 }
 
-fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
-    let obs = scene.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    // A uniform grasp quality: these tests are about the scores and the rules, and the masks'
-    // own grasp check (`mask_grasp`) still applies.
+/// A uniform grasp quality of 0.9: these tests are about the scores and the rules, and the
+/// masks' own grasp check (`mask_grasp`) still applies.
+fn uniform_maps(obs: &Observation) -> GraspMaps {
     let n = obs.depth.width() * obs.depth.height();
-    let maps = GraspMaps {
+    GraspMaps {
         image_width: obs.depth.width(),
         image_height: obs.depth.height(),
         quality: vec![0.9; n],
         angle: vec![0.0; n],
         width: vec![30.0; n],
         model: GraspModel::Analytic,
-    };
-    let perception =
-        Perception::from_parts(&obs, masks(&obs), maps, &TargetColor::default()).unwrap();
+    }
+}
+
+fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
+    let obs = scene.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let perception = Perception::from_parts(
+        &obs,
+        masks(&obs),
+        uniform_maps(&obs),
+        &TargetColor::default(),
+    )
+    .unwrap();
     policy
         .decide(&Step {
             belief,
@@ -320,17 +328,9 @@ fn target_masks(obs: &Observation) -> InstanceMasks {
 fn perceive_covered_target() -> (Observation, Perception) {
     let s = covered_target_scene();
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    let n = obs.depth.width() * obs.depth.height();
-    let maps = GraspMaps {
-        image_width: obs.depth.width(),
-        image_height: obs.depth.height(),
-        quality: vec![0.9; n],
-        angle: vec![0.0; n],
-        width: vec![30.0; n],
-        model: GraspModel::Analytic,
-    };
     let masks = target_masks(&obs);
-    let p = Perception::from_parts(&obs, masks, maps, &TargetColor::default()).unwrap();
+    let p =
+        Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap();
     (obs, p)
 }
 
