@@ -18,7 +18,7 @@ use crate::oracle::Oracle;
 use crate::scenario::ScenarioSpec;
 use crate::sim::Simulator;
 use fusebot_core::grasp_success::GraspFeatures;
-use fusebot_core::occupancy::RfKernelModel;
+use fusebot_core::occupancy::{RfKernelModel, TargetKernelModel};
 use fusebot_core::policy::{
     Action, Belief, Decision, POLICY_NAMES, Perceiver, Perception, Policy, PolicyError,
     PolicySettings, Step,
@@ -55,6 +55,8 @@ pub struct SearchSettings {
     pub rules: EpisodeRules,
     /// The RF kernel model of the occupancy distribution.
     pub rf_kernel: RfKernelModel,
+    /// How the target's shape enters the occupancy distribution.
+    pub target_kernel: TargetKernelModel,
 }
 
 /// Who chooses the grasps: a policy, or the ground-truth oracle (a lower bound).
@@ -66,7 +68,7 @@ pub enum Contender {
 }
 
 /// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
-pub const CONTENDER_NAMES: [&str; 8] = [
+pub const CONTENDER_NAMES: [&str; 9] = [
     POLICY_NAMES[0],
     POLICY_NAMES[1],
     POLICY_NAMES[2],
@@ -74,6 +76,7 @@ pub const CONTENDER_NAMES: [&str; 8] = [
     POLICY_NAMES[4],
     POLICY_NAMES[5],
     POLICY_NAMES[6],
+    POLICY_NAMES[7],
     Oracle::NAME,
 ];
 
@@ -284,6 +287,8 @@ pub struct EpisodeHeader {
     pub grasp_scoring: String,
     /// The RF kernel model of the distribution.
     pub rf_kernel: &'static str,
+    /// The target kernel model of the distribution.
+    pub target_kernel: &'static str,
     /// Frames of the scan.
     pub scan_frames: usize,
     /// RFID reads of the scan.
@@ -347,6 +352,10 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+/// One look of a step: the pose, its frame, what perception made of it, the decision on it and
+/// the step's timings.
+type Looked = (CameraPose, Observation, Perception, Decision, StepTimings);
+
 /// The overview pose: above the scan square's centre at the scan's height, looking down.
 pub fn home_pose(spec: &ScenarioSpec) -> CameraPose {
     CameraPose::looking_down(Vector3::new(0.0, 0.0, spec.scan.height_m))
@@ -388,7 +397,8 @@ pub fn run_episode_in(
         sim.catalog(),
         target.clone(),
     )
-    .with_rf_kernel(settings.rf_kernel);
+    .with_rf_kernel(settings.rf_kernel)
+    .with_target_kernel(settings.target_kernel);
     for obs in &scan.observations {
         belief.integrate(obs);
     }
@@ -402,6 +412,7 @@ pub fn run_episode_in(
         grasp_model: perceiver.grasp_model().name(),
         grasp_scoring: perceiver.scoring().name(),
         rf_kernel: settings.rf_kernel.name(),
+        target_kernel: settings.target_kernel.name(),
         scan_frames: scan.observations.len(),
         rfid_reads: scan.reads.len(),
         tags: tags
@@ -439,8 +450,15 @@ pub fn run_episode_in(
             Contender::Oracle(o) => o.view(&sim, &home),
         };
         // Look, perceive, decide; a policy that finds nothing to grasp from a moved view gets
-        // one more look from the overview pose.
-        let (obs, perception, decision, timings) = loop {
+        // one more look from the overview pose, and so does one that asks to look for the
+        // target from there (`Policy::looks_from_home_for_target`): it acts on the overview's
+        // frame when that shows the target, else on the moved view's decision.
+        let look_for_target = match contender {
+            Contender::Policy(p) => p.looks_from_home_for_target(),
+            Contender::Oracle(_) => false,
+        };
+        let mut moved: Option<Looked> = None;
+        let (pose, obs, perception, decision, timings) = loop {
             let mut timings = StepTimings::default();
             let t = Instant::now();
             let obs = sim.observe(&pose);
@@ -462,11 +480,22 @@ pub fn run_episode_in(
                 Contender::Oracle(o) => o.decide(&sim, &s),
             };
             timings.decide_ms = ms(t);
-            if decision.grasp().is_none() && pose != home {
-                pose = home;
-                continue;
+            if pose != home {
+                let has_grasp = decision.grasp().is_some();
+                if !has_grasp || (look_for_target && !perception.detection.in_sight) {
+                    if has_grasp {
+                        moved = Some((pose, obs, perception, decision, timings));
+                    }
+                    pose = home;
+                    continue;
+                }
             }
-            break (obs, perception, decision, timings);
+            if let Some(first) = moved.take()
+                && !perception.detection.in_sight
+            {
+                break first;
+            }
+            break (pose, obs, perception, decision, timings);
         };
         let mut record = StepRecord {
             kind: "step",

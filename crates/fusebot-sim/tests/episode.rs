@@ -201,3 +201,89 @@ fn the_same_seed_gives_the_same_episode() {
         assert_eq!(a, run(policy), "{policy}");
     }
 }
+
+/// Largest-first with the camera moved over (−0.3, −0.3), away from the target; whether it
+/// asks to look for the target from the overview too is the test's switch.
+struct LooksAway {
+    look_from_home: bool,
+}
+
+impl fusebot_core::policy::Policy for LooksAway {
+    fn name(&self) -> &'static str {
+        "looks-away"
+    }
+
+    fn view(
+        &mut self,
+        _belief: &fusebot_core::policy::Belief,
+        home: &fusebot_core::CameraPose,
+        _intrinsics: &fusebot_core::Intrinsics,
+    ) -> Result<fusebot_core::CameraPose, fusebot_core::policy::PolicyError> {
+        Ok(fusebot_core::CameraPose::looking_down(
+            nalgebra::Vector3::new(-0.3, -0.3, home.centre_world().z),
+        ))
+    }
+
+    fn decide(
+        &mut self,
+        step: &fusebot_core::policy::Step<'_>,
+    ) -> Result<fusebot_core::policy::Decision, fusebot_core::policy::PolicyError> {
+        fusebot_core::policy::LargestFirst.decide(step)
+    }
+
+    fn looks_from_home_for_target(&self) -> bool {
+        self.look_from_home
+    }
+}
+
+fn steps(log: &EpisodeLog) -> Vec<serde_json::Value> {
+    log.lines
+        .iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["type"] == "step")
+        .collect()
+}
+
+#[test]
+fn a_policy_that_looks_from_home_for_the_target_acts_on_the_overview_that_shows_it() {
+    let spec = ScenarioSpec {
+        tagged: 0,
+        ..Default::default()
+    };
+    // The target lies in the open at (0.3, 0.15), outside the moved view; a box lies under the
+    // moved view.
+    let scene = || {
+        Simulator::arranged(
+            &spec,
+            &[
+                item([0.05, 0.05, 0.03], [0.3, 0.15, 0.016], false),
+                item([0.12, 0.07, 0.04], [-0.3, -0.3, 0.021], false),
+            ],
+        )
+        .unwrap()
+    };
+    let run = |look_from_home: bool| {
+        let mut c = Contender::Policy(Box::new(LooksAway { look_from_home }));
+        let mut log = EpisodeLog::default();
+        let r = run_episode_in(
+            scene(),
+            &mut c,
+            &perceiver(),
+            &SearchSettings::default(),
+            &mut log,
+        )
+        .unwrap();
+        (r, steps(&log), log)
+    };
+    let (r, steps_look, log) = run(true);
+    let first = &steps_look[0];
+    assert_eq!(first["target_in_sight"], true, "{}", log.text());
+    assert_eq!(first["view"]["translation"][0].as_f64(), Some(0.0));
+    assert_eq!(first["lifted"], "target", "{}", log.text());
+    assert!(r.success && r.actions == 1, "{r:?}");
+    let (_, steps_one_view, log) = run(false);
+    let first = &steps_one_view[0];
+    assert_eq!(first["target_in_sight"], false, "{}", log.text());
+    assert_eq!(first["view"]["translation"][0].as_f64(), Some(-0.3));
+    assert_eq!(first["lifted"], "distractor", "{}", log.text());
+}

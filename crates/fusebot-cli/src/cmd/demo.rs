@@ -35,6 +35,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         png: Some(a.out.join("p.png")),
         use_tags_json: false,
         rf_kernel: Default::default(),
+        target_kernel: Default::default(),
     })?;
     println!(
         "pictures: {} and {}",

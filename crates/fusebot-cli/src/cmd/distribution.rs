@@ -4,7 +4,10 @@ use super::scan_map::{map_scan, scan_tags};
 use crate::exit::BadInput;
 use fusebot_core::io::grid_file::write_grid;
 use fusebot_core::io::png_image::write_rgb_png;
-use fusebot_core::occupancy::{DistributionMode, RfKernelModel, compute_distribution_with};
+use fusebot_core::occupancy::{
+    DistributionMode, DistributionModels, RfKernelModel, TargetKernelModel,
+    compute_distribution_with,
+};
 use fusebot_core::viz::value_picture;
 use serde_json::json;
 use std::path::PathBuf;
@@ -28,6 +31,10 @@ pub struct Args {
     /// `paper` (the paper's literal formula, for ablation).
     #[arg(long, value_name = "MODEL", default_value_t = RfKernelModel::default())]
     pub rf_kernel: RfKernelModel,
+    /// The target kernel: `paper` (the paper's Gaussian kernel) or `fit` (where the target's
+    /// box fits in unobserved space, for ablation).
+    #[arg(long, value_name = "MODEL", default_value_t = TargetKernelModel::default())]
+    pub target_kernel: TargetKernelModel,
 }
 
 /// Runs `fusebot distribution`.
@@ -45,7 +52,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (tags, source) = scan_tags(&m.scan, a.use_tags_json)?;
     let t = Instant::now();
     let c = m.map.uncertainty();
-    let (d, report) = compute_distribution_with(&c, &tags, &m.scan.catalog, &target, a.rf_kernel)
+    let models = DistributionModels {
+        rf_kernel: a.rf_kernel,
+        target_kernel: a.target_kernel,
+    };
+    let (d, report) = compute_distribution_with(&c, &tags, &m.scan.catalog, &target, models)
         .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
     let dist_s = t.elapsed().as_secs_f64();
     let (best, p) = d.argmax();
@@ -70,6 +81,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "mode": mode,
             "tag_source": source.name(),
             "rf_kernel": report.rf_kernel,
+            "target_kernel": report.target_kernel,
             "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>(),
             "skipped": skipped,
             "argmax": {"voxel": [best.ix, best.iy, best.iz], "centre": [centre.x, centre.y, centre.z], "p": p},

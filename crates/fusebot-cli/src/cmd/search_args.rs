@@ -3,7 +3,7 @@
 
 use crate::exit::BadInput;
 use fusebot_core::grasp_success::GraspSuccessModel;
-use fusebot_core::occupancy::RfKernelModel;
+use fusebot_core::occupancy::{RfKernelModel, TargetKernelModel};
 use fusebot_core::policy::{GraspScoring, Perceiver, PolicySettings};
 use fusebot_core::vision::VisionSettings;
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
@@ -29,6 +29,15 @@ pub enum RfKernel {
     Occupancy,
     /// The paper's formula as written.
     Paper,
+}
+
+/// How the target's shape enters the distribution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TargetKernel {
+    /// The paper's Gaussian kernel, convolved (the default).
+    Paper,
+    /// Count the placements of the target's box that fit in unobserved space.
+    Fit,
 }
 
 /// How scenes hide their target.
@@ -62,6 +71,10 @@ pub struct SearchArgs {
     /// The RF kernel model of the occupancy distribution.
     #[arg(long, value_enum, default_value = "occupancy")]
     pub rf_kernel: RfKernel,
+    /// How the target's shape enters the distribution: `paper` (the paper's Gaussian kernel)
+    /// or `fit` (where its box fits in unobserved space, for ablation).
+    #[arg(long, value_enum, default_value = "paper")]
+    pub target_kernel: TargetKernel,
     /// The grasp-quality threshold τ of FuseBot's variants.
     #[arg(long, default_value_t = fusebot_core::policy::DEFAULT_TAU)]
     pub tau: f64,
@@ -110,12 +123,16 @@ impl SearchArgs {
         Ok(Perceiver::new(VisionSettings::default(), estimator).with_scoring(scoring))
     }
 
-    /// The search settings (stopping rules, RF kernel).
+    /// The search settings (stopping rules, RF and target kernels).
     pub fn search(&self) -> SearchSettings {
         SearchSettings {
             rf_kernel: match self.rf_kernel {
                 RfKernel::Occupancy => RfKernelModel::Occupancy,
                 RfKernel::Paper => RfKernelModel::Paper,
+            },
+            target_kernel: match self.target_kernel {
+                TargetKernel::Fit => TargetKernelModel::Fit,
+                TargetKernel::Paper => TargetKernelModel::Paper,
             },
             ..SearchSettings::default()
         }

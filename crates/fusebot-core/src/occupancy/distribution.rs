@@ -3,6 +3,7 @@
 use super::convolution::{self, Method};
 use super::occupancy_kernel::OccupancyKernel;
 use super::rf_kernel::{RfKernel, RfKernelModel};
+use super::target_fit::{TargetKernelModel, fit_counts};
 use super::target_kernel::target_kernel;
 use crate::catalog::{Catalog, Epc};
 use crate::grid::{Grid, VoxelIndex};
@@ -110,10 +111,32 @@ pub struct DistributionReport {
     pub kernels: Vec<Epc>,
     /// Tags that were not used.
     pub skipped: Vec<SkippedTag>,
-    /// The convolution used (`None` in the tagged-target case).
+    /// The convolution used (`None` in the tagged-target case and when the fit kernel ran).
     pub method: Option<Method>,
     /// The RF kernel model used.
     pub rf_kernel: RfKernelModel,
+    /// The target kernel that ran (`Paper` also when `Fit` was asked for and the target fitted
+    /// nowhere; `None` in the tagged-target case).
+    pub target_kernel: Option<TargetKernelModel>,
+}
+
+/// The two kernels of the distribution: how a tag's item and how the target's shape enter it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct DistributionModels {
+    /// The RF kernel of the tagged items (default [`RfKernelModel::Occupancy`]).
+    pub rf_kernel: RfKernelModel,
+    /// The target's shape (default [`TargetKernelModel::Paper`]).
+    pub target_kernel: TargetKernelModel,
+}
+
+impl From<RfKernelModel> for DistributionModels {
+    /// The given RF kernel with the default target kernel.
+    fn from(rf_kernel: RfKernelModel) -> Self {
+        Self {
+            rf_kernel,
+            ..Self::default()
+        }
+    }
 }
 
 /// Computes the target's occupancy distribution from the visual uncertainty `C` (see
@@ -130,17 +153,21 @@ pub fn compute_distribution(
     compute_distribution_with(uncertainty, tags, catalog, target, RfKernelModel::default())
 }
 
-/// [`compute_distribution`] with a chosen RF kernel model. Both models sample their kernels at
-/// voxel centres (world frame, metres) and touch only the voxels within a kernel's support. With
+/// [`compute_distribution`] with chosen kernels. Both RF models sample their kernels at voxel
+/// centres (world frame, metres) and touch only the voxels within a kernel's support. With
 /// [`RfKernelModel::Occupancy`] each tag's kernel is averaged over its position covariance (when
-/// the estimate has one) and a tagged target's box comes from `target.dims`.
+/// the estimate has one) and a tagged target's box comes from `target.dims`. With
+/// [`TargetKernelModel::Fit`] the untagged case is `P ∝ n_fit · max(0, U)` (see
+/// [`super::fit_counts`]), falling back to the paper's convolution when the target fits nowhere.
 pub fn compute_distribution_with(
     uncertainty: &Grid<f32>,
     tags: &[TagEstimate],
     catalog: &Catalog,
     target: &TargetSpec,
-    model: RfKernelModel,
+    models: impl Into<DistributionModels>,
 ) -> Result<(Distribution, DistributionReport), DistributionError> {
+    let models = models.into();
+    let model = models.rf_kernel;
     let mut skipped = Vec::new();
     if let Some(epc) = &target.epc
         && let Some(tag) = tags.iter().find(|t| &t.epc == epc)
@@ -171,6 +198,7 @@ pub fn compute_distribution_with(
                     skipped: others.collect(),
                     method: None,
                     rf_kernel: model,
+                    target_kernel: None,
                 };
                 return Ok((d, report));
             }
@@ -217,8 +245,27 @@ pub fn compute_distribution_with(
             *u -= 1.0 - m;
         }
     }
-    let k = target_kernel(&target.dims, uncertainty.spec().resolution());
-    let (p, method) = convolution::convolve(&u, &k);
+    let fitted = match models.target_kernel {
+        TargetKernelModel::Fit => {
+            let n = fit_counts(uncertainty, &target.dims);
+            n.as_slice().iter().any(|&n| n > 0).then(|| {
+                let mut w = u.clone();
+                for (w, &n) in w.as_mut_slice().iter_mut().zip(n.as_slice()) {
+                    *w = w.max(0.0) * n as f32;
+                }
+                w
+            })
+        }
+        TargetKernelModel::Paper => None,
+    };
+    let (p, method, used) = match fitted {
+        Some(w) => (w, None, TargetKernelModel::Fit),
+        None => {
+            let k = target_kernel(&target.dims, uncertainty.spec().resolution());
+            let (p, method) = convolution::convolve(&u, &k);
+            (p, Some(method), TargetKernelModel::Paper)
+        }
+    };
     let d = Distribution::from_weights(p).map_err(|_| {
         DistributionError::NoCandidates(format!(
             "{} unobserved voxels, {} RF kernels",
@@ -232,8 +279,9 @@ pub fn compute_distribution_with(
             mode: DistributionMode::Untagged,
             kernels,
             skipped,
-            method: Some(method),
+            method,
             rf_kernel: model,
+            target_kernel: Some(used),
         },
     ))
 }
@@ -359,6 +407,64 @@ mod tests {
             compute_distribution_with(&c, &tags, &catalog, &target(None), RfKernelModel::Paper)
                 .unwrap();
         assert_ne!(bits(&d), bits(&p));
+    }
+
+    #[test]
+    fn the_fit_kernel_weighs_only_where_the_target_fits_and_falls_back_when_it_fits_nowhere() {
+        let (tags, catalog) = tags_and_catalog(2);
+        let fit = DistributionModels {
+            target_kernel: TargetKernelModel::Fit,
+            ..DistributionModels::default()
+        };
+        // The pile of `uncertainty()` plus a hidden slab 2.5 cm thick beside it, too thin for
+        // a 10 cm cube.
+        let cube = TargetSpec {
+            dims: BoxDims::new([0.1, 0.1, 0.1]).unwrap(),
+            epc: None,
+        };
+        let mut c = uncertainty();
+        let spec = *c.spec();
+        for v in spec.voxels() {
+            let p = spec.centre(v);
+            if p.x > 0.3 && p.z < 0.025 {
+                *c.get_mut(v) = 1.0;
+            }
+        }
+        let (d, report) = compute_distribution_with(&c, &tags, &catalog, &cube, fit).unwrap();
+        assert_eq!(report.target_kernel, Some(TargetKernelModel::Fit));
+        assert_eq!(report.method, None);
+        let slab: f32 = spec
+            .voxels()
+            .filter(|&v| spec.centre(v).x > 0.3)
+            .map(|v| d.probability(v))
+            .sum();
+        assert_eq!(slab, 0.0);
+        for (p, &cv) in d.grid().as_slice().iter().zip(c.as_slice()) {
+            assert!(cv > 0.0 || *p == 0.0, "weight on an observed voxel");
+        }
+        // The paper's kernel spreads weight into the slab.
+        let (p, report) =
+            compute_distribution_with(&c, &tags, &catalog, &cube, RfKernelModel::Occupancy)
+                .unwrap();
+        assert_eq!(report.target_kernel, Some(TargetKernelModel::Paper));
+        let slab: f32 = spec
+            .voxels()
+            .filter(|&v| spec.centre(v).x > 0.3)
+            .map(|v| p.probability(v))
+            .sum();
+        assert!(slab > 0.0);
+        // Only the slab hidden: the target fits nowhere, so the paper's convolution runs.
+        let mut thin = Grid::filled(spec, 0f32);
+        for v in spec.voxels() {
+            let q = spec.centre(v);
+            if q.x > 0.3 && q.z < 0.025 {
+                *thin.get_mut(v) = 1.0;
+            }
+        }
+        let (d, report) = compute_distribution_with(&thin, &[], &catalog, &cube, fit).unwrap();
+        assert_eq!(report.target_kernel, Some(TargetKernelModel::Paper));
+        assert!(report.method.is_some());
+        assert!(d.grid().as_slice().iter().any(|&p| p > 0.0));
     }
 
     #[test]

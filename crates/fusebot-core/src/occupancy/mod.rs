@@ -5,19 +5,25 @@
 //! Two RF kernel models ([`RfKernelModel`]): the default [`OccupancyKernel`], the probability
 //! `K_i ∈ [0, 1]` that tagged item `i` occupies a point, combined as
 //! `R = −(1 − Π_i (1 − K_i))`; and the paper's literal [`RfKernel`] `m_i`, `R = Σ m_i`.
+//!
+//! Two target kernels ([`TargetKernelModel`]): the paper's Gaussian `k` (the default) gives
+//! `P ∝ max(0, U ⊛ k)`; the fit model counts the placements of the target's box that fit in
+//! unobserved space ([`fit_counts`]), `P ∝ n_fit · max(0, U)`.
 
 pub mod convolution;
 mod distribution;
 mod kernel;
 mod occupancy_kernel;
 mod rf_kernel;
+mod target_fit;
 mod target_kernel;
 
 pub use distribution::{
-    Distribution, DistributionError, DistributionMode, DistributionReport, SkippedTag,
-    compute_distribution, compute_distribution_with,
+    Distribution, DistributionError, DistributionMode, DistributionModels, DistributionReport,
+    SkippedTag, compute_distribution, compute_distribution_with,
 };
 pub use kernel::Kernel3;
 pub use occupancy_kernel::{MAX_SIGMA_M, OccupancyKernel};
 pub use rf_kernel::{RfKernel, RfKernelModel, UnknownRfKernelModel};
+pub use target_fit::{TargetKernelModel, UnknownTargetKernelModel, YAW_STEPS, fit_counts};
 pub use target_kernel::target_kernel;

@@ -10,7 +10,8 @@ use crate::io::TargetSpec;
 use crate::map::{IntegrationStats, VisibilityMap};
 use crate::observation::Observation;
 use crate::occupancy::{
-    Distribution, DistributionReport, RfKernelModel, compute_distribution_with,
+    Distribution, DistributionModels, DistributionReport, RfKernelModel, TargetKernelModel,
+    compute_distribution_with,
 };
 use crate::rf::TagEstimate;
 use std::cell::OnceCell;
@@ -24,7 +25,7 @@ pub struct Belief {
     catalog: Catalog,
     target: TargetSpec,
     frames: usize,
-    rf_kernel: RfKernelModel,
+    models: DistributionModels,
     distribution: OnceCell<Result<(Distribution, DistributionReport), String>>,
 }
 
@@ -54,21 +55,33 @@ impl Belief {
             catalog,
             target,
             frames: 0,
-            rf_kernel: RfKernelModel::default(),
+            models: DistributionModels::default(),
             distribution: OnceCell::new(),
         }
     }
 
     /// The same belief with the RF kernels of `model` (default: [`RfKernelModel::Occupancy`]).
     pub fn with_rf_kernel(mut self, model: RfKernelModel) -> Self {
-        self.rf_kernel = model;
+        self.models.rf_kernel = model;
+        self.distribution = OnceCell::new();
+        self
+    }
+
+    /// The same belief with the target kernel `model` (default: [`TargetKernelModel::Paper`]).
+    pub fn with_target_kernel(mut self, model: TargetKernelModel) -> Self {
+        self.models.target_kernel = model;
         self.distribution = OnceCell::new();
         self
     }
 
     /// The RF kernel model of the distribution.
     pub fn rf_kernel(&self) -> RfKernelModel {
-        self.rf_kernel
+        self.models.rf_kernel
+    }
+
+    /// The target kernel model of the distribution.
+    pub fn target_kernel(&self) -> TargetKernelModel {
+        self.models.target_kernel
     }
 
     /// Adds one frame to the visibility map (later frames override earlier ones where the pile
@@ -134,22 +147,16 @@ impl Belief {
         self.distribution
             .get_or_init(|| {
                 let c = self.map.uncertainty();
-                compute_distribution_with(
-                    &c,
-                    &self.tags,
-                    &self.catalog,
-                    &self.target,
-                    self.rf_kernel,
-                )
-                .or_else(|e| {
-                    // The RF kernels can cancel every unobserved voxel (tags localized
-                    // inside the only hiding places): fall back to vision alone.
-                    if self.tags.is_empty() {
-                        return Err(e);
-                    }
-                    compute_distribution_with(&c, &[], &self.catalog, &self.target, self.rf_kernel)
-                })
-                .map_err(|e| e.to_string())
+                compute_distribution_with(&c, &self.tags, &self.catalog, &self.target, self.models)
+                    .or_else(|e| {
+                        // The RF kernels can cancel every unobserved voxel (tags localized
+                        // inside the only hiding places): fall back to vision alone.
+                        if self.tags.is_empty() {
+                            return Err(e);
+                        }
+                        compute_distribution_with(&c, &[], &self.catalog, &self.target, self.models)
+                    })
+                    .map_err(|e| e.to_string())
             })
             .as_ref()
             .map_err(|e| PolicyError::Distribution(e.clone()))

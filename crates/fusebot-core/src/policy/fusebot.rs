@@ -28,6 +28,9 @@ pub struct FuseBot {
     pub tau_rule: TauRule,
     /// Where the target was last seen; with [`TargetRule::Uncover`] the camera stays over it.
     pub sighting: TargetSighting,
+    /// Look from the overview too when the moved view does not show the target
+    /// ([`Policy::looks_from_home_for_target`]).
+    pub look_from_home: bool,
 }
 
 impl Default for FuseBot {
@@ -39,17 +42,19 @@ impl Default for FuseBot {
             target_rule: TargetRule::Uncover,
             tau_rule: TauRule::default(),
             sighting: TargetSighting::default(),
+            look_from_home: true,
         }
     }
 }
 
 impl FuseBot {
     /// Algorithm 1 as the paper writes it: the target grasped at once when seen, the paper's
-    /// τ rule.
+    /// τ rule, one view per step.
     pub fn paper() -> Self {
         Self {
             target_rule: TargetRule::Paper,
             tau_rule: TauRule::Paper,
+            look_from_home: false,
             ..Self::default()
         }
     }
@@ -57,12 +62,18 @@ impl FuseBot {
 
 impl Policy for FuseBot {
     fn name(&self) -> &'static str {
-        match (self.target_rule, self.tau_rule) {
-            (TargetRule::Paper, TauRule::Paper) => "fusebot-paper",
-            (TargetRule::Uncover, TauRule::Paper) => "fusebot-target",
-            (TargetRule::Paper, TauRule::Bounded { .. }) => "fusebot-tau",
-            (TargetRule::Uncover, TauRule::Bounded { .. }) => "fusebot",
+        match (self.target_rule, self.tau_rule, self.look_from_home) {
+            (TargetRule::Paper, TauRule::Paper, false) => "fusebot-paper",
+            (TargetRule::Uncover, TauRule::Paper, false) => "fusebot-target",
+            (TargetRule::Uncover, TauRule::Bounded { .. }, false) => "fusebot-one-view",
+            (TargetRule::Uncover, TauRule::Bounded { .. }, true) => "fusebot",
+            (TargetRule::Paper, TauRule::Bounded { .. }, _) => "fusebot-tau",
+            (_, TauRule::Paper, true) => "fusebot-look",
         }
+    }
+
+    fn looks_from_home_for_target(&self) -> bool {
+        self.look_from_home
     }
 
     fn view(

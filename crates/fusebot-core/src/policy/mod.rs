@@ -104,13 +104,23 @@ pub trait Policy: Send {
     fn uses_scan(&self) -> bool {
         true
     }
+
+    /// Whether the robot, when the frame from [`Policy::view`] was not taken at `home` and does
+    /// not show the target, also looks from `home` before acting, and acts on that frame when it
+    /// shows the target. A target partly uncovered shows its side first, which the overview
+    /// sees obliquely and a camera straight above it may not; the extra look costs camera time,
+    /// never a grasp. The default is no.
+    fn looks_from_home_for_target(&self) -> bool {
+        false
+    }
 }
 
 /// The names [`by_name`] knows.
-pub const POLICY_NAMES: [&str; 7] = [
+pub const POLICY_NAMES: [&str; 8] = [
     "fusebot",
     "fusebot-paper",
     "fusebot-target",
+    "fusebot-one-view",
     "xray",
     "naive",
     "largest-first",
@@ -143,6 +153,11 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
         "fusebot-paper" => fusebot(FuseBot::paper()),
         "fusebot-target" => fusebot(FuseBot {
             tau_rule: TauRule::Paper,
+            look_from_home: false,
+            ..FuseBot::default()
+        }),
+        "fusebot-one-view" => fusebot(FuseBot {
+            look_from_home: false,
             ..FuseBot::default()
         }),
         "xray" => Box::new(XRay::default()),
@@ -156,7 +171,8 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
 /// A policy with its defaults by name; `seed` drives the random policy. `None` for an unknown
 /// name. `fusebot` is RF-Visual extraction with the target rule and the bounded τ rule;
 /// `fusebot-paper` is Algorithm 1 as written; `fusebot-target` adds only the target rule (the
-/// ablation's middle row).
+/// ablation's middle row); `fusebot-one-view` is `fusebot` without the look from home for the
+/// target ([`Policy::looks_from_home_for_target`]).
 pub fn by_name(name: &str, seed: u64) -> Option<Box<dyn Policy>> {
     by_name_with(name, seed, &PolicySettings::default())
 }

@@ -40,6 +40,11 @@ impl Policy for Naive {
         "naive"
     }
 
+    /// As FuseBot's: the same camera moves, so the same second look for the target.
+    fn looks_from_home_for_target(&self) -> bool {
+        self.move_camera
+    }
+
     fn view(
         &mut self,
         belief: &Belief,

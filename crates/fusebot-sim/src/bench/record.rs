@@ -49,8 +49,8 @@ pub struct TrialRecord {
     pub failure: Option<String>,
     /// Wall-clock compute time of the episode, seconds.
     pub compute_s: f64,
-    /// What made the result besides the scene and the policy (grasp model, RF kernel, τ,
-    /// burial); empty in records written before it was recorded.
+    /// What made the result besides the scene and the policy (grasp model, RF and target
+    /// kernels, τ, burial); empty in records written before it was recorded.
     #[serde(flatten)]
     pub provenance: Provenance,
 }
@@ -65,6 +65,8 @@ pub struct Provenance {
     pub grasp_model: String,
     /// The RF kernel model (`"occupancy"` or `"paper"`).
     pub rf_kernel: String,
+    /// The target kernel model (`"fit"` or `"paper"`).
+    pub target_kernel: String,
     /// The grasp-quality threshold τ, as text (`"0.8"`).
     pub tau: String,
     /// How the target is hidden (`"paper"` or `"deep"`).
@@ -82,9 +84,10 @@ impl fmt::Display for Provenance {
         };
         write!(
             f,
-            "grasp model {}, RF kernel {}, tau {}, burial {}",
+            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}",
             or_none(&self.grasp_model),
             or_none(&self.rf_kernel),
+            or_none(&self.target_kernel),
             or_none(&self.tau),
             or_none(&self.burial)
         )

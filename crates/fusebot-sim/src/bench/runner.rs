@@ -87,6 +87,7 @@ impl BenchOptions {
                 perceiver.scoring().name()
             ),
             rf_kernel: self.settings.rf_kernel.name().to_owned(),
+            target_kernel: self.settings.target_kernel.name().to_owned(),
             tau: self.policy.tau.to_string(),
             burial: self.burial.name().to_owned(),
         }

@@ -1,0 +1,302 @@
+//! Where the target's box fits in unobserved space (paper §IV-C, read as its text states it:
+//! "the target's size constrains the potential regions it can occupy", "regions that can fit
+//! the item of interest in more possible orientations will have voxels with higher weights").
+//!
+//! A *placement* is the target's box centred on a voxel centre, one of its three sides
+//! vertical, turned about world z by one of [`YAW_STEPS`] angles over 180°. A placement *fits*
+//! when every voxel lying wholly inside the box, and the voxel at its centre, is unobserved
+//! (`C > 0`): a voxel the target fills cannot have been seen empty, nor as a surface unless the
+//! target itself was seen. The box rests on or above the table (z = 0), to half a voxel. The
+//! weight of a voxel is the number of fitting placements whose box holds its centre: the
+//! probability, up to a constant, that the target occupies it when every placement is equally
+//! likely a priori. A region thinner than the target gets no weight, the
+//! edge of a pile less than its middle.
+//!
+//! The paper's Gaussian `k` ([`super::target_kernel`]) smooths the uncertainty instead; it
+//! never removes a region the target cannot fit in. Both are kept ([`TargetKernelModel`]); the
+//! paper's is the default.
+
+use crate::catalog::BoxDims;
+use crate::grid::Grid;
+use rayon::prelude::*;
+
+/// In-plane yaw angles of a placement, evenly over 180° (a box is symmetric under a half turn).
+pub const YAW_STEPS: usize = 8;
+
+/// How the target's shape enters the distribution.
+///
+/// Serialized as `"fit"` or `"paper"`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetKernelModel {
+    /// The default, the paper's formula: `P ∝ max(0, U ⊛ k)` with the Gaussian target kernel
+    /// `k`.
+    #[default]
+    Paper,
+    /// `P ∝ n_fit · max(0, U)`, with `n_fit(v)` the number of placements of the target's box
+    /// that fit in unobserved space and hold voxel `v` ([`fit_counts`]), and `U = C + R` (so the
+    /// RF term lowers it where tagged items are). When no placement fits anywhere, the paper's
+    /// convolution is used and the report says so. Not the default: one voxel that depth noise
+    /// marks free inside a pile removes every placement through it (docs/results.md).
+    Fit,
+}
+
+impl TargetKernelModel {
+    /// Every model, the default first.
+    pub const ALL: [TargetKernelModel; 2] = [TargetKernelModel::Paper, TargetKernelModel::Fit];
+
+    /// The model's name, as serialized and as accepted by [`std::str::FromStr`].
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetKernelModel::Fit => "fit",
+            TargetKernelModel::Paper => "paper",
+        }
+    }
+}
+
+impl std::fmt::Display for TargetKernelModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not a [`TargetKernelModel`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown target kernel model {value:?} (known: fit, paper)")]
+pub struct UnknownTargetKernelModel {
+    /// The name given.
+    pub value: String,
+}
+
+impl std::str::FromStr for TargetKernelModel {
+    type Err = UnknownTargetKernelModel;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownTargetKernelModel { value: s.into() })
+    }
+}
+
+/// One orientation of the box in voxel offsets.
+#[derive(Debug, Clone, PartialEq)]
+struct Placement {
+    /// Horizontal offsets of the columns whose voxels must be unobserved (wholly inside the
+    /// box's footprint, and the centre column).
+    required_xy: Vec<(i64, i64)>,
+    /// Layers above and below the centre that must be unobserved.
+    required_half_z: i64,
+    /// Horizontal offsets of the columns whose centre lies in the footprint.
+    covered_xy: Vec<(i64, i64)>,
+    /// Layers above and below the centre whose centre lies in the box.
+    covered_half_z: i64,
+    /// Half the vertical side, metres: the box rests on or above the table (z = 0), to half a
+    /// voxel.
+    half_height_m: f64,
+}
+
+const EPS: f64 = 1e-9;
+
+/// The orientations of a box of `dims` on a grid of `resolution` metres, without repeats.
+fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
+    let sides = dims.sides();
+    let mut out: Vec<Placement> = Vec::new();
+    for up in 0..3 {
+        let h = sides[up];
+        let [l, w] = match up {
+            0 => [sides[1], sides[2]],
+            1 => [sides[0], sides[2]],
+            _ => [sides[0], sides[1]],
+        };
+        // Whole voxels inside half a side: (k + 1/2)·res ≤ side/2.
+        let required_half_z = ((h / (2.0 * resolution) - 0.5 + EPS).floor() as i64).max(0);
+        let covered_half_z = (h / (2.0 * resolution) + EPS).floor() as i64;
+        for r in 0..YAW_STEPS {
+            let yaw = r as f64 * std::f64::consts::PI / YAW_STEPS as f64;
+            let (s, c) = yaw.sin_cos();
+            // Footprint coordinates of a point (x, y) in voxel units, metres.
+            let inside = |x: f64, y: f64| {
+                let (u, v) = (c * x + s * y, -s * x + c * y);
+                u.abs() <= l / 2.0 + EPS && v.abs() <= w / 2.0 + EPS
+            };
+            let reach = ((l.hypot(w) / 2.0) / resolution).ceil() as i64 + 1;
+            let mut required_xy = vec![(0, 0)];
+            let mut covered_xy = vec![(0, 0)];
+            for dx in -reach..=reach {
+                for dy in -reach..=reach {
+                    if (dx, dy) == (0, 0) {
+                        continue;
+                    }
+                    let (x, y) = (dx as f64 * resolution, dy as f64 * resolution);
+                    if inside(x, y) {
+                        covered_xy.push((dx, dy));
+                    }
+                    let half = resolution / 2.0;
+                    let whole = [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+                        .iter()
+                        .all(|&(a, b)| inside(x + a * half, y + b * half));
+                    if whole {
+                        required_xy.push((dx, dy));
+                    }
+                }
+            }
+            let p = Placement {
+                required_xy,
+                required_half_z,
+                covered_xy,
+                covered_half_z,
+                half_height_m: h / 2.0,
+            };
+            if !out.contains(&p) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// For every voxel, the number of placements of the target's box (`dims`, metres) that fit in
+/// the unobserved voxels of `uncertainty` (`C > 0`) and hold the voxel's centre. All zero when
+/// the target fits nowhere.
+pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Grid<u32> {
+    let spec = *uncertainty.spec();
+    let [nx, ny, nz] = spec.shape();
+    let c = uncertainty.as_slice();
+    // Per voxel, the largest k with layers z−k ..= z+k of its column all unobserved; −1 when
+    // the voxel itself is observed.
+    let mut half_run = vec![-1i64; spec.len()];
+    let mut up = vec![0i64; nz];
+    for col in 0..nx * ny {
+        let base = col * nz;
+        let mut run = 0i64;
+        for iz in (0..nz).rev() {
+            run = if c[base + iz] > 0.0 { run + 1 } else { 0 };
+            up[iz] = run;
+        }
+        let mut down = 0i64;
+        for iz in 0..nz {
+            down = if c[base + iz] > 0.0 { down + 1 } else { 0 };
+            half_run[base + iz] = down.min(up[iz]) - 1;
+        }
+    }
+    let at = |ix: i64, iy: i64, iz: usize| -> Option<usize> {
+        (ix >= 0 && iy >= 0 && (ix as usize) < nx && (iy as usize) < ny)
+            .then(|| (ix as usize * ny + iy as usize) * nz + iz)
+    };
+    let per_orientation: Vec<Vec<u32>> = placements(dims, spec.resolution())
+        .par_iter()
+        .map(|p| {
+            let mut counts = vec![0u32; spec.len()];
+            for ix in 0..nx as i64 {
+                for iy in 0..ny as i64 {
+                    for iz in 0..nz {
+                        let centre_z = spec.min()[2] + (iz as f64 + 0.5) * spec.resolution();
+                        if centre_z - p.half_height_m < -spec.resolution() / 2.0 - EPS {
+                            continue;
+                        }
+                        let fits = p.required_xy.iter().all(|&(dx, dy)| {
+                            at(ix + dx, iy + dy, iz)
+                                .is_some_and(|i| half_run[i] >= p.required_half_z)
+                        });
+                        if !fits {
+                            continue;
+                        }
+                        for &(dx, dy) in &p.covered_xy {
+                            for dz in -p.covered_half_z..=p.covered_half_z {
+                                let z = iz as i64 + dz;
+                                if z < 0 || z >= nz as i64 {
+                                    continue;
+                                }
+                                if let Some(i) = at(ix + dx, iy + dy, z as usize) {
+                                    counts[i] += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            counts
+        })
+        .collect();
+    let mut total = vec![0u32; spec.len()];
+    for counts in &per_orientation {
+        for (t, n) in total.iter_mut().zip(counts) {
+            *t += n;
+        }
+    }
+    Grid::from_vec(spec, total).expect("one count per voxel")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::GridSpec;
+
+    fn spec() -> GridSpec {
+        GridSpec::from_bounds([0.0, 0.0, 0.0], [0.5, 0.5, 0.25], 0.025).unwrap()
+    }
+
+    /// Unobserved where `hidden(x, y, z)` holds (voxel centres, metres).
+    fn uncertainty(hidden: impl Fn(f64, f64, f64) -> bool) -> Grid<f32> {
+        let spec = spec();
+        let mut c = Grid::filled(spec, 0f32);
+        for v in spec.voxels() {
+            let p = spec.centre(v);
+            if hidden(p.x, p.y, p.z) {
+                *c.get_mut(v) = 1.0;
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn a_layer_thinner_than_the_target_gets_no_weight() {
+        // A hidden slab 2.5 cm thick; the target is a 10 cm cube: it fits nowhere.
+        let c = uncertainty(|x, y, z| x < 0.3 && y < 0.3 && z < 0.025);
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.1]).unwrap());
+        assert!(n.as_slice().iter().all(|&n| n == 0));
+        // A 2 cm × 10 cm × 10 cm plate lies flat in it.
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.02]).unwrap());
+        assert!(n.as_slice().iter().any(|&n| n > 0));
+    }
+
+    #[test]
+    fn the_middle_of_a_hidden_block_outweighs_its_edge_and_far_observed_space_gets_nothing() {
+        let c =
+            uncertainty(|x, y, z| (0.1..0.4).contains(&x) && (0.1..0.4).contains(&y) && z < 0.1);
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.05, 0.05]).unwrap());
+        let spec = *c.spec();
+        let count = |x: f64, y: f64, z: f64| {
+            *n.get(spec.voxel_at(&nalgebra::Point3::new(x, y, z)).unwrap())
+        };
+        assert!(count(0.25, 0.25, 0.05) > count(0.11, 0.25, 0.05));
+        assert!(count(0.11, 0.25, 0.05) > 0);
+        assert_eq!(count(0.45, 0.45, 0.05), 0);
+    }
+
+    #[test]
+    fn orientations_are_not_repeated_for_a_cube() {
+        let p = placements(&BoxDims::new([0.05, 0.05, 0.05]).unwrap(), 0.025);
+        // Three vertical choices give the same cube; yaws by 90° repeat each other.
+        assert!(p.len() <= YAW_STEPS / 2 + 1, "{} placements", p.len());
+    }
+
+    #[test]
+    fn a_tiny_target_needs_only_its_centre_voxel() {
+        let p = placements(&BoxDims::new([0.01, 0.01, 0.01]).unwrap(), 0.025);
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].required_xy, vec![(0, 0)]);
+        assert_eq!(p[0].required_half_z, 0);
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for m in TargetKernelModel::ALL {
+            assert_eq!(m.name().parse::<TargetKernelModel>().unwrap(), m);
+        }
+        assert!("gauss".parse::<TargetKernelModel>().is_err());
+    }
+}
