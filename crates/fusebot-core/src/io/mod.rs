@@ -6,6 +6,7 @@ pub mod error;
 pub mod fields;
 pub mod grid_file;
 pub mod intrinsics;
+pub mod limits;
 pub mod npy;
 pub mod png_image;
 pub mod pose;

@@ -19,9 +19,19 @@ pub fn read_pose(path: &Path) -> Result<CameraPose, ScanError> {
     pose_from_doc(Doc::new(path, &value))
 }
 
-/// Parses a pose document.
+/// Parses a pose document: `translation` + `rotation_xyzw`, or `matrix`, never both.
 pub fn pose_from_doc(doc: Doc<'_>) -> Result<CameraPose, ScanError> {
     if doc.get("matrix").is_some() {
+        if let Some(other) = ["translation", "rotation_xyzw"]
+            .into_iter()
+            .find(|k| doc.get(k).is_some())
+        {
+            return Err(doc.err(
+                other,
+                doc.require(other)?,
+                "a pose has either `matrix` or `translation` + `rotation_xyzw`, not both",
+            ));
+        }
         return pose_from_matrix(doc);
     }
     if doc.get("translation").is_none() && doc.get("rotation_xyzw").is_none() {
@@ -159,6 +169,25 @@ mod tests {
             err.contains("translation[0]") && err.contains("NaN") && err.contains("p.json"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_pose_with_both_matrix_and_translation_is_an_error() {
+        let e = parse(json!({
+            "matrix": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+            "translation": [0.5, 0, 0], "rotation_xyzw": [0, 0, 0, 1]}))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("000.pose.json") && e.contains("translation") && e.contains("not both"),
+            "{e}"
+        );
+        let e = parse(json!({
+            "matrix": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+            "rotation_xyzw": [0, 0, 0, 1]}))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("rotation_xyzw"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! unknown columns are ignored. A row whose `range_m` is empty is read as a phase read, so one
 //! file may hold both kinds.
 
-use super::error::{ScanError, read_text, write_bytes};
+use super::error::{ScanError, read_text_capped, write_bytes};
+use super::limits::{MAX_RFID_CSV_BYTES, MAX_RFID_ROWS};
 use crate::catalog::Epc;
 use crate::rf::{Measurement, RfidRead};
 use nalgebra::Point3;
@@ -33,14 +34,24 @@ fn split_line(line: &str) -> Vec<String> {
     out.into_iter().map(|s| s.trim().to_owned()).collect()
 }
 
-/// Reads `rfid.csv`.
+/// Reads `rfid.csv` (a regular file of at most [`MAX_RFID_CSV_BYTES`]).
 pub fn read_rfid_csv(path: &Path) -> Result<Vec<RfidRead>, ScanError> {
-    let text = read_text(path, "RFID reads (rfid.csv)")?;
+    let text = read_text_capped(path, "RFID reads (rfid.csv)", MAX_RFID_CSV_BYTES)?;
     parse_rfid_csv(path, &text)
 }
 
-/// Parses the text of an `rfid.csv`; `path` is used in errors only.
+/// Parses the text of an `rfid.csv`; `path` is used in errors only. A column named twice in
+/// the header, a row with more cells than the header, or more than [`MAX_RFID_ROWS`] rows is
+/// an error.
 pub fn parse_rfid_csv(path: &Path, text: &str) -> Result<Vec<RfidRead>, ScanError> {
+    parse_rfid_csv_limited(path, text, MAX_RFID_ROWS)
+}
+
+fn parse_rfid_csv_limited(
+    path: &Path,
+    text: &str,
+    max_rows: usize,
+) -> Result<Vec<RfidRead>, ScanError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -54,6 +65,16 @@ pub fn parse_rfid_csv(path: &Path, text: &str) -> Result<Vec<RfidRead>, ScanErro
         ));
     };
     let header: Vec<String> = split_line(header.trim_start_matches('\u{feff}'));
+    for (i, name) in header.iter().enumerate() {
+        if !name.is_empty() && header[..i].contains(name) {
+            return Err(ScanError::field(
+                path,
+                "header",
+                header.join(","),
+                format!("column `{name}` appears more than once"),
+            ));
+        }
+    }
     let col = |name: &str| header.iter().position(|h| h == name);
     let need = |name: &str| {
         col(name).ok_or_else(|| {
@@ -84,7 +105,23 @@ pub fn parse_rfid_csv(path: &Path, text: &str) -> Result<Vec<RfidRead>, ScanErro
     let mut reads = Vec::new();
     for (i, line) in lines {
         let lineno = i + 1;
+        if reads.len() == max_rows {
+            return Err(ScanError::field(
+                path,
+                format!("line {lineno}"),
+                format!("row {}", max_rows + 1),
+                format!("more than {max_rows} rows of reads"),
+            ));
+        }
         let fields = split_line(line);
+        if fields.len() > header.len() {
+            return Err(ScanError::field(
+                path,
+                format!("line {lineno}"),
+                format!("{} cells", fields.len()),
+                format!("the header names {} columns", header.len()),
+            ));
+        }
         let at = |c: usize| fields.get(c).map(String::as_str).unwrap_or("");
         let bad = |c: usize, reason: &str| {
             ScanError::field(
@@ -250,6 +287,43 @@ mod tests {
             }
         );
         assert_eq!(reads[0].rssi_dbm, None);
+    }
+
+    #[test]
+    fn a_duplicate_column_is_an_error() {
+        let text = "epc,antenna_x,antenna_y,antenna_z,range_m,range_m\nA,0,0,0.35,0.3,0.4\n";
+        let e = parse_rfid_csv(Path::new("rfid.csv"), text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("rfid.csv") && e.contains("header") && e.contains("`range_m` appears"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_row_with_extra_cells_names_its_line() {
+        let text = "epc,antenna_x,antenna_y,antenna_z,range_m\nA,0,0,0.35,0.3\nB,0,0,0.35,0.3,9\n";
+        let e = parse_rfid_csv(Path::new("rfid.csv"), text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("rfid.csv") && e.contains("line 3") && e.contains("6 cells"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn rows_beyond_the_row_cap_are_an_error() {
+        let text =
+            "epc,antenna_x,antenna_y,antenna_z,range_m\nA,0,0,0.35,0.3\n# c\nB,0,0,0.35,0.3\n";
+        let p = Path::new("rfid.csv");
+        assert_eq!(parse_rfid_csv_limited(p, text, 2).unwrap().len(), 2);
+        let e = parse_rfid_csv_limited(p, text, 1).unwrap_err().to_string();
+        assert!(
+            e.contains("line 4") && e.contains("more than 1 rows"),
+            "{e}"
+        );
     }
 
     #[test]
