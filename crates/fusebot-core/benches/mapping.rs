@@ -151,7 +151,8 @@ fn convolution_direct_1_thread(bencher: Bencher, (resolution, longest): (f64, f6
     let k = fusebot_core::occupancy::target_kernel(
         &BoxDims::new([longest, 0.08, 0.05]).unwrap(),
         resolution,
-    );
+    )
+    .expect("a bench-sized kernel");
     let pool = single_thread();
     bencher.bench_local(|| {
         pool.install(|| fusebot_core::occupancy::convolution::convolve_direct(&c, &k))
@@ -165,7 +166,8 @@ fn convolution_fft_1_thread(bencher: Bencher, (resolution, longest): (f64, f64))
     let k = fusebot_core::occupancy::target_kernel(
         &BoxDims::new([longest, 0.08, 0.05]).unwrap(),
         resolution,
-    );
+    )
+    .expect("a bench-sized kernel");
     let pool = single_thread();
     bencher.bench_local(|| {
         pool.install(|| fusebot_core::occupancy::convolution::convolve_fft(&c, &k))

@@ -147,7 +147,7 @@ fn direct_and_fft_agree_on_a_real_map() {
     let map = example_map(None);
     let c = map.uncertainty();
     for dims in [[0.12, 0.08, 0.05], [0.3, 0.2, 0.1], [0.02, 0.02, 0.02]] {
-        let k = target_kernel(&BoxDims::new(dims).unwrap(), c.spec().resolution());
+        let k = target_kernel(&BoxDims::new(dims).unwrap(), c.spec().resolution()).unwrap();
         let d = convolve_direct(&c, &k);
         let f = convolve_fft(&c, &k);
         let scale = d.as_slice().iter().fold(0f32, |m, x| m.max(x.abs()));

@@ -3,7 +3,7 @@
 
 use super::error::{ScanError, read_text, write_bytes};
 use super::fields::{Doc, parse_toml};
-use crate::catalog::{BoxDims, Catalog, CatalogItem, Epc};
+use crate::catalog::{Catalog, CatalogItem, Epc};
 use std::path::Path;
 
 /// Reads `catalog.toml`.
@@ -26,15 +26,7 @@ pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
         let sub = Doc::new(path, item);
         let prefixed = |e: ScanError| e.within(&name);
         let epc = Epc(sub.str("epc").map_err(prefixed)?.to_owned());
-        let sides = sub.array::<3>("dims_m").map_err(prefixed)?;
-        let dims = BoxDims::new(sides).ok_or_else(|| {
-            ScanError::field(
-                path,
-                format!("{name}.dims_m"),
-                format!("{sides:?}"),
-                "every side must be positive",
-            )
-        })?;
+        let dims = sub.box_dims("dims_m").map_err(prefixed)?;
         let item_name = sub.str_opt("name").map_err(prefixed)?.map(str::to_owned);
         if catalog
             .insert(CatalogItem {
@@ -69,4 +61,30 @@ pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
         }
     }
     write_bytes(path, out.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Catalog, ScanError> {
+        let dir = std::env::temp_dir().join(format!("fusebot-catalog-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("catalog.toml");
+        std::fs::write(&p, text).unwrap();
+        let r = read_catalog(&p);
+        std::fs::remove_dir_all(&dir).ok();
+        r
+    }
+
+    #[test]
+    fn absurd_item_dims_are_refused_by_name() {
+        let e = parse("[[item]]\nepc = \"A\"\ndims_m = [0.1, 0.1, 0.1]\n[[item]]\nepc = \"B\"\ndims_m = [1e308, 0.1, 0.1]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("catalog.toml") && e.contains("item[1].dims_m[0]") && e.contains("1e308"),
+            "{e}"
+        );
+    }
 }

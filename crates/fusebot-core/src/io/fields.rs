@@ -2,6 +2,8 @@
 //! the field and the value.
 
 use super::error::ScanError;
+use super::limits::MAX_BOX_SIDE_M;
+use crate::catalog::BoxDims;
 use serde_json::Value;
 use std::path::Path;
 
@@ -217,6 +219,24 @@ impl<'a> Doc<'a> {
             ),
             _ => self.err(key, show(v), format!("expected an array of {N} numbers")),
         })
+    }
+}
+
+impl Doc<'_> {
+    /// A box's three sides in metres (`dims_m = [a, b, c]`), each positive and at most
+    /// [`MAX_BOX_SIDE_M`].
+    pub fn box_dims(&self, key: &str) -> Result<BoxDims, ScanError> {
+        let sides = self.array::<3>(key)?;
+        if let Some((i, &side)) = sides.iter().enumerate().find(|(_, s)| **s > MAX_BOX_SIDE_M) {
+            return Err(ScanError::field(
+                self.path,
+                format!("{}[{i}]", self.name(key)),
+                format!("{side:?}"),
+                format!("a box side may be at most {MAX_BOX_SIDE_M} m"),
+            ));
+        }
+        BoxDims::new(sides)
+            .ok_or_else(|| self.err(key, format!("{sides:?}"), "every side must be positive"))
     }
 }
 

@@ -84,14 +84,7 @@ pub fn read_scan_config(path: &Path) -> Result<ScanConfig, ScanError> {
     let target = match doc.table("target")? {
         None => None,
         Some(t) => {
-            let sides = t.array::<3>("dims_m")?;
-            let dims = BoxDims::new(sides).ok_or_else(|| {
-                t.err(
-                    "dims_m",
-                    format!("{sides:?}"),
-                    "every side must be positive",
-                )
-            })?;
+            let dims = t.box_dims("dims_m")?;
             let epc = t
                 .str_opt("epc")?
                 .filter(|s| !s.is_empty())
@@ -182,6 +175,27 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("workspace.min[2]"), "{e}");
+    }
+
+    #[test]
+    fn absurd_target_dims_are_refused_at_parse_time() {
+        for side in ["1e6", "1e308"] {
+            let e = parse(&format!(
+                "[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 0.5]\n[target]\ndims_m = [0.1, {side}, {side}]\n"
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("scan.toml") && e.contains("target.dims_m[1]") && e.contains("at most"),
+                "{e}"
+            );
+        }
+        let e = parse(
+            "[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 0.5]\n[target]\ndims_m = [0.1, 0, 0.1]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("target.dims_m") && e.contains("positive"), "{e}");
     }
 
     #[test]

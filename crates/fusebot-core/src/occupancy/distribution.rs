@@ -24,6 +24,20 @@ pub enum DistributionError {
     /// uncertainty, so the target has no candidate location in the workspace.
     #[error("no candidate voxel for the target: every voxel has zero weight ({0})")]
     NoCandidates(String),
+    /// The target kernel for this target size and grid resolution would not fit the kernel
+    /// byte budget ([`super::MAX_KERNEL_BYTES`]).
+    #[error(
+        "the target kernel for dims_m {dims:?} at resolution {resolution} m is too large: {source}"
+    )]
+    TargetKernelTooLarge {
+        /// The target's box sides, metres.
+        dims: [f64; 3],
+        /// The grid's voxel edge, metres.
+        resolution: f64,
+        /// The budget check that failed.
+        #[source]
+        source: super::KernelTooLarge,
+    },
 }
 
 impl Distribution {
@@ -217,7 +231,13 @@ pub fn compute_distribution_with(
             *u -= 1.0 - m;
         }
     }
-    let k = target_kernel(&target.dims, uncertainty.spec().resolution());
+    let k = target_kernel(&target.dims, uncertainty.spec().resolution()).map_err(|e| {
+        DistributionError::TargetKernelTooLarge {
+            dims: target.dims.sides(),
+            resolution: uncertainty.spec().resolution(),
+            source: e,
+        }
+    })?;
     let (p, method) = convolution::convolve(&u, &k);
     let d = Distribution::from_weights(p).map_err(|_| {
         DistributionError::NoCandidates(format!(
@@ -315,7 +335,7 @@ mod tests {
                 RfKernel::new(tag.position, &item.dims).add_to(&mut u, 1.0);
             }
         }
-        let k = target_kernel(&target.dims, c.spec().resolution());
+        let k = target_kernel(&target.dims, c.spec().resolution()).unwrap();
         Distribution::from_weights(convolution::convolve(&u, &k).0).unwrap()
     }
 

@@ -1,5 +1,27 @@
 //! A dense 3D kernel sampled on the grid's voxel offsets.
 
+/// The most memory a kernel may take, bytes: its values (4 bytes each) and the tap list a
+/// convolution builds from them (32 bytes each), 36 bytes per voxel offset. 512 MiB is a
+/// radius of about 120 voxels.
+pub const MAX_KERNEL_BYTES: u64 = 512 << 20;
+
+/// Bytes per voxel offset counted against [`MAX_KERNEL_BYTES`].
+const BYTES_PER_OFFSET: u128 = 4 + 32;
+
+/// A kernel whose box of offsets would take more than [`MAX_KERNEL_BYTES`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "a kernel of radius {radius:?} voxels needs {bytes} bytes, more than the limit of {limit} bytes"
+)]
+pub struct KernelTooLarge {
+    /// The requested half-size per axis, voxels.
+    pub radius: [usize; 3],
+    /// The bytes it would take (saturating).
+    pub bytes: u128,
+    /// [`MAX_KERNEL_BYTES`].
+    pub limit: u64,
+}
+
 /// Kernel values at voxel offsets `(dx, dy, dz)` with `|dx| ≤ radius[0]` etc., stored C order
 /// over `(2·rx + 1, 2·ry + 1, 2·rz + 1)`; the centre is offset 0.
 #[derive(Debug, Clone, PartialEq)]
@@ -10,10 +32,33 @@ pub struct Kernel3 {
 
 impl Kernel3 {
     /// Samples `f(dx, dy, dz)` (offsets in voxels) over the box of the given radius.
-    pub fn from_fn(radius: [usize; 3], mut f: impl FnMut(i64, i64, i64) -> f32) -> Self {
+    ///
+    /// # Panics
+    /// When the kernel would take more than [`MAX_KERNEL_BYTES`]; see [`Self::try_from_fn`].
+    pub fn from_fn(radius: [usize; 3], f: impl FnMut(i64, i64, i64) -> f32) -> Self {
+        Self::try_from_fn(radius, f).expect("kernel within the byte budget")
+    }
+
+    /// Samples `f(dx, dy, dz)` (offsets in voxels) over the box of the given radius, or fails
+    /// before allocating when that box would take more than [`MAX_KERNEL_BYTES`].
+    pub fn try_from_fn(
+        radius: [usize; 3],
+        mut f: impl FnMut(i64, i64, i64) -> f32,
+    ) -> Result<Self, KernelTooLarge> {
+        let count = radius
+            .iter()
+            .map(|&r| 2 * r as u128 + 1)
+            .fold(1u128, u128::saturating_mul);
+        let bytes = count.saturating_mul(BYTES_PER_OFFSET);
+        if bytes > MAX_KERNEL_BYTES as u128 {
+            return Err(KernelTooLarge {
+                radius,
+                bytes,
+                limit: MAX_KERNEL_BYTES,
+            });
+        }
         let r = radius.map(|x| x as i64);
-        let mut values =
-            Vec::with_capacity(((2 * r[0] + 1) * (2 * r[1] + 1) * (2 * r[2] + 1)) as usize);
+        let mut values = Vec::with_capacity(count as usize);
         for dx in -r[0]..=r[0] {
             for dy in -r[1]..=r[1] {
                 for dz in -r[2]..=r[2] {
@@ -21,7 +66,7 @@ impl Kernel3 {
                 }
             }
         }
-        Self { radius, values }
+        Ok(Self { radius, values })
     }
 
     /// Half-size per axis, voxels.
@@ -64,5 +109,25 @@ impl Kernel3 {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_kernel_over_the_byte_budget_is_a_typed_error() {
+        let e = Kernel3::try_from_fn([usize::MAX / 4; 3], |_, _, _| 1.0).unwrap_err();
+        assert_eq!(e.limit, MAX_KERNEL_BYTES);
+        assert!(e.bytes > MAX_KERNEL_BYTES as u128);
+        let e = Kernel3::try_from_fn([150; 3], |_, _, _| 1.0).unwrap_err();
+        assert_eq!(e.bytes, 301u128.pow(3) * 36);
+        assert_eq!(
+            Kernel3::try_from_fn([1, 2, 0], |_, _, _| 1.0)
+                .unwrap()
+                .size(),
+            [3, 5, 1]
+        );
     }
 }

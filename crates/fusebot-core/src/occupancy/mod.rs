@@ -17,7 +17,12 @@ pub use distribution::{
     Distribution, DistributionError, DistributionMode, DistributionReport, SkippedTag,
     compute_distribution, compute_distribution_with,
 };
-pub use kernel::Kernel3;
+/// Bytes per voxel of the largest per-voxel array the distribution allocates: the
+/// convolution's `f64` working grids. For [`crate::grid::GridSpec::check_bytes`] before a
+/// distribution is computed.
+pub const BYTES_PER_VOXEL: u64 = 8;
+
+pub use kernel::{Kernel3, KernelTooLarge, MAX_KERNEL_BYTES};
 pub use occupancy_kernel::{MAX_SIGMA_M, OccupancyKernel};
 pub use rf_kernel::{RfKernel, RfKernelModel, UnknownRfKernelModel};
 pub use target_kernel::target_kernel;

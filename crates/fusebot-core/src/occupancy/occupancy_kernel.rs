@@ -183,10 +183,15 @@ impl RadialTable {
     }
 }
 
+/// The most steps a radial table has (8 MiB of `f64`): coarser steps beyond a 524 m support,
+/// so that no box size can ask for an unbounded table.
+const MAX_TABLE_STEPS: f64 = (1 << 20) as f64;
+
 /// The radial step for a support of `extent` metres: 0.5 mm, finer for small supports so that
-/// the table has at least 256 steps.
+/// the table has at least 256 steps, coarser for huge ones so that it has at most
+/// [`MAX_TABLE_STEPS`].
 fn step_for(extent: f64) -> f64 {
-    (extent / 256.0).min(0.0005)
+    (extent / 256.0).min(0.0005).max(extent / MAX_TABLE_STEPS)
 }
 
 fn cached_table(key: TableKey) -> Arc<RadialTable> {
@@ -503,6 +508,15 @@ mod tests {
         for v in spec.voxels() {
             assert_eq!(seen[spec.flat(v)], k.value_at(&spec.centre(v)), "{v:?}");
         }
+    }
+
+    #[test]
+    fn a_huge_box_gets_a_bounded_table() {
+        // Before the step cap, a 1e6 m box asked for a 3.5e9-entry table (capacity overflow).
+        let k = exact(&dims(1e6, 1e6, 1e6));
+        let (values, _) = k.table();
+        assert!(values.len() <= (1 << 20) + 2, "{}", values.len());
+        assert!((k.radial(0.0) - 0.5).abs() < 0.05);
     }
 
     #[test]
