@@ -20,6 +20,9 @@ pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, ScanError> {
             "must be at least 1 pixel",
         ));
     }
+    // Every image of the scan is checked against this size before it is decoded, so the size
+    // itself must be one the readers would accept.
+    super::png_image::check_image_limits(path, width, height)?;
     let fx = doc.f64("fx")?;
     let fy = doc.f64("fy")?;
     for (name, f) in [("fx", fx), ("fy", fy)] {
@@ -62,4 +65,27 @@ pub fn write_intrinsics(path: &Path, k: &Intrinsics) -> Result<(), ScanError> {
         path,
         serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intrinsics_beyond_the_image_limits_are_refused() {
+        let dir = std::env::temp_dir().join(format!("fusebot-intr-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("intrinsics.json");
+        std::fs::write(
+            &p,
+            r#"{"width": 100000, "height": 480, "fx": 600, "fy": 600, "ppx": 320, "ppy": 240}"#,
+        )
+        .unwrap();
+        let e = read_intrinsics(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("intrinsics.json") && e.contains("`width`") && e.contains("100000"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
 }

@@ -1,6 +1,7 @@
 //! A small reader and writer of numpy's `.npy` format (versions 1–3, little-endian, C order).
 
-use super::error::{ScanError, read_bytes, write_bytes};
+use super::error::{ScanError, io_error, open_regular, write_bytes};
+use super::limits::{MAX_NPY_DATA_BYTES, MAX_NPY_HEADER_BYTES};
 use std::path::Path;
 
 /// The element types this crate reads and writes.
@@ -95,33 +96,82 @@ pub fn write<T: NpyElement>(path: &Path, shape: &[usize], data: &[T]) -> Result<
     write_bytes(path, &encode(shape, data))
 }
 
-/// Reads a `.npy` file.
-pub fn read(path: &Path) -> Result<NpyArray, ScanError> {
-    decode(path, &read_bytes(path, "npy array")?)
+/// What a `.npy` header declares, read before the array's body.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// numpy's element type, e.g. `<f4` (one of the four this module reads).
+    pub descr: String,
+    /// The shape, outermost axis first.
+    pub shape: Vec<usize>,
+    /// Bytes per element.
+    pub element_size: usize,
+    /// Where the body starts in the file, bytes.
+    pub data_offset: usize,
+    /// The body's length, `element_size · Π shape`, bytes.
+    pub data_len: u64,
 }
 
-/// Decodes `.npy` bytes; `path` is only used in errors.
-pub fn decode(path: &Path, bytes: &[u8]) -> Result<NpyArray, ScanError> {
-    let bad = |reason: &str| ScanError::syntax(path, format!("not a valid .npy file: {reason}"));
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err(bad("missing the \\x93NUMPY magic"));
+/// A check of a `.npy` header, run before the array's body is read.
+pub type HeaderCheck<'a> = &'a dyn Fn(&NpyHeader) -> Result<(), ScanError>;
+
+/// The element size of a supported `descr`.
+fn element_size(descr: &str) -> Option<usize> {
+    match descr {
+        "<f4" => Some(4),
+        "<f8" => Some(8),
+        "|u1" | "<u1" => Some(1),
+        "<u2" => Some(2),
+        _ => None,
     }
-    let (header_len, start) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
+}
+
+fn invalid(path: &Path, reason: &str) -> ScanError {
+    ScanError::syntax(path, format!("not a valid .npy file: {reason}"))
+}
+
+/// Bytes before the header text: magic, version, header length.
+fn preamble_len(path: &Path, bytes: &[u8]) -> Result<(usize, usize), ScanError> {
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(invalid(path, "missing the \\x93NUMPY magic"));
+    }
+    match bytes[6] {
+        1 => Ok((u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)),
+        2 | 3 if bytes.len() >= 12 => Ok((
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
-        ),
-        v => return Err(bad(&format!("unsupported format version {v}"))),
-    };
+        )),
+        v => Err(invalid(path, &format!("unsupported format version {v}"))),
+    }
+}
+
+/// Parses the header at the start of `bytes` (which must hold at least the whole header).
+pub fn parse_header(path: &Path, bytes: &[u8]) -> Result<NpyHeader, ScanError> {
+    let (header_len, start) = preamble_len(path, bytes)?;
+    if header_len > MAX_NPY_HEADER_BYTES {
+        return Err(ScanError::field(
+            path,
+            "header length",
+            header_len,
+            format!("an .npy header may be at most {MAX_NPY_HEADER_BYTES} bytes"),
+        ));
+    }
     let header = bytes
         .get(start..start + header_len)
         .and_then(|h| std::str::from_utf8(h).ok())
-        .ok_or_else(|| bad("truncated header"))?;
-    let descr = header_value(header, "descr").ok_or_else(|| bad("header has no 'descr'"))?;
+        .ok_or_else(|| invalid(path, "truncated header"))?;
+    let descr =
+        header_value(header, "descr").ok_or_else(|| invalid(path, "header has no 'descr'"))?;
     let descr = descr.trim_matches(|c| c == '\'' || c == '"');
+    let element_size = element_size(descr).ok_or_else(|| {
+        ScanError::field(
+            path,
+            "descr",
+            descr,
+            "supported element types are <f4, <f8, |u1 and <u2",
+        )
+    })?;
     let fortran = header_value(header, "fortran_order")
-        .ok_or_else(|| bad("header has no 'fortran_order'"))?;
+        .ok_or_else(|| invalid(path, "header has no 'fortran_order'"))?;
     if fortran.trim() != "False" {
         return Err(ScanError::field(
             path,
@@ -130,7 +180,8 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<NpyArray, ScanError> {
             "only C-order arrays are supported",
         ));
     }
-    let shape_str = header_value(header, "shape").ok_or_else(|| bad("header has no 'shape'"))?;
+    let shape_str =
+        header_value(header, "shape").ok_or_else(|| invalid(path, "header has no 'shape'"))?;
     let shape: Vec<usize> = shape_str
         .trim_matches(|c| c == '(' || c == ')')
         .split(',')
@@ -139,52 +190,119 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<NpyArray, ScanError> {
         .map(|s| s.parse::<usize>())
         .collect::<Result<_, _>>()
         .map_err(|_| ScanError::field(path, "shape", shape_str, "expected a tuple of integers"))?;
-    let count = shape
+    let data_len = shape
         .iter()
-        .try_fold(1usize, |a, &d| a.checked_mul(d))
-        .ok_or_else(|| bad("shape overflows"))?;
-    let body = &bytes[start + header_len..];
-    let need = |size: usize| -> Result<&[u8], ScanError> {
-        count
-            .checked_mul(size)
-            .and_then(|n| body.get(..n))
-            .ok_or_else(|| {
-                bad(&format!(
-                    "expected {count} elements of {size} bytes, file holds {} bytes",
-                    body.len()
-                ))
-            })
+        .try_fold(element_size as u64, |a, &d| a.checked_mul(d as u64))
+        .filter(|&n| n <= MAX_NPY_DATA_BYTES)
+        .ok_or_else(|| {
+            ScanError::field(
+                path,
+                "shape",
+                shape_str,
+                format!("an .npy array may hold at most {MAX_NPY_DATA_BYTES} bytes"),
+            )
+        })?;
+    Ok(NpyHeader {
+        descr: descr.to_owned(),
+        shape,
+        element_size,
+        data_offset: start + header_len,
+        data_len,
+    })
+}
+
+/// Checks that a body of `body_len` bytes is exactly what the header declares: a shorter one
+/// is truncated, a longer one has trailing bytes (numpy writes none).
+fn check_body_len(path: &Path, h: &NpyHeader, body_len: u64) -> Result<(), ScanError> {
+    if body_len == h.data_len {
+        return Ok(());
+    }
+    let count = h.data_len / h.element_size as u64;
+    let what = if body_len < h.data_len {
+        "the array is truncated"
+    } else {
+        "trailing bytes after the array"
     };
-    let data = match descr {
+    Err(invalid(
+        path,
+        &format!(
+            "{what}: the header declares {count} elements of {} bytes ({} bytes), the file holds {body_len}",
+            h.element_size, h.data_len
+        ),
+    ))
+}
+
+/// Reads a `.npy` file (a regular file; its size is checked against its header before the body
+/// is read).
+pub fn read(path: &Path) -> Result<NpyArray, ScanError> {
+    read_checked(path, None)
+}
+
+/// [`read`], with `check` run on the header before the body is read (e.g. the shape must be
+/// the intrinsics' `(height, width)`).
+pub fn read_checked(path: &Path, check: Option<HeaderCheck<'_>>) -> Result<NpyArray, ScanError> {
+    use std::io::Read;
+    let what = "npy array";
+    let limit = MAX_NPY_DATA_BYTES + 12 + MAX_NPY_HEADER_BYTES as u64;
+    let mut file = open_regular(path, what, limit)?;
+    let len = file
+        .metadata()
+        .map_err(|source| io_error(path, what, source))?
+        .len();
+    let read_more = |file: &mut std::fs::File, buf: &mut Vec<u8>, n: u64| {
+        file.take(n)
+            .read_to_end(buf)
+            .map_err(|source| io_error(path, what, source))
+    };
+    let mut bytes = Vec::new();
+    read_more(&mut file, &mut bytes, 12)?;
+    let (header_len, start) = preamble_len(path, &bytes)?;
+    let header_end = (start + header_len.min(MAX_NPY_HEADER_BYTES + 1)) as u64;
+    let rest = header_end.saturating_sub(bytes.len() as u64);
+    read_more(&mut file, &mut bytes, rest)?;
+    let header = parse_header(path, &bytes)?;
+    check_body_len(path, &header, len.saturating_sub(header.data_offset as u64))?;
+    if let Some(check) = check {
+        check(&header)?;
+    }
+    bytes.reserve_exact(header.data_len as usize);
+    let wanted = (header.data_offset as u64 + header.data_len).saturating_sub(bytes.len() as u64);
+    // One byte more than declared, so that a file grown since its size was checked is caught.
+    read_more(&mut file, &mut bytes, wanted + 1)?;
+    decode_parsed(path, &header, &bytes)
+}
+
+/// Decodes `.npy` bytes; `path` is only used in errors. The bytes must end with the array.
+pub fn decode(path: &Path, bytes: &[u8]) -> Result<NpyArray, ScanError> {
+    let header = parse_header(path, bytes)?;
+    decode_parsed(path, &header, bytes)
+}
+
+fn decode_parsed(path: &Path, header: &NpyHeader, bytes: &[u8]) -> Result<NpyArray, ScanError> {
+    let body = bytes.get(header.data_offset..).unwrap_or(&[]);
+    check_body_len(path, header, body.len() as u64)?;
+    let data = match header.descr.as_str() {
         "<f4" => NpyData::F32(
-            need(4)?
-                .chunks_exact(4)
+            body.chunks_exact(4)
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect(),
         ),
         "<f8" => NpyData::F64(
-            need(8)?
-                .chunks_exact(8)
+            body.chunks_exact(8)
                 .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
                 .collect(),
         ),
-        "|u1" | "<u1" => NpyData::U8(need(1)?.to_vec()),
         "<u2" => NpyData::U16(
-            need(2)?
-                .chunks_exact(2)
+            body.chunks_exact(2)
                 .map(|c| u16::from_le_bytes([c[0], c[1]]))
                 .collect(),
         ),
-        other => {
-            return Err(ScanError::field(
-                path,
-                "descr",
-                other,
-                "supported element types are <f4, <f8, |u1 and <u2",
-            ));
-        }
+        _ => NpyData::U8(body.to_vec()),
     };
-    Ok(NpyArray { shape, data })
+    Ok(NpyArray {
+        shape: header.shape.clone(),
+        data,
+    })
 }
 
 /// The text of `'key': value` in a header dict, up to the next top-level comma.
@@ -242,6 +360,41 @@ mod tests {
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         assert_eq!((10 + header_len) % 64, 0);
         assert_eq!(bytes[10 + header_len - 1], b'\n');
+    }
+
+    #[test]
+    fn trailing_bytes_after_the_array_are_refused() {
+        let mut bytes = encode(&[2], &[1f32, 2.0]);
+        bytes.push(0);
+        let e = decode(Path::new("t.npy"), &bytes).unwrap_err().to_string();
+        assert!(e.contains("t.npy") && e.contains("trailing bytes"), "{e}");
+        let dir = std::env::temp_dir().join(format!("fusebot-npytrail-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("000.depth.npy");
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("000.depth.npy") && e.contains("trailing bytes"),
+            "{e}"
+        );
+        bytes.truncate(bytes.len() - 2);
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read(&p).unwrap_err().to_string();
+        assert!(e.contains("truncated"), "{e}");
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn a_huge_declared_shape_is_refused_from_the_header() {
+        let mut bytes = encode(&[2], &[1f32, 2.0]);
+        let text = String::from_utf8_lossy(&bytes[10..]).replace("(2,)", "(9999999999,)");
+        bytes.truncate(10);
+        bytes[8..10].copy_from_slice(&(text.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(text.as_bytes());
+        let e = decode(Path::new("big.npy"), &bytes)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`shape`") && e.contains("9999999999"), "{e}");
     }
 
     #[test]

@@ -1,10 +1,19 @@
 //! PNG images: 16-bit depth, 8/16-bit label images, 8-bit RGB.
+//!
+//! Every reader checks the image's size from its header before decoding a pixel: against
+//! [`MAX_IMAGE_SIDE`] and [`MAX_IMAGE_PIXELS`] always, and against the size the caller
+//! expects (the intrinsics' `width × height`) when it gives a [`SizeCheck`].
 
-use super::error::{ScanError, read_bytes, write_bytes};
+use super::error::{ScanError, open_regular, write_bytes};
+use super::limits::{MAX_BINARY_BYTES, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 use crate::image::{DepthImage, RgbImage};
 use png::{BitDepth, ColorType};
-use std::io::Cursor;
+use std::io::BufReader;
 use std::path::Path;
+
+/// A check of an image's `(width, height)` in pixels, run on the PNG header before any pixel
+/// is decoded (e.g. "must match `intrinsics.json`").
+pub type SizeCheck<'a> = &'a dyn Fn(usize, usize) -> Result<(), ScanError>;
 
 /// A decoded PNG's pixels in the file's own layout (16-bit samples as native `u16`).
 struct Decoded {
@@ -15,15 +24,52 @@ struct Decoded {
     bytes: Vec<u8>,
 }
 
-fn decode(path: &Path, what: &str, expand: bool) -> Result<Decoded, ScanError> {
-    let data = read_bytes(path, what)?;
-    let mut decoder = png::Decoder::new(Cursor::new(data));
+/// Checks an image size declared by a file against [`MAX_IMAGE_SIDE`] and
+/// [`MAX_IMAGE_PIXELS`]; `path` names the file in the error.
+pub fn check_image_limits(path: &Path, width: usize, height: usize) -> Result<(), ScanError> {
+    for (field, n) in [("width", width), ("height", height)] {
+        if n > MAX_IMAGE_SIDE {
+            return Err(ScanError::field(
+                path,
+                field,
+                n,
+                format!("an image side may be at most {MAX_IMAGE_SIDE} pixels"),
+            ));
+        }
+    }
+    if width.saturating_mul(height) > MAX_IMAGE_PIXELS {
+        return Err(ScanError::field(
+            path,
+            "width × height",
+            format!("{width}×{height}"),
+            format!("an image may have at most {MAX_IMAGE_PIXELS} pixels"),
+        ));
+    }
+    Ok(())
+}
+
+fn decode(
+    path: &Path,
+    what: &str,
+    expand: bool,
+    check: Option<SizeCheck<'_>>,
+) -> Result<Decoded, ScanError> {
+    let file = open_regular(path, what, MAX_BINARY_BYTES)?;
+    let mut decoder = png::Decoder::new(BufReader::new(file));
     if expand {
         decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     }
     let mut reader = decoder
         .read_info()
         .map_err(|e| ScanError::syntax(path, format!("invalid PNG: {e}")))?;
+    let (width, height) = {
+        let info = reader.info();
+        (info.width as usize, info.height as usize)
+    };
+    check_image_limits(path, width, height)?;
+    if let Some(check) = check {
+        check(width, height)?;
+    }
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| ScanError::syntax(path, "PNG image too large"))?;
@@ -63,7 +109,16 @@ fn color_name(c: ColorType) -> &'static str {
 
 /// Reads a 16-bit greyscale PNG of raw values (big-endian in the file).
 pub fn read_gray16(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16>), ScanError> {
-    let d = decode(path, what, false)?;
+    read_gray16_checked(path, what, None)
+}
+
+/// [`read_gray16`], with the size checked from the header by `check` before decoding.
+pub fn read_gray16_checked(
+    path: &Path,
+    what: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode(path, what, false, check)?;
     if d.color != ColorType::Grayscale {
         return Err(ScanError::field(
             path,
@@ -90,7 +145,16 @@ pub fn read_gray16(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16>), 
 
 /// Reads a 16-bit depth PNG and scales it to metres (`value · depth_scale`; 0 stays "no reading").
 pub fn read_depth_png(path: &Path, depth_scale: f64) -> Result<DepthImage, ScanError> {
-    let (w, h, raw) = read_gray16(path, "depth image")?;
+    read_depth_png_checked(path, depth_scale, None)
+}
+
+/// [`read_depth_png`], with the size checked from the header by `check` before decoding.
+pub fn read_depth_png_checked(
+    path: &Path,
+    depth_scale: f64,
+    check: Option<SizeCheck<'_>>,
+) -> Result<DepthImage, ScanError> {
+    let (w, h, raw) = read_gray16_checked(path, "depth image", check)?;
     let data = raw
         .iter()
         .map(|&v| (v as f64 * depth_scale) as f32)
@@ -100,7 +164,16 @@ pub fn read_depth_png(path: &Path, depth_scale: f64) -> Result<DepthImage, ScanE
 
 /// Reads a label image (8- or 16-bit greyscale; 0 = background).
 pub fn read_labels_png(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16>), ScanError> {
-    let d = decode(path, what, false)?;
+    read_labels_png_checked(path, what, None)
+}
+
+/// [`read_labels_png`], with the size checked from the header by `check` before decoding.
+pub fn read_labels_png_checked(
+    path: &Path,
+    what: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode(path, what, false, check)?;
     if d.color != ColorType::Grayscale {
         return Err(ScanError::field(
             path,
@@ -131,7 +204,15 @@ pub fn read_labels_png(path: &Path, what: &str) -> Result<(usize, usize, Vec<u16
 /// Reads a colour PNG as 8-bit RGB (palette and greyscale are expanded, alpha dropped, 16-bit
 /// samples reduced to 8).
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage, ScanError> {
-    let d = decode(path, "colour image", true)?;
+    read_rgb_png_checked(path, None)
+}
+
+/// [`read_rgb_png`], with the size checked from the header by `check` before decoding.
+pub fn read_rgb_png_checked(
+    path: &Path,
+    check: Option<SizeCheck<'_>>,
+) -> Result<RgbImage, ScanError> {
+    let d = decode(path, "colour image", true, check)?;
     let px = d.width * d.height;
     let rgb: Vec<u8> = match d.color {
         ColorType::Rgb => d.bytes,
@@ -255,7 +336,7 @@ pub fn write_gray8(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -269,6 +350,96 @@ mod tests {
         for (a, b) in back.as_slice().iter().zip(want) {
             assert!((a - b).abs() < 1e-6, "{a} vs {b}");
         }
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    /// A PNG of about 80 bytes whose header declares `width × height` and whose one IDAT
+    /// chunk is an empty zlib stream: the header asks for gigabytes, the file holds no pixels.
+    pub(crate) fn header_only_png(
+        width: u32,
+        height: u32,
+        depth: BitDepth,
+        color: ColorType,
+    ) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(color);
+        enc.set_depth(depth);
+        let mut writer = enc.write_header().unwrap();
+        writer
+            .write_chunk(png::chunk::IDAT, &[0x78, 0x9c, 0x03, 0, 0, 0, 0, 1])
+            .unwrap();
+        writer.finish().unwrap();
+        out
+    }
+
+    #[test]
+    fn a_png_declaring_a_huge_size_is_refused_from_its_header() {
+        let dir = std::env::temp_dir().join(format!("fusebot-pnghuge-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("000.depth.png");
+        // 100 000 × 100 000 at 16 bits would be 20 GB: refused before any allocation.
+        std::fs::write(
+            &p,
+            header_only_png(100_000, 100_000, BitDepth::Sixteen, ColorType::Grayscale),
+        )
+        .unwrap();
+        let e = read_depth_png(&p, 0.001).unwrap_err().to_string();
+        assert!(
+            e.contains("000.depth.png") && e.contains("width") && e.contains("100000"),
+            "{e}"
+        );
+        let c = dir.join("000.color.png");
+        std::fs::write(
+            &c,
+            header_only_png(640, 100_000, BitDepth::Eight, ColorType::Rgb),
+        )
+        .unwrap();
+        let e = read_rgb_png(&c).unwrap_err().to_string();
+        assert!(e.contains("000.color.png") && e.contains("height"), "{e}");
+        let m = dir.join("000.masks.png");
+        std::fs::write(
+            &m,
+            header_only_png(9000, 9000, BitDepth::Eight, ColorType::Grayscale),
+        )
+        .unwrap();
+        let e = read_labels_png(&m, "instance masks")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("width × height") && e.contains("9000×9000"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn the_size_check_runs_before_decoding() {
+        let dir = std::env::temp_dir().join(format!("fusebot-pngcheck-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("d.png");
+        // Within the absolute cap but not the expected size; its pixel data is missing, so a
+        // decode would fail with a different error.
+        std::fs::write(
+            &p,
+            header_only_png(8000, 6000, BitDepth::Sixteen, ColorType::Grayscale),
+        )
+        .unwrap();
+        let check = |w: usize, h: usize| {
+            Err(ScanError::field(
+                Path::new("intrinsics.json"),
+                "width",
+                640,
+                format!("{w}×{h}"),
+            ))
+        };
+        let e = read_depth_png_checked(&p, 0.001, Some(&check))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("intrinsics.json") && e.contains("8000×6000"),
+            "{e}"
+        );
         std::fs::remove_dir_all(dir).ok();
     }
 

@@ -22,7 +22,8 @@
 use super::error::VisionError;
 use crate::image::DepthImage;
 use crate::io::FrameFiles;
-use crate::io::png_image::read_labels_png;
+use crate::io::ScanError;
+use crate::io::png_image::read_labels_png_checked;
 use crate::observation::Observation;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -691,14 +692,20 @@ pub fn read_external_masks(
     width: usize,
     height: usize,
 ) -> Result<InstanceMasks, VisionError> {
-    let (w, h, labels) = read_labels_png(path, "instance masks")?;
-    if (w, h) != (width, height) {
-        return Err(VisionError::size(
-            path.display().to_string(),
-            (width, height),
-            (w, h),
-        ));
-    }
+    // Checked from the PNG header, before a pixel is decoded.
+    let size = |w: usize, h: usize| {
+        if (w, h) == (width, height) {
+            Ok(())
+        } else {
+            Err(ScanError::field(
+                path,
+                "width × height",
+                format!("{w}×{h}"),
+                format!("instance masks must be {width}×{height} pixels, the depth image's size"),
+            ))
+        }
+    };
+    let (w, h, labels) = read_labels_png_checked(path, "instance masks", Some(&size))?;
     InstanceMasks::from_labels(w, h, labels)
 }
 
@@ -919,6 +926,25 @@ mod tests {
             .to_string();
         assert!(
             err.contains("small.masks.png") && err.contains("4×3") && err.contains("640×480"),
+            "{err}"
+        );
+        // Checked from the header: this one declares 8000×6000 and holds no pixels.
+        let bomb = dir.join("bomb.masks.png");
+        std::fs::write(
+            &bomb,
+            crate::io::png_image::tests::header_only_png(
+                8000,
+                6000,
+                png::BitDepth::Sixteen,
+                png::ColorType::Grayscale,
+            ),
+        )
+        .unwrap();
+        let err = read_external_masks(&bomb, 640, 480)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("bomb.masks.png") && err.contains("8000×6000"),
             "{err}"
         );
         std::fs::remove_dir_all(dir).ok();
