@@ -1,22 +1,12 @@
 //! The mapping commands, driven as a user would: through the binary and the scan directory.
 
 mod common;
-use common::{fresh_dir, fusebot};
+use common::fusebot;
 
 use fusebot_core::io::npy::{self, NpyData};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn example(name: &str) -> PathBuf {
-    let root = fresh_dir(name);
-    let scan = root.join("scan");
-    let out = fusebot(&["example", "--out", scan.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    scan
-}
+use common::example_scan as example;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

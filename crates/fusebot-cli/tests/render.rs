@@ -32,7 +32,7 @@ fn render_writes_a_scan_with_truth_and_instances() {
     );
     let scan = Scan::open(&dir).unwrap();
     assert_eq!(scan.frames.len(), 8);
-    assert_eq!(scan.catalog.len(), 3);
+    assert_eq!(scan.read_catalog().unwrap().len(), 3);
     let target = scan.config.target.as_ref().unwrap();
     assert!(target.epc.is_some());
     let obs = scan.observation(&scan.frames[0]).unwrap();
@@ -121,7 +121,7 @@ fn phase_reads_on_request() {
         String::from_utf8_lossy(&out.stderr)
     );
     let reads = read_rfid_csv(&dir.join("rfid.csv")).unwrap();
-    let catalog = Scan::open(&dir).unwrap().catalog;
+    let catalog = Scan::open(&dir).unwrap().read_catalog().unwrap();
     // Every tag × every antenna position of the default square scan × 4 channels, every one a
     // wrapped phase.
     let stops = fusebot_sim::ScanPlan::square(&fusebot_sim::ScenarioSpec::default().scan)

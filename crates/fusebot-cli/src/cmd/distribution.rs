@@ -32,7 +32,7 @@ pub struct Args {
 
 /// Runs `fusebot distribution`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let m = map_scan(&a.scan)?;
+    let m = map_scan(&a.scan, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
     let scan_toml = m.scan.root.join("scan.toml");
     let target = m.scan.config.target.clone().ok_or_else(|| {
         fusebot_core::io::ScanError::field(
@@ -43,9 +43,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         )
     })?;
     let (tags, source) = scan_tags(&m.scan, a.use_tags_json)?;
+    let catalog = m.scan.read_catalog()?;
     let t = Instant::now();
     let c = m.map.uncertainty();
-    let (d, report) = compute_distribution_with(&c, &tags, &m.scan.catalog, &target, a.rf_kernel)
+    let (d, report) = compute_distribution_with(&c, &tags, &catalog, &target, a.rf_kernel)
         .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
     let dist_s = t.elapsed().as_secs_f64();
     let (best, p) = d.argmax();

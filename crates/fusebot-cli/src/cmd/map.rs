@@ -5,6 +5,7 @@ use crate::exit::BadInput;
 use fusebot_core::io::grid_file::{read_sidecar, sidecar_path, write_grid};
 use fusebot_core::io::npy::{self, NpyData};
 use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::map::VisibilityMap;
 use fusebot_core::viz::{class_picture, value_picture};
 use fusebot_core::{Grid, GridSpec};
 use serde_json::json;
@@ -25,7 +26,7 @@ pub struct Args {
 
 /// Runs `fusebot map`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let m = map_scan(&a.scan)?;
+    let m = map_scan(&a.scan, VisibilityMap::BYTES_PER_VOXEL)?;
     let classes = m.map.classes();
     let [unobserved, free, surface] = m.map.class_counts();
     let side = write_grid(
@@ -134,7 +135,7 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
 
 /// `render-map SCAN --out DIR`: the scan's map and distribution, drawn into `DIR`.
 fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
-    let m = map_scan(&a.grid)?;
+    let m = map_scan(&a.grid, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| BadInput(format!("{}: cannot create: {e}", a.out.display())))?;
     let vis = a.out.join("vis.png");
@@ -148,7 +149,7 @@ fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
         let (d, _) = fusebot_core::occupancy::compute_distribution(
             &m.map.uncertainty(),
             &tags,
-            &m.scan.catalog,
+            &m.scan.read_catalog()?,
             target,
         )
         .map_err(|e| BadInput(format!("{}: {e}", a.grid.display())))?;

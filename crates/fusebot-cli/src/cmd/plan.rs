@@ -62,7 +62,7 @@ fn grasp_json(g: &PlannedGrasp) -> Value {
 
 /// Runs `fusebot plan`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let m = map_scan(&a.scan)?;
+    let m = map_scan(&a.scan, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
     let scan = &m.scan;
     let target = scan.config.target.clone().ok_or_else(|| {
         ScanError::field(
@@ -90,7 +90,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let perception =
         Perception::from_parts(&obs, masks, maps, &settings.target).map_err(input_error)?;
     let (tags, tag_source) = scan_tags(scan, false)?;
-    let mut belief = Belief::from_map(m.map, scan.config.max_range, scan.catalog.clone(), target);
+    let catalog = scan.read_catalog()?;
+    let mut belief = Belief::from_map(m.map, scan.config.max_range, catalog, target);
     belief.set_tags(tags);
     let mut policy = FuseBot {
         gamma: a.gamma,

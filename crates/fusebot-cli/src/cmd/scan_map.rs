@@ -21,14 +21,18 @@ pub struct MappedScan {
     pub integrate_s: f64,
 }
 
-/// Opens `dir` and integrates all its frames.
-pub fn map_scan(dir: &Path) -> anyhow::Result<MappedScan> {
+/// Opens `dir` and integrates all its frames' depth images (their colour images are not
+/// opened). Before the map is allocated, the workspace grid is checked against the byte budget
+/// at `bytes_per_voxel` (at least the map's own [`VisibilityMap::BYTES_PER_VOXEL`]): the
+/// largest per-voxel array the command will allocate.
+pub fn map_scan(dir: &Path, bytes_per_voxel: u64) -> anyhow::Result<MappedScan> {
     let scan = Scan::open(dir)?;
+    scan.check_grid_bytes(bytes_per_voxel.max(VisibilityMap::BYTES_PER_VOXEL))?;
     let mut map = VisibilityMap::new(scan.config.workspace);
     let mut rays = 0;
     let mut integrate_s = 0.0;
     for frame in &scan.frames {
-        let obs = scan.observation(frame)?;
+        let obs = scan.depth_observation(frame)?;
         let t = Instant::now();
         rays += map.integrate(&obs, scan.config.max_range).rays;
         integrate_s += t.elapsed().as_secs_f64();
@@ -78,7 +82,7 @@ pub fn scan_tags(
     if prefer_tags_json && let Some(tags) = from_json(scan)? {
         return Ok((tags, TagSource::TagsJson));
     }
-    if let Some(csv) = scan.rfid_csv() {
+    if let Some(csv) = scan.rfid_csv()? {
         let reads = read_rfid_csv(&csv)?;
         let doc = localize_all(&reads, &scan.config.workspace, &LocalizeParams::default());
         for u in &doc.unlocalized {

@@ -54,7 +54,8 @@ pub(crate) fn find_frame(scan: &Scan, index: u32) -> anyhow::Result<&FrameFiles>
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
     let frame = find_frame(&scan, a.frame)?;
-    let obs = scan.observation(frame)?;
+    // Depth segmentation and external masks need no colour: the colour PNG is not opened.
+    let obs = scan.depth_observation(frame)?;
     let settings = VisionSettings::from_scan(&scan)?;
     let segmenter = DepthSegmenter::new(settings.segment);
     let (masks, source) = if a.ignore_masks {

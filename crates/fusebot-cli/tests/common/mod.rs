@@ -25,3 +25,16 @@ pub fn fresh_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// `fusebot example --out DIR/scan` into a fresh directory named after `name`; returns the scan.
+pub fn example_scan(name: &str) -> PathBuf {
+    let root = fresh_dir(name);
+    let scan = root.join("scan");
+    let out = fusebot(&["example", "--out", scan.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    scan
+}

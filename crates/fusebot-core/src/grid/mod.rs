@@ -40,10 +40,27 @@ pub enum GridError {
     /// The grid would have too many voxels to allocate.
     #[error("grid of {0} voxels is too large (limit {MAX_VOXELS})")]
     TooLarge(u128),
+    /// A grid of this many voxels at this many bytes each exceeds [`MAX_GRID_BYTES`].
+    #[error(
+        "a grid of {voxels} voxels at {bytes_per_voxel} bytes per voxel needs {bytes} bytes, more than the limit of {MAX_GRID_BYTES} bytes"
+    )]
+    TooManyBytes {
+        /// Voxels in the grid.
+        voxels: u128,
+        /// Bytes per voxel of the largest per-voxel array the caller will allocate.
+        bytes_per_voxel: u64,
+        /// `voxels · bytes_per_voxel`.
+        bytes: u128,
+    },
 }
 
-/// The largest grid this crate will allocate (voxels).
+/// The largest grid this crate will describe (voxels). Allocation is bounded separately, in
+/// bytes: see [`MAX_GRID_BYTES`] and [`GridSpec::check_bytes`].
 pub const MAX_VOXELS: u128 = 1 << 30;
+
+/// The most bytes one per-voxel array over a workspace may take: 1 GiB (a 4-byte-per-voxel
+/// map of 268 million voxels, 0.65 m cubed at 1 mm).
+pub const MAX_GRID_BYTES: u64 = 1 << 30;
 
 /// The geometry of a voxel grid: lower corner, voxel size and shape. Always valid: the
 /// resolution is positive and every axis has at least one voxel.
@@ -150,6 +167,21 @@ impl GridSpec {
     /// Total number of voxels.
     pub fn len(&self) -> usize {
         self.shape[0] * self.shape[1] * self.shape[2]
+    }
+
+    /// Checks, before anything is allocated, that an array over this grid of
+    /// `bytes_per_voxel` bytes per voxel fits [`MAX_GRID_BYTES`].
+    pub fn check_bytes(&self, bytes_per_voxel: u64) -> Result<(), GridError> {
+        let voxels = self.len() as u128;
+        let bytes = voxels.saturating_mul(bytes_per_voxel as u128);
+        if bytes > MAX_GRID_BYTES as u128 {
+            return Err(GridError::TooManyBytes {
+                voxels,
+                bytes_per_voxel,
+                bytes,
+            });
+        }
+        Ok(())
     }
 
     /// Always false: a valid grid has at least one voxel.
@@ -299,6 +331,22 @@ mod tests {
             GridSpec::from_bounds([0.0; 3], [1e6; 3], 1e-3),
             Err(GridError::TooLarge(_))
         ));
+    }
+
+    #[test]
+    fn a_grid_under_the_voxel_limit_can_exceed_the_byte_budget() {
+        // 1 m³ at 1 mm: 1e9 voxels, under MAX_VOXELS, but 4 GB as f32.
+        let g = GridSpec::from_bounds([0.0; 3], [1.0; 3], 1e-3).unwrap();
+        assert!(matches!(
+            g.check_bytes(4),
+            Err(GridError::TooManyBytes {
+                bytes_per_voxel: 4,
+                bytes: 4_000_000_000,
+                ..
+            })
+        ));
+        let small = GridSpec::from_bounds([0.0; 3], [1.0; 3], 0.025).unwrap();
+        assert!(small.check_bytes(8).is_ok());
     }
 
     #[test]

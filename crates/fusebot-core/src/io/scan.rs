@@ -13,15 +13,18 @@
 //! ```
 
 use super::catalog::{read_catalog, write_catalog};
-use super::error::{ScanError, io_error};
+use super::error::{ScanError, io_error, regular_file_len};
 use super::intrinsics::{read_intrinsics, write_intrinsics};
 use super::npy;
-use super::png_image::{read_depth_png, read_rgb_png, write_depth_png, write_rgb_png};
+use super::png_image::{
+    SizeCheck, read_depth_png_checked, read_rgb_png_checked, write_depth_png, write_rgb_png,
+};
 use super::pose::{read_pose, write_pose};
 use super::scan_config::{ScanConfig, read_scan_config, write_scan_config};
 use super::tags::{TagDocument, read_tags, write_tags};
 use crate::catalog::Catalog;
 use crate::geometry::Intrinsics;
+use crate::grid::GridError;
 use crate::image::DepthImage;
 use crate::observation::Observation;
 use std::collections::BTreeMap;
@@ -71,13 +74,12 @@ pub struct Scan {
     pub intrinsics: Intrinsics,
     /// The frames in increasing index order.
     pub frames: Vec<FrameFiles>,
-    /// `catalog.toml` (empty when absent).
-    pub catalog: Catalog,
 }
 
 impl Scan {
-    /// Opens a scan directory: reads the descriptions and lists the frames, checking that each
-    /// frame has a depth image and a pose.
+    /// Opens a scan directory: reads `scan.toml` and `intrinsics.json` and lists the frames,
+    /// checking that each frame has a depth image and a pose. Nothing else is opened: the
+    /// catalog, tags and images are read when asked for.
     pub fn open(root: impl AsRef<Path>) -> Result<Self, ScanError> {
         let root = root.as_ref().to_owned();
         if !root.is_dir() {
@@ -85,35 +87,70 @@ impl Scan {
         }
         let config = read_scan_config(&root.join("scan.toml"))?;
         let intrinsics = read_intrinsics(&root.join("intrinsics.json"))?;
-        let catalog_path = root.join("catalog.toml");
-        let catalog = if catalog_path.exists() {
-            read_catalog(&catalog_path)?
-        } else {
-            Catalog::new()
-        };
         let frames = list_frames(&root.join("frames"))?;
         Ok(Self {
             root,
             config,
             intrinsics,
             frames,
-            catalog,
         })
     }
 
-    /// `rfid.csv`, if the scan has raw reads.
-    pub fn rfid_csv(&self) -> Option<PathBuf> {
-        Some(self.root.join("rfid.csv")).filter(|p| p.is_file())
+    /// Reads `catalog.toml`; an empty catalog when the scan has none.
+    pub fn read_catalog(&self) -> Result<Catalog, ScanError> {
+        match self.optional_file("catalog.toml", "item catalog")? {
+            Some(p) => read_catalog(&p),
+            None => Ok(Catalog::new()),
+        }
     }
 
-    /// `tags.json`, if present.
-    pub fn tags_json(&self) -> Option<PathBuf> {
-        Some(self.root.join("tags.json")).filter(|p| p.is_file())
+    /// `rfid.csv`, if the scan has raw reads. A path that exists but is not a regular file
+    /// (a directory, a FIFO, a device) is an error, not "no reads".
+    pub fn rfid_csv(&self) -> Result<Option<PathBuf>, ScanError> {
+        self.optional_file("rfid.csv", "RFID reads (rfid.csv)")
+    }
+
+    /// `tags.json`, if present; like [`Self::rfid_csv`], a non-regular file is an error.
+    pub fn tags_json(&self) -> Result<Option<PathBuf>, ScanError> {
+        self.optional_file("tags.json", "localized tags")
     }
 
     /// Reads `tags.json` if present.
     pub fn read_tags(&self) -> Result<Option<TagDocument>, ScanError> {
-        self.tags_json().map(|p| read_tags(&p)).transpose()
+        self.tags_json()?.map(|p| read_tags(&p)).transpose()
+    }
+
+    /// `root/name` when it exists, checked (from its metadata, without opening it) to be a
+    /// regular file; `None` when nothing is there.
+    fn optional_file(&self, name: &str, what: &str) -> Result<Option<PathBuf>, ScanError> {
+        let p = self.root.join(name);
+        match regular_file_len(&p, what, u64::MAX) {
+            Ok(_) => Ok(Some(p)),
+            Err(ScanError::Missing { .. }) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Checks, before anything is allocated, that an array over the workspace grid of
+    /// `bytes_per_voxel` bytes per voxel fits [`crate::grid::MAX_GRID_BYTES`]; the error names
+    /// `scan.toml`'s `workspace.resolution`.
+    pub fn check_grid_bytes(&self, bytes_per_voxel: u64) -> Result<(), ScanError> {
+        let ws = &self.config.workspace;
+        ws.check_bytes(bytes_per_voxel).map_err(|e| {
+            let reason = match e {
+                GridError::TooManyBytes { .. } => format!(
+                    "{e}; use a coarser resolution or a smaller workspace (shape {:?})",
+                    ws.shape()
+                ),
+                other => other.to_string(),
+            };
+            ScanError::field(
+                &self.root.join("scan.toml"),
+                "workspace.resolution",
+                ws.resolution(),
+                reason,
+            )
+        })
     }
 
     /// The frame with number `index`.
@@ -121,20 +158,33 @@ impl Scan {
         self.frames.iter().find(|f| f.index == index)
     }
 
-    /// Loads one frame's images and pose, checking their sizes against the intrinsics.
+    /// Loads one frame's images and pose, checking their sizes against the intrinsics (from
+    /// each file's header, before its pixels are decoded).
     pub fn observation(&self, frame: &FrameFiles) -> Result<Observation, ScanError> {
+        self.load(frame, true)
+    }
+
+    /// Loads one frame's depth image and pose only: its colour image is not opened (for
+    /// commands that use depth alone, such as mapping and depth segmentation).
+    pub fn depth_observation(&self, frame: &FrameFiles) -> Result<Observation, ScanError> {
+        self.load(frame, false)
+    }
+
+    fn load(&self, frame: &FrameFiles, with_color: bool) -> Result<Observation, ScanError> {
+        let depth_path = frame.depth.path();
+        let depth_size = |w: usize, h: usize| self.check_size(depth_path, w, h);
         let depth = match &frame.depth {
-            DepthFile::Png(p) => read_depth_png(p, self.config.depth_scale)?,
-            DepthFile::Npy(p) => read_depth_npy(p)?,
-        };
-        self.check_size(frame.depth.path(), depth.width(), depth.height())?;
-        let color = match &frame.color {
-            Some(p) => {
-                let c = read_rgb_png(p)?;
-                self.check_size(p, c.width(), c.height())?;
-                Some(c)
+            DepthFile::Png(p) => {
+                read_depth_png_checked(p, self.config.depth_scale, Some(&depth_size))?
             }
-            None => None,
+            DepthFile::Npy(p) => read_depth_npy_checked(p, Some(&depth_size))?,
+        };
+        let color = match &frame.color {
+            Some(p) if with_color => {
+                let color_size = |w: usize, h: usize| self.check_size(p, w, h);
+                Some(read_rgb_png_checked(p, Some(&color_size))?)
+            }
+            _ => None,
         };
         let pose = read_pose(&frame.pose)?;
         Ok(Observation {
@@ -175,26 +225,36 @@ impl Scan {
 
 /// Reads a float32 (or float64) depth `.npy` in metres, shape `(height, width)`.
 pub fn read_depth_npy(path: &Path) -> Result<DepthImage, ScanError> {
-    let a = npy::read(path)?;
-    let (h, w) = match a.shape.as_slice() {
-        [h, w] => (*h, *w),
-        [h, w, 1] => (*h, *w),
-        other => {
+    read_depth_npy_checked(path, None)
+}
+
+/// [`read_depth_npy`], with the element type, the shape and `check(width, height)` verified
+/// from the header before the body is read. Integer arrays (`|u1`, `<u2`) are refused: a depth
+/// `.npy` holds metres as floats.
+pub fn read_depth_npy_checked(
+    path: &Path,
+    check: Option<SizeCheck<'_>>,
+) -> Result<DepthImage, ScanError> {
+    let header_check = |h: &npy::NpyHeader| -> Result<(), ScanError> {
+        if !matches!(h.descr.as_str(), "<f4" | "<f8") {
             return Err(ScanError::field(
                 path,
-                "shape",
-                format!("{other:?}"),
-                "a depth array must be (height, width)",
+                "descr",
+                &h.descr,
+                "depth must be float32 (or float64) metres, not integers",
             ));
         }
+        let (w, h) = depth_npy_size(path, &h.shape)?;
+        super::png_image::check_image_limits(path, w, h)?;
+        match check {
+            Some(check) => check(w, h),
+            None => Ok(()),
+        }
     };
+    let a = npy::read_checked(path, Some(&header_check))?;
+    let (w, h) = depth_npy_size(path, &a.shape)?;
     let data = a.to_f32().ok_or_else(|| {
-        ScanError::field(
-            path,
-            "descr",
-            format!("{:?}", std::mem::discriminant(&a.data)),
-            "depth must be float32 metres",
-        )
+        ScanError::field(path, "descr", "integer", "depth must be float32 metres")
     })?;
     let data = data
         .into_iter()
@@ -203,13 +263,56 @@ pub fn read_depth_npy(path: &Path) -> Result<DepthImage, ScanError> {
     Ok(DepthImage::new(w, h, data).expect("shape checked"))
 }
 
-/// Splits `NNN.kind.ext` into its number and `kind.ext`.
-fn parse_frame_name(name: &str) -> Option<(u32, &str)> {
-    let (num, rest) = name.split_once('.')?;
-    if num.is_empty() || !num.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
+/// `(width, height)` of a depth array of shape `(height, width)` or `(height, width, 1)`.
+fn depth_npy_size(path: &Path, shape: &[usize]) -> Result<(usize, usize), ScanError> {
+    match shape {
+        [h, w] | [h, w, 1] => Ok((*w, *h)),
+        other => Err(ScanError::field(
+            path,
+            "shape",
+            format!("{other:?}"),
+            "a depth array must be (height, width)",
+        )),
     }
-    Some((num.parse().ok()?, rest))
+}
+
+/// The kinds of frame file a scan directory may hold, as `NNN.kind`.
+const FRAME_KINDS: [&str; 5] = [
+    "depth.png",
+    "depth.npy",
+    "pose.json",
+    "color.png",
+    "masks.png",
+];
+
+/// Splits a frame file's name `NNN.kind` into its number and kind. `Ok(None)` for a name that
+/// is no frame file kind (other files may sit in `frames/`); an error naming the file for a
+/// frame file whose number is not a plain decimal `u32` (`abc`, `-1`, `+1`, 23 digits).
+fn parse_frame_name<'n>(path: &Path, name: &'n str) -> Result<Option<(u32, &'n str)>, ScanError> {
+    let Some((num, kind)) = FRAME_KINDS.iter().find_map(|k| {
+        name.strip_suffix(k)
+            .and_then(|stem| stem.strip_suffix('.'))
+            .map(|stem| (stem, *k))
+    }) else {
+        return Ok(None);
+    };
+    if num.is_empty() || !num.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(ScanError::field(
+            path,
+            "frame number",
+            format!("{num:?}"),
+            format!("a frame file is named NNN.{kind} with NNN a decimal number"),
+        ));
+    }
+    let index = num.parse::<u32>().map_err(|_| {
+        ScanError::field(
+            path,
+            "frame number",
+            num,
+            format!("a frame number may be at most {}", u32::MAX),
+        )
+    })?;
+    Ok(Some((index, kind)))
 }
 
 fn list_frames(dir: &Path) -> Result<Vec<FrameFiles>, ScanError> {
@@ -222,24 +325,46 @@ fn list_frames(dir: &Path) -> Result<Vec<FrameFiles>, ScanError> {
         color: Option<PathBuf>,
         masks: Option<PathBuf>,
     }
-    let mut by_index: BTreeMap<u32, Parts> = BTreeMap::new();
+    let mut paths = Vec::new();
     for entry in entries {
-        let entry = entry.map_err(|e| io_error(dir, "frames directory", e))?;
-        let name = entry.file_name();
-        let Some(name) = name.to_str() else { continue };
-        let Some((index, kind)) = parse_frame_name(name) else {
+        paths.push(
+            entry
+                .map_err(|e| io_error(dir, "frames directory", e))?
+                .path(),
+        );
+    }
+    // Sorted, so that which of two clashing files an error names first does not depend on the
+    // file system's order.
+    paths.sort();
+    let mut by_index: BTreeMap<u32, Parts> = BTreeMap::new();
+    for path in paths {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let Some((index, kind)) = parse_frame_name(&path, &name)? else {
             continue;
         };
         let parts = by_index.entry(index).or_default();
-        let path = entry.path();
-        match kind {
-            "depth.png" => parts.png = Some(path),
-            "depth.npy" => parts.npy = Some(path),
-            "pose.json" => parts.pose = Some(path),
-            "color.png" => parts.color = Some(path),
-            "masks.png" => parts.masks = Some(path),
-            _ => {}
+        let slot = match kind {
+            "depth.png" => &mut parts.png,
+            "depth.npy" => &mut parts.npy,
+            "pose.json" => &mut parts.pose,
+            "color.png" => &mut parts.color,
+            _ => &mut parts.masks,
+        };
+        if let Some(first) = slot {
+            return Err(ScanError::field(
+                first,
+                "frame number",
+                index,
+                format!(
+                    "{} has the same frame number; keep one of the two",
+                    path.display()
+                ),
+            ));
         }
+        *slot = Some(path);
     }
     let mut frames = Vec::new();
     for (index, p) in by_index {
@@ -334,4 +459,192 @@ pub fn write_scan(root: &Path, contents: &ScanContents<'_>) -> Result<(), ScanEr
         write_tags(&root.join("tags.json"), t)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::CameraPose;
+    use nalgebra::Vector3;
+
+    /// A scan of `n` frames of 4×3 pixels, no colour, no catalog.
+    fn tiny_scan(name: &str, n: usize) -> PathBuf {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let root = std::env::temp_dir().join(format!(
+            "fusebot-scan-{}-{}-{name}",
+            std::process::id(),
+            N.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_dir_all(&root);
+        let k = Intrinsics::pinhole(4, 3, 4.0, 4.0, 1.5, 1.0);
+        let depth = DepthImage::new(4, 3, vec![0.5; 12]).unwrap();
+        let obs = Observation {
+            depth,
+            color: None,
+            intrinsics: k,
+            pose: CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.6)),
+        };
+        let config = ScanConfig {
+            workspace: crate::grid::GridSpec::from_bounds([-0.2; 3], [0.2; 3], 0.05).unwrap(),
+            depth_scale: 0.001,
+            max_range: 2.0,
+            target: None,
+            raw: serde_json::Value::Null,
+        };
+        let observations = vec![obs; n];
+        let contents = ScanContents {
+            config: &config,
+            observations: &observations,
+            catalog: &Catalog::new(),
+            tags: None,
+        };
+        write_scan(&root, &contents).unwrap();
+        root
+    }
+
+    fn open_err(root: &Path) -> String {
+        Scan::open(root).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn two_files_for_one_frame_number_are_an_error_naming_both() {
+        let root = tiny_scan("dup", 2);
+        let f = root.join("frames");
+        std::fs::copy(f.join("001.depth.png"), f.join("1.depth.png")).unwrap();
+        let e = open_err(&root);
+        assert!(
+            e.contains("001.depth.png") && e.contains("1.depth.png") && e.contains("same frame"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn unparsable_frame_names_are_errors_naming_the_file() {
+        for bad in ["abc", "-1", "12345678901234567890123", "+1", ""] {
+            let root = tiny_scan("badname", 1);
+            let f = root.join("frames");
+            let name = format!("{bad}.depth.png");
+            std::fs::copy(f.join("000.depth.png"), f.join(&name)).unwrap();
+            let e = open_err(&root);
+            assert!(
+                e.contains(&name) && e.contains("frame number"),
+                "{bad}: {e}"
+            );
+            std::fs::remove_dir_all(root).ok();
+        }
+        // Files of other kinds are not frame files and stay ignored.
+        let root = tiny_scan("other", 1);
+        std::fs::write(root.join("frames/notes.txt"), "x").unwrap();
+        std::fs::write(root.join("frames/abc.instances.png"), "x").unwrap();
+        assert_eq!(Scan::open(&root).unwrap().frames.len(), 1);
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn rfid_csv_that_is_a_directory_is_an_error_not_no_reads() {
+        let root = tiny_scan("rfiddir", 1);
+        let scan = Scan::open(&root).unwrap();
+        assert_eq!(scan.rfid_csv().unwrap(), None);
+        std::fs::create_dir(root.join("rfid.csv")).unwrap();
+        let e = scan.rfid_csv().unwrap_err().to_string();
+        assert!(e.contains("rfid.csv") && e.contains("directory"), "{e}");
+        std::fs::create_dir(root.join("tags.json")).unwrap();
+        assert!(scan.read_tags().is_err());
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_as_rfid_csv_or_catalog_is_an_error_without_blocking() {
+        let root = tiny_scan("fifo", 1);
+        for name in ["rfid.csv", "catalog.toml"] {
+            let ok = std::process::Command::new("mkfifo")
+                .arg(root.join(name))
+                .status()
+                .unwrap();
+            assert!(ok.success());
+        }
+        let scan = Scan::open(&root).expect("open reads neither file");
+        let e = scan.rfid_csv().unwrap_err().to_string();
+        assert!(e.contains("rfid.csv") && e.contains("FIFO"), "{e}");
+        let e = scan.read_catalog().unwrap_err().to_string();
+        assert!(e.contains("catalog.toml") && e.contains("FIFO"), "{e}");
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn opening_a_scan_does_not_read_the_catalog_and_depth_loads_skip_colour() {
+        let root = tiny_scan("lazy", 1);
+        std::fs::write(root.join("catalog.toml"), "not toml [").unwrap();
+        std::fs::write(root.join("frames/000.color.png"), "not a png").unwrap();
+        let scan = Scan::open(&root).unwrap();
+        let obs = scan.depth_observation(&scan.frames[0]).unwrap();
+        assert!(obs.color.is_none());
+        assert!(scan.observation(&scan.frames[0]).is_err());
+        assert!(scan.read_catalog().is_err());
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn integer_depth_npy_is_refused_by_its_descr() {
+        let root = tiny_scan("npyint", 1);
+        let f = root.join("frames");
+        std::fs::remove_file(f.join("000.depth.png")).unwrap();
+        let p = f.join("000.depth.npy");
+        npy::write(&p, &[3, 4], &[500u16; 12]).unwrap();
+        let scan = Scan::open(&root).unwrap();
+        let e = scan.observation(&scan.frames[0]).unwrap_err().to_string();
+        assert!(
+            e.contains("000.depth.npy") && e.contains("descr") && e.contains("<u2"),
+            "{e}"
+        );
+        npy::write(&p, &[3, 4], &[5u8; 12]).unwrap();
+        let e = scan.observation(&scan.frames[0]).unwrap_err().to_string();
+        assert!(e.contains("|u1"), "{e}");
+        npy::write(&p, &[3, 4], &[0.5f32; 12]).unwrap();
+        assert!(scan.observation(&scan.frames[0]).is_ok());
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn a_depth_image_of_the_wrong_size_is_refused_before_decoding() {
+        let root = tiny_scan("size", 1);
+        // A header declaring 8000×6000 with no pixel data: only the header check can name it.
+        let p = root.join("frames/000.depth.png");
+        std::fs::write(
+            &p,
+            super::super::png_image::tests::header_only_png(
+                8000,
+                6000,
+                png::BitDepth::Sixteen,
+                png::ColorType::Grayscale,
+            ),
+        )
+        .unwrap();
+        let scan = Scan::open(&root).unwrap();
+        let e = scan.observation(&scan.frames[0]).unwrap_err().to_string();
+        assert!(
+            e.contains("intrinsics.json") && e.contains("width") && e.contains("8000×6000"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn a_grid_over_the_byte_budget_names_the_resolution() {
+        let root = tiny_scan("bytes", 1);
+        std::fs::write(
+            root.join("scan.toml"),
+            "[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nresolution = 0.001\n",
+        )
+        .unwrap();
+        let scan = Scan::open(&root).unwrap();
+        let e = scan.check_grid_bytes(4).unwrap_err().to_string();
+        assert!(
+            e.contains("scan.toml") && e.contains("workspace.resolution") && e.contains("0.001"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(root).ok();
+    }
 }

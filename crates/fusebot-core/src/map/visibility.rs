@@ -115,6 +115,10 @@ fn trace_segment_into(g: &GridUnits, o: [f64; 3], seg: Segment, m: &mut FrameMar
 const ROWS_PER_TASK: usize = 16;
 
 impl VisibilityMap {
+    /// Bytes the map keeps per voxel (an `f32` log-odds and a `bool`), for
+    /// [`crate::grid::GridSpec::check_bytes`] before a map is made.
+    pub const BYTES_PER_VOXEL: u64 = 5;
+
     /// An empty map: every voxel unobserved.
     pub fn new(spec: GridSpec) -> Self {
         Self::with_params(spec, LogOddsParams::default())
