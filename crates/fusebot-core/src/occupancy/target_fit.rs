@@ -186,45 +186,36 @@ pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Grid<u32> {
         (ix >= 0 && iy >= 0 && (ix as usize) < nx && (iy as usize) < ny)
             .then(|| (ix as usize * ny + iy as usize) * nz + iz)
     };
-    let per_orientation: Vec<Vec<u32>> = placements(dims, spec.resolution())
-        .par_iter()
-        .map(|p| {
-            let mut counts = vec![0u32; spec.len()];
-            for ix in 0..nx as i64 {
-                for iy in 0..ny as i64 {
-                    for iz in 0..nz {
-                        let centre_z = spec.min()[2] + (iz as f64 + 0.5) * spec.resolution();
-                        if centre_z - p.half_height_m < -spec.resolution() / 2.0 - EPS {
-                            continue;
-                        }
-                        let fits = p.required_xy.iter().all(|&(dx, dy)| {
-                            at(ix + dx, iy + dy, iz)
-                                .is_some_and(|i| half_run[i] >= p.required_half_z)
-                        });
-                        if !fits {
-                            continue;
-                        }
-                        for &(dx, dy) in &p.covered_xy {
-                            for dz in -p.covered_half_z..=p.covered_half_z {
-                                let z = iz as i64 + dz;
-                                if z < 0 || z >= nz as i64 {
-                                    continue;
-                                }
-                                if let Some(i) = at(ix + dx, iy + dy, z as usize) {
-                                    counts[i] += 1;
-                                }
-                            }
-                        }
+    // One orientation at a time (memory: one flag and one count per voxel): which placements
+    // fit, in parallel, then the boxes of those that do, in order.
+    let mut total = vec![0u32; spec.len()];
+    for p in placements(dims, spec.resolution()) {
+        let fits: Vec<bool> = (0..spec.len())
+            .into_par_iter()
+            .map(|i| {
+                let (col, iz) = (i / nz, i % nz);
+                let (ix, iy) = ((col / ny) as i64, (col % ny) as i64);
+                let centre_z = spec.min()[2] + (iz as f64 + 0.5) * spec.resolution();
+                centre_z - p.half_height_m >= -spec.resolution() / 2.0 - EPS
+                    && p.required_xy.iter().all(|&(dx, dy)| {
+                        at(ix + dx, iy + dy, iz).is_some_and(|j| half_run[j] >= p.required_half_z)
+                    })
+            })
+            .collect();
+        for (i, _) in fits.iter().enumerate().filter(|(_, f)| **f) {
+            let (col, iz) = (i / nz, i % nz);
+            let (ix, iy) = ((col / ny) as i64, (col % ny) as i64);
+            for &(dx, dy) in &p.covered_xy {
+                for dz in -p.covered_half_z..=p.covered_half_z {
+                    let z = iz as i64 + dz;
+                    if z < 0 || z >= nz as i64 {
+                        continue;
+                    }
+                    if let Some(j) = at(ix + dx, iy + dy, z as usize) {
+                        total[j] += 1;
                     }
                 }
             }
-            counts
-        })
-        .collect();
-    let mut total = vec![0u32; spec.len()];
-    for counts in &per_orientation {
-        for (t, n) in total.iter_mut().zip(counts) {
-            *t += n;
         }
     }
     Grid::from_vec(spec, total).expect("one count per voxel")
