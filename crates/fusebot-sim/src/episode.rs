@@ -449,7 +449,7 @@ pub fn run_episode_in(
             belief.integrate(&obs);
             timings.map_ms = ms(t);
             let t = Instant::now();
-            let perception = perceiver.perceive(&obs)?;
+            let perception = perceiver.perceive(&obs, &belief)?;
             timings.perceive_ms = ms(t);
             let t = Instant::now();
             let s = Step {

@@ -4,8 +4,8 @@
 //! For each scene seed `S, S+1, …` (the default [`ScenarioSpec`] otherwise):
 //! - the square scan is run and ONE frame is evaluated: the scan view with the most
 //!   ground-truth item pixels (the first such view on ties);
-//! - **segmentation**: [`DepthSegmenter::default`] on that frame against the simulator's
-//!   instance image. Ground-truth items with at least [`MIN_GT_PIXELS`] visible pixels are
+//! - **segmentation**: [`DepthSegmenter::default`], inside the scene's workspace box, on that
+//!   frame against the simulator's instance image. Ground-truth items with at least [`MIN_GT_PIXELS`] visible pixels are
 //!   *evaluated*; visible items with fewer are *ignored*. Predicted masks and evaluated items
 //!   are matched one-to-one, greedily by decreasing IoU, among pairs with IoU ≥ 0.5. A match is
 //!   a true positive; an evaluated item left unmatched is a false negative; a predicted mask
@@ -419,6 +419,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .map(|o| (o.id, o.shape.kind_name()))
             .collect();
         let masks = segmenter
+            .clone()
+            .with_workspace(sim.scan_config().workspace)
             .segment(obs)
             .with_context(|| format!("segmenting seed {seed}"))?;
         let shape_of = |g: u16| shapes.get(&g).copied().unwrap_or("unknown");

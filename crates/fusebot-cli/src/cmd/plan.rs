@@ -78,7 +78,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let frame = find_frame(scan, index)?;
     let obs = scan.observation(frame)?;
     let settings = VisionSettings::from_scan(scan)?;
-    let segmenter = DepthSegmenter::new(settings.segment.clone());
+    let segmenter =
+        DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);
     let (masks, source) = segment_frame(frame, &obs, &segmenter).map_err(input_error)?;
     let estimator = if a.analytic {
         GraspEstimator::Analytic(AnalyticParams::default())

@@ -56,7 +56,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let frame = find_frame(&scan, a.frame)?;
     let obs = scan.observation(frame)?;
     let settings = VisionSettings::from_scan(&scan)?;
-    let segmenter = DepthSegmenter::new(settings.segment);
+    let segmenter = DepthSegmenter::new(settings.segment).with_workspace(scan.config.workspace);
     let (masks, source) = if a.ignore_masks {
         (
             segmenter.segment(&obs).map_err(input_error)?,

@@ -2,6 +2,7 @@
 //! instance masks (depth segmentation), per-pixel grasp maps (GG-CNN or the analytic model),
 //! the best grasp inside each mask, and the target-colour detection.
 
+use super::Belief;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
@@ -573,9 +574,11 @@ impl Perceiver {
         self.estimator.model()
     }
 
-    /// Perceives one frame (it needs a colour image for the target detection).
-    pub fn perceive(&self, obs: &Observation) -> Result<Perception, VisionError> {
-        let masks = self.segmenter.segment(obs)?;
+    /// Perceives one frame for a search in `belief`'s workspace: masks only inside the
+    /// workspace box (it needs a colour image for the target detection).
+    pub fn perceive(&self, obs: &Observation, belief: &Belief) -> Result<Perception, VisionError> {
+        let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
+        let masks = segmenter.segment(obs)?;
         let grasps = self.estimator.grasp_maps(obs)?;
         Perception::from_parts_scored(obs, masks, grasps, &self.target_color, &self.scoring)
     }

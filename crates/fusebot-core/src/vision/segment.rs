@@ -6,7 +6,10 @@
 //! 2. the table plane is the pose's z = 0, checked by a RANSAC plane fit over the pixels near
 //!    it: when the fit finds a well-supported, nearly horizontal plane, heights are measured
 //!    from the fitted plane instead (this absorbs small pose and calibration errors);
-//! 3. pixels higher than `min_height` above the table are foreground;
+//! 3. pixels higher than `min_height` above the table, and inside the workspace box when the
+//!    segmenter has one ([`DepthSegmenter::with_workspace`]), are foreground: the robot's arm,
+//!    the room, bin walls or other tables outside the box are background, and so is the
+//!    workspace's floor (within `min_height` of its lower face);
 //! 4. neighbouring foreground pixels are separated where their 3D points jump apart (occluding
 //!    edges, items of different heights touching) and at concave creases of the surface
 //!    normal (where two items meet at the same depth);
@@ -20,6 +23,7 @@
 //! one (0 = background, 1..N = instances, 8- or 16-bit: the WISDOM dataset's layout).
 
 use super::error::VisionError;
+use crate::grid::GridSpec;
 use crate::image::DepthImage;
 use crate::io::FrameFiles;
 use crate::io::png_image::read_labels_png;
@@ -224,6 +228,11 @@ impl TablePlane {
 pub struct DepthSegmenter {
     /// Its settings.
     pub params: SegmentParams,
+    /// The workspace box (`scan.toml` `[workspace]`, world frame, metres): pixels whose world
+    /// point lies outside `[min, max)` are background. Heights (z) are measured from the table
+    /// plane the segmenter uses ([`TablePlane`]), x and y from the pose. `None`: every pixel
+    /// above the table may be foreground.
+    pub workspace: Option<GridSpec>,
 }
 
 impl Segmenter for DepthSegmenter {
@@ -268,7 +277,38 @@ fn refine_plane(points: &[[f32; 3]]) -> Option<([f64; 3], f64)> {
 impl DepthSegmenter {
     /// A segmenter with the given settings.
     pub fn new(params: SegmentParams) -> Self {
-        Self { params }
+        Self {
+            params,
+            workspace: None,
+        }
+    }
+
+    /// The same segmenter keeping only pixels inside `workspace` (see
+    /// [`DepthSegmenter::workspace`]).
+    pub fn with_workspace(self, workspace: GridSpec) -> Self {
+        Self {
+            workspace: Some(workspace),
+            ..self
+        }
+    }
+
+    /// Whether a world point (metres) at `height` above the table plane is foreground: higher
+    /// than `min_height` above the table and, with a workspace, inside its box and higher than
+    /// `min_height` above its floor.
+    fn is_foreground(&self, q: &[f32; 3], height: f32) -> bool {
+        let min_height = self.params.min_height as f32;
+        if q[0].is_nan() || height <= min_height {
+            return false;
+        }
+        let Some(ws) = &self.workspace else {
+            return true;
+        };
+        let (lo, hi) = (ws.min(), ws.max());
+        let inside = |x: f32, a: usize| x as f64 >= lo[a] && (x as f64) < hi[a];
+        inside(q[0], 0)
+            && inside(q[1], 1)
+            && inside(height, 2)
+            && height as f64 > lo[2] + self.params.min_height
     }
 
     /// The world-frame point of every pixel (metres), NaN where there is no reading.
@@ -382,10 +422,9 @@ impl DepthSegmenter {
         let points = Self::world_points(obs);
         let plane = self.table_plane(&points);
         let depth = obs.depth.as_slice();
-        let min_height = p.min_height as f32;
         let fg: Vec<bool> = points
             .iter()
-            .map(|q| !q[0].is_nan() && plane.height(q) > min_height)
+            .map(|q| self.is_foreground(q, plane.height(q)))
             .collect();
         if !fg.iter().any(|&f| f) {
             return Ok((InstanceMasks::empty(w, h), plane));
@@ -835,6 +874,77 @@ mod tests {
             label_under(&masks, &obs, &boxes[1]),
         );
         assert!(a > 0 && b > 0 && a != b);
+    }
+
+    fn workspace(min: [f64; 3], max: [f64; 3]) -> GridSpec {
+        GridSpec::from_bounds(min, max, 0.025).unwrap()
+    }
+
+    fn segment_in(obs: &Observation, ws: GridSpec) -> InstanceMasks {
+        DepthSegmenter::default()
+            .with_workspace(ws)
+            .segment(obs)
+            .unwrap()
+    }
+
+    #[test]
+    fn pixels_outside_the_workspace_box_are_background() {
+        let (k, pose) = camera();
+        // One box inside the workspace, one beyond its x edge, and a tall "arm" beyond its
+        // y edge.
+        let inside = SceneBox::on_table(0.05, 0.0, [0.06, 0.06, 0.05], [30, 200, 30]);
+        let boxes = [
+            inside.clone(),
+            SceneBox::on_table(-0.2, 0.0, [0.06, 0.06, 0.05], [30, 30, 200]),
+            SceneBox::on_table(0.05, 0.2, [0.05, 0.05, 0.2], [200, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let all = DepthSegmenter::default().segment(&obs).unwrap();
+        assert_eq!(all.count(), 3, "areas {:?}", all.areas());
+        let ws = workspace([-0.1, -0.15, 0.0], [0.2, 0.15, 0.3]);
+        let masks = segment_in(&obs, ws);
+        assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
+        assert_eq!(label_under(&masks, &obs, &inside), 1);
+        // Every labelled pixel's world point lies inside the box.
+        for (i, &l) in masks.labels().iter().enumerate() {
+            if l > 0 {
+                let p = obs.point_world(i % k.width, i / k.width).unwrap();
+                assert!(
+                    p.x >= -0.1 && p.x < 0.2 && p.y >= -0.15 && p.y < 0.15,
+                    "{p:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_workspace_below_the_table_gives_no_masks() {
+        let (k, pose) = camera();
+        let boxes = [
+            SceneBox::on_table(-0.1, 0.0, [0.06, 0.06, 0.05], [30, 200, 30]),
+            SceneBox::on_table(0.1, 0.0, [0.06, 0.06, 0.08], [30, 30, 200]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let ws = workspace([-0.4, -0.3, -0.3], [0.4, 0.3, -0.01]);
+        let masks = segment_in(&obs, ws);
+        assert_eq!(masks.count(), 0, "areas {:?}", masks.areas());
+    }
+
+    #[test]
+    fn the_workspace_floor_is_background() {
+        // A 5 cm platform whose top is the workspace's floor, with a small box on it: only the
+        // box is an instance, the platform top (the floor) is not.
+        let (k, pose) = camera();
+        let small = SceneBox::from_corners([-0.03, -0.03, 0.05], [0.03, 0.03, 0.09], [30, 200, 30]);
+        let boxes = [
+            SceneBox::from_corners([-0.2, -0.15, 0.0], [0.2, 0.15, 0.05], [120, 120, 120]),
+            small.clone(),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let ws = workspace([-0.2, -0.15, 0.05], [0.2, 0.15, 0.3]);
+        let masks = segment_in(&obs, ws);
+        assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
+        assert_eq!(label_under(&masks, &obs, &small), 1);
     }
 
     #[test]
