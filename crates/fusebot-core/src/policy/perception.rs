@@ -6,6 +6,7 @@ use super::Belief;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
+use crate::vision::segment::metres_to_pixels;
 use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
     VisionSettings, detect_target,
@@ -198,9 +199,16 @@ pub const MAX_COVERED_FRACTION: f64 = 0.15;
 /// A neighbour counts as lying on a mask where it is this much higher right across the mask's
 /// edge, metres.
 pub const COVER_STEP_M: f64 = 0.01;
+/// How far across a mask's edge a neighbour is looked for, metres (converted to pixels at the
+/// edge pixel's depth, at least 1: 2 pixels at 0.54–0.9 m from a D415).
+pub const COVER_REACH_M: f64 = 0.0022;
+/// How far around a point's projection [`mask_grasp`] looks for the surface under it, metres
+/// (at least 1 pixel: 1 pixel at 0.45–1.35 m from a D415).
+pub const SURFACE_REACH_M: f64 = 0.0011;
 
 /// Which masks lie on which, from depth: a neighbour lies on a mask where it is at least
-/// [`COVER_STEP_M`] higher (world z) right across the mask's outline (within two pixels).
+/// [`COVER_STEP_M`] higher (world z) right across the mask's outline (within
+/// [`COVER_REACH_M`]).
 /// Vectors are indexed by label (index 0 unused).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoverGraph {
@@ -231,8 +239,9 @@ impl CoverGraph {
                 }
                 let mut on_edge = false;
                 let mut over: Option<u16> = None;
+                let reach = metres_to_pixels(COVER_REACH_M, obs.depth.at(u, v), &obs.intrinsics);
                 for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
-                    for step in 1..=2i64 {
+                    for step in 1..=reach as i64 {
                         let (x, y) = (u as i64 + du * step, v as i64 + dv * step);
                         if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
                             break;
@@ -278,7 +287,7 @@ impl CoverGraph {
 }
 
 /// For each label (index = label; 0 unused), the fraction of the mask's edge pixels that touch,
-/// within two pixels, a pixel of another mask at least [`COVER_STEP_M`] higher (world z): how much
+/// within [`COVER_REACH_M`], a pixel of another mask at least [`COVER_STEP_M`] higher (world z): how much
 /// of the item's outline runs under something else.
 pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
     CoverGraph::new(obs, masks).covered_fraction
@@ -363,13 +372,16 @@ pub fn mask_grasp(
         .map(|(_, p)| p.z)
         .fold(f64::NEG_INFINITY, f64::max);
     // The surface height (world z) under a world x–y point, from the depth image: the highest
-    // valid reading within a pixel of its projection at the item's top height, and its label.
+    // valid reading within SURFACE_REACH_M of its projection at the item's top height, and its
+    // label.
     let surface = |x: f64, y: f64| -> Option<(f64, u16)> {
-        let (pu, pv) = k.project(&obs.pose.world_to_camera(&nalgebra::Point3::new(x, y, top)))?;
+        let p_cam = obs.pose.world_to_camera(&nalgebra::Point3::new(x, y, top));
+        let (pu, pv) = k.project(&p_cam)?;
         let (pu, pv) = (pu.round() as i64, pv.round() as i64);
+        let r = metres_to_pixels(SURFACE_REACH_M, p_cam.z as f32, k) as i64;
         let mut best: Option<(f64, u16)> = None;
-        for dv in -1..=1 {
-            for du in -1..=1 {
+        for dv in -r..=r {
+            for du in -r..=r {
                 let (u, v) = (pu + du, pv + dv);
                 if u < 0 || v < 0 || u >= w as i64 || v >= h as i64 {
                     continue;

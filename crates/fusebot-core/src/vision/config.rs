@@ -11,7 +11,7 @@
 //! segment_depth_jump_ratio = 0.015    # fraction of the depth
 //! segment_crease_angle_deg = 40       # degrees
 //! segment_wall_angle_deg = 60         # degrees: steeper surfaces are item sides
-//! segment_min_area = 100              # pixels
+//! segment_min_area_m2 = 1.2e-4        # square metres (pixel footprints at their depth)
 //! ```
 
 use super::detect::TargetColor;
@@ -108,7 +108,15 @@ impl VisionSettings {
             return Err(v.err("segment_wall_angle_deg", wall, "must be at most 90 degrees"));
         }
         p.wall_angle = wall.to_radians();
-        p.min_area = count("segment_min_area", p.min_area)?;
+        if let Some(old) = v.get("segment_min_area") {
+            return Err(v.err(
+                "segment_min_area",
+                old.to_string(),
+                "areas are metric now: use segment_min_area_m2 (square metres; default 1.2e-4, \
+                 100 pixels at 0.67 m from a D415)",
+            ));
+        }
+        p.min_area_m2 = v.positive_or("segment_min_area_m2", p.min_area_m2)?;
         Ok(s)
     }
 }
@@ -134,18 +142,25 @@ mod tests {
     #[test]
     fn settings_are_read_and_bad_values_named() {
         let s = parse(
-            "[vision]\ntarget_hue = [[100, 130]]\ntarget_min_saturation = 90\ntarget_min_area = 7\nsegment_min_area = 40\nsegment_crease_angle_deg = 30\n",
+            "[vision]\ntarget_hue = [[100, 130]]\ntarget_min_saturation = 90\ntarget_min_area = 7\nsegment_min_area_m2 = 4e-5\nsegment_crease_angle_deg = 30\n",
         )
         .unwrap();
         assert_eq!(s.target.hue_ranges, vec![[100.0, 130.0]]);
         assert_eq!((s.target.min_saturation, s.target.min_value), (90.0, 70.0));
-        assert_eq!((s.target.min_area, s.segment.min_area), (7, 40));
+        assert_eq!((s.target.min_area, s.segment.min_area_m2), (7, 4e-5));
         assert!((s.segment.crease_angle - 30f64.to_radians()).abs() < 1e-12);
         let err = parse("[vision]\ntarget_hue = [[10, 5]]\n")
             .unwrap_err()
             .to_string();
         assert!(
             err.contains("vision.target_hue") && err.contains("scan.toml"),
+            "{err}"
+        );
+        let err = parse("[vision]\nsegment_min_area = 100\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("vision.segment_min_area") && err.contains("segment_min_area_m2"),
             "{err}"
         );
         let err = parse("[vision]\ntarget_min_value = 300\n")

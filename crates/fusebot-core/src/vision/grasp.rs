@@ -349,8 +349,12 @@ pub struct AnalyticParams {
     pub min_height: f64,
     /// Number of closing-axis angles tried over [0, π).
     pub angles: usize,
-    /// Height spread (standard deviation over 5×5 pixels) at which flatness drops to e^(−1/2).
+    /// Height spread (standard deviation over the flatness window) at which flatness drops to
+    /// e^(−1/2), metres.
     pub flatness_sigma: f64,
+    /// Half-width of the square window over which flatness is measured, metres (converted to
+    /// pixels at each pixel's depth, at least 1: 2 pixels at 0.5–0.8 m from a D415).
+    pub flatness_radius: f64,
     /// Width of the finger pads across the closing axis, metres.
     pub pad_width: f64,
     /// Parallel lines sampled across the pads.
@@ -375,6 +379,7 @@ impl Default for AnalyticParams {
             min_height: 0.005,
             angles: 8,
             flatness_sigma: 0.004,
+            flatness_radius: 0.0023,
             pad_width: 0.02,
             pad_lines: 5,
             face_tolerance: 0.003,
@@ -415,7 +420,8 @@ pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -
 /// - faces: exp(−(r₁ + r₂) / (2·face_tolerance)) for the spreads r₁, r₂ of the edge distances
 ///   across the pads on each side (0 for faces square to the axis; a corner or a diagonal
 ///   grasp spreads them),
-/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over 5×5 pixels.
+/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over the square of
+///   half-width `flatness_radius` around the pixel.
 ///
 /// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
 /// from the depth at the pixel and the focal length `fx`. Quality 0 means no grasp.
@@ -462,7 +468,12 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                     continue;
                 }
                 let px_per_m = fx / depth.at(u, v) as f64;
-                let flat = flatness(&z, w, h, u, v, params.flatness_sigma);
+                let radius = crate::vision::segment::metres_to_pixels(
+                    params.flatness_radius,
+                    depth.at(u, v),
+                    &obs.intrinsics,
+                );
+                let flat = flatness(&z, w, h, u, v, radius, params.flatness_sigma);
                 let max_half_px = params.max_opening / 2.0 * px_per_m;
                 let margin_px = params.margin * px_per_m;
                 let finger_px = (params.finger_thickness * px_per_m).max(1.0);
@@ -579,12 +590,12 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
     }
 }
 
-/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the 5×5 pixels
-/// around (u, v).
-fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, sigma: f64) -> f64 {
+/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the
+/// (2·radius + 1)² pixels around (u, v).
+fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, radius: usize, sigma: f64) -> f64 {
     let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
-    for y in v.saturating_sub(2)..(v + 3).min(h) {
-        for x in u.saturating_sub(2)..(u + 3).min(w) {
+    for y in v.saturating_sub(radius)..(v + radius + 1).min(h) {
+        for x in u.saturating_sub(radius)..(u + radius + 1).min(w) {
             let s = z[y * w + x];
             if !s.is_nan() {
                 n += 1.0;

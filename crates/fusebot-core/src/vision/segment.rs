@@ -14,10 +14,16 @@
 //!    edges, items of different heights touching) and at concave creases of the surface
 //!    normal (where two items meet at the same depth);
 //! 5. 4-connected components of what remains, over surfaces facing up (tilted less than
-//!    `wall_angle`, with a normal measurable over ±`normal_step` pixels), are the instances; components smaller than `min_area` pixels merge into
-//!    the neighbour they share the longest border with, or are dropped when they touch none;
+//!    `wall_angle`, with a normal measurable over ±`normal_step_m`), are the instances;
+//!    components smaller than `min_area_m2` merge into the neighbour they share the longest
+//!    border with, or are dropped when they touch none;
 //! 6. the other foreground pixels (item sides, rims) then take the label of the nearest
 //!    instance they connect to, so that two items with flush sides do not merge through them.
+//!
+//! Every threshold is metric, so the result does not depend on the image's resolution: a
+//! length `L` becomes `max(1, round(L · f / depth))` pixels at each pixel (`f` the mean focal
+//! length, `depth` the pixel's), and a pixel counts for `(depth / fx) · (depth / fy)` square
+//! metres of area (its footprint on a surface facing the camera).
 //!
 //! [`segment_frame`] prefers an external label image `frames/NNN.masks.png` when a scan has
 //! one (0 = background, 1..N = instances, 8- or 16-bit: the WISDOM dataset's layout).
@@ -110,12 +116,30 @@ impl InstanceMasks {
         self.labels[v * self.width + u]
     }
 
-    /// The pixel count of each instance; element `i` is label `i + 1`.
+    /// The pixel count of each instance; element `i` is label `i + 1`. See
+    /// [`InstanceMasks::areas_m2`] for areas that do not depend on the resolution.
     pub fn areas(&self) -> Vec<usize> {
         let mut a = vec![0; self.count];
         for &l in &self.labels {
             if l > 0 {
                 a[l as usize - 1] += 1;
+            }
+        }
+        a
+    }
+
+    /// The metric area of each instance (element `i` is label `i + 1`), square metres: the sum
+    /// of its pixels' footprints `(depth / fx) · (depth / fy)` on a surface facing the camera,
+    /// over pixels with a depth reading. `depth` and `intrinsics` are the frame's.
+    pub fn areas_m2(
+        &self,
+        depth: &DepthImage,
+        intrinsics: &crate::geometry::Intrinsics,
+    ) -> Vec<f64> {
+        let mut a = vec![0.0; self.count];
+        for (&l, &d) in self.labels.iter().zip(depth.as_slice()) {
+            if l > 0 && DepthImage::is_valid(d) {
+                a[l as usize - 1] += pixel_area_m2(d, intrinsics);
             }
         }
         a
@@ -143,7 +167,29 @@ pub trait Segmenter {
     fn segment(&self, obs: &Observation) -> Result<InstanceMasks, VisionError>;
 }
 
-/// Settings of [`DepthSegmenter`]. Lengths in metres, angles in radians, areas in pixels.
+/// The footprint of one pixel at `depth` metres on a surface facing the camera, m².
+pub fn pixel_area_m2(depth: f32, intrinsics: &crate::geometry::Intrinsics) -> f64 {
+    let d = depth as f64;
+    (d / intrinsics.fx) * (d / intrinsics.fy)
+}
+
+/// A length of `metres` at `depth` metres from the camera, in whole pixels (at least 1).
+pub fn metres_to_pixels(
+    metres: f64,
+    depth: f32,
+    intrinsics: &crate::geometry::Intrinsics,
+) -> usize {
+    let f = 0.5 * (intrinsics.fx + intrinsics.fy);
+    let px = (metres * f / depth as f64).round();
+    if px.is_finite() && px >= 1.0 {
+        px.min(1e4) as usize
+    } else {
+        1
+    }
+}
+
+/// Settings of [`DepthSegmenter`]. Lengths in metres, angles in radians, areas in square
+/// metres: nothing is in pixels, so the same scene at another resolution segments the same.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegmentParams {
     /// Pixels higher than this above the table are foreground, metres.
@@ -155,10 +201,12 @@ pub struct SegmentParams {
     pub depth_jump_ratio: f64,
     /// Concave creases sharper than this separate neighbours, radians.
     pub crease_angle: f64,
-    /// Half-baseline of the finite differences for surface normals, pixels.
-    pub normal_step: usize,
-    /// Components below this many pixels merge into a neighbour or are dropped.
-    pub min_area: usize,
+    /// Half-baseline of the finite differences for surface normals, metres (converted to
+    /// pixels at each pixel's depth; also how far beyond an edge creases are judged).
+    pub normal_step_m: f64,
+    /// Components smaller than this merge into a neighbour or are dropped, m² (pixel
+    /// footprints, see [`InstanceMasks::areas_m2`]).
+    pub min_area_m2: f64,
     /// Surfaces tilted more than this from horizontal are item sides: they do not connect
     /// items and take the label of the nearest top surface, radians.
     pub wall_angle: f64,
@@ -181,8 +229,10 @@ impl Default for SegmentParams {
             depth_jump: 0.01,
             depth_jump_ratio: 0.015,
             crease_angle: 40f64.to_radians(),
-            normal_step: 3,
-            min_area: 100,
+            // 3 pixels at 0.58–0.81 m from a D415 (f = 615 px), the previous fixed 3 pixels.
+            normal_step_m: 0.0033,
+            // 100 pixels at 0.67 m from a D415: about 11 mm × 11 mm.
+            min_area_m2: 1.2e-4,
             wall_angle: 60f64.to_radians(),
             plane_band: 0.02,
             plane_inlier: 0.004,
@@ -430,12 +480,22 @@ impl DepthSegmenter {
             return Ok((InstanceMasks::empty(w, h), plane));
         }
         let (jump, ratio) = (p.depth_jump as f32, p.depth_jump_ratio as f32);
-        // Along the optical axis over the `normal_step` pixels of a normal's finite
-        // differences: a steep wall changes depth quickly but smoothly, and keeps its normal.
-        let step = p.normal_step.max(1) as f32;
+        // `normal_step_m` in pixels at each foreground pixel's depth.
+        let steps: Vec<usize> = (0..w * h)
+            .map(|i| {
+                if fg[i] {
+                    metres_to_pixels(p.normal_step_m, depth[i], k)
+                } else {
+                    1
+                }
+            })
+            .collect();
+        // Along the optical axis over the `normal_step_m` of a normal's finite differences
+        // (pixel `a` the centre): a steep wall changes depth quickly but smoothly, and keeps
+        // its normal.
         let depth_jumps = |a: usize, b: usize| {
             let (da, db) = (depth[a], depth[b]);
-            (da - db).abs() > step * jump.max(ratio * da.min(db))
+            (da - db).abs() > steps[a] as f32 * jump.max(ratio * da.min(db))
         };
         // In 3D, for neighbours: also catches an occluding edge whose two sides happen to lie at
         // the same depth (a wall behind a lower item's far edge) but centimetres apart.
@@ -445,11 +505,10 @@ impl DepthSegmenter {
             let d2: f32 = (0..3).map(|c| (pa[c] - pb[c]) * (pa[c] - pb[c])).sum();
             d2 > limit * limit
         };
-        let normals = self.normals(&points, &fg, w, h, &depth_jumps);
-        let s = p.normal_step;
+        let normals = Self::normals(&points, &fg, &steps, w, h, &depth_jumps);
         let cos_crease = p.crease_angle.cos() as f32;
         // Whether the edge between two neighbouring foreground pixels is a concave crease, judged
-        // from the normals `s` pixels beyond each of them (their difference windows do not
+        // from the normals `normal_step_m` beyond each of them (their difference windows do not
         // overlap the edge).
         let crease = |a_side: Option<usize>, b_side: Option<usize>| -> bool {
             let (Some(i), Some(j)) = (a_side, b_side) else {
@@ -476,6 +535,7 @@ impl DepthSegmenter {
                 if !fg[i] {
                     continue;
                 }
+                let s = steps[i];
                 if u + 1 < w && fg[i + 1] && !jumps(i, i + 1) {
                     let a = (u >= s).then(|| i - s);
                     let b = (u + 1 + s < w).then(|| i + 1 + s);
@@ -489,7 +549,7 @@ impl DepthSegmenter {
             }
         }
         // Steep surfaces (item sides) and pixels without a reliable normal (within
-        // `normal_step` of an edge) neither seed nor join components: two items whose sides
+        // `normal_step_m` of an edge) neither seed nor join components: two items whose sides
         // are flush would otherwise merge through them. They join a component afterwards.
         let cos_wall = p.wall_angle.cos() as f32;
         let seed: Vec<bool> = (0..w * h)
@@ -502,7 +562,7 @@ impl DepthSegmenter {
             .map(|i| joined_down[i] && seed[i] && seed[i + w])
             .collect();
         let mut comp = vec![u32::MAX; w * h];
-        let mut areas: Vec<usize> = Vec::new();
+        let mut areas: Vec<f64> = Vec::new();
         let mut stack = Vec::new();
         for start in 0..w * h {
             if !seed[start] || comp[start] != u32::MAX {
@@ -511,9 +571,9 @@ impl DepthSegmenter {
             let id = areas.len() as u32;
             comp[start] = id;
             stack.push(start);
-            let mut area = 0;
+            let mut area = 0.0;
             while let Some(i) = stack.pop() {
-                area += 1;
+                area += pixel_area_m2(depth[i], k);
                 for (j, joined) in neighbours(i, w, h, &seed_right, &seed_down) {
                     if joined && comp[j] == u32::MAX {
                         comp[j] = id;
@@ -523,7 +583,7 @@ impl DepthSegmenter {
             }
             areas.push(area);
         }
-        let owner = merge_small(&comp, &seed, &areas, w, h, p.min_area);
+        let owner = merge_small(&comp, &seed, &areas, w, h, p.min_area_m2);
         // Labels 1..N in order of first appearance (row-major); 0 for dropped components.
         let mut label_of_root = vec![0u16; areas.len()];
         let mut count = 0usize;
@@ -572,26 +632,25 @@ impl DepthSegmenter {
     }
 
     /// Unit surface normals (world frame, towards the camera) from central differences over
-    /// ±`normal_step` pixels; NaN where a difference would cross a depth jump or leave the
-    /// foreground.
+    /// ±`steps[i]` pixels at each pixel `i`; NaN where a difference would cross a depth jump,
+    /// leave the foreground or the image.
     fn normals(
-        &self,
         points: &[[f32; 3]],
         fg: &[bool],
+        steps: &[usize],
         w: usize,
         h: usize,
         jumps: &(dyn Fn(usize, usize) -> bool + Sync),
     ) -> Vec<[f32; 3]> {
-        let s = self.params.normal_step.max(1);
         let mut n = vec![[f32::NAN; 3]; w * h];
         n.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-            if v < s || v + s >= h {
-                return;
-            }
-            let inner = row.iter_mut().enumerate().take(w.saturating_sub(s)).skip(s);
-            for (u, out) in inner {
+            for (u, out) in row.iter_mut().enumerate() {
                 let i = v * w + u;
                 if !fg[i] {
+                    continue;
+                }
+                let s = steps[i].max(1);
+                if v < s || v + s >= h || u < s || u + s >= w {
                     continue;
                 }
                 let (l, r, t, b) = (i - s, i + s, i - s * w, i + s * w);
@@ -637,16 +696,16 @@ fn neighbours(
     .flatten()
 }
 
-/// Merges components below `min_area` pixels into the neighbouring component with which they
+/// Merges components below `min_area` (m²) into the neighbouring component with which they
 /// share the longest border (smallest first), or drops them when they touch none. Returns,
 /// for each component, the component it ends up in, or `None` when dropped.
 fn merge_small(
     comp: &[u32],
     fg: &[bool],
-    areas: &[usize],
+    areas: &[f64],
     w: usize,
     h: usize,
-    min_area: usize,
+    min_area: f64,
 ) -> Vec<Option<u32>> {
     let n = areas.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
@@ -681,7 +740,11 @@ fn merge_small(
     }
     let mut dropped = vec![false; n];
     let mut order: Vec<u32> = (0..n as u32).filter(|&c| small(c)).collect();
-    order.sort_by_key(|&c| (areas[c as usize], c));
+    order.sort_by(|&a, &b| {
+        areas[a as usize]
+            .total_cmp(&areas[b as usize])
+            .then(a.cmp(&b))
+    });
     for c in order {
         let root = find(&mut parent, c);
         if area[root as usize] >= min_area {
@@ -945,6 +1008,62 @@ mod tests {
         let masks = segment_in(&obs, ws);
         assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
         assert_eq!(label_under(&masks, &obs, &small), 1);
+    }
+
+    /// `obs` at twice its resolution: every pixel repeated 2 × 2, with the intrinsics that
+    /// keep each new pixel's ray (focal lengths doubled, principal point at 2·p + 0.5).
+    fn upsampled_2x(obs: &Observation) -> Observation {
+        let k = &obs.intrinsics;
+        let (w, h) = (2 * k.width, 2 * k.height);
+        let data = (0..w * h)
+            .map(|i| obs.depth.at((i % w) / 2, (i / w) / 2))
+            .collect();
+        Observation {
+            depth: DepthImage::new(w, h, data).unwrap(),
+            color: None,
+            intrinsics: Intrinsics::pinhole(
+                w,
+                h,
+                2.0 * k.fx,
+                2.0 * k.fy,
+                2.0 * k.ppx + 0.5,
+                2.0 * k.ppy + 0.5,
+            ),
+            pose: obs.pose,
+        }
+    }
+
+    #[test]
+    fn the_same_scene_at_twice_the_resolution_gives_the_same_masks() {
+        let (k, pose) = camera();
+        // Four boxes, one of them an 8 mm crumb below the minimum area at any resolution.
+        let boxes = [
+            SceneBox::on_table(-0.15, -0.1, [0.08, 0.06, 0.05], [200, 30, 30]),
+            SceneBox::on_table(0.1, -0.08, [0.1, 0.05, 0.03], [30, 200, 30]),
+            SceneBox::on_table(0.0, 0.12, [0.06, 0.06, 0.08], [30, 30, 200]),
+            SceneBox::on_table(-0.1, 0.1, [0.008, 0.008, 0.03], [200, 200, 30]),
+        ];
+        let base = render_boxes(&k, &pose, &boxes);
+        let k2 = Intrinsics::pinhole(1280, 960, 1230.0, 1230.0, 639.5, 479.5);
+        let seg = DepthSegmenter::default();
+        let measure = |obs: &Observation| {
+            let masks = seg.segment(obs).unwrap();
+            let mut a = masks.areas_m2(&obs.depth, &obs.intrinsics);
+            a.sort_by(f64::total_cmp);
+            a
+        };
+        let want = measure(&base);
+        assert_eq!(want.len(), 3, "areas {want:?} m²");
+        for (what, obs) in [
+            ("rendered at 1280×960", render_boxes(&k2, &pose, &boxes)),
+            ("upsampled 2×", upsampled_2x(&base)),
+        ] {
+            let got = measure(&obs);
+            assert_eq!(got.len(), want.len(), "{what}: {got:?} vs {want:?} m²");
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 0.05 * w, "{what}: {got:?} vs {want:?} m²");
+            }
+        }
     }
 
     #[test]
