@@ -22,10 +22,15 @@ fn boxes() -> Vec<SceneBox> {
 
 /// A one-frame scan of three boxes seen from 0.7 m above the table.
 fn write_box_scan(dir: &Path) {
+    write_scan_of(dir, &boxes());
+}
+
+/// A one-frame scan of `boxes` seen from 0.7 m above the table.
+fn write_scan_of(dir: &Path, boxes: &[SceneBox]) {
     let obs = render_boxes(
         &Intrinsics::d415_default(),
         &camera_above([0.0, 0.0, 0.7]),
-        &boxes(),
+        boxes,
     );
     let config = ScanConfig {
         workspace: GridSpec::from_bounds([-0.3, -0.3, 0.0], [0.3, 0.3, 0.3], 0.025).unwrap(),
@@ -122,22 +127,28 @@ fn a_missing_frame_is_bad_input() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// `fusebot grasp-map SCAN --frame 0 --out-dir OUT --analytic`, which must succeed.
+fn analytic_grasp_map(scan: &Path, out: &Path) -> Output {
+    let o = fusebot(&[
+        "grasp-map",
+        p(scan),
+        "--frame",
+        "0",
+        "--out-dir",
+        p(out),
+        "--analytic",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
 #[test]
 fn grasp_map_analytic_writes_full_frame_maps() {
     let dir = fresh_dir("analytic");
     let scan = dir.join("scan");
     write_box_scan(&scan);
     let out = dir.join("maps");
-    let o = fusebot(&[
-        "grasp-map",
-        p(&scan),
-        "--frame",
-        "0",
-        "--out-dir",
-        p(&out),
-        "--analytic",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    let o = analytic_grasp_map(&scan, &out);
     assert!(text(&o).contains("grasp model: analytic"), "{}", text(&o));
     for name in ["quality", "angle", "width"] {
         let a = npy::read(&out.join(format!("{name}.npy"))).unwrap();
@@ -149,6 +160,22 @@ fn grasp_map_analytic_writes_full_frame_maps() {
         .unwrap();
     assert!(q.iter().cloned().fold(0.0f32, f32::max) > 0.8);
     assert!(out.join("overlay.png").is_file());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn grasp_map_reports_no_grasp_on_an_empty_table() {
+    let dir = fresh_dir("empty-table");
+    let scan = dir.join("scan");
+    write_scan_of(&scan, &[]);
+    let out = dir.join("maps");
+    let o = analytic_grasp_map(&scan, &out);
+    assert!(
+        text(&o).contains("no grasp: no mask inside the workspace")
+            && !text(&o).contains("(u 0, v 0)"),
+        "{}",
+        text(&o)
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -168,6 +195,20 @@ fn grasp_map_finds_the_ggcnn_weights_and_says_so() {
     assert!(t.contains("grasp model: ggcnn"), "{t}");
     let a = npy::read(&out.join("quality.npy")).unwrap();
     assert_eq!(a.shape, vec![480, 640]);
+    // Quality within [0, 1], and the best grasp lies on a box, not on the table.
+    assert!(a.to_f32().unwrap().iter().all(|q| (0.0..=1.0).contains(q)));
+    let at = t.split("best grasp at (u ").nth(1).expect("a best grasp");
+    let (u, rest) = at.split_once(", v ").unwrap();
+    let v = rest.split(')').next().unwrap();
+    let (u, v): (usize, usize) = (u.parse().unwrap(), v.parse().unwrap());
+    let labels_png = dir.join("labels.png");
+    let o = fusebot(&["segment", p(&scan), "--frame", "0", "--out", p(&labels_png)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (w, _, labels) = read_labels_png(&labels_png, "labels").unwrap();
+    assert!(
+        labels[v * w + u] > 0,
+        "best grasp ({u}, {v}) off the masks: {t}"
+    );
     // An explicit models path without weights is an input error, not a silent fallback.
     let o = fusebot(&[
         "grasp-map",

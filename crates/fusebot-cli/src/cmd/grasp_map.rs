@@ -1,10 +1,12 @@
-//! `fusebot grasp-map`: per-pixel grasp quality, angle and opening of one frame.
+//! `fusebot grasp-map`: per-pixel grasp quality, angle and opening of one frame, and the best
+//! grasp on an object: inside the frame's masks (within the workspace), never on background.
 
 use super::segment::{find_frame, input_error};
 use fusebot_core::io::Scan;
 use fusebot_core::io::npy;
 use fusebot_core::io::png_image::write_rgb_png;
-use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator, GraspMaps};
+use fusebot_core::vision::grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps};
+use fusebot_core::vision::{DepthSegmenter, InstanceMasks, VisionSettings, segment_frame};
 use fusebot_core::{DepthImage, RgbImage};
 use std::path::PathBuf;
 
@@ -51,12 +53,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ),
     }
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
+    let settings = VisionSettings::from_scan(&scan)?;
+    let segmenter = DepthSegmenter::new(settings.segment).with_workspace(scan.config.workspace);
+    let (masks, _) = segment_frame(frame, &obs, &segmenter).map_err(input_error)?;
+    let best = best_on_masks(&maps, &masks);
     let shape = [maps.image_height, maps.image_width];
     npy::write(&a.out_dir.join("quality.npy"), &shape, &maps.quality)?;
     npy::write(&a.out_dir.join("angle.npy"), &shape, &maps.angle)?;
     npy::write(&a.out_dir.join("width.npy"), &shape, &maps.width)?;
-    write_rgb_png(&a.out_dir.join("overlay.png"), &overlay(&obs.depth, &maps))?;
-    match maps.best_where(|_| true) {
+    write_rgb_png(
+        &a.out_dir.join("overlay.png"),
+        &overlay(&obs.depth, &maps, best),
+    )?;
+    match best {
         Some(g) => println!(
             "frame {:03} ({}): best grasp at (u {}, v {}) quality {:.3}, angle {:.3} rad, width {:.1} px; wrote {}",
             frame.index,
@@ -68,14 +77,30 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             g.width,
             a.out_dir.display()
         ),
-        None => println!("frame {:03} ({}): empty image", frame.index, maps.model),
+        None => println!(
+            "frame {:03} ({}): no grasp: {}; wrote {}",
+            frame.index,
+            maps.model,
+            if masks.count() == 0 {
+                "no mask inside the workspace".to_owned()
+            } else {
+                format!("quality 0 on all {} masks", masks.count())
+            },
+            a.out_dir.display()
+        ),
     }
     Ok(())
 }
 
+/// The frame's best grasp on an object: the highest positive quality on a mask pixel.
+fn best_on_masks(maps: &GraspMaps, masks: &InstanceMasks) -> Option<Grasp> {
+    let labels = masks.labels();
+    maps.best_where(|i| labels[i] > 0 && maps.quality[i] > 0.0)
+}
+
 /// Depth as grey (near = bright) with quality blended in red, and the best grasp drawn as a
 /// green segment along its closing axis, as long as its opening.
-fn overlay(depth: &DepthImage, maps: &GraspMaps) -> RgbImage {
+fn overlay(depth: &DepthImage, maps: &GraspMaps, best: Option<Grasp>) -> RgbImage {
     let (w, h) = (maps.image_width, maps.image_height);
     let valid: Vec<f32> = depth
         .as_slice()
@@ -100,7 +125,7 @@ fn overlay(depth: &DepthImage, maps: &GraspMaps) -> RgbImage {
             img.set(u, v, [mix(255.0), mix(0.0), mix(0.0)]);
         }
     }
-    if let Some(g) = maps.best_where(|_| true) {
+    if let Some(g) = best {
         let (du, dv) = (g.angle.cos(), -g.angle.sin());
         let half = (g.width / 2.0).max(3.0);
         let steps = (2.0 * half).ceil() as i32;

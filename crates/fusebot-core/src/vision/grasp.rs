@@ -54,7 +54,8 @@ pub struct GraspMaps {
     pub image_width: usize,
     /// Image height, pixels.
     pub image_height: usize,
-    /// Grasp quality in [0, 1] (GG-CNN's may stray slightly outside); 0 where depth is missing.
+    /// Grasp quality in [0, 1] (GG-CNN's output is clipped to it, [`clip_quality`]); 0 where
+    /// depth is missing.
     pub quality: Vec<f32>,
     /// Closing-axis angle θ, radians (see the module docs for the convention).
     pub angle: Vec<f32>,
@@ -317,11 +318,7 @@ pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, Vi
         .collect();
     let width: Vec<f32> = width.iter().map(|x| x * 150.0).collect();
     let mut quality = gaussian_blur(&pos, w, h, 2.0);
-    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
-        if !DepthImage::is_valid(d) {
-            *q = 0.0;
-        }
-    }
+    clip_quality(&mut quality, depth);
     Ok(GraspMaps {
         image_width: w,
         image_height: h,
@@ -330,6 +327,19 @@ pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, Vi
         width: gaussian_blur(&width, w, h, 1.0),
         model: GraspModel::GgCnn,
     })
+}
+
+/// Makes a quality map a quality in `[0, 1]`: clipped to `[0, 1]` (GG-CNN's `pos` output is a
+/// regression that strays outside, up to 2 on real frames), NaN and pixels without a depth
+/// reading set to 0.
+pub fn clip_quality(quality: &mut [f32], depth: &DepthImage) {
+    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
+        *q = if DepthImage::is_valid(d) && !q.is_nan() {
+            q.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    }
 }
 
 /// Settings of the analytic grasp model. Lengths in metres.
@@ -565,6 +575,8 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                 }
             }
         });
+    // A product of factors in [0, 1]; clipped all the same, as GG-CNN's is.
+    clip_quality(&mut quality, depth);
     // Pixels between grid points take their grid point's grasp, when they could be grasped.
     if stride > 1 {
         for v in 0..h {
@@ -672,6 +684,15 @@ mod tests {
             .project(&obs.pose.world_to_camera(&Point3::new(x, y, z)))
             .unwrap();
         (u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn quality_is_clipped_to_the_unit_interval() {
+        let mut depth = DepthImage::new(4, 1, vec![0.5; 4]).unwrap();
+        depth.set(3, 0, 0.0);
+        let mut q = vec![2.0, -0.3, f32::NAN, 0.9];
+        clip_quality(&mut q, &depth);
+        assert_eq!(q, vec![1.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -830,6 +851,7 @@ mod tests {
                 .all(|x| x.is_finite())
         );
         assert_eq!(maps.at(3, 3).quality, 0.0);
+        assert!(maps.quality.iter().all(|q| (0.0..=1.0).contains(q)));
         assert!(
             maps.angle
                 .iter()
