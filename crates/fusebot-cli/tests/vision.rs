@@ -1,14 +1,13 @@
 //! The perception commands end to end: `segment`, `grasp-map`, `ggcnn`.
 
 mod common;
-use common::{fresh_dir, fusebot};
+use common::{fresh_dir, fusebot, write_plain_scan};
 
-use fusebot_core::Catalog;
 use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::grid::GridSpec;
 use fusebot_core::io::png_image::{read_labels_png, write_gray16};
-use fusebot_core::io::{ScanConfig, ScanContents, npy, write_scan};
+use fusebot_core::io::{ScanConfig, npy};
 use std::path::Path;
 use std::process::Output;
 
@@ -39,16 +38,7 @@ fn write_scan_of(dir: &Path, boxes: &[SceneBox]) {
         target: None,
         raw: serde_json::Value::Null,
     };
-    write_scan(
-        dir,
-        &ScanContents {
-            config: &config,
-            observations: &[obs],
-            catalog: &Catalog::new(),
-            tags: None,
-        },
-    )
-    .unwrap();
+    write_plain_scan(dir, &config, &[obs]);
 }
 
 fn text(o: &Output) -> String {

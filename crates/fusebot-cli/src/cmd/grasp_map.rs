@@ -35,7 +35,7 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
     let frame = find_frame(&scan, a.frame)?;
-    let obs = scan.observation(frame)?;
+    let obs = scan.checked_observation(frame)?;
     let estimator = if a.analytic {
         GraspEstimator::Analytic(AnalyticParams::default())
     } else {

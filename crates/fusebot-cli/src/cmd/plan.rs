@@ -76,7 +76,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .frame
         .unwrap_or_else(|| scan.frames.last().map_or(0, |f| f.index));
     let frame = find_frame(scan, index)?;
-    let obs = scan.observation(frame)?;
+    let obs = scan.checked_observation(frame)?;
     let settings = VisionSettings::from_scan(scan)?;
     let segmenter =
         DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);

@@ -28,7 +28,7 @@ pub fn map_scan(dir: &Path) -> anyhow::Result<MappedScan> {
     let mut rays = 0;
     let mut integrate_s = 0.0;
     for frame in &scan.frames {
-        let obs = scan.observation(frame)?;
+        let obs = scan.checked_observation(frame)?;
         let t = Instant::now();
         rays += map.integrate(&obs, scan.config.max_range).rays;
         integrate_s += t.elapsed().as_secs_f64();

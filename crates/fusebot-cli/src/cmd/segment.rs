@@ -54,7 +54,7 @@ pub(crate) fn find_frame(scan: &Scan, index: u32) -> anyhow::Result<&FrameFiles>
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
     let frame = find_frame(&scan, a.frame)?;
-    let obs = scan.observation(frame)?;
+    let obs = scan.checked_observation(frame)?;
     let settings = VisionSettings::from_scan(&scan)?;
     let segmenter = DepthSegmenter::new(settings.segment).with_workspace(scan.config.workspace);
     let (masks, source) = if a.ignore_masks {

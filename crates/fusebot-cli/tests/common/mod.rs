@@ -25,3 +25,21 @@ pub fn fresh_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Writes a scan directory of `observations` with `config`, no catalog and no tags.
+pub fn write_plain_scan(
+    dir: &std::path::Path,
+    config: &fusebot_core::io::ScanConfig,
+    observations: &[fusebot_core::Observation],
+) {
+    fusebot_core::io::write_scan(
+        dir,
+        &fusebot_core::io::ScanContents {
+            config,
+            observations,
+            catalog: &fusebot_core::Catalog::new(),
+            tags: None,
+        },
+    )
+    .unwrap();
+}

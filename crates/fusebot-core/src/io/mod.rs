@@ -4,6 +4,7 @@
 pub mod catalog;
 pub mod error;
 pub mod fields;
+pub mod frame_check;
 pub mod grid_file;
 pub mod intrinsics;
 pub mod npy;

@@ -145,6 +145,15 @@ impl Scan {
         })
     }
 
+    /// Loads one frame as [`Scan::observation`] does and refuses it when it can only give
+    /// garbage: no valid depth, depth in the wrong units, or a pose whose rays all miss the
+    /// workspace ([`super::frame_check::check_frame`]).
+    pub fn checked_observation(&self, frame: &FrameFiles) -> Result<Observation, ScanError> {
+        let obs = self.observation(frame)?;
+        super::frame_check::check_frame(frame, &obs, &self.config)?;
+        Ok(obs)
+    }
+
     /// Loads every frame.
     pub fn observations(&self) -> Result<Vec<Observation>, ScanError> {
         self.frames.iter().map(|f| self.observation(f)).collect()
