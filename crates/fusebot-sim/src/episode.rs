@@ -467,7 +467,7 @@ pub fn run_episode_in(
             belief.integrate(&obs);
             timings.map_ms = ms(t);
             let t = Instant::now();
-            let perception = perceiver.perceive(&obs)?;
+            let perception = perceiver.perceive(&obs, &belief)?;
             timings.perceive_ms = ms(t);
             let t = Instant::now();
             let s = Step {

@@ -55,9 +55,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
     let frame = find_frame(&scan, a.frame)?;
     // Depth segmentation and external masks need no colour: the colour PNG is not opened.
-    let obs = scan.depth_observation(frame)?;
+    let obs = scan.checked_depth_observation(frame)?;
     let settings = VisionSettings::from_scan(&scan)?;
-    let segmenter = DepthSegmenter::new(settings.segment);
+    let segmenter = DepthSegmenter::new(settings.segment).with_workspace(scan.config.workspace);
     let (masks, source) = if a.ignore_masks {
         (
             segmenter.segment(&obs).map_err(input_error)?,

@@ -38,3 +38,21 @@ pub fn example_scan(name: &str) -> PathBuf {
     );
     scan
 }
+
+/// Writes a scan directory of `observations` with `config`, no catalog and no tags.
+pub fn write_plain_scan(
+    dir: &std::path::Path,
+    config: &fusebot_core::io::ScanConfig,
+    observations: &[fusebot_core::Observation],
+) {
+    fusebot_core::io::write_scan(
+        dir,
+        &fusebot_core::io::ScanContents {
+            config,
+            observations,
+            catalog: &fusebot_core::Catalog::new(),
+            tags: None,
+        },
+    )
+    .unwrap();
+}

@@ -54,7 +54,8 @@ pub struct GraspMaps {
     pub image_width: usize,
     /// Image height, pixels.
     pub image_height: usize,
-    /// Grasp quality in [0, 1] (GG-CNN's may stray slightly outside); 0 where depth is missing.
+    /// Grasp quality in [0, 1] (GG-CNN's output is clipped to it, [`clip_quality`]); 0 where
+    /// depth is missing.
     pub quality: Vec<f32>,
     /// Closing-axis angle θ, radians (see the module docs for the convention).
     pub angle: Vec<f32>,
@@ -317,11 +318,7 @@ pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, Vi
         .collect();
     let width: Vec<f32> = width.iter().map(|x| x * 150.0).collect();
     let mut quality = gaussian_blur(&pos, w, h, 2.0);
-    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
-        if !DepthImage::is_valid(d) {
-            *q = 0.0;
-        }
-    }
+    clip_quality(&mut quality, depth);
     Ok(GraspMaps {
         image_width: w,
         image_height: h,
@@ -330,6 +327,19 @@ pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, Vi
         width: gaussian_blur(&width, w, h, 1.0),
         model: GraspModel::GgCnn,
     })
+}
+
+/// Makes a quality map a quality in `[0, 1]`: clipped to `[0, 1]` (GG-CNN's `pos` output is a
+/// regression that strays outside, up to 2 on real frames), NaN and pixels without a depth
+/// reading set to 0.
+pub fn clip_quality(quality: &mut [f32], depth: &DepthImage) {
+    for (q, &d) in quality.iter_mut().zip(depth.as_slice()) {
+        *q = if DepthImage::is_valid(d) && !q.is_nan() {
+            q.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    }
 }
 
 /// Settings of the analytic grasp model. Lengths in metres.
@@ -349,8 +359,12 @@ pub struct AnalyticParams {
     pub min_height: f64,
     /// Number of closing-axis angles tried over [0, π).
     pub angles: usize,
-    /// Height spread (standard deviation over 5×5 pixels) at which flatness drops to e^(−1/2).
+    /// Height spread (standard deviation over the flatness window) at which flatness drops to
+    /// e^(−1/2), metres.
     pub flatness_sigma: f64,
+    /// Half-width of the square window over which flatness is measured, metres (converted to
+    /// pixels at each pixel's depth, at least 1: 2 pixels at 0.5–0.8 m from a D415).
+    pub flatness_radius: f64,
     /// Width of the finger pads across the closing axis, metres.
     pub pad_width: f64,
     /// Parallel lines sampled across the pads.
@@ -375,6 +389,7 @@ impl Default for AnalyticParams {
             min_height: 0.005,
             angles: 8,
             flatness_sigma: 0.004,
+            flatness_radius: 0.0023,
             pad_width: 0.02,
             pad_lines: 5,
             face_tolerance: 0.003,
@@ -415,7 +430,8 @@ pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -
 /// - faces: exp(−(r₁ + r₂) / (2·face_tolerance)) for the spreads r₁, r₂ of the edge distances
 ///   across the pads on each side (0 for faces square to the axis; a corner or a diagonal
 ///   grasp spreads them),
-/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over 5×5 pixels.
+/// - flatness: exp(−½ (σ_h / flatness_sigma)²) for the height spread σ_h over the square of
+///   half-width `flatness_radius` around the pixel.
 ///
 /// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
 /// from the depth at the pixel and the focal length `fx`. Quality 0 means no grasp.
@@ -462,7 +478,12 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                     continue;
                 }
                 let px_per_m = fx / depth.at(u, v) as f64;
-                let flat = flatness(&z, w, h, u, v, params.flatness_sigma);
+                let radius = crate::vision::segment::metres_to_pixels(
+                    params.flatness_radius,
+                    depth.at(u, v),
+                    &obs.intrinsics,
+                );
+                let flat = flatness(&z, w, h, u, v, radius, params.flatness_sigma);
                 let max_half_px = params.max_opening / 2.0 * px_per_m;
                 let margin_px = params.margin * px_per_m;
                 let finger_px = (params.finger_thickness * px_per_m).max(1.0);
@@ -554,6 +575,8 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                 }
             }
         });
+    // A product of factors in [0, 1]; clipped all the same, as GG-CNN's is.
+    clip_quality(&mut quality, depth);
     // Pixels between grid points take their grid point's grasp, when they could be grasped.
     if stride > 1 {
         for v in 0..h {
@@ -579,12 +602,12 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
     }
 }
 
-/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the 5×5 pixels
-/// around (u, v).
-fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, sigma: f64) -> f64 {
+/// exp(−½ (σ/sigma)²) for the standard deviation σ of the valid heights in the
+/// (2·radius + 1)² pixels around (u, v).
+fn flatness(z: &[f32], w: usize, h: usize, u: usize, v: usize, radius: usize, sigma: f64) -> f64 {
     let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
-    for y in v.saturating_sub(2)..(v + 3).min(h) {
-        for x in u.saturating_sub(2)..(u + 3).min(w) {
+    for y in v.saturating_sub(radius)..(v + radius + 1).min(h) {
+        for x in u.saturating_sub(radius)..(u + radius + 1).min(w) {
             let s = z[y * w + x];
             if !s.is_nan() {
                 n += 1.0;
@@ -661,6 +684,15 @@ mod tests {
             .project(&obs.pose.world_to_camera(&Point3::new(x, y, z)))
             .unwrap();
         (u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn quality_is_clipped_to_the_unit_interval() {
+        let mut depth = DepthImage::new(4, 1, vec![0.5; 4]).unwrap();
+        depth.set(3, 0, 0.0);
+        let mut q = vec![2.0, -0.3, f32::NAN, 0.9];
+        clip_quality(&mut q, &depth);
+        assert_eq!(q, vec![1.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -819,6 +851,7 @@ mod tests {
                 .all(|x| x.is_finite())
         );
         assert_eq!(maps.at(3, 3).quality, 0.0);
+        assert!(maps.quality.iter().all(|q| (0.0..=1.0).contains(q)));
         assert!(
             maps.angle
                 .iter()
