@@ -28,7 +28,7 @@ def main():
         for (suite, cell, policy), rs in rows.items():
             ok = [r["actions"] for r in rs if r["success"]]
             p = rs[0]
-            made = f'{p.get("grasp_model")}, {p.get("rf_kernel")}, tau {p.get("tau")}, {p.get("burial")}'
+            made = f'{p.get("grasp_model")}, {p.get("rf_kernel")}, target {p.get("target_kernel")}, tau {p.get("tau")}, {p.get("burial")}'
             print(
                 f"| {label} | {suite}/{cell} | {policy} | {len(rs)} | {100.0 * len(ok) / len(rs):.1f} "
                 f"| {pct(ok, 10):.1f} | {pct(ok, 50):.1f} | {pct(ok, 90):.1f} | {made} |"

@@ -129,6 +129,7 @@ fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
             "{r}"
         );
         assert_eq!(r["rf_kernel"], "occupancy", "{r}");
+        assert_eq!(r["target_kernel"], "paper", "{r}");
         assert_eq!(r["tau"], "0.8", "{r}");
         assert_eq!(r["burial"], "paper", "{r}");
     }
@@ -165,6 +166,16 @@ fn bench_on_three_trials_writes_results_summary_and_plots_and_resumes() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
         err.contains("RF kernel occupancy") && err.contains("RF kernel paper"),
+        "{err}"
+    );
+    assert_eq!(records(&out), recs);
+    let mut other = args.to_vec();
+    other.extend(["--target-kernel", "fit"]);
+    let r = fusebot(&other);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("target kernel paper") && err.contains("target kernel fit"),
         "{err}"
     );
     assert_eq!(records(&out), recs);

@@ -282,17 +282,20 @@ fn the_tagged_pile_loses_probability_to_the_untagged_one() {
     assert!(pile2(&with_paper) < pile2(&with));
 }
 
+/// `fusebot distribution SCAN --out OUT EXTRA…`, which must succeed; returns OUT's bytes.
+fn distribution_bytes(scan: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
+    let mut args = vec!["distribution", s(scan), "--out", s(out)];
+    args.extend_from_slice(extra);
+    let r = fusebot(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    std::fs::read(out).unwrap()
+}
+
 #[test]
 fn the_rf_kernel_flag_picks_the_model_and_rejects_unknown_names() {
     let scan = example("rf-kernel");
     let dir = scan.parent().unwrap();
-    let run = |out: &Path, extra: &[&str]| {
-        let mut args = vec!["distribution", s(&scan), "--out", s(out)];
-        args.extend_from_slice(extra);
-        let r = fusebot(&args);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        std::fs::read(out).unwrap()
-    };
+    let run = |out: &Path, extra: &[&str]| distribution_bytes(&scan, out, extra);
     let default = run(&dir.join("default.npy"), &[]);
     assert_eq!(sidecar(&dir.join("default.npy"))["rf_kernel"], "occupancy");
     let occupancy = run(&dir.join("occ.npy"), &["--rf-kernel", "occupancy"]);
@@ -316,5 +319,38 @@ fn the_rf_kernel_flag_picks_the_model_and_rejects_unknown_names() {
         "{err}"
     );
     assert!(err.contains("occupancy") && err.contains("paper"), "{err}");
+    assert!(!bad.exists());
+}
+
+#[test]
+fn the_target_kernel_flag_picks_the_model_and_rejects_unknown_names() {
+    let scan = example("target-kernel");
+    let dir = scan.parent().unwrap();
+    let run = |out: &Path, extra: &[&str]| distribution_bytes(&scan, out, extra);
+    let default = run(&dir.join("default.npy"), &[]);
+    assert_eq!(sidecar(&dir.join("default.npy"))["target_kernel"], "paper");
+    let paper = run(&dir.join("paper.npy"), &["--target-kernel", "paper"]);
+    assert_eq!(default, paper);
+    let fit = run(&dir.join("fit.npy"), &["--target-kernel", "fit"]);
+    let used = sidecar(&dir.join("fit.npy"))["target_kernel"].clone();
+    assert!(used == "fit" || used == "paper", "{used}");
+    if used == "fit" {
+        assert_ne!(fit, paper);
+    }
+    let bad = dir.join("bad.npy");
+    let r = fusebot(&[
+        "distribution",
+        s(&scan),
+        "--out",
+        s(&bad),
+        "--target-kernel",
+        "gaussian",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--target-kernel") && err.contains("gaussian"),
+        "{err}"
+    );
     assert!(!bad.exists());
 }

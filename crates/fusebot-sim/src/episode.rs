@@ -205,6 +205,19 @@ pub struct StepTimings {
     pub execute_ms: f64,
 }
 
+impl StepTimings {
+    /// The sum of two looks' timings.
+    fn plus(self, o: StepTimings) -> StepTimings {
+        StepTimings {
+            observe_ms: self.observe_ms + o.observe_ms,
+            map_ms: self.map_ms + o.map_ms,
+            perceive_ms: self.perceive_ms + o.perceive_ms,
+            decide_ms: self.decide_ms + o.decide_ms,
+            execute_ms: self.execute_ms + o.execute_ms,
+        }
+    }
+}
+
 /// One step of the JSON Lines log.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StepRecord {
@@ -236,7 +249,11 @@ pub struct StepRecord {
     pub distribution_peak: Option<([f64; 3], f64)>,
     /// Robot time so far, seconds.
     pub robot_time_s: f64,
-    /// Compute timings.
+    /// Frames taken this step: 1, or 2 when the robot also looked from the overview pose (the
+    /// moved view had nothing to grasp, or did not show the target to a policy that looks for
+    /// it from there). Every frame is integrated into the map; `view` is the frame acted on.
+    pub looks: u32,
+    /// Compute timings, summed over the step's looks.
     pub timings: StepTimings,
 }
 
@@ -458,7 +475,10 @@ pub fn run_episode_in(
             Contender::Oracle(_) => false,
         };
         let mut moved: Option<Looked> = None;
-        let (pose, obs, perception, decision, timings) = loop {
+        let mut looks = 0u32;
+        let mut spent = StepTimings::default();
+        let (pose, obs, perception, decision, _) = loop {
+            looks += 1;
             let mut timings = StepTimings::default();
             let t = Instant::now();
             let obs = sim.observe(&pose);
@@ -480,6 +500,7 @@ pub fn run_episode_in(
                 Contender::Oracle(o) => o.decide(&sim, &s),
             };
             timings.decide_ms = ms(t);
+            spent = spent.plus(timings);
             if pose != home {
                 let has_grasp = decision.grasp().is_some();
                 if !has_grasp || (look_for_target && !perception.detection.in_sight) {
@@ -490,8 +511,11 @@ pub fn run_episode_in(
                     continue;
                 }
             }
+            // The overview's frame wins over the moved view's only when it shows the target
+            // and gives a grasp.
+            let overview_acts = perception.detection.in_sight && decision.grasp().is_some();
             if let Some(first) = moved.take()
-                && !perception.detection.in_sight
+                && !overview_acts
             {
                 break first;
             }
@@ -525,7 +549,8 @@ pub fn run_episode_in(
                 ([c.x, c.y, c.z], p as f64)
             }),
             robot_time_s: 0.0,
-            timings,
+            looks,
+            timings: spent,
         };
         let mut outcome_lifted = None;
         if let Action::Grasp(g) = &decision.action {

@@ -236,6 +236,28 @@ impl fusebot_core::policy::Policy for LooksAway {
     }
 }
 
+/// One [`LooksAway`] episode: its result, its step records and its log.
+fn looks_away(
+    sim: Simulator,
+    look_from_home: bool,
+) -> (
+    fusebot_sim::EpisodeResult,
+    Vec<serde_json::Value>,
+    EpisodeLog,
+) {
+    let mut c = Contender::Policy(Box::new(LooksAway { look_from_home }));
+    let mut log = EpisodeLog::default();
+    let r = run_episode_in(
+        sim,
+        &mut c,
+        &perceiver(),
+        &SearchSettings::default(),
+        &mut log,
+    )
+    .unwrap();
+    (r, steps(&log), log)
+}
+
 fn steps(log: &EpisodeLog) -> Vec<serde_json::Value> {
     log.lines
         .iter()
@@ -262,28 +284,43 @@ fn a_policy_that_looks_from_home_for_the_target_acts_on_the_overview_that_shows_
         )
         .unwrap()
     };
-    let run = |look_from_home: bool| {
-        let mut c = Contender::Policy(Box::new(LooksAway { look_from_home }));
-        let mut log = EpisodeLog::default();
-        let r = run_episode_in(
-            scene(),
-            &mut c,
-            &perceiver(),
-            &SearchSettings::default(),
-            &mut log,
-        )
-        .unwrap();
-        (r, steps(&log), log)
-    };
-    let (r, steps_look, log) = run(true);
+    let (r, steps_look, log) = looks_away(scene(), true);
     let first = &steps_look[0];
     assert_eq!(first["target_in_sight"], true, "{}", log.text());
+    assert_eq!(first["looks"], 2, "{}", log.text());
     assert_eq!(first["view"]["translation"][0].as_f64(), Some(0.0));
     assert_eq!(first["lifted"], "target", "{}", log.text());
     assert!(r.success && r.actions == 1, "{r:?}");
-    let (_, steps_one_view, log) = run(false);
+    let (_, steps_one_view, log) = looks_away(scene(), false);
     let first = &steps_one_view[0];
     assert_eq!(first["target_in_sight"], false, "{}", log.text());
+    assert_eq!(first["looks"], 1, "{}", log.text());
     assert_eq!(first["view"]["translation"][0].as_f64(), Some(-0.3));
     assert_eq!(first["lifted"], "distractor", "{}", log.text());
+}
+
+#[test]
+fn when_the_overview_does_not_show_the_target_the_moved_view_is_acted_on() {
+    let spec = ScenarioSpec {
+        tagged: 0,
+        ..Default::default()
+    };
+    // The target hidden under a flat box near the centre (no view sees it); another box under
+    // the moved view.
+    let sim = Simulator::arranged(
+        &spec,
+        &[
+            item([0.05, 0.05, 0.03], [0.02, 0.01, 0.016], false),
+            item([0.12, 0.07, 0.025], [0.02, 0.01, 0.045], false),
+            item([0.12, 0.07, 0.04], [-0.3, -0.3, 0.021], false),
+        ],
+    )
+    .unwrap();
+    let (_, steps, log) = looks_away(sim, true);
+    let first = &steps[0];
+    assert_eq!(first["target_in_sight"], false, "{}", log.text());
+    assert_eq!(first["looks"], 2, "{}", log.text());
+    assert_eq!(first["view"]["translation"][0].as_f64(), Some(-0.3));
+    let x = first["grasp"]["position"][0].as_f64().unwrap();
+    assert!(x < -0.2, "grasped at x = {x}: {}", log.text());
 }

@@ -259,29 +259,28 @@ pub fn compute_distribution_with(
             *u -= 1.0 - m;
         }
     }
+    let too_large = |e| DistributionError::TargetKernelTooLarge {
+        dims: target.dims.sides(),
+        resolution: uncertainty.spec().resolution(),
+        source: e,
+    };
+    // The fit model, unless the target fits nowhere or the RF term cancels every place it fits.
     let fitted = match models.target_kernel {
         TargetKernelModel::Fit => {
-            let n = fit_counts(uncertainty, &target.dims);
-            n.as_slice().iter().any(|&n| n > 0).then(|| {
-                let mut w = u.clone();
-                for (w, &n) in w.as_mut_slice().iter_mut().zip(n.as_slice()) {
-                    *w = w.max(0.0) * n as f32;
-                }
-                w
-            })
+            let n = fit_counts(uncertainty, &target.dims).map_err(too_large)?;
+            let mut w = u.clone();
+            for (w, &n) in w.as_mut_slice().iter_mut().zip(n.as_slice()) {
+                *w = w.max(0.0) * n as f32;
+            }
+            w.as_slice().iter().any(|&w| w > 0.0).then_some(w)
         }
         TargetKernelModel::Paper => None,
     };
     let (p, method, used) = match fitted {
         Some(w) => (w, None, TargetKernelModel::Fit),
         None => {
-            let k = target_kernel(&target.dims, uncertainty.spec().resolution()).map_err(|e| {
-                DistributionError::TargetKernelTooLarge {
-                    dims: target.dims.sides(),
-                    resolution: uncertainty.spec().resolution(),
-                    source: e,
-                }
-            })?;
+            let k =
+                target_kernel(&target.dims, uncertainty.spec().resolution()).map_err(too_large)?;
             let (p, method) = convolution::convolve(&u, &k);
             (p, Some(method), TargetKernelModel::Paper)
         }

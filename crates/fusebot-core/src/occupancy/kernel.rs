@@ -22,6 +22,24 @@ pub struct KernelTooLarge {
     pub limit: u64,
 }
 
+/// Fails when a box of voxel offsets of `radius` would take more than [`MAX_KERNEL_BYTES`]
+/// (36 bytes per offset).
+pub(crate) fn check_kernel_budget(radius: [usize; 3]) -> Result<(), KernelTooLarge> {
+    let count = radius
+        .iter()
+        .map(|&r| 2 * r as u128 + 1)
+        .fold(1u128, u128::saturating_mul);
+    let bytes = count.saturating_mul(BYTES_PER_OFFSET);
+    if bytes > MAX_KERNEL_BYTES as u128 {
+        return Err(KernelTooLarge {
+            radius,
+            bytes,
+            limit: MAX_KERNEL_BYTES,
+        });
+    }
+    Ok(())
+}
+
 /// Kernel values at voxel offsets `(dx, dy, dz)` with `|dx| ≤ radius[0]` etc., stored C order
 /// over `(2·rx + 1, 2·ry + 1, 2·rz + 1)`; the centre is offset 0.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,20 +63,10 @@ impl Kernel3 {
         radius: [usize; 3],
         mut f: impl FnMut(i64, i64, i64) -> f32,
     ) -> Result<Self, KernelTooLarge> {
-        let count = radius
-            .iter()
-            .map(|&r| 2 * r as u128 + 1)
-            .fold(1u128, u128::saturating_mul);
-        let bytes = count.saturating_mul(BYTES_PER_OFFSET);
-        if bytes > MAX_KERNEL_BYTES as u128 {
-            return Err(KernelTooLarge {
-                radius,
-                bytes,
-                limit: MAX_KERNEL_BYTES,
-            });
-        }
+        check_kernel_budget(radius)?;
         let r = radius.map(|x| x as i64);
-        let mut values = Vec::with_capacity(count as usize);
+        let count: usize = radius.iter().map(|&r| 2 * r + 1).product();
+        let mut values = Vec::with_capacity(count);
         for dx in -r[0]..=r[0] {
             for dy in -r[1]..=r[1] {
                 for dz in -r[2]..=r[2] {

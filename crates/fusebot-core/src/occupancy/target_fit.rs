@@ -16,6 +16,7 @@
 //! never removes a region the target cannot fit in. Both are kept ([`TargetKernelModel`]); the
 //! paper's is the default.
 
+use super::kernel::{KernelTooLarge, check_kernel_budget};
 use crate::catalog::BoxDims;
 use crate::grid::Grid;
 use rayon::prelude::*;
@@ -100,12 +101,13 @@ struct Placement {
 
 const EPS: f64 = 1e-9;
 
-/// The orientations of a box of `dims` on a grid of `resolution` metres, without repeats.
+/// The orientations of a box of `dims` on a grid of `resolution` metres: every side up, every
+/// yaw, each counted once even where two look alike on the grid (a uniform prior over
+/// orientations).
 fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
     let sides = dims.sides();
     let mut out: Vec<Placement> = Vec::new();
-    for up in 0..3 {
-        let h = sides[up];
+    for (up, &h) in sides.iter().enumerate() {
         let [l, w] = match up {
             0 => [sides[1], sides[2]],
             1 => [sides[0], sides[2]],
@@ -150,9 +152,7 @@ fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
                 covered_half_z,
                 half_height_m: h / 2.0,
             };
-            if !out.contains(&p) {
-                out.push(p);
-            }
+            out.push(p);
         }
     }
     out
@@ -160,23 +160,29 @@ fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
 
 /// For every voxel, the number of placements of the target's box (`dims`, metres) that fit in
 /// the unobserved voxels of `uncertainty` (`C > 0`) and hold the voxel's centre. All zero when
-/// the target fits nowhere.
-pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Grid<u32> {
+/// the target fits nowhere. Fails before allocating when the box's offsets, as a kernel, would
+/// exceed the kernel byte budget ([`super::MAX_KERNEL_BYTES`]).
+pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Result<Grid<u32>, KernelTooLarge> {
     let spec = *uncertainty.spec();
+    let res = spec.resolution();
+    let reach = |m: f64| ((m / 2.0 / res).ceil() as usize).saturating_add(1);
+    let [a, b, c] = dims.sides();
+    let diagonal = (a * a + b * b + c * c).sqrt();
+    check_kernel_budget([reach(diagonal), reach(diagonal), reach(diagonal)])?;
     let [nx, ny, nz] = spec.shape();
     let c = uncertainty.as_slice();
     // Per voxel, the largest k with layers z−k ..= z+k of its column all unobserved; −1 when
     // the voxel itself is observed.
-    let mut half_run = vec![-1i64; spec.len()];
-    let mut up = vec![0i64; nz];
+    let mut half_run = vec![-1i32; spec.len()];
+    let mut up = vec![0i32; nz];
     for col in 0..nx * ny {
         let base = col * nz;
-        let mut run = 0i64;
+        let mut run = 0i32;
         for iz in (0..nz).rev() {
             run = if c[base + iz] > 0.0 { run + 1 } else { 0 };
             up[iz] = run;
         }
-        let mut down = 0i64;
+        let mut down = 0i32;
         for iz in 0..nz {
             down = if c[base + iz] > 0.0 { down + 1 } else { 0 };
             half_run[base + iz] = down.min(up[iz]) - 1;
@@ -198,7 +204,8 @@ pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Grid<u32> {
                 let centre_z = spec.min()[2] + (iz as f64 + 0.5) * spec.resolution();
                 centre_z - p.half_height_m >= -spec.resolution() / 2.0 - EPS
                     && p.required_xy.iter().all(|&(dx, dy)| {
-                        at(ix + dx, iy + dy, iz).is_some_and(|j| half_run[j] >= p.required_half_z)
+                        at(ix + dx, iy + dy, iz)
+                            .is_some_and(|j| i64::from(half_run[j]) >= p.required_half_z)
                     })
             })
             .collect();
@@ -218,7 +225,7 @@ pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Grid<u32> {
             }
         }
     }
-    Grid::from_vec(spec, total).expect("one count per voxel")
+    Ok(Grid::from_vec(spec, total).expect("one count per voxel"))
 }
 
 #[cfg(test)]
@@ -247,10 +254,10 @@ mod tests {
     fn a_layer_thinner_than_the_target_gets_no_weight() {
         // A hidden slab 2.5 cm thick; the target is a 10 cm cube: it fits nowhere.
         let c = uncertainty(|x, y, z| x < 0.3 && y < 0.3 && z < 0.025);
-        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.1]).unwrap());
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.1]).unwrap()).unwrap();
         assert!(n.as_slice().iter().all(|&n| n == 0));
         // A 2 cm × 10 cm × 10 cm plate lies flat in it.
-        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.02]).unwrap());
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.1, 0.02]).unwrap()).unwrap();
         assert!(n.as_slice().iter().any(|&n| n > 0));
     }
 
@@ -258,7 +265,7 @@ mod tests {
     fn the_middle_of_a_hidden_block_outweighs_its_edge_and_far_observed_space_gets_nothing() {
         let c =
             uncertainty(|x, y, z| (0.1..0.4).contains(&x) && (0.1..0.4).contains(&y) && z < 0.1);
-        let n = fit_counts(&c, &BoxDims::new([0.1, 0.05, 0.05]).unwrap());
+        let n = fit_counts(&c, &BoxDims::new([0.1, 0.05, 0.05]).unwrap()).unwrap();
         let spec = *c.spec();
         let count = |x: f64, y: f64, z: f64| {
             *n.get(spec.voxel_at(&nalgebra::Point3::new(x, y, z)).unwrap())
@@ -269,18 +276,117 @@ mod tests {
     }
 
     #[test]
-    fn orientations_are_not_repeated_for_a_cube() {
+    fn every_orientation_counts_once_even_for_a_cube() {
         let p = placements(&BoxDims::new([0.05, 0.05, 0.05]).unwrap(), 0.025);
-        // Three vertical choices give the same cube; yaws by 90° repeat each other.
-        assert!(p.len() <= YAW_STEPS / 2 + 1, "{} placements", p.len());
+        assert_eq!(p.len(), 3 * YAW_STEPS);
+        assert_eq!(p[0], p[3 * YAW_STEPS - 1 - (YAW_STEPS - 1)]);
     }
 
     #[test]
     fn a_tiny_target_needs_only_its_centre_voxel() {
         let p = placements(&BoxDims::new([0.01, 0.01, 0.01]).unwrap(), 0.025);
-        assert_eq!(p.len(), 1);
+        assert_eq!(p.len(), 3 * YAW_STEPS);
+        assert!(p.iter().all(|q| q == &p[0]));
         assert_eq!(p[0].required_xy, vec![(0, 0)]);
         assert_eq!(p[0].required_half_z, 0);
+    }
+
+    /// The definition, voxel by voxel: every orientation, every voxel's eight corners tested
+    /// against the box; voxels outside the grid count as observed.
+    fn brute_force(c: &Grid<f32>, sides: [f64; 3]) -> Vec<u32> {
+        let spec = *c.spec();
+        let [nx, ny, nz] = spec.shape().map(|n| n as i64);
+        let res = spec.resolution();
+        let unknown = |ix: i64, iy: i64, iz: i64| {
+            (0..nx).contains(&ix)
+                && (0..ny).contains(&iy)
+                && (0..nz).contains(&iz)
+                && *c.get(crate::grid::VoxelIndex {
+                    ix: ix as usize,
+                    iy: iy as usize,
+                    iz: iz as usize,
+                }) > 0.0
+        };
+        let mut counts = vec![0u32; spec.len()];
+        let reach = 8i64;
+        for up in 0..3 {
+            let h = sides[up];
+            let others: Vec<f64> = (0..3).filter(|&i| i != up).map(|i| sides[i]).collect();
+            let (l, w) = (others[0], others[1]);
+            for r in 0..YAW_STEPS {
+                let yaw = r as f64 * std::f64::consts::PI / YAW_STEPS as f64;
+                let (s, co) = yaw.sin_cos();
+                let inside = |x: f64, y: f64, z: f64| {
+                    let (u, v) = (co * x + s * y, -s * x + co * y);
+                    u.abs() <= l / 2.0 + EPS && v.abs() <= w / 2.0 + EPS && z.abs() <= h / 2.0 + EPS
+                };
+                for v in spec.voxels() {
+                    let (cx, cy, cz) = (v.ix as i64, v.iy as i64, v.iz as i64);
+                    let centre_z = spec.centre(v).z;
+                    let mut fits = unknown(cx, cy, cz) && centre_z - h / 2.0 >= -res / 2.0 - EPS;
+                    let mut covered = Vec::new();
+                    for dx in -reach..=reach {
+                        for dy in -reach..=reach {
+                            for dz in -reach..=reach {
+                                let (x, y, z) = (dx as f64 * res, dy as f64 * res, dz as f64 * res);
+                                let whole = (0..8).all(|k| {
+                                    let o = |bit: i32| if k & bit == 0 { -0.5 } else { 0.5 };
+                                    inside(x + o(1) * res, y + o(2) * res, z + o(4) * res)
+                                });
+                                if whole && !unknown(cx + dx, cy + dy, cz + dz) {
+                                    fits = false;
+                                }
+                                if inside(x, y, z) {
+                                    covered.push((cx + dx, cy + dy, cz + dz));
+                                }
+                            }
+                        }
+                    }
+                    if fits {
+                        for (x, y, z) in covered {
+                            if (0..nx).contains(&x) && (0..ny).contains(&y) && (0..nz).contains(&z)
+                            {
+                                counts[((x * ny + y) * nz + z) as usize] += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        counts
+    }
+
+    #[test]
+    fn fit_counts_match_the_definition_voxel_by_voxel() {
+        let spec = GridSpec::new([0.0, 0.0, 0.0], 0.01, [9, 8, 6]).unwrap();
+        // A deterministic, irregular hidden region: a block with holes and a ledge.
+        let mut c = Grid::filled(spec, 0f32);
+        let mut state = 12345u64;
+        for v in spec.voxels() {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let hole = (state >> 33).is_multiple_of(13);
+            if v.ix >= 1 && v.iy >= 1 && v.iz < 5 - v.ix / 4 && !hole {
+                *c.get_mut(v) = 1.0;
+            }
+        }
+        let sides = [0.047, 0.031, 0.023];
+        let dims = BoxDims::new(sides).unwrap();
+        let n = fit_counts(&c, &dims).unwrap();
+        let expected = brute_force(&c, sides);
+        assert!(
+            expected.iter().any(|&n| n > 0),
+            "the test region must hold the box"
+        );
+        assert_eq!(n.as_slice(), expected.as_slice());
+    }
+
+    #[test]
+    fn a_box_too_large_for_the_kernel_budget_is_an_error() {
+        let spec = GridSpec::new([0.0, 0.0, 0.0], 0.001, [4, 4, 4]).unwrap();
+        let c = Grid::filled(spec, 1f32);
+        assert!(fit_counts(&c, &BoxDims::new([4.0, 4.0, 4.0]).unwrap()).is_err());
     }
 
     #[test]

@@ -49,7 +49,7 @@ impl Default for FuseBot {
 
 impl FuseBot {
     /// Algorithm 1 as the paper writes it: the target grasped at once when seen, the paper's
-    /// τ rule, one view per step.
+    /// τ rule, no look from the overview for the target.
     pub fn paper() -> Self {
         Self {
             target_rule: TargetRule::Paper,
@@ -67,8 +67,10 @@ impl Policy for FuseBot {
             (TargetRule::Uncover, TauRule::Paper, false) => "fusebot-target",
             (TargetRule::Uncover, TauRule::Bounded { .. }, false) => "fusebot-one-view",
             (TargetRule::Uncover, TauRule::Bounded { .. }, true) => "fusebot",
-            (TargetRule::Paper, TauRule::Bounded { .. }, _) => "fusebot-tau",
-            (_, TauRule::Paper, true) => "fusebot-look",
+            (TargetRule::Paper, TauRule::Bounded { .. }, false) => "fusebot-tau",
+            (TargetRule::Paper, TauRule::Bounded { .. }, true) => "fusebot-tau-look",
+            (TargetRule::Paper, TauRule::Paper, true) => "fusebot-paper-look",
+            (TargetRule::Uncover, TauRule::Paper, true) => "fusebot-target-look",
         }
     }
 

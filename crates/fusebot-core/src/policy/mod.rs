@@ -110,6 +110,10 @@ pub trait Policy: Send {
     /// shows the target. A target partly uncovered shows its side first, which the overview
     /// sees obliquely and a camera straight above it may not; the extra look costs camera time,
     /// never a grasp. The default is no.
+    ///
+    /// A policy that says yes has [`Policy::decide`] called twice in such a step (on the moved
+    /// frame, then on the overview's) and the first decision may be the one executed, so its
+    /// `decide` must not commit to state that only the executed decision may change.
     fn looks_from_home_for_target(&self) -> bool {
         false
     }

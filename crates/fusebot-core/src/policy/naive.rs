@@ -42,7 +42,7 @@ impl Policy for Naive {
 
     /// As FuseBot's: the same camera moves, so the same second look for the target.
     fn looks_from_home_for_target(&self) -> bool {
-        self.move_camera
+        true
     }
 
     fn view(

@@ -367,3 +367,33 @@ fn every_policy_removes_what_covers_a_seen_target() {
         assert_eq!(chosen(&d), Some(expected), "{name}: {d:?}");
     }
 }
+
+#[test]
+fn every_policy_name_round_trips_and_every_fusebot_variant_has_its_own_name() {
+    for name in POLICY_NAMES {
+        assert_eq!(by_name(name, 1).unwrap().name(), name);
+    }
+    let mut names = std::collections::BTreeSet::new();
+    for target_rule in [TargetRule::Paper, TargetRule::Uncover] {
+        for tau_rule in [TauRule::Paper, TauRule::default()] {
+            for look_from_home in [false, true] {
+                let f = FuseBot {
+                    target_rule,
+                    tau_rule,
+                    look_from_home,
+                    ..FuseBot::default()
+                };
+                assert_eq!(f.looks_from_home_for_target(), look_from_home);
+                names.insert(f.name());
+            }
+        }
+    }
+    assert_eq!(names.len(), 8, "{names:?}");
+    assert!(by_name("fusebot", 1).unwrap().looks_from_home_for_target());
+    assert!(
+        !by_name("fusebot-one-view", 1)
+            .unwrap()
+            .looks_from_home_for_target()
+    );
+    assert!(!by_name("xray", 1).unwrap().looks_from_home_for_target());
+}
