@@ -1,7 +1,7 @@
 //! `fusebot plan`: the next grasp for a recorded scan.
 
 mod common;
-use common::fusebot;
+use common::{example_scan, fusebot};
 
 use fusebot_core::example::{BoxScene, SceneBox, camera_above};
 use fusebot_core::io::scan_config::{DEFAULT_DEPTH_SCALE, DEFAULT_MAX_RANGE};
@@ -110,6 +110,7 @@ fn a_target_in_sight_is_grasped_at_once() {
     let d = plan(&scan, &root.join("decision.json"), &["--analytic"]);
     assert_eq!(d["target_in_sight"], true);
     assert_eq!(d["reason"], "target in sight");
+    assert_eq!(d["target_detection"], "on");
     let label = d["chosen"]["label"].as_u64().unwrap();
     let m = d["masks"]
         .as_array()
@@ -119,4 +120,42 @@ fn a_target_in_sight_is_grasped_at_once() {
         .unwrap();
     assert!(m["target_pixels"].as_u64().unwrap() > 100, "{m}");
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Issue 12: a depth-only scan (no `NNN.color.png`) stopped `plan` with "target detection: the
+/// frame has no colour image"; it plans with target detection off, warns and says so.
+#[test]
+fn depth_only_scan_plans_with_target_detection_off() {
+    let scan = example_scan("plan-depth-only");
+    let frames = scan.join("frames");
+    let mut removed = 0;
+    for e in std::fs::read_dir(&frames).unwrap() {
+        let p = e.unwrap().path();
+        if p.to_string_lossy().ends_with(".color.png") {
+            std::fs::remove_file(&p).unwrap();
+            removed += 1;
+        }
+    }
+    assert!(removed > 0, "the example scan has colour images to remove");
+    let out = scan.with_file_name("decision.json");
+    let r = fusebot(&[
+        "plan",
+        scan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--analytic",
+    ]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("no colour image"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("target detection is off"), "{stderr}");
+    let d: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(d["target_detection"], "off: no colour image");
+    assert_eq!(d["target_in_sight"], false);
+    assert_eq!(d["target_pixels"], 0);
+    assert_eq!(d["action"], "grasp");
+    let _ = std::fs::remove_dir_all(scan.parent().unwrap());
 }

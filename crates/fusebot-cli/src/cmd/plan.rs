@@ -19,6 +19,9 @@ use fusebot_core::vision::{DepthSegmenter, MaskSource, VisionSettings, segment_f
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
+/// `decision.json`'s `target_detection` for a frame without a colour image (else `"on"`).
+const TARGET_DETECTION_NO_COLOUR: &str = "off: no colour image";
+
 /// Arguments of `fusebot plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -88,8 +91,23 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
     let model = maps.model;
-    let perception =
-        Perception::from_parts(&obs, masks, maps, &settings.target).map_err(input_error)?;
+    // A depth-only frame plans with target detection off: the target is never in sight.
+    let target_detection = if obs.color.is_some() {
+        "on"
+    } else {
+        eprintln!(
+            "fusebot: warning: {}: frame {index} has no colour image: target detection is off \
+             (the target is never in sight)",
+            a.scan.display()
+        );
+        TARGET_DETECTION_NO_COLOUR
+    };
+    let perception = if obs.color.is_some() {
+        Perception::from_parts(&obs, masks, maps, &settings.target)
+    } else {
+        Perception::from_parts_without_target(&obs, masks, maps)
+    }
+    .map_err(input_error)?;
     let (tags, tag_source) = scan_tags(scan, false)?;
     let catalog = scan.read_catalog()?;
     let mut belief = Belief::from_map(m.map, scan.config.max_range, catalog, target);
@@ -144,6 +162,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "masks": masks_json,
         "target_in_sight": perception.detection.in_sight,
         "target_pixels": perception.detection.pixel_count,
+        "target_detection": target_detection,
         "segmentation": match source { MaskSource::External(_) => "external", MaskSource::Segmenter => "depth" },
         "grasp_model": model.name(),
         "tau": a.tau,

@@ -85,6 +85,28 @@ impl Perception {
         target_color: &TargetColor,
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
+        Self::build(obs, masks, grasps, Some(target_color), scoring)
+    }
+
+    /// As [`Perception::from_parts`] with target detection off: no pixel is the target's
+    /// ([`TargetDetection::off`]), so the target is never in sight. For frames without a
+    /// colour image (a depth-only scan), which [`Perception::from_parts`] refuses.
+    pub fn from_parts_without_target(
+        obs: &Observation,
+        masks: InstanceMasks,
+        grasps: GraspMaps,
+    ) -> Result<Self, VisionError> {
+        Self::build(obs, masks, grasps, None, &GraspScoring::RawMap)
+    }
+
+    /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`.
+    fn build(
+        obs: &Observation,
+        masks: InstanceMasks,
+        grasps: GraspMaps,
+        target_color: Option<&TargetColor>,
+        scoring: &GraspScoring,
+    ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
         let quality = grasps.best_per_instance(&masks)?;
         let cover = CoverGraph::new(obs, &masks);
@@ -141,7 +163,10 @@ impl Perception {
                 b
             })
             .collect();
-        let detection = detect_target(obs, target_color)?;
+        let detection = match target_color {
+            Some(c) => detect_target(obs, c)?,
+            None => TargetDetection::off(obs.depth.width(), obs.depth.height()),
+        };
         let target_pixels = detection.pixels_per_instance(&masks)?;
         Ok(Self {
             masks,

@@ -50,6 +50,19 @@ pub struct TargetDetection {
 }
 
 impl TargetDetection {
+    /// No target pixels in a `width` × `height` image (pixels): what a frame reports with
+    /// target detection off, e.g. a depth-only frame without a colour image. The target is
+    /// never in sight.
+    pub fn off(width: usize, height: usize) -> Self {
+        Self {
+            width,
+            height,
+            mask: vec![false; width * height],
+            pixel_count: 0,
+            in_sight: false,
+        }
+    }
+
     /// How many target-coloured pixels fall in each instance mask (element `i` is label
     /// `i + 1`): where the target is, once it is in sight. Fails when the sizes differ.
     pub fn pixels_per_instance(&self, masks: &InstanceMasks) -> Result<Vec<usize>, VisionError> {
