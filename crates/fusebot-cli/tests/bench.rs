@@ -326,3 +326,66 @@ fn bad_bench_and_run_arguments_are_input_errors() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+/// `fusebot bench table1 --trials 1 --out DIR --policies xray --no-logs --quiet`.
+fn bench_one_xray_trial(out: &Path) -> std::process::Output {
+    fusebot(&[
+        "bench",
+        "table1",
+        "--trials",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--policies",
+        "xray",
+        "--no-logs",
+        "--quiet",
+    ])
+}
+
+/// Issue 14: two runs on one `--out` both appended the same trials. A run refuses a directory
+/// whose `.lock` names a live process (here this test's own), and takes over one whose process
+/// is gone.
+#[test]
+fn bench_refuses_an_output_directory_locked_by_a_live_run_and_takes_over_a_stale_lock() {
+    let out = fresh_dir("bench-lock");
+    let lock = out.join(".lock");
+    let me = std::process::id();
+    std::fs::write(&lock, format!("{{\"pid\": {me}, \"started_unix_s\": 0}}\n")).unwrap();
+    let r = bench_one_xray_trial(&out);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(lock.to_str().unwrap()), "{stderr}");
+    assert!(stderr.contains(&format!("pid {me}")), "{stderr}");
+    assert!(!out.join("results.jsonl").exists(), "nothing ran");
+    assert!(lock.exists(), "the holder's lock is left alone");
+
+    std::fs::write(&lock, "{\"pid\": 999999999, \"started_unix_s\": 0}\n").unwrap();
+    let r = bench_one_xray_trial(&out);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("stale lock"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("pid 999999999"), "{stderr}");
+    assert_eq!(records(&out).len(), 2, "both table1 cells ran");
+    assert!(!lock.exists(), "the lock is removed at exit");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The lock is removed when the run fails too (here: results of another configuration).
+#[test]
+fn bench_removes_its_lock_when_the_run_fails() {
+    let out = fresh_dir("bench-lock-error");
+    std::fs::write(out.join("results.jsonl"), "not a record\nnor this\n").unwrap();
+    let r = bench_one_xray_trial(&out);
+    assert_eq!(
+        r.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(!out.join(".lock").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -6,6 +6,7 @@
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
 use fusebot_sim::bench::error::BenchError;
+use fusebot_sim::bench::lock::OutLock;
 use fusebot_sim::bench::runner::{BenchOptions, Shard, merge, run_bench};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -46,7 +47,7 @@ pub struct RunArgs {
     #[arg(default_value = "table1")]
     pub suite: String,
     /// Output directory (results.jsonl, summary.md, plots, logs/); trials already in its
-    /// results.jsonl are skipped.
+    /// results.jsonl are skipped. Locked (DIR/.lock) while the run lasts: one run at a time.
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
     /// Scenes per suite cell.
@@ -82,7 +83,8 @@ fn bench_error(e: BenchError) -> anyhow::Error {
         | BenchError::UnknownPolicy { .. }
         | BenchError::BadShard { .. }
         | BenchError::BadLine { .. }
-        | BenchError::MixedProvenance { .. } => BadInput(e.to_string()).into(),
+        | BenchError::MixedProvenance { .. }
+        | BenchError::Locked { .. } => BadInput(e.to_string()).into(),
         other => other.into(),
     }
 }
@@ -125,6 +127,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         burial: r.search.burial().unwrap_or_default(),
     };
     let perceiver = r.search.perceiver()?;
+    // One run per output directory; the lock file goes when `lock` drops, on error too.
+    let lock = OutLock::acquire(&opts.out).map_err(bench_error)?;
+    if let Some(stale) = lock.taken_over() {
+        eprintln!(
+            "fusebot: warning: {}: took over a stale lock of a run that no longer runs ({stale})",
+            lock.path().display()
+        );
+    }
     let started = std::time::Instant::now();
     let bar = if r.quiet {
         ProgressBar::hidden()

@@ -10,9 +10,11 @@
 //! - [`plots`]: the Fig. 6-style bar charts and the cumulative success curves as PNG images.
 //! - [`suite`]: the suites and their cells (which scenes, which policies).
 //! - [`runner`]: running a plan in parallel, resumable and sharded, and merging shards.
+//! - [`lock`]: [`lock::OutLock`], one run at a time per output directory (`OUT/.lock`).
 //! - [`error`]: [`error::BenchError`], what reading or writing those files can fail with.
 
 pub mod error;
+pub mod lock;
 pub mod plots;
 pub mod record;
 pub mod runner;

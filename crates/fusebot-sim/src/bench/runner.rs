@@ -6,6 +6,7 @@
 //! - `summary.md`: [`super::summary::summary_markdown`] of every record in the file.
 //! - `<suite>_actions.png`, `<suite>_cdf.png`: [`super::plots`].
 //! - `logs/<suite>/<cell>/<seed>_<policy>.jsonl`: each episode's step log (unless disabled).
+//! - `.lock`: [`super::lock::OutLock`], held by the caller while a run lasts.
 
 use super::error::BenchError;
 use super::plots::write_plots;
@@ -282,6 +283,8 @@ fn results_path(dir: &Path) -> PathBuf {
 /// Runs the plan of `opts`: trials already in `OUT/results.jsonl` are skipped, the others run
 /// `opts.jobs` at a time and are appended as they finish; `progress(record, done, total)` is
 /// called after each. Then the summary and plots of every record in the file are written.
+/// Two runs on one directory would both append the same trials: callers hold the directory's
+/// [`super::lock::OutLock`] for the run (`fusebot bench` does).
 pub fn run_bench(
     opts: &BenchOptions,
     perceiver: &Perceiver,
