@@ -10,6 +10,11 @@ OUT=${1:-out/claim}
 cargo build --release -p fusebot-cli
 F=./target/release/fusebot
 J="--jobs 2 --quiet"
+# Development seeds 7000-7011: the policy variants of 2026-12-17 before their report-seed runs
+# (docs/results.md made its development table with intermediate code of that day; these
+# commands give today's code's numbers).
+$F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot,xray --out "$OUT/dev" $J
+$F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot --target-kernel fit --out "$OUT/dev-fit" $J
 # The main job: FuseBot (target rule, bounded tau, calibrated grasps, occupancy kernel, a look
 # from the overview for the target), X-Ray and the oracle on table1.
 $F bench table1 --out "$OUT/main" $J
