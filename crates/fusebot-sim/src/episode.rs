@@ -369,9 +369,8 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// One look of a step: the pose, its frame, what perception made of it, the decision on it and
-/// the step's timings.
-type Looked = (CameraPose, Observation, Perception, Decision, StepTimings);
+/// One look of a step: the pose, its frame, what perception made of it and the decision on it.
+type Looked = (CameraPose, Observation, Perception, Decision);
 
 /// The overview pose: above the scan square's centre at the scan's height, looking down.
 pub fn home_pose(spec: &ScenarioSpec) -> CameraPose {
@@ -469,7 +468,7 @@ pub fn run_episode_in(
         // Look, perceive, decide; a policy that finds nothing to grasp from a moved view gets
         // one more look from the overview pose, and so does one that asks to look for the
         // target from there (`Policy::looks_from_home_for_target`): it acts on the overview's
-        // frame when that shows the target, else on the moved view's decision.
+        // frame when that shows the target and gives a grasp, else on the moved view's.
         let look_for_target = match contender {
             Contender::Policy(p) => p.looks_from_home_for_target(),
             Contender::Oracle(_) => false,
@@ -477,7 +476,7 @@ pub fn run_episode_in(
         let mut moved: Option<Looked> = None;
         let mut looks = 0u32;
         let mut spent = StepTimings::default();
-        let (pose, obs, perception, decision, _) = loop {
+        let (pose, obs, perception, decision) = loop {
             looks += 1;
             let mut timings = StepTimings::default();
             let t = Instant::now();
@@ -505,7 +504,7 @@ pub fn run_episode_in(
                 let has_grasp = decision.grasp().is_some();
                 if !has_grasp || (look_for_target && !perception.detection.in_sight) {
                     if has_grasp {
-                        moved = Some((pose, obs, perception, decision, timings));
+                        moved = Some((pose, obs, perception, decision));
                     }
                     pose = home;
                     continue;
@@ -519,7 +518,7 @@ pub fn run_episode_in(
             {
                 break first;
             }
-            break (pose, obs, perception, decision, timings);
+            break (pose, obs, perception, decision);
         };
         let mut record = StepRecord {
             kind: "step",
