@@ -119,7 +119,7 @@ fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
         for r in 0..YAW_STEPS {
             let yaw = r as f64 * std::f64::consts::PI / YAW_STEPS as f64;
             let (s, c) = yaw.sin_cos();
-            // Footprint coordinates of a point (x, y) in voxel units, metres.
+            // Whether the horizontal offset (x, y) from the box's centre, metres, is in its footprint.
             let inside = |x: f64, y: f64| {
                 let (u, v) = (c * x + s * y, -s * x + c * y);
                 u.abs() <= l / 2.0 + EPS && v.abs() <= w / 2.0 + EPS
@@ -166,8 +166,7 @@ pub fn fit_counts(uncertainty: &Grid<f32>, dims: &BoxDims) -> Result<Grid<u32>, 
     let spec = *uncertainty.spec();
     let res = spec.resolution();
     let reach = |m: f64| ((m / 2.0 / res).ceil() as usize).saturating_add(1);
-    let [a, b, c] = dims.sides();
-    let diagonal = (a * a + b * b + c * c).sqrt();
+    let diagonal = dims.sides().iter().map(|s| s * s).sum::<f64>().sqrt();
     check_kernel_budget([reach(diagonal), reach(diagonal), reach(diagonal)])?;
     let [nx, ny, nz] = spec.shape();
     let c = uncertainty.as_slice();
