@@ -119,7 +119,7 @@ fn placements(dims: &BoxDims, resolution: f64) -> Vec<Placement> {
         for r in 0..YAW_STEPS {
             let yaw = r as f64 * std::f64::consts::PI / YAW_STEPS as f64;
             let (s, c) = yaw.sin_cos();
-            // Whether the horizontal offset (x, y) from the box's centre, metres, is in its footprint.
+            // Whether the offset (x, y) from the box's centre, metres, is in its footprint.
             let inside = |x: f64, y: f64| {
                 let (u, v) = (c * x + s * y, -s * x + c * y);
                 u.abs() <= l / 2.0 + EPS && v.abs() <= w / 2.0 + EPS

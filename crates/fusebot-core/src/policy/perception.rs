@@ -312,8 +312,8 @@ impl CoverGraph {
 }
 
 /// For each label (index = label; 0 unused), the fraction of the mask's edge pixels that touch,
-/// within [`COVER_REACH_M`], a pixel of another mask at least [`COVER_STEP_M`] higher (world z): how much
-/// of the item's outline runs under something else.
+/// within [`COVER_REACH_M`], a pixel of another mask at least [`COVER_STEP_M`] higher (world
+/// z): how much of the item's outline runs under something else.
 pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
     CoverGraph::new(obs, masks).covered_fraction
 }
