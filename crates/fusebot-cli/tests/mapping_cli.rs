@@ -291,6 +291,18 @@ fn distribution_bytes(scan: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
     std::fs::read(out).unwrap()
 }
 
+/// `fusebot distribution SCAN --out DIR/bad.npy FLAG gaussian` exits 2 naming the flag and the
+/// value, and writes nothing; returns stderr.
+fn distribution_refuses_gaussian(scan: &Path, flag: &str) -> String {
+    let bad = scan.parent().unwrap().join("bad.npy");
+    let r = fusebot(&["distribution", s(scan), "--out", s(&bad), flag, "gaussian"]);
+    let err = String::from_utf8_lossy(&r.stderr).into_owned();
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains(flag) && err.contains("gaussian"), "{err}");
+    assert!(!bad.exists());
+    err
+}
+
 #[test]
 fn the_rf_kernel_flag_picks_the_model_and_rejects_unknown_names() {
     let scan = example("rf-kernel");
@@ -303,23 +315,8 @@ fn the_rf_kernel_flag_picks_the_model_and_rejects_unknown_names() {
     let paper = run(&dir.join("paper.npy"), &["--rf-kernel", "paper"]);
     assert_eq!(sidecar(&dir.join("paper.npy"))["rf_kernel"], "paper");
     assert_ne!(paper, occupancy, "the example has tags: the models differ");
-    let bad = dir.join("bad.npy");
-    let r = fusebot(&[
-        "distribution",
-        s(&scan),
-        "--out",
-        s(&bad),
-        "--rf-kernel",
-        "gaussian",
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--rf-kernel") && err.contains("gaussian"),
-        "{err}"
-    );
+    let err = distribution_refuses_gaussian(&scan, "--rf-kernel");
     assert!(err.contains("occupancy") && err.contains("paper"), "{err}");
-    assert!(!bad.exists());
 }
 
 #[test]
@@ -337,20 +334,5 @@ fn the_target_kernel_flag_picks_the_model_and_rejects_unknown_names() {
     if used == "fit" {
         assert_ne!(fit, paper);
     }
-    let bad = dir.join("bad.npy");
-    let r = fusebot(&[
-        "distribution",
-        s(&scan),
-        "--out",
-        s(&bad),
-        "--target-kernel",
-        "gaussian",
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--target-kernel") && err.contains("gaussian"),
-        "{err}"
-    );
-    assert!(!bad.exists());
+    distribution_refuses_gaussian(&scan, "--target-kernel");
 }

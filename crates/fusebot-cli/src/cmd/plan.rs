@@ -79,7 +79,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .frame
         .unwrap_or_else(|| scan.frames.last().map_or(0, |f| f.index));
     let frame = find_frame(scan, index)?;
-    let obs = scan.checked_observation(frame)?;
+    // `map_scan` has already refused every frame that can only give garbage.
+    let obs = scan.observation(frame)?;
     let settings = VisionSettings::from_scan(scan)?;
     let segmenter =
         DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);

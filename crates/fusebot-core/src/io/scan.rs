@@ -199,14 +199,19 @@ impl Scan {
     /// garbage: no valid depth, depth in the wrong units, or a pose whose rays all miss the
     /// workspace ([`super::frame_check::check_frame`]).
     pub fn checked_observation(&self, frame: &FrameFiles) -> Result<Observation, ScanError> {
-        let obs = self.observation(frame)?;
-        super::frame_check::check_frame(frame, &obs, &self.config)?;
-        Ok(obs)
+        self.refuse_garbage(frame, self.observation(frame)?)
     }
 
     /// [`Scan::depth_observation`], refused as [`Scan::checked_observation`] is.
     pub fn checked_depth_observation(&self, frame: &FrameFiles) -> Result<Observation, ScanError> {
-        let obs = self.depth_observation(frame)?;
+        self.refuse_garbage(frame, self.depth_observation(frame)?)
+    }
+
+    fn refuse_garbage(
+        &self,
+        frame: &FrameFiles,
+        obs: Observation,
+    ) -> Result<Observation, ScanError> {
         super::frame_check::check_frame(frame, &obs, &self.config)?;
         Ok(obs)
     }

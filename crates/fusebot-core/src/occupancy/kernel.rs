@@ -22,9 +22,9 @@ pub struct KernelTooLarge {
     pub limit: u64,
 }
 
-/// Fails when a box of voxel offsets of `radius` would take more than [`MAX_KERNEL_BYTES`]
-/// (36 bytes per offset).
-pub(crate) fn check_kernel_budget(radius: [usize; 3]) -> Result<(), KernelTooLarge> {
+/// The number of voxel offsets in a box of `radius`, or an error when they would take more
+/// than [`MAX_KERNEL_BYTES`] (36 bytes per offset).
+pub(crate) fn check_kernel_budget(radius: [usize; 3]) -> Result<usize, KernelTooLarge> {
     let count = radius
         .iter()
         .map(|&r| 2 * r as u128 + 1)
@@ -37,7 +37,8 @@ pub(crate) fn check_kernel_budget(radius: [usize; 3]) -> Result<(), KernelTooLar
             limit: MAX_KERNEL_BYTES,
         });
     }
-    Ok(())
+    // Within the budget, so the count fits in memory and in usize.
+    Ok(count as usize)
 }
 
 /// Kernel values at voxel offsets `(dx, dy, dz)` with `|dx| ≤ radius[0]` etc., stored C order
@@ -63,9 +64,8 @@ impl Kernel3 {
         radius: [usize; 3],
         mut f: impl FnMut(i64, i64, i64) -> f32,
     ) -> Result<Self, KernelTooLarge> {
-        check_kernel_budget(radius)?;
+        let count = check_kernel_budget(radius)?;
         let r = radius.map(|x| x as i64);
-        let count: usize = radius.iter().map(|&r| 2 * r + 1).product();
         let mut values = Vec::with_capacity(count);
         for dx in -r[0]..=r[0] {
             for dy in -r[1]..=r[1] {
