@@ -71,11 +71,14 @@ const RING: usize = 6;
 /// The drop point of item `i` around the target (world xy): the first [`RING`] evenly spaced
 /// in direction (from a random start), the rest in random directions; at the target's
 /// horizontal radius plus part of the item's, so that it rests beside the target or leans on
-/// it rather than on top of it.
+/// it rather than on top of it. The rest of the pile also spreads outwards over a disc of
+/// radius `spread` (uniform by area), as a heap of many items does, instead of stacking in one
+/// ring on the covers.
 fn around_xy(
     target: &Footprint,
     margin: f32,
     item_radius: f32,
+    spread: f32,
     i: usize,
     start: f32,
     rng: &mut ChaCha8Rng,
@@ -88,7 +91,10 @@ fn around_xy(
     let dir = [a.cos(), a.sin()];
     // The first ring leans on the target's sides; the rest of the pile lies beyond it.
     let (near, far) = if i < RING { (0.35, 0.8) } else { (0.7, 1.3) };
-    let d = target.reach(dir) + margin + item_radius * rng.random_range(near..far);
+    let mut d = target.reach(dir) + margin + item_radius * rng.random_range(near..far);
+    if i >= RING {
+        d += spread * rng.random::<f32>().sqrt();
+    }
     [target.centre[0] + d * dir[0], target.centre[1] + d * dir[1]]
 }
 
@@ -174,23 +180,38 @@ fn long_side_yaw(shape: &ItemShape, rotation: Quat) -> f32 {
     -0.5 * (2.0 * sxy).atan2(sxx - syy)
 }
 
-/// A cover: of eight random distractors, the one whose largest face best spans `over` (the
-/// target's two longer sides, metres): the largest shortfall of its two longer sides under
-/// those is smallest; it is laid on that face.
+/// The widest a cover may be across its narrow horizontal side, lying on its largest face,
+/// metres: the gripper's opening less a centimetre, so that the robot can take it off (a person
+/// setting up a scene for a parallel-jaw gripper covers the target with items it can grasp).
+pub(crate) const COVER_MAX_WIDTH_M: f64 = crate::grasp::MAX_OPENING_M - 0.01;
+
+/// How many random distractors a cover is chosen from.
+const COVER_CANDIDATES: usize = 8;
+
+/// A cover: of [`COVER_CANDIDATES`] random distractors, one the gripper can take lying on its largest face
+/// (its middle side at most [`COVER_MAX_WIDTH_M`]) when any of them is, and among those the one
+/// whose largest face best spans `over` (the target's two longer sides, metres): the largest
+/// shortfall of its two longer sides under those is smallest. It is laid on that face.
 fn cover_shape(
     over: [f64; 2],
     rng: &mut ChaCha8Rng,
     draw: &mut dyn FnMut(&mut ChaCha8Rng) -> ItemShape,
 ) -> ItemShape {
-    let shortfall = |s: &ItemShape| {
+    let sides = |s: &ItemShape| {
         let mut d = s.bbox_sides_m();
         d.sort_by(|a, b| b.total_cmp(a));
-        (over[0] - d[0]).max(over[1] - d[1])
+        d
+    };
+    let shortfall = |d: [f64; 3]| (over[0] - d[0]).max(over[1] - d[1]);
+    // Larger is better: graspable first, then the smaller shortfall.
+    let rank = |s: &ItemShape| {
+        let d = sides(s);
+        (d[1] <= COVER_MAX_WIDTH_M, -shortfall(d))
     };
     let mut best = draw(rng);
-    for _ in 0..7 {
+    for _ in 1..COVER_CANDIDATES {
         let s = draw(rng);
-        if shortfall(&s) < shortfall(&best) {
+        if rank(&s).partial_cmp(&rank(&best)) == Some(std::cmp::Ordering::Greater) {
             best = s;
         }
     }
@@ -225,6 +246,7 @@ pub(crate) fn build_target_pile(
         [d[0], d[1]]
     };
     let start = rng.random_range(0.0..2.0 * PI);
+    let spread = spec.table.pile_radius_m as f32;
     let mut used = 0;
     // Covers laid over the target until nothing of it is exposed from above (as a person sets
     // the scene up: the target, what hides it, then the rest of the pile around).
@@ -277,7 +299,7 @@ pub(crate) fn build_target_pile(
     for i in 0..n - reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(&outline, 0.0, r, i, start, rng);
+        let xy = around_xy(&outline, 0.0, r, spread, i, start, rng);
         let rotation = crate::sim::random_rotation(rng);
         drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
         steps += spec.physics.steps_between_drops;
@@ -321,7 +343,7 @@ pub(crate) fn build_target_pile(
     for _ in used..reserve {
         let shape = draw(rng);
         let r = bounding_radius(&shape.local_mesh());
-        let xy = around_xy(&outline, 0.5 * r + 0.03, r, RING, 0.0, rng);
+        let xy = around_xy(&outline, 0.5 * r + 0.03, r, spread, RING, 0.0, rng);
         let rotation = crate::sim::random_rotation(rng);
         drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
         steps += spec.physics.steps_between_drops;

@@ -29,8 +29,10 @@ pub const JAW_THICKNESS_M: f64 = 0.012;
 pub const GRASP_DEPTH_M: f64 = 0.03;
 /// A grasp fails when the mass resting on the item exceeds this multiple of its own.
 pub const MAX_LOAD_RATIO: f64 = 1.5;
-/// Slip probability of an unloaded item.
-pub const BASE_SLIP: f64 = 0.03;
+/// Slip probability of an unloaded item. Calibrated with the oracle alone on calibration seeds
+/// 1000–1059 (docs/results.md): its grasps then lift in 80–90 % of attempts (0.03 before the
+/// paper-like scenes' covers became graspable, when they lifted in 94.7 %).
+pub const BASE_SLIP: f64 = 0.10;
 /// Added slip probability per unit of load ratio.
 pub const SLIP_PER_LOAD: f64 = 0.15;
 /// A failed grasp shifts the item its jaws met by up to this, metres.
