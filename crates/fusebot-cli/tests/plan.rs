@@ -73,9 +73,10 @@ fn a_buried_target_gets_the_best_scored_graspable_mask() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-#[test]
-fn a_target_in_sight_is_grasped_at_once() {
-    let root = temp("visible");
+/// A scan of one frame from 0.6 m above a red 6 × 6 × 4 cm box at x ≈ −0.12 and a grey box,
+/// with the target's box `dims` and the workspace's x range `x_range` (metres).
+fn red_box_scan(name: &str, dims: [f64; 3], x_range: [f64; 2]) -> PathBuf {
+    let root = temp(name);
     let scan = root.join("scan");
     let boxes = vec![
         SceneBox::from_corners([-0.15, -0.03, 0.0], [-0.09, 0.03, 0.04], [210, 15, 15]),
@@ -88,11 +89,12 @@ fn a_target_in_sight_is_grasped_at_once() {
     }
     .render(&k, &camera_above([0.0, 0.0, 0.6]));
     let config = ScanConfig {
-        workspace: GridSpec::from_bounds([-0.3, -0.2, 0.0], [0.3, 0.2, 0.2], 0.025).unwrap(),
+        workspace: GridSpec::from_bounds([x_range[0], -0.2, 0.0], [x_range[1], 0.2, 0.2], 0.025)
+            .unwrap(),
         depth_scale: DEFAULT_DEPTH_SCALE,
         max_range: DEFAULT_MAX_RANGE,
         target: Some(TargetSpec {
-            dims: BoxDims::new([0.06, 0.06, 0.04]).unwrap(),
+            dims: BoxDims::new(dims).unwrap(),
             epc: None,
         }),
         raw: Value::Null,
@@ -107,10 +109,21 @@ fn a_target_in_sight_is_grasped_at_once() {
         },
     )
     .unwrap();
-    let d = plan(&scan, &root.join("decision.json"), &["--analytic"]);
+    root
+}
+
+#[test]
+fn a_target_in_sight_is_grasped_at_once() {
+    let root = red_box_scan("visible", [0.06, 0.06, 0.04], [-0.3, 0.3]);
+    let d = plan(
+        &root.join("scan"),
+        &root.join("decision.json"),
+        &["--analytic"],
+    );
     assert_eq!(d["target_in_sight"], true);
     assert_eq!(d["reason"], "target in sight");
     assert_eq!(d["target_detection"], "on");
+    assert_eq!(d["target_test"], "colour and size: 1 blobs kept");
     let label = d["chosen"]["label"].as_u64().unwrap();
     let m = d["masks"]
         .as_array()
@@ -119,6 +132,38 @@ fn a_target_in_sight_is_grasped_at_once() {
         .find(|m| m["label"].as_u64() == Some(label))
         .unwrap();
     assert!(m["target_pixels"].as_u64().unwrap() > 100, "{m}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Issue 12: "target in sight" fired on any red thing. A red item far larger than the target's
+/// box, or red outside the workspace, is not the target.
+#[test]
+fn red_larger_than_the_target_or_outside_the_workspace_is_not_the_target() {
+    let root = red_box_scan("too-large", [0.02, 0.02, 0.01], [-0.3, 0.3]);
+    let d = plan(
+        &root.join("scan"),
+        &root.join("decision.json"),
+        &["--analytic"],
+    );
+    assert_eq!(d["target_in_sight"], false, "{d}");
+    assert_eq!(d["target_pixels"], 0);
+    let test = d["target_test"].as_str().unwrap();
+    assert!(test.contains("1 too large for the target"), "{test}");
+    assert_ne!(d["reason"], "target in sight");
+    let _ = std::fs::remove_dir_all(&root);
+
+    let root = red_box_scan("outside", [0.06, 0.06, 0.04], [0.0, 0.3]);
+    let d = plan(
+        &root.join("scan"),
+        &root.join("decision.json"),
+        &["--analytic"],
+    );
+    assert_eq!(d["target_in_sight"], false, "{d}");
+    let test = d["target_test"].as_str().unwrap();
+    assert!(
+        test.contains("pixels outside the workspace dropped"),
+        "{test}"
+    );
     let _ = std::fs::remove_dir_all(&root);
 }
 

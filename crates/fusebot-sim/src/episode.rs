@@ -232,6 +232,9 @@ pub struct StepRecord {
     pub masks_found: usize,
     /// Whether the target colour was in sight.
     pub target_in_sight: bool,
+    /// Which test decided it ([`fusebot_core::vision::SightTest::describe`]): the colour
+    /// test and the size check, with what the check dropped.
+    pub target_test: String,
     /// The policy's reason.
     pub reason: String,
     /// The grasp executed (`null` when the policy stopped).
@@ -526,6 +529,7 @@ pub fn run_episode_in(
             view: LoggedPose::from(&pose),
             masks_found: perception.masks.count(),
             target_in_sight: perception.detection.in_sight,
+            target_test: perception.detection.test.describe(),
             reason: decision.reason.clone(),
             grasp: None,
             lifted: None,

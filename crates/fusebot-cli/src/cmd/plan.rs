@@ -11,8 +11,8 @@ use fusebot_core::io::ScanError;
 use fusebot_core::io::error::write_bytes;
 use fusebot_core::occupancy::DistributionMode;
 use fusebot_core::policy::{
-    Belief, DEFAULT_GAMMA, DEFAULT_TAU, FuseBot, Perception, PlannedGrasp, Policy, Step,
-    mask_scores,
+    Belief, DEFAULT_GAMMA, DEFAULT_TAU, FuseBot, GraspScoring, Perception, PlannedGrasp, Policy,
+    Step, mask_scores,
 };
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
 use fusebot_core::vision::{DepthSegmenter, MaskSource, VisionSettings, segment_frame};
@@ -104,7 +104,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         TARGET_DETECTION_NO_COLOUR
     };
     let perception = if obs.color.is_some() {
-        Perception::from_parts(&obs, masks, maps, &settings.target)
+        Perception::from_parts_checked(
+            &obs,
+            masks,
+            maps,
+            &settings.target,
+            &GraspScoring::RawMap,
+            &target.dims,
+            &scan.config.workspace,
+        )
     } else {
         Perception::from_parts_without_target(&obs, masks, maps)
     }
@@ -164,6 +172,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "target_in_sight": perception.detection.in_sight,
         "target_pixels": perception.detection.pixel_count,
         "target_detection": target_detection,
+        "target_test": perception.detection.test.describe(),
         "segmentation": match source { MaskSource::External(_) => "external", MaskSource::Segmenter => "depth" },
         "grasp_model": model.name(),
         "tau": a.tau,

@@ -3,13 +3,15 @@
 //! the best grasp inside each mask, and the target-colour detection.
 
 use super::Belief;
+use crate::catalog::BoxDims;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
+use crate::grid::GridSpec;
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
 use crate::vision::segment::metres_to_pixels;
 use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
-    VisionSettings, detect_target,
+    VisionSettings, check_target_size, detect_target,
 };
 use std::sync::Arc;
 
@@ -86,6 +88,30 @@ impl Perception {
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
         Self::build(obs, masks, grasps, Some(target_color), scoring)
+    }
+
+    /// As [`Perception::from_parts_scored`], with the target's size check
+    /// ([`crate::vision::target_size`]): target-coloured blobs outside `workspace` or larger
+    /// than the target's box `dims` can show are not the target.
+    pub fn from_parts_checked(
+        obs: &Observation,
+        masks: InstanceMasks,
+        grasps: GraspMaps,
+        target_color: &TargetColor,
+        scoring: &GraspScoring,
+        dims: &BoxDims,
+        workspace: &GridSpec,
+    ) -> Result<Self, VisionError> {
+        let mut p = Self::build(obs, masks, grasps, Some(target_color), scoring)?;
+        check_target_size(
+            &mut p.detection,
+            obs,
+            dims,
+            Some(workspace),
+            target_color.min_area,
+        );
+        p.target_pixels = p.detection.pixels_per_instance(&p.masks)?;
+        Ok(p)
     }
 
     /// As [`Perception::from_parts`] with target detection off: no pixel is the target's
@@ -612,11 +638,20 @@ impl Perceiver {
     }
 
     /// Perceives one frame for a search in `belief`'s workspace: masks only inside the
-    /// workspace box (it needs a colour image for the target detection).
+    /// workspace box, the target only where a target-coloured blob inside it has a size its
+    /// box can show (it needs a colour image for the target detection).
     pub fn perceive(&self, obs: &Observation, belief: &Belief) -> Result<Perception, VisionError> {
         let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
         let masks = segmenter.segment(obs)?;
         let grasps = self.estimator.grasp_maps(obs)?;
-        Perception::from_parts_scored(obs, masks, grasps, &self.target_color, &self.scoring)
+        Perception::from_parts_checked(
+            obs,
+            masks,
+            grasps,
+            &self.target_color,
+            &self.scoring,
+            &belief.target().dims,
+            belief.workspace(),
+        )
     }
 }

@@ -7,6 +7,7 @@
 
 use super::error::VisionError;
 use super::segment::InstanceMasks;
+use super::target_size::SightTest;
 use crate::image::RgbImage;
 use crate::observation::Observation;
 
@@ -47,6 +48,9 @@ pub struct TargetDetection {
     pub pixel_count: usize,
     /// Whether `pixel_count ≥ min_area`.
     pub in_sight: bool,
+    /// Which test decided `in_sight` (the colour test alone, or with the size check of
+    /// [`super::target_size`]).
+    pub test: SightTest,
 }
 
 impl TargetDetection {
@@ -60,6 +64,7 @@ impl TargetDetection {
             mask: vec![false; width * height],
             pixel_count: 0,
             in_sight: false,
+            test: SightTest::Off,
         }
     }
 
@@ -127,6 +132,7 @@ impl TargetColor {
             mask,
             pixel_count,
             in_sight: pixel_count >= self.min_area,
+            test: SightTest::Colour,
         }
     }
 }

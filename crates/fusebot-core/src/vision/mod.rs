@@ -4,7 +4,8 @@
 //!   an external `frames/NNN.masks.png`.
 //! - [`grasp`]: per-pixel top-down grasp quality, angle and opening for a whole frame, from
 //!   GG-CNN ([`ggcnn`]) or, without weights, from an analytic model; [`GraspModel`] says which.
-//! - [`detect`]: the "target in sight" test by HSV colour thresholds.
+//! - [`detect`]: the "target in sight" test by HSV colour thresholds, and [`target_size`]:
+//!   the size check that keeps only blobs the target's box can show, inside the workspace.
 //!
 //! Images are row-major `(v, u)`; depth is metres; angles are radians.
 //!
@@ -43,6 +44,7 @@ pub mod ggcnn;
 pub mod grasp;
 pub mod npz;
 pub mod segment;
+pub mod target_size;
 
 pub use config::VisionSettings;
 pub use detect::{TargetColor, TargetDetection, detect_target};
@@ -53,3 +55,4 @@ pub use segment::{
     DepthSegmenter, InstanceMasks, MaskSource, SegmentParams, Segmenter, TablePlane,
     read_external_masks, segment_frame,
 };
+pub use target_size::{SightTest, check_target_size};
