@@ -5,11 +5,12 @@
 use fusebot_core::example::{SceneBox, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::observation::Observation;
-use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, locate_weights};
+use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, first_weights};
 use fusebot_core::vision::grasp::{
     AnalyticParams, analytic_grasp_maps, ggcnn_grasp_maps, inpaint, normalize_window,
 };
 use fusebot_core::vision::{DepthSegmenter, Segmenter};
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 fn main() {
@@ -54,7 +55,13 @@ fn frame() -> &'static Observation {
 fn network() -> Option<&'static GgCnn> {
     static NET: OnceLock<Option<GgCnn>> = OnceLock::new();
     NET.get_or_init(|| {
-        let w = locate_weights(None).ok().flatten();
+        // `$FUSEBOT_MODELS`, else `shared/models` beside the repository.
+        let env = std::env::var_os("FUSEBOT_MODELS").map(PathBuf::from);
+        let beside = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors();
+        let w = first_weights(
+            env.into_iter()
+                .chain(beside.map(|a| a.join("shared/models"))),
+        );
         if w.is_none() {
             eprintln!("SKIPPED: GG-CNN weights not found; GG-CNN benches do nothing");
         }

@@ -21,7 +21,9 @@
 #![deny(missing_docs)]
 
 pub mod catalog;
+pub mod config;
 pub mod example;
+pub mod fingerprint;
 pub mod geometry;
 pub mod grasp_success;
 pub mod grid;

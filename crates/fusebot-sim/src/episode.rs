@@ -29,27 +29,14 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::time::Instant;
 
-/// The paper's stopping rules.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct EpisodeRules {
-    /// Failure after this many grasp attempts without the target (paper: 15).
-    pub max_actions: u32,
-    /// Failure after this many consecutive grasps that lift nothing (paper: 5).
-    pub max_empty_grasps: u32,
-}
+pub use fusebot_core::config::EpisodeRules;
+use fusebot_core::config::RunConfig;
 
-impl Default for EpisodeRules {
-    fn default() -> Self {
-        Self {
-            max_actions: 15,
-            max_empty_grasps: 5,
-        }
-    }
-}
-
-/// Everything about a search that is not the scene or the policy: the stopping rules and how
-/// the robot's map turns tags into RF kernels.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Everything about a search that is not the scene, the policy or perception: the stopping
+/// rules, the robot's map grid, how it localizes tags and turns them into RF kernels. Built
+/// from a run configuration by [`SearchSettings::from_config`]; the default is the default
+/// configuration's.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SearchSettings {
     /// The stopping rules.
     pub rules: EpisodeRules,
@@ -57,6 +44,30 @@ pub struct SearchSettings {
     pub rf_kernel: RfKernelModel,
     /// How the target's shape enters the occupancy distribution.
     pub target_kernel: TargetKernelModel,
+    /// The voxel edge of the robot's map, metres (the scenario's workspace box, this grid).
+    pub resolution_m: f64,
+    /// The RFID localizers' settings.
+    pub localize: LocalizeParams,
+}
+
+impl SearchSettings {
+    /// The settings of a run configuration (`[episode]`, `[policy]`'s kernels, `[map]`,
+    /// `[localize]`).
+    pub fn from_config(config: &RunConfig) -> Self {
+        Self {
+            rules: config.episode,
+            rf_kernel: config.policy.rf_kernel,
+            target_kernel: config.policy.target_kernel,
+            resolution_m: config.map.resolution_m,
+            localize: config.localize.clone(),
+        }
+    }
+}
+
+impl Default for SearchSettings {
+    fn default() -> Self {
+        Self::from_config(&RunConfig::default())
+    }
 }
 
 /// Who chooses the grasps: a policy, or the ground-truth oracle (a lower bound).
@@ -404,7 +415,7 @@ pub fn run_episode_in(
     let spec = sim.spec().clone();
     let scan = sim.scan();
     let scan_time_s = sim.elapsed_s();
-    let config = sim.scan_config();
+    let config = sim.scan_config_at(settings.resolution_m)?;
     let target = sim.target_spec();
     let n_tags = sim.catalog().len();
     let mut belief = Belief::new(
@@ -418,7 +429,7 @@ pub fn run_episode_in(
     for obs in &scan.observations {
         belief.integrate(obs);
     }
-    let tags = localize_all(&scan.reads, &config.workspace, &LocalizeParams::default()).estimates();
+    let tags = localize_all(&scan.reads, &config.workspace, &settings.localize).estimates();
     let n_localized = tags.len();
     let home = home_pose(&spec);
     observer.header(&EpisodeHeader {

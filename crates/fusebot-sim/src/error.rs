@@ -52,4 +52,7 @@ pub enum SimError {
     /// Writing an output failed.
     #[error(transparent)]
     Scan(#[from] fusebot_core::io::ScanError),
+    /// The workspace box cannot be gridded at the asked resolution.
+    #[error("the workspace grid: {0}")]
+    Grid(#[from] fusebot_core::grid::GridError),
 }

@@ -14,6 +14,7 @@ use crate::scenario::{Burial, NearestTag, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::truth::{ObjectTruth, PoseTruth, TagTruth, Truth};
+use fusebot_core::io::scan_config::DEFAULT_RESOLUTION;
 use fusebot_core::io::{ScanConfig, TargetSpec};
 use fusebot_core::rf::RfidRead;
 use fusebot_core::rf::model::ReaderModel;
@@ -645,17 +646,24 @@ impl Simulator {
         }
     }
 
-    /// The `scan.toml` contents of this scenario (workspace, depth in millimetres, the target).
+    /// The `scan.toml` contents of this scenario (workspace, depth in millimetres, the target),
+    /// with the workspace's default voxel edge of 0.025 m.
     pub fn scan_config(&self) -> ScanConfig {
+        self.scan_config_at(DEFAULT_RESOLUTION)
+            .expect("validated workspace at the default resolution")
+    }
+
+    /// [`Simulator::scan_config`] with voxels of `resolution_m` metres; an error when the
+    /// workspace box cannot be gridded so (a resolution that is not positive, too many voxels).
+    pub fn scan_config_at(&self, resolution_m: f64) -> Result<ScanConfig, SimError> {
         let s = &self.spec.scan;
-        ScanConfig {
-            workspace: GridSpec::from_bounds(s.workspace_min_m, s.workspace_max_m, 0.025)
-                .expect("validated workspace"),
+        Ok(ScanConfig {
+            workspace: GridSpec::from_bounds(s.workspace_min_m, s.workspace_max_m, resolution_m)?,
             depth_scale: 0.001,
             max_range: self.spec.camera.max_range_m,
             target: Some(self.target_spec()),
             raw: serde_json::Value::Null,
-        }
+        })
     }
 
     /// Whether the target is still in the scene (it leaves when lifted).

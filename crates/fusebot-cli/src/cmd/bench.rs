@@ -66,7 +66,8 @@ pub struct RunArgs {
     /// random, oracle).
     #[arg(long, value_delimiter = ',')]
     pub policies: Option<Vec<String>>,
-    /// Perception, RF kernel, τ and burial.
+    /// The run configuration, and the options that override it: perception, RF kernel, τ
+    /// and burial.
     #[command(flatten)]
     pub search: SearchArgs,
     /// Do not write the per-episode step logs under logs/.
@@ -113,6 +114,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if jobs == 0 {
         return Err(BadInput("--jobs must be at least 1".into()).into());
     }
+    let super::search_args::Configured { config, perceiver } = r.search.effective()?;
     let opts = BenchOptions {
         suite: r.suite.clone(),
         trials: r.trials,
@@ -122,11 +124,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         policies: r.policies.clone(),
         out: r.out.clone(),
         logs: !r.no_logs,
-        settings: r.search.search(),
-        policy: r.search.policy()?,
+        config,
         burial: r.search.burial().unwrap_or_default(),
     };
-    let perceiver = r.search.perceiver()?;
     // One run per output directory; the lock file goes when `lock` drops, on error too.
     let lock = OutLock::acquire(&opts.out).map_err(bench_error)?;
     if let Some(stale) = lock.taken_over() {

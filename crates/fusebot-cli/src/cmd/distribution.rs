@@ -49,7 +49,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "the distribution needs the target's size: add [target] dims_m = [a, b, c]",
         )
     })?;
-    let (tags, source) = scan_tags(&m.scan, a.use_tags_json)?;
+    let (tags, source) = scan_tags(&m.scan, a.use_tags_json, &Default::default())?;
     let catalog = m.scan.read_catalog()?;
     let t = Instant::now();
     let c = m.map.uncertainty();

@@ -1,10 +1,11 @@
 //! `fusebot ggcnn`: the raw GG-CNN network on one normalized 300×300 array, for checking
 //! against other runtimes.
 
+use super::models::require_weights;
 use super::segment::input_error;
 use crate::exit::BadInput;
 use fusebot_core::io::npy;
-use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, locate_weights};
+use fusebot_core::vision::ggcnn::{GgCnn, WINDOW};
 use std::path::PathBuf;
 
 /// Arguments of `fusebot ggcnn`.
@@ -17,19 +18,15 @@ pub struct Args {
     /// Where to write pos.npy, cos.npy, sin.npy and width.npy (float32, 300×300).
     #[arg(long)]
     pub out_dir: PathBuf,
-    /// The models directory or the weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models).
+    /// The models directory or the weights file (default: $FUSEBOT_MODELS, then shared/models
+    /// beside the current directory or the fusebot binary).
     #[arg(long)]
     pub models: Option<PathBuf>,
 }
 
 /// Runs `fusebot ggcnn`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let weights = locate_weights(a.models.as_deref())
-        .map_err(input_error)?
-        .ok_or_else(|| {
-            BadInput("no GG-CNN weights found: pass --models or set FUSEBOT_MODELS".to_owned())
-        })?;
+    let weights = require_weights(a.models.as_deref().map(|m| (m, "--models")))?;
     let net = GgCnn::load(&weights).map_err(input_error)?;
     let array = npy::read(&a.input)?;
     let shape_ok =

@@ -1,6 +1,7 @@
 //! `fusebot grasp-map`: per-pixel grasp quality, angle and opening of one frame, and the best
 //! grasp on an object: inside the frame's masks (within the workspace), never on background.
 
+use super::models::{Weights, find_weights};
 use super::segment::{find_frame, input_error};
 use fusebot_core::io::Scan;
 use fusebot_core::io::npy;
@@ -23,7 +24,8 @@ pub struct Args {
     #[arg(long)]
     pub out_dir: PathBuf,
     /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models; the analytic model runs when none holds weights).
+    /// shared/models beside the current directory or the fusebot binary; the analytic model
+    /// runs, and says so, when none holds weights).
     #[arg(long)]
     pub models: Option<PathBuf>,
     /// Use the analytic model even when GG-CNN weights are available.
@@ -36,22 +38,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
     let frame = find_frame(&scan, a.frame)?;
     let obs = scan.checked_observation(frame)?;
+    let analytic = || GraspEstimator::Analytic(AnalyticParams::default());
     let estimator = if a.analytic {
-        GraspEstimator::Analytic(AnalyticParams::default())
+        eprintln!("grasp model: analytic (asked for with --analytic)");
+        analytic()
     } else {
-        GraspEstimator::from_models(a.models.as_deref()).map_err(input_error)?
+        match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
+            Weights::Found(file) => {
+                eprintln!("grasp model: ggcnn (weights {})", file.display());
+                GraspEstimator::ggcnn(&file).map_err(input_error)?
+            }
+            Weights::NotFound(looked) => {
+                eprintln!("grasp model: analytic (no GG-CNN weights found: {looked})");
+                analytic()
+            }
+        }
     };
-    match &estimator {
-        GraspEstimator::GgCnn(net) => {
-            eprintln!("grasp model: ggcnn (weights {})", net.source().display())
-        }
-        GraspEstimator::Analytic(_) if a.analytic => {
-            eprintln!("grasp model: analytic (asked for with --analytic)")
-        }
-        GraspEstimator::Analytic(_) => eprintln!(
-            "grasp model: analytic (no GG-CNN weights found: pass --models or set FUSEBOT_MODELS)"
-        ),
-    }
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
     let settings = VisionSettings::from_scan(&scan)?;
     let segmenter = DepthSegmenter::new(settings.segment).with_workspace(scan.config.workspace);

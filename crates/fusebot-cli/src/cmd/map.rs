@@ -145,7 +145,7 @@ fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
     )?;
     println!("wrote {}", vis.display());
     if let Some(target) = &m.scan.config.target {
-        let (tags, _) = super::scan_map::scan_tags(&m.scan, false)?;
+        let (tags, _) = super::scan_map::scan_tags(&m.scan, false, &Default::default())?;
         let (d, _) = fusebot_core::occupancy::compute_distribution(
             &m.map.uncertainty(),
             &tags,

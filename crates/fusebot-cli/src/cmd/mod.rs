@@ -12,6 +12,7 @@ pub mod grasp_map;
 pub mod grasp_model;
 pub mod localize;
 pub mod map;
+pub mod models;
 pub mod perception_eval;
 pub mod plan;
 pub mod render;
@@ -64,6 +65,9 @@ enum Command {
     Bench(bench::Args),
     /// One simulated search with a picture per step and the step log (log.jsonl).
     Run(run_episode::Args),
+    /// Print a run configuration as TOML: `--default` for the defaults, or a file checked and
+    /// filled in.
+    Config(search_args::PrintArgs),
 }
 
 /// Runs the parsed command.
@@ -86,5 +90,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::PerceptionEval(a) => perception_eval::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Run(a) => run_episode::run(a),
+        Command::Config(a) => search_args::print(a),
     }
 }

@@ -21,6 +21,7 @@
 //!
 //! Everything is seeded: the same arguments give the same numbers.
 
+use super::models::{Weights, find_weights};
 use crate::exit::BadInput;
 use anyhow::Context;
 use fusebot_core::Observation;
@@ -53,7 +54,8 @@ pub struct Args {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models); without weights only the analytic model is measured.
+    /// shared/models beside the current directory or the fusebot binary); without weights
+    /// only the analytic model is measured.
     #[arg(long)]
     pub models: Option<PathBuf>,
 }
@@ -371,17 +373,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.scenes == 0 {
         return Err(BadInput("--scenes must be at least 1".into()).into());
     }
-    let ggcnn = match GraspEstimator::from_models(a.models.as_deref())
-        .map_err(|e| BadInput(e.to_string()))?
-    {
-        GraspEstimator::GgCnn(net) => {
-            eprintln!("GG-CNN weights: {}", net.source().display());
-            Some(GraspEstimator::GgCnn(net))
+    let ggcnn = match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
+        Weights::Found(file) => {
+            eprintln!("GG-CNN weights: {}", file.display());
+            Some(GraspEstimator::ggcnn(&file).map_err(|e| BadInput(e.to_string()))?)
         }
-        GraspEstimator::Analytic(_) => {
-            eprintln!(
-                "no GG-CNN weights found (pass --models or set FUSEBOT_MODELS): measuring the analytic model only"
-            );
+        Weights::NotFound(looked) => {
+            eprintln!("no GG-CNN weights found ({looked}): measuring the analytic model only");
             None
         }
     };

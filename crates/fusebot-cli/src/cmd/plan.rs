@@ -5,16 +5,13 @@
 //! masks with quality above τ, or the highest score overall.
 
 use super::scan_map::{map_scan, scan_tags};
+use super::search_args::ConfigArgs;
 use super::segment::{find_frame, input_error};
 use crate::exit::BadInput;
 use fusebot_core::io::ScanError;
 use fusebot_core::io::error::write_bytes;
 use fusebot_core::occupancy::DistributionMode;
-use fusebot_core::policy::{
-    Belief, DEFAULT_GAMMA, DEFAULT_TAU, FuseBot, Perception, PlannedGrasp, Policy, Step,
-    mask_scores,
-};
-use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
+use fusebot_core::policy::{Belief, FuseBot, Perception, PlannedGrasp, Policy, Step, mask_scores};
 use fusebot_core::vision::{DepthSegmenter, MaskSource, VisionSettings, segment_frame};
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -33,19 +30,12 @@ pub struct Args {
     /// The frame to plan on (default: the last one, the latest view).
     #[arg(long)]
     pub frame: Option<u32>,
-    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// ../shared/models; the analytic model runs when none holds weights).
+    /// The run configuration, the grasp model and τ.
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Discount per voxel below a mask's top, γ (`policy.gamma`, default 0.95).
     #[arg(long)]
-    pub models: Option<PathBuf>,
-    /// Use the analytic grasp model even when GG-CNN weights are available.
-    #[arg(long)]
-    pub analytic: bool,
-    /// Grasp-quality threshold τ.
-    #[arg(long, default_value_t = DEFAULT_TAU)]
-    pub tau: f64,
-    /// Discount per voxel below a mask's top, γ.
-    #[arg(long, default_value_t = DEFAULT_GAMMA)]
-    pub gamma: f64,
+    pub gamma: Option<f64>,
 }
 
 /// A planned grasp in the world: centre (metres, world frame), closing axis (unit vector,
@@ -65,6 +55,13 @@ fn grasp_json(g: &PlannedGrasp) -> Value {
 
 /// Runs `fusebot plan`.
 pub fn run(a: Args) -> anyhow::Result<()> {
+    let mut config = a.config.load()?;
+    if let Some(gamma) = a.gamma {
+        if !(gamma.is_finite() && gamma > 0.0 && gamma <= 1.0) {
+            return Err(BadInput(format!("--gamma {gamma}: must be in (0, 1]")).into());
+        }
+        config.policy.gamma = gamma;
+    }
     let m = map_scan(&a.scan, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
     let scan = &m.scan;
     let target = scan.config.target.clone().ok_or_else(|| {
@@ -81,15 +78,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let frame = find_frame(scan, index)?;
     // `map_scan` has already refused every frame that can only give garbage.
     let obs = scan.observation(frame)?;
-    let settings = VisionSettings::from_scan(scan)?;
+    // The configuration's vision settings, with the scan's own `[vision]` keys over them.
+    let settings = VisionSettings::from_scan_over(scan, config.perception.vision())?;
     let segmenter =
         DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);
     let (masks, source) = segment_frame(frame, &obs, &segmenter).map_err(input_error)?;
-    let estimator = if a.analytic {
-        GraspEstimator::Analytic(AnalyticParams::default())
-    } else {
-        GraspEstimator::from_models(a.models.as_deref()).map_err(input_error)?
-    };
+    // `plan` scores g_i by the raw map quality: the maps' quality is always read.
+    let estimator = a.config.estimator(&mut config, true)?;
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
     let model = maps.model;
     // A depth-only frame plans with target detection off: the target is never in sight.
@@ -109,13 +104,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         Perception::from_parts_without_target(&obs, masks, maps)
     }
     .map_err(input_error)?;
-    let (tags, tag_source) = scan_tags(scan, false)?;
+    let (tags, tag_source) = scan_tags(scan, false, &config.localize)?;
     let catalog = scan.read_catalog()?;
-    let mut belief = Belief::from_map(m.map, scan.config.max_range, catalog, target);
+    let q = config.policy;
+    let mut belief = Belief::from_map(m.map, scan.config.max_range, catalog, target)
+        .with_rf_kernel(q.rf_kernel)
+        .with_target_kernel(q.target_kernel);
     belief.set_tags(tags);
     let mut policy = FuseBot {
-        gamma: a.gamma,
-        tau: a.tau,
+        gamma: q.gamma,
+        tau: q.tau,
         move_camera: false,
         ..FuseBot::default()
     };
@@ -139,7 +137,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (dist, _) = belief
         .distribution()
         .map_err(|e| BadInput(format!("{}: {e}", a.scan.display())))?;
-    let geometry = mask_scores(&perception.masks, &obs, dist, a.gamma).map_err(input_error)?;
+    let geometry = mask_scores(&perception.masks, &obs, dist, q.gamma).map_err(input_error)?;
     let masks_json: Vec<Value> = decision
         .masks
         .iter()
@@ -166,8 +164,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "target_detection": target_detection,
         "segmentation": match source { MaskSource::External(_) => "external", MaskSource::Segmenter => "depth" },
         "grasp_model": model.name(),
-        "tau": a.tau,
-        "gamma": a.gamma,
+        "tau": q.tau,
+        "gamma": q.gamma,
+        "config_hash": config.hash(),
         "distribution": {"mode": mode, "tag_source": tag_source.name(),
                          "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>()},
     });

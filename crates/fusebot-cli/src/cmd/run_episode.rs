@@ -9,6 +9,8 @@ use super::search_args::SearchArgs;
 use crate::exit::BadInput;
 use fusebot_core::io::png_image::write_rgb_png;
 use fusebot_core::viz::step_picture;
+use fusebot_sim::SearchSettings;
+use fusebot_sim::bench::runner::{CONFIG_FILE, config_file_text};
 use fusebot_sim::bench::suite::suite_cells;
 use fusebot_sim::episode::{Both, EpisodeLog};
 use fusebot_sim::{
@@ -28,10 +30,11 @@ pub struct Args {
     /// or oracle (ground truth).
     #[arg(long, default_value = "fusebot")]
     pub policy: String,
-    /// Output directory (log.jsonl, step_NN.png, scenario.toml).
+    /// Output directory (log.jsonl, step_NN.png, scenario.toml, config.toml).
     #[arg(long)]
     pub out: PathBuf,
-    /// Perception, RF kernel, τ and burial.
+    /// The run configuration, and the options that override it: perception, RF kernel, τ
+    /// and burial.
     #[command(flatten)]
     pub search: SearchArgs,
     /// Do not draw the step pictures.
@@ -110,8 +113,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(b) = a.search.burial() {
         spec.burial = b;
     }
-    let policy_settings = a.search.policy()?;
-    let mut contender = Contender::by_name_with(&a.policy, spec.seed, &policy_settings)
+    let super::search_args::Configured { config, perceiver } = a.search.effective()?;
+    let mut contender = Contender::by_name_with(&a.policy, spec.seed, &config.policy.settings())
         .ok_or_else(|| {
             BadInput(format!(
                 "unknown policy `{}` (known: {})",
@@ -119,10 +122,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 CONTENDER_NAMES.join(", ")
             ))
         })?;
-    let perceiver = a.search.perceiver()?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
     std::fs::write(a.out.join("scenario.toml"), spec.to_toml_string())?;
+    std::fs::write(a.out.join(CONFIG_FILE), config_file_text(&config))?;
     let mut log = EpisodeLog::default();
     let mut pictures = Pictures {
         dir: a.out.clone(),
@@ -139,7 +142,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &spec,
         &mut contender,
         &perceiver,
-        &a.search.search(),
+        &SearchSettings::from_config(&config),
         &mut Both(&mut log, observer),
     )
     .map_err(|e| match e {

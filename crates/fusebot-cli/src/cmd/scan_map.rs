@@ -66,12 +66,13 @@ impl TagSource {
     }
 }
 
-/// The localized tags of a scan: localized from `rfid.csv` when present, else read from
-/// `tags.json`; with `prefer_tags_json`, an existing `tags.json` wins over `rfid.csv`. Tags
-/// that could not be localized are reported on stderr.
+/// The localized tags of a scan: localized from `rfid.csv` (with `params`) when present, else
+/// read from `tags.json`; with `prefer_tags_json`, an existing `tags.json` wins over
+/// `rfid.csv`. Tags that could not be localized are reported on stderr.
 pub fn scan_tags(
     scan: &Scan,
     prefer_tags_json: bool,
+    params: &LocalizeParams,
 ) -> anyhow::Result<(Vec<TagEstimate>, TagSource)> {
     let from_json = |scan: &Scan| -> anyhow::Result<Option<Vec<TagEstimate>>> {
         Ok(scan
@@ -84,7 +85,7 @@ pub fn scan_tags(
     }
     if let Some(csv) = scan.rfid_csv()? {
         let reads = read_rfid_csv(&csv)?;
-        let doc = localize_all(&reads, &scan.config.workspace, &LocalizeParams::default());
+        let doc = localize_all(&reads, &scan.config.workspace, params);
         for u in &doc.unlocalized {
             eprintln!(
                 "fusebot: warning: tag {} not localized: {}",

@@ -21,11 +21,7 @@ impl SuccessPredictor for super::GraspSuccessModel {
     /// `calibrated-<16 hex digits>`: FNV-1a (64 bit) of the model's JSON text, so that two
     /// results name the same model exactly when they used the same file contents.
     fn name(&self) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in self.to_json_string().bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        let h = crate::fingerprint::fnv1a64(self.to_json_string().as_bytes());
         format!("calibrated-{h:016x}")
     }
 }

@@ -136,11 +136,20 @@ pub const POLICY_NAMES: [&str; 8] = [
 pub struct PolicySettings {
     /// The grasp-quality threshold τ of FuseBot's variants (paper: 0.8).
     pub tau: f64,
+    /// The discount per voxel below a mask's top, γ, of FuseBot's variants (paper: 0.95).
+    pub gamma: f64,
+    /// Whether FuseBot's variants and the naive policy move the camera over the most likely
+    /// region before deciding (paper §V); `false` keeps them at the overview pose.
+    pub move_camera: bool,
 }
 
 impl Default for PolicySettings {
     fn default() -> Self {
-        Self { tau: DEFAULT_TAU }
+        Self {
+            tau: DEFAULT_TAU,
+            gamma: DEFAULT_GAMMA,
+            move_camera: true,
+        }
     }
 }
 
@@ -149,6 +158,8 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
     let fusebot = |f: FuseBot| -> Box<dyn Policy> {
         Box::new(FuseBot {
             tau: settings.tau,
+            gamma: settings.gamma,
+            move_camera: settings.move_camera,
             ..f
         })
     };
@@ -165,7 +176,10 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
             ..FuseBot::default()
         }),
         "xray" => Box::new(XRay::default()),
-        "naive" => Box::new(Naive::default()),
+        "naive" => Box::new(Naive {
+            move_camera: settings.move_camera,
+            ..Naive::default()
+        }),
         "largest-first" => Box::new(LargestFirst),
         "random" => Box::new(RandomMask::new(seed)),
         _ => return None,

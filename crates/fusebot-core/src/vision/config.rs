@@ -33,12 +33,27 @@ pub struct VisionSettings {
 impl VisionSettings {
     /// The settings of a scan (defaults when `scan.toml` has no `[vision]` table).
     pub fn from_scan(scan: &Scan) -> Result<Self, ScanError> {
-        Self::from_document(&scan.root.join("scan.toml"), &scan.config.raw)
+        Self::from_scan_over(scan, Self::default())
+    }
+
+    /// `base` (e.g. a run configuration's) with the keys of the scan's `[vision]` table over
+    /// it.
+    pub fn from_scan_over(scan: &Scan, base: Self) -> Result<Self, ScanError> {
+        Self::from_document_over(&scan.root.join("scan.toml"), &scan.config.raw, base)
     }
 
     /// The settings in a parsed `scan.toml` document; `path` names the file in errors.
     pub fn from_document(path: &Path, document: &serde_json::Value) -> Result<Self, ScanError> {
-        let mut s = Self::default();
+        Self::from_document_over(path, document, Self::default())
+    }
+
+    /// `base` with the keys of a parsed `scan.toml` document's `[vision]` table over it.
+    pub fn from_document_over(
+        path: &Path,
+        document: &serde_json::Value,
+        base: Self,
+    ) -> Result<Self, ScanError> {
+        let mut s = base;
         let doc = Doc::new(path, document);
         let Some(v) = doc.table("vision")? else {
             return Ok(s);

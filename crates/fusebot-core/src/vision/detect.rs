@@ -11,15 +11,21 @@ use crate::image::RgbImage;
 use crate::observation::Observation;
 
 /// The target's colour thresholds, OpenCV 8-bit HSV scale.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The `[perception.target_color]` table of a run configuration ([`crate::config`]); every key
+/// is optional.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct TargetColor {
-    /// Inclusive hue ranges `[low, high]`, 0–180 (units of 2°).
+    /// Inclusive hue ranges `[low, high]`, 0–180 (units of 2°). Default
+    /// `[[0, 10], [170, 180]]` (red).
     pub hue_ranges: Vec<[f32; 2]>,
-    /// Minimum saturation, 0–255.
+    /// Minimum saturation, 0–255. Default 120.
     pub min_saturation: f32,
-    /// Minimum value (brightness), 0–255.
+    /// Minimum value (brightness), 0–255. Default 70.
     pub min_value: f32,
-    /// The target is "in sight" when at least this many pixels match.
+    /// The target is "in sight" when at least this many pixels match, pixels. Default 50.
+    #[serde(rename = "min_area_px")]
     pub min_area: usize,
 }
 

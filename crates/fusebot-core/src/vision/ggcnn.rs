@@ -1,5 +1,7 @@
-//! GG-CNN (Morrison, Corke, Leitner, RSS 2018) in pure Rust: the network, its safetensors
-//! loader and the search for the weights file.
+//! GG-CNN (Morrison, Corke, Leitner, RSS 2018) in pure Rust: the network and its safetensors
+//! loader. The library never searches the file system for the weights: the caller names them
+//! (the `fusebot` binary looks in `--models`, `$FUSEBOT_MODELS` and `shared/models` beside its
+//! checkout).
 //!
 //! The network maps a 300×300 window of normalized depth (metres, minus the window's mean,
 //! clipped to ±1; see [`crate::vision::grasp`]) to four 300×300 maps: grasp quality `pos`,
@@ -23,8 +25,6 @@ use std::path::{Path, PathBuf};
 pub const WINDOW: usize = 300;
 /// The file name of the weights inside a models directory.
 pub const WEIGHTS_FILE: &str = "ggcnn_cornell.safetensors";
-/// The environment variable naming the models directory (or the weights file itself).
-pub const MODELS_ENV: &str = "FUSEBOT_MODELS";
 
 /// Rows of the matrix-product micro-kernel (output channels).
 const MR: usize = 4;
@@ -657,8 +657,9 @@ impl GgCnn {
     }
 }
 
-/// Where the weights were looked for and found.
-fn weights_in(dir_or_file: &Path) -> PathBuf {
+/// The weights file of `dir_or_file`: [`WEIGHTS_FILE`] inside it when it is a directory, else
+/// the path itself. Nothing is searched; the file may not exist.
+pub fn weights_in(dir_or_file: &Path) -> PathBuf {
     if dir_or_file.is_dir() {
         dir_or_file.join(WEIGHTS_FILE)
     } else {
@@ -666,50 +667,13 @@ fn weights_in(dir_or_file: &Path) -> PathBuf {
     }
 }
 
-/// Finds the GG-CNN weights file.
-///
-/// In order: `explicit` (a models directory or the weights file; an error if it holds no
-/// weights), then the [`MODELS_ENV`] environment variable (same rule), then
-/// `../shared/models` relative to the current directory, then `shared/models` beside any
-/// ancestor of this crate's source directory (so tests run from a crate directory find the
-/// `shared/` folder that sits next to the repository). `Ok(None)` when no search path holds
-/// the weights.
-pub fn locate_weights(explicit: Option<&Path>) -> Result<Option<PathBuf>, VisionError> {
-    if let Some(p) = explicit {
-        let file = weights_in(p);
-        return if file.is_file() {
-            Ok(Some(file))
-        } else {
-            Err(VisionError::model(
-                file,
-                "no GG-CNN weights here (given as the models path)",
-            ))
-        };
-    }
-    if let Some(p) = std::env::var_os(MODELS_ENV).filter(|p| !p.is_empty()) {
-        let file = weights_in(Path::new(&p));
-        return if file.is_file() {
-            Ok(Some(file))
-        } else {
-            Err(VisionError::model(
-                file,
-                format!("no GG-CNN weights here (named by {MODELS_ENV})"),
-            ))
-        };
-    }
-    let mut candidates = Vec::new();
-    if let Ok(cwd) = std::env::current_dir() {
-        candidates.push(cwd.join("../shared/models"));
-    }
-    candidates.extend(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .ancestors()
-            .map(|a| a.join("shared/models")),
-    );
-    Ok(candidates
+/// The weights file of the first of `places` (models directories or weights files, in the
+/// caller's order of preference) that holds one ([`weights_in`]); `None` if none does.
+pub fn first_weights(places: impl IntoIterator<Item = PathBuf>) -> Option<PathBuf> {
+    places
         .into_iter()
-        .map(|d| d.join(WEIGHTS_FILE))
-        .find(|f| f.is_file()))
+        .map(|p| weights_in(&p))
+        .find(|f| f.is_file())
 }
 
 #[cfg(test)]
@@ -843,17 +807,28 @@ pub(crate) mod tests {
         assert!(err.contains("conv1.weight") && err.contains("[2]"), "{err}");
     }
 
+    /// The weights of the tests: `$FUSEBOT_MODELS`, else `shared/models` beside any ancestor
+    /// of this crate's source directory (the `shared/` folder next to the repository).
+    pub(crate) fn test_weights() -> Option<PathBuf> {
+        let env = std::env::var_os("FUSEBOT_MODELS").map(PathBuf::from);
+        let beside = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors();
+        first_weights(
+            env.into_iter()
+                .chain(beside.map(|a| a.join("shared/models"))),
+        )
+    }
+
     /// The weights and reference vector of `shared/models`, or a loud skip when the folder is
     /// truly absent (it exists on the project machine and in CI).
     pub(crate) fn reference_model() -> Option<(GgCnn, PathBuf)> {
-        match locate_weights(None).expect("model search") {
+        match test_weights() {
             Some(w) => {
                 let reference = w.with_file_name("ggcnn_reference.npz");
                 Some((GgCnn::load(&w).expect("weights load"), reference))
             }
             None => {
                 eprintln!(
-                    "SKIPPED: GG-CNN weights not found (set {MODELS_ENV} or place shared/models beside the repository)"
+                    "SKIPPED: GG-CNN weights not found (set FUSEBOT_MODELS or place shared/models beside the repository)"
                 );
                 None
             }

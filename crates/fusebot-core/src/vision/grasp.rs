@@ -21,8 +21,9 @@ use crate::observation::Observation;
 use rayon::prelude::*;
 use std::path::Path;
 
-/// Which model produced a set of grasp maps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Which model produced a set of grasp maps. Serialized as `"ggcnn"` or `"analytic"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 #[non_exhaustive]
 pub enum GraspModel {
     /// GG-CNN with the Cornell weights.
@@ -343,38 +344,59 @@ pub fn clip_quality(quality: &mut [f32], depth: &DepthImage) {
 }
 
 /// Settings of the analytic grasp model. Lengths in metres.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The `[perception.analytic]` table of a run configuration ([`crate::config`]); the names
+/// there carry their unit (`max_opening_m`, …), every key is optional. The jaw fields
+/// (`max_opening_m`, `margin_m`, `finger_thickness_m`, `grasp_depth_m`, `pad_width_m`) are the
+/// only gripper dimensions that are settings today; the planner's mask grasps and the
+/// simulator's grasp execution use their own constants.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct AnalyticParams {
-    /// Largest jaw opening (Robotiq 2F-85: 0.085 m).
+    /// Largest jaw opening, metres. Default 0.085 (Robotiq 2F-85, [`MAX_OPENING_M`]).
+    #[serde(rename = "max_opening_m")]
     pub max_opening: f64,
-    /// Clearance kept between each finger and the item when the jaws open, metres.
+    /// Clearance kept between each finger and the item when the jaws open, metres. Default
+    /// 0.005.
+    #[serde(rename = "margin_m")]
     pub margin: f64,
-    /// Finger pad thickness along the closing axis, metres.
+    /// Finger pad thickness along the closing axis, metres. Default 0.01.
+    #[serde(rename = "finger_thickness_m")]
     pub finger_thickness: f64,
-    /// How far below the grasped surface the fingers must reach, metres.
+    /// How far below the grasped surface the fingers must reach, metres. Default 0.02.
+    #[serde(rename = "grasp_depth_m")]
     pub grasp_depth: f64,
     /// A drop in height of at least this much, along the closing axis, ends the item, metres.
+    /// Default 0.01.
+    #[serde(rename = "edge_drop_m")]
     pub edge_drop: f64,
-    /// Pixels lower than this above the table are never grasp centres, metres.
+    /// Pixels lower than this above the table are never grasp centres, metres. Default 0.005.
+    #[serde(rename = "min_height_m")]
     pub min_height: f64,
-    /// Number of closing-axis angles tried over [0, π).
+    /// Number of closing-axis angles tried over [0, π). Default 8.
     pub angles: usize,
     /// Height spread (standard deviation over the flatness window) at which flatness drops to
-    /// e^(−1/2), metres.
+    /// e^(−1/2), metres. Default 0.004.
+    #[serde(rename = "flatness_sigma_m")]
     pub flatness_sigma: f64,
     /// Half-width of the square window over which flatness is measured, metres (converted to
-    /// pixels at each pixel's depth, at least 1: 2 pixels at 0.5–0.8 m from a D415).
+    /// pixels at each pixel's depth, at least 1: 2 pixels at 0.5–0.8 m from a D415). Default
+    /// 0.0023.
+    #[serde(rename = "flatness_radius_m")]
     pub flatness_radius: f64,
-    /// Width of the finger pads across the closing axis, metres.
+    /// Width of the finger pads across the closing axis, metres. Default 0.02.
+    #[serde(rename = "pad_width_m")]
     pub pad_width: f64,
-    /// Parallel lines sampled across the pads.
+    /// Parallel lines sampled across the pads. Default 5.
     pub pad_lines: usize,
     /// Spread of the item's edge distance across the pads, averaged over the two sides, at
     /// which the face-parallelism factor drops to e^(−1), metres: faces square to the closing
-    /// axis score 1.
+    /// axis score 1. Default 0.003.
+    #[serde(rename = "face_tolerance_m")]
     pub face_tolerance: f64,
     /// Grasps are scored every `stride` pixels along both axes; the pixels between take the
-    /// grasp of the grid point above-left of them (1 = every pixel).
+    /// grasp of the grid point above-left of them (1 = every pixel), pixels. Default 2.
+    #[serde(rename = "stride_px")]
     pub stride: usize,
 }
 
@@ -630,15 +652,15 @@ pub enum GraspEstimator {
 }
 
 impl GraspEstimator {
-    /// GG-CNN from the weights found by [`crate::vision::ggcnn::locate_weights`]
-    /// (`explicit` first), or the analytic model when no search path holds weights. An
-    /// explicit path or `FUSEBOT_MODELS` naming a place without weights is an error, not a
-    /// silent fallback.
-    pub fn from_models(explicit: Option<&Path>) -> Result<Self, VisionError> {
-        match super::ggcnn::locate_weights(explicit)? {
-            Some(file) => Ok(Self::GgCnn(Box::new(GgCnn::load(&file)?))),
-            None => Ok(Self::Analytic(AnalyticParams::default())),
+    /// GG-CNN with the weights of `models`: a models directory holding
+    /// [`super::ggcnn::WEIGHTS_FILE`], or the weights file itself. A place without weights is
+    /// an error naming it; nothing else is searched.
+    pub fn ggcnn(models: &Path) -> Result<Self, VisionError> {
+        let file = super::ggcnn::weights_in(models);
+        if !file.is_file() {
+            return Err(VisionError::model(file, "no GG-CNN weights here"));
         }
+        Ok(Self::GgCnn(Box::new(GgCnn::load(&file)?)))
     }
 
     /// The model this estimator runs.
@@ -865,8 +887,8 @@ mod tests {
     }
 
     #[test]
-    fn an_explicit_models_path_without_weights_is_an_error() {
-        let err = GraspEstimator::from_models(Some(Path::new("/nonexistent/models")))
+    fn a_models_path_without_weights_is_an_error() {
+        let err = GraspEstimator::ggcnn(Path::new("/nonexistent/models"))
             .unwrap_err()
             .to_string();
         assert!(err.contains("/nonexistent/models"), "{err}");

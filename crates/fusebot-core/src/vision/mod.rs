@@ -25,7 +25,7 @@
 //! );
 //! let masks = DepthSegmenter::default().segment(&obs).unwrap();
 //! assert_eq!(masks.count(), 2);
-//! // The analytic model; `GraspEstimator::from_models(None)` loads GG-CNN when weights are found.
+//! // The analytic model; `GraspEstimator::ggcnn(path)` loads GG-CNN from its weights.
 //! let grasps = GraspEstimator::Analytic(Default::default()).grasp_maps(&obs).unwrap();
 //! assert_eq!(grasps.model, GraspModel::Analytic);
 //! let best = grasps.best_per_instance(&masks).unwrap();
@@ -47,7 +47,7 @@ pub mod segment;
 pub use config::VisionSettings;
 pub use detect::{TargetColor, TargetDetection, detect_target};
 pub use error::VisionError;
-pub use ggcnn::{GgCnn, RawOutput, locate_weights};
+pub use ggcnn::{GgCnn, RawOutput, first_weights, weights_in};
 pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
 pub use segment::{
     DepthSegmenter, InstanceMasks, MaskSource, SegmentParams, Segmenter, TablePlane,

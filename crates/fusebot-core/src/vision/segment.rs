@@ -191,35 +191,50 @@ pub fn metres_to_pixels(
 
 /// Settings of [`DepthSegmenter`]. Lengths in metres, angles in radians, areas in square
 /// metres: nothing is in pixels, so the same scene at another resolution segments the same.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The `[perception.segment]` table of a run configuration ([`crate::config`]); the names there
+/// carry their unit (`min_height_m`, `crease_angle_rad`, …), every key is optional.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct SegmentParams {
-    /// Pixels higher than this above the table are foreground, metres.
+    /// Pixels higher than this above the table are foreground, metres. Default 0.008.
+    #[serde(rename = "min_height_m")]
     pub min_height: f64,
     /// Neighbouring pixels whose 3D points lie farther apart than
-    /// `max(depth_jump, depth_jump_ratio · depth)` are separated, metres.
+    /// `max(depth_jump, depth_jump_ratio · depth)` are separated, metres. Default 0.01.
+    #[serde(rename = "depth_jump_m")]
     pub depth_jump: f64,
-    /// The depth-proportional part of the jump threshold (noise grows with depth).
+    /// The depth-proportional part of the jump threshold (noise grows with depth), a fraction
+    /// of the depth. Default 0.015.
     pub depth_jump_ratio: f64,
-    /// Concave creases sharper than this separate neighbours, radians.
+    /// Concave creases sharper than this separate neighbours, radians. Default 40° (0.698).
+    #[serde(rename = "crease_angle_rad")]
     pub crease_angle: f64,
     /// Half-baseline of the finite differences for surface normals, metres (converted to
-    /// pixels at each pixel's depth; also how far beyond an edge creases are judged).
+    /// pixels at each pixel's depth; also how far beyond an edge creases are judged). Default
+    /// 0.0033.
     pub normal_step_m: f64,
     /// Components smaller than this merge into a neighbour or are dropped, m² (pixel
-    /// footprints, see [`InstanceMasks::areas_m2`]).
+    /// footprints, see [`InstanceMasks::areas_m2`]). Default 1.2e-4.
     pub min_area_m2: f64,
     /// Surfaces tilted more than this from horizontal are item sides: they do not connect
-    /// items and take the label of the nearest top surface, radians.
+    /// items and take the label of the nearest top surface, radians. Default 60° (1.047).
+    #[serde(rename = "wall_angle_rad")]
     pub wall_angle: f64,
-    /// RANSAC: pixels within this distance of z = 0 are plane candidates, metres.
+    /// RANSAC: pixels within this distance of z = 0 are plane candidates, metres. Default 0.02.
+    #[serde(rename = "plane_band_m")]
     pub plane_band: f64,
-    /// RANSAC: inlier distance, metres.
+    /// RANSAC: inlier distance, metres. Default 0.004.
+    #[serde(rename = "plane_inlier_m")]
     pub plane_inlier: f64,
-    /// RANSAC: hypotheses tried.
+    /// RANSAC: hypotheses tried. Default 64.
     pub plane_iterations: usize,
     /// RANSAC: a fitted plane is used only if tilted less than this from horizontal, radians.
+    /// Default 10° (0.175).
+    #[serde(rename = "plane_max_tilt_rad")]
     pub plane_max_tilt: f64,
     /// RANSAC: a fitted plane is used only if this fraction of the candidates are inliers.
+    /// Default 0.5.
     pub plane_min_support: f64,
 }
 

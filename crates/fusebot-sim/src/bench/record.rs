@@ -50,7 +50,8 @@ pub struct TrialRecord {
     /// Wall-clock compute time of the episode, seconds.
     pub compute_s: f64,
     /// What made the result besides the scene and the policy (grasp model, RF and target
-    /// kernels, τ, burial); empty in records written before it was recorded.
+    /// kernels, τ, burial, the configuration's hash); empty in records written before it was
+    /// recorded.
     #[serde(flatten)]
     pub provenance: Provenance,
 }
@@ -71,6 +72,10 @@ pub struct Provenance {
     pub tau: String,
     /// How the target is hidden (`"paper"` or `"deep"`).
     pub burial: String,
+    /// The effective run configuration's hash
+    /// ([`fusebot_core::config::RunConfig::hash`]: FNV-1a 64 of its canonical TOML, 16 hex
+    /// digits); empty in records written before it was recorded.
+    pub config_hash: String,
 }
 
 impl fmt::Display for Provenance {
@@ -84,12 +89,13 @@ impl fmt::Display for Provenance {
         };
         write!(
             f,
-            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}",
+            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}, configuration {}",
             or_none(&self.grasp_model),
             or_none(&self.rf_kernel),
             or_none(&self.target_kernel),
             or_none(&self.tau),
-            or_none(&self.burial)
+            or_none(&self.burial),
+            or_none(&self.config_hash)
         )
     }
 }

@@ -3,7 +3,10 @@
 //!
 //! Output directory:
 //! - `results.jsonl`: one [`TrialRecord`] per line.
-//! - `summary.md`: [`super::summary::summary_markdown`] of every record in the file.
+//! - `summary.md`: [`super::summary::summary_markdown`] of every record in the file, then the
+//!   effective run configuration.
+//! - `config.toml`: the effective run configuration ([`fusebot_core::config::RunConfig`]),
+//!   whose hash every record carries; `--config` reads it back.
 //! - `<suite>_actions.png`, `<suite>_cdf.png`: [`super::plots`].
 //! - `logs/<suite>/<cell>/<seed>_<policy>.jsonl`: each episode's step log (unless disabled).
 //! - `.lock`: [`super::lock::OutLock`], held by the caller while a run lasts.
@@ -15,7 +18,8 @@ use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
 use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
 use crate::scenario::Burial;
-use fusebot_core::policy::{Perceiver, PolicySettings};
+use fusebot_core::config::RunConfig;
+use fusebot_core::policy::Perceiver;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -70,10 +74,11 @@ pub struct BenchOptions {
     pub out: PathBuf,
     /// Write each episode's step log under `logs/`.
     pub logs: bool,
-    /// The stopping rules and the RF kernel model.
-    pub settings: SearchSettings,
-    /// The policies' settings (τ).
-    pub policy: PolicySettings,
+    /// The effective run configuration: the stopping rules, the map, the localizers, the
+    /// kernels and the policies' settings come from it, and it is recorded (its hash in every
+    /// record, its text in `config.toml` and `summary.md`). The perceiver passed with these
+    /// options must have been built from its `[perception]`.
+    pub config: RunConfig,
     /// How every scene hides its target.
     pub burial: Burial,
 }
@@ -87,10 +92,11 @@ impl BenchOptions {
                 perceiver.grasp_model().name(),
                 perceiver.scoring().name()
             ),
-            rf_kernel: self.settings.rf_kernel.name().to_owned(),
-            target_kernel: self.settings.target_kernel.name().to_owned(),
-            tau: self.policy.tau.to_string(),
+            rf_kernel: self.config.policy.rf_kernel.name().to_owned(),
+            target_kernel: self.config.policy.target_kernel.name().to_owned(),
+            tau: self.config.policy.tau.to_string(),
             burial: self.burial.name().to_owned(),
+            config_hash: self.config.hash(),
         }
     }
 }
@@ -166,8 +172,9 @@ pub fn run_trial(
 ) -> Result<TrialRecord, BenchError> {
     let mut spec = trial.cell.scenario(trial.scene_seed);
     spec.burial = opts.burial;
-    let settings = &opts.settings;
-    let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &opts.policy)
+    let settings = &SearchSettings::from_config(&opts.config);
+    let policy = opts.config.policy.settings();
+    let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &policy)
         .ok_or_else(|| BenchError::UnknownPolicy {
             name: trial.policy.clone(),
             known: CONTENDER_NAMES.join(", "),
@@ -219,11 +226,7 @@ pub fn run_trial(
             source,
         })?;
         let path = dir.join(format!("{}_{}.jsonl", record.scene_seed, record.policy));
-        std::fs::write(&path, log.text()).map_err(|source| BenchError::Io {
-            path,
-            action: "write",
-            source,
-        })?;
+        write_file(path, &log.text())?;
     }
     Ok(record)
 }
@@ -280,6 +283,27 @@ fn results_path(dir: &Path) -> PathBuf {
     dir.join("results.jsonl")
 }
 
+/// The file of an output directory holding its effective run configuration.
+pub const CONFIG_FILE: &str = "config.toml";
+
+/// The text of `config.toml`: a comment naming the hash, then the configuration's TOML.
+pub fn config_file_text(config: &RunConfig) -> String {
+    format!(
+        "# The effective fusebot run configuration of these results; `--config` reads it back.\n\
+         # config_hash {} (FNV-1a 64 of this TOML without its file paths)\n\n{}",
+        config.hash(),
+        config.to_toml_string()
+    )
+}
+
+fn write_file(path: PathBuf, text: &str) -> Result<(), BenchError> {
+    std::fs::write(&path, text).map_err(|source| BenchError::Io {
+        path,
+        action: "write",
+        source,
+    })
+}
+
 /// Runs the plan of `opts`: trials already in `OUT/results.jsonl` are skipped, the others run
 /// `opts.jobs` at a time and are appended as they finish; `progress(record, done, total)` is
 /// called after each. Then the summary and plots of every record in the file are written.
@@ -311,6 +335,8 @@ pub fn run_bench(
     } else {
         BTreeSet::new()
     };
+    let config_text = config_file_text(&opts.config);
+    write_file(opts.out.join(CONFIG_FILE), &config_text)?;
     let todo: Vec<&Trial> = plan.iter().filter(|t| !done.contains(&t.key())).collect();
     let skipped = plan.len() - todo.len();
     let log_dir = opts.logs.then(|| opts.out.join("logs"));
@@ -335,7 +361,7 @@ pub fn run_bench(
         })
     })?;
     let mut records = read_jsonl(&results)?;
-    let (summary, written) = write_reports(&mut records, &opts.out)?;
+    let (summary, written) = write_reports(&mut records, &opts.out, Some(&config_text))?;
     Ok(BenchReport {
         planned: plan.len(),
         skipped,
@@ -345,19 +371,23 @@ pub fn run_bench(
     })
 }
 
-/// Writes `summary.md` and the plots of `records` (sorted canonically first) into `dir`.
+/// Writes `summary.md` (the summary of `records`, sorted canonically first, then `config`, the
+/// text of `config.toml`, when known) and the plots into `dir`. Returns the summary without
+/// the configuration and the files written.
 pub fn write_reports(
     records: &mut [TrialRecord],
     dir: &Path,
+    config: Option<&str>,
 ) -> Result<(String, Vec<PathBuf>), BenchError> {
     canonical_sort(records);
     let summary = summary_markdown(records);
     let path = dir.join("summary.md");
-    std::fs::write(&path, &summary).map_err(|source| BenchError::Io {
-        path: path.clone(),
-        action: "write",
-        source,
-    })?;
+    let config_section = match config {
+        Some(text) => format!("\n## Configuration\n\n```toml\n{}```\n", text),
+        None => "\n## Configuration\n\nNot known: no input directory holds its config.toml.\n"
+            .to_owned(),
+    };
+    write_file(path.clone(), &format!("{summary}{config_section}"))?;
     let mut written = vec![path];
     written.extend(write_plots(records, dir)?);
     Ok((summary, written))
@@ -369,12 +399,18 @@ pub fn write_reports(
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchError> {
     let mut seen = BTreeSet::new();
     let mut records: Vec<TrialRecord> = Vec::new();
+    let mut config: Option<String> = None;
     for dir in inputs {
         let file = if dir.is_dir() {
             results_path(dir)
         } else {
             dir.clone()
         };
+        // The records carry the configuration's hash; its text is the input's config.toml.
+        if config.is_none() {
+            let beside = file.with_file_name(CONFIG_FILE);
+            config = std::fs::read_to_string(beside).ok();
+        }
         for r in read_jsonl(&file)? {
             if let Some(first) = records.first()
                 && first.provenance != r.provenance
@@ -406,11 +442,18 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchErr
         })?);
         text.push('\n');
     }
-    std::fs::write(&merged, text).map_err(|source| BenchError::Io {
-        path: merged.clone(),
-        action: "write",
-        source,
-    })?;
-    let (summary, _) = write_reports(&mut records, out)?;
+    write_file(merged, &text)?;
+    // Only a config.toml whose hash is the records' describes them.
+    let config = config.filter(|text| {
+        let parsed = RunConfig::from_toml_str(Path::new(CONFIG_FILE), text);
+        records
+            .first()
+            .zip(parsed.ok())
+            .is_some_and(|(r, c)| c.hash() == r.provenance.config_hash)
+    });
+    if let Some(text) = &config {
+        write_file(out.join(CONFIG_FILE), text)?;
+    }
+    let (summary, _) = write_reports(&mut records, out, config.as_deref())?;
     Ok((records.len(), summary))
 }

@@ -2,7 +2,11 @@
 //! residual and the weight `ρ'(r) / r` its normal equations use.
 
 /// A robust loss on residuals in the solver's unit (metres for ranges, radians for phases).
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// In a run configuration: `{ kind = "squared" }`, `{ kind = "huber", scale = 0.3 }` or
+/// `{ kind = "cauchy", scale = 0.03 }`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RobustLoss {
     /// Plain least squares, `ρ(r) = r² / 2`.
     Squared,

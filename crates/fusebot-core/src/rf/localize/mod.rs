@@ -63,7 +63,11 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// Settings of both localizers. Every default is stated on its field.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The `[localize]` table of a run configuration ([`crate::config`]), with `[localize.range]`
+/// and `[localize.phase]`; every key is optional.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct LocalizeParams {
     /// An antenna set whose RMS spread along an axis is below this counts as flat along it:
     /// flat along all three axes is "one point", along two "one line", both degenerate.

@@ -34,7 +34,8 @@ use std::collections::BTreeMap;
 use std::f64::consts::{PI, TAU};
 
 /// Settings of the phase path. Every default is stated on its field.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct PhaseParams {
     /// Step of the coarse hologram grid, metres; it must be finer than the hologram's main
     /// lobe (4 cm works on the accuracy protocol's geometry at 902–928 MHz). The step grows

@@ -25,19 +25,21 @@ use crate::rf::reads::{Measurement, RfidRead};
 use nalgebra::{Matrix3, Vector3};
 
 /// Settings of the range path. Every default is stated on its field.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct RangeParams {
     /// Loss of the first, outlier-laden fit. Default Cauchy with scale 0.03 m (2σ).
     pub loss: RobustLoss,
     /// Expected standard deviation of line-of-sight ranges, metres; the floor of the robust
     /// residual scale. Default 0.015 (the reader model's).
     pub sigma_m: f64,
-    /// Reads with `|r| > outlier_k · max(σ̂, sigma_m)` are outliers. Default 3.
+    /// Reads with `|r| > outlier_k · max(σ̂, sigma_m)` are outliers (a multiple of the scale).
+    /// Default 3.
     pub outlier_k: f64,
     /// Fewest usable reads to attempt a fit (at least 4 are always required: 3 unknowns plus
-    /// one for the residual). Default 5.
+    /// one for the residual), reads. Default 5.
     pub min_reads: usize,
-    /// Fewest inliers, as a fraction of the usable reads. Default 0.5.
+    /// Fewest inliers, as a fraction of the usable reads (0–1). Default 0.5.
     pub min_inlier_fraction: f64,
     /// Largest RMS residual of the inliers for a reported position, metres. Default 0.05.
     pub max_residual_rms_m: f64,
