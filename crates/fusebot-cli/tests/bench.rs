@@ -1,7 +1,7 @@
 //! `fusebot bench` and `fusebot run` end to end: outputs, resume, shards and merge, bad input.
 
 mod common;
-use common::{fresh_dir, fusebot};
+use common::{fresh_dir, fusebot, records};
 
 use serde_json::Value;
 use std::collections::BTreeSet;
@@ -16,14 +16,6 @@ fn ok(args: &[&str]) -> String {
         String::from_utf8_lossy(&r.stderr)
     );
     String::from_utf8_lossy(&r.stdout).into_owned()
-}
-
-fn records(dir: &Path) -> Vec<Value> {
-    std::fs::read_to_string(dir.join("results.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
 }
 
 fn key(v: &Value) -> (String, String, u64, String) {
@@ -187,36 +179,12 @@ fn merge_refuses_results_of_different_configurations() {
     let a = root.join("a");
     let b = root.join("b");
     let run = |dir: &Path, extra: &[&str]| {
-        let mut args = vec![
-            "bench",
-            "table3",
-            "--trials",
-            "1",
-            "--seed",
-            "3",
-            "--out",
-            dir.to_str().unwrap(),
-            "--jobs",
-            "1",
-            "--quiet",
-            "--no-logs",
-            "--policies",
-            "largest-first",
-        ];
-        args.extend(extra);
-        ok(&args);
+        ok(&common::one_trial_bench(dir, "3", extra));
     };
     run(&a, &[]);
     run(&b, &["--tau", "0.5"]);
     let merged = root.join("merged");
-    let r = fusebot(&[
-        "bench",
-        "merge",
-        a.to_str().unwrap(),
-        b.to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
+    let r = common::bench_merge(&[&a, &b], &merged);
     assert_eq!(r.status.code(), Some(2));
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("tau 0.5") && err.contains("tau 0.8"), "{err}");

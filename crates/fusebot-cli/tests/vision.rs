@@ -216,7 +216,7 @@ fn grasp_map_finds_the_ggcnn_weights_and_says_so() {
 
 #[test]
 fn ggcnn_command_reproduces_the_reference_vector() {
-    let Some(weights) = fusebot_core::vision::locate_weights(None).unwrap() else {
+    let Some(weights) = common::test_weights() else {
         eprintln!("SKIPPED: GG-CNN weights not found (set FUSEBOT_MODELS)");
         return;
     };
