@@ -98,6 +98,27 @@ fn config_values_change_what_runs_and_what_is_recorded() {
     let r2 = &records(&out2)[0];
     assert_eq!(r2["tau"], "0.7", "{r2}");
     assert_ne!(r["config_hash"], r2["config_hash"]);
+    // `run` takes it too and writes what ran.
+    let run = root.join("run");
+    ok(&[
+        "run",
+        "table3/untagged",
+        "--seed",
+        "11",
+        "--policy",
+        "largest-first",
+        "--no-pictures",
+        "--config",
+        file.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let effective = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(effective.contains("tau = 0.5"), "{effective}");
+    assert!(
+        effective.contains(r["config_hash"].as_str().unwrap()),
+        "{effective}"
+    );
 }
 
 #[test]

@@ -1,5 +1,5 @@
-//! The run configuration: every setting of a search that is not the scene, the policy's name or
-//! a machine's file layout, as one TOML file (`fusebot bench|run|plan --config FILE`;
+//! The run configuration: every setting of a search that is not the scene or the policy's name,
+//! as one TOML file (`fusebot bench|run|plan --config FILE`;
 //! `fusebot config --default` prints the defaults).
 //!
 //! Every table and key is optional: an empty file is the default configuration. Unknown keys
