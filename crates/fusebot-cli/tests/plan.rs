@@ -123,7 +123,7 @@ fn a_target_in_sight_is_grasped_at_once() {
     assert_eq!(d["target_in_sight"], true);
     assert_eq!(d["reason"], "target in sight");
     assert_eq!(d["target_detection"], "on");
-    assert_eq!(d["target_test"], "colour and size: 1 blobs kept");
+    assert_eq!(d["target_test"], "colour and size: 1 blob kept");
     let label = d["chosen"]["label"].as_u64().unwrap();
     let m = d["masks"]
         .as_array()

@@ -246,6 +246,9 @@ pub struct StepRecord {
     /// Which test decided it ([`fusebot_core::vision::SightTest::describe`]): the colour
     /// test and the size check, with what the check dropped.
     pub target_test: String,
+    /// Masks whose grasp repeated a grasp that lifted nothing since something was last lifted,
+    /// and so counted as infeasible (`[episode] avoid_repeated_grasps`; empty when off).
+    pub repeats_ruled_out: Vec<u16>,
     /// The policy's reason.
     pub reason: String,
     /// The grasp executed (`null` when the policy stopped).
@@ -428,7 +431,8 @@ pub fn run_episode_in(
         target.clone(),
     )
     .with_rf_kernel(settings.rf_kernel)
-    .with_target_kernel(settings.target_kernel);
+    .with_target_kernel(settings.target_kernel)
+    .with_repeat_avoidance(rules.avoid_repeated_grasps);
     for obs in &scan.observations {
         belief.integrate(obs);
     }
@@ -541,6 +545,7 @@ pub fn run_episode_in(
             masks_found: perception.masks.count(),
             target_in_sight: perception.detection.in_sight,
             target_test: perception.detection.test.describe(),
+            repeats_ruled_out: perception.repeats_ruled_out.clone(),
             reason: decision.reason.clone(),
             grasp: None,
             lifted: None,
@@ -602,6 +607,7 @@ pub fn run_episode_in(
             if let Some(epc) = &outcome.lifted_tag {
                 belief.remove_tag(epc);
             }
+            belief.record_grasp_outcome(g, outcome.lifted != Lifted::Nothing);
             outcome_lifted = Some(outcome.lifted);
         }
         record.robot_time_s = sim.elapsed_s();

@@ -208,6 +208,10 @@ pub struct EpisodeRules {
     /// Failure after this many consecutive grasps that lift nothing, at least 1. Default 5
     /// (paper).
     pub max_empty_grasps: u32,
+    /// Whether the robot avoids repeating a grasp that lifted nothing until something is
+    /// lifted (`policy::grasp_memory`: such a mask's grasp counts as infeasible, for every
+    /// policy). Default `false` (Algorithm 1 has no such memory).
+    pub avoid_repeated_grasps: bool,
 }
 
 impl Default for EpisodeRules {
@@ -215,6 +219,7 @@ impl Default for EpisodeRules {
         Self {
             max_actions: 15,
             max_empty_grasps: 5,
+            avoid_repeated_grasps: false,
         }
     }
 }

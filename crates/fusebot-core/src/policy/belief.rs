@@ -3,7 +3,8 @@
 //! comes from a simulator's ground truth: it is all built from [`Observation`]s and
 //! [`TagEstimate`]s.
 
-use super::PolicyError;
+use super::grasp_memory::FailedGrasps;
+use super::{PlannedGrasp, PolicyError};
 use crate::catalog::{Catalog, Epc};
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
@@ -27,6 +28,8 @@ pub struct Belief {
     frames: usize,
     models: DistributionModels,
     distribution: OnceCell<Result<(Distribution, DistributionReport), String>>,
+    failed_grasps: FailedGrasps,
+    avoid_repeated_grasps: bool,
 }
 
 impl Belief {
@@ -57,7 +60,37 @@ impl Belief {
             frames: 0,
             models: DistributionModels::default(),
             distribution: OnceCell::new(),
+            failed_grasps: FailedGrasps::default(),
+            avoid_repeated_grasps: false,
         }
+    }
+
+    /// The same belief that, when `on`, makes perception treat a mask's grasp as infeasible
+    /// while it repeats a grasp that lifted nothing since something was last lifted
+    /// ([`super::grasp_memory`]). Default off.
+    pub fn with_repeat_avoidance(mut self, on: bool) -> Self {
+        self.avoid_repeated_grasps = on;
+        self
+    }
+
+    /// Whether repeats of failed grasps are avoided ([`Belief::with_repeat_avoidance`]).
+    pub fn avoids_repeated_grasps(&self) -> bool {
+        self.avoid_repeated_grasps
+    }
+
+    /// Records an executed grasp's outcome: a grasp that lifted nothing is remembered; lifting
+    /// anything forgets every remembered failure (the pile has changed).
+    pub fn record_grasp_outcome(&mut self, grasp: &PlannedGrasp, lifted_something: bool) {
+        if lifted_something {
+            self.failed_grasps.clear();
+        } else {
+            self.failed_grasps.record(grasp);
+        }
+    }
+
+    /// The grasps that lifted nothing since something was last lifted.
+    pub fn failed_grasps(&self) -> &FailedGrasps {
+        &self.failed_grasps
     }
 
     /// The same belief with the RF kernels of `model` (default: [`RfKernelModel::Occupancy`]).

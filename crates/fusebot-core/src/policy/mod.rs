@@ -20,6 +20,7 @@
 mod belief;
 mod decision;
 mod fusebot;
+pub mod grasp_memory;
 mod largest_first;
 mod mask_score;
 mod naive;

@@ -2,7 +2,8 @@
 //! instance masks (depth segmentation), per-pixel grasp maps (GG-CNN or the analytic model),
 //! the best grasp inside each mask, and the target-colour detection.
 
-use super::Belief;
+use super::grasp_memory::FailedGrasps;
+use super::{Belief, PlannedGrasp};
 use crate::catalog::BoxDims;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::grid::GridSpec;
@@ -43,6 +44,9 @@ pub struct Perception {
     pub detection: TargetDetection,
     /// Target-coloured pixels inside each mask.
     pub target_pixels: Vec<usize>,
+    /// Masks whose grasp repeats a grasp that lifted nothing, ruled out
+    /// ([`Perception::rule_out_repeats`]); empty unless the belief avoids repeats.
+    pub repeats_ruled_out: Vec<u16>,
 }
 
 /// How the perception turns a mask's grasp into `g_i`, the grasp quality the policies weigh.
@@ -204,7 +208,29 @@ impl Perception {
             centroids,
             detection,
             target_pixels,
+            repeats_ruled_out: Vec::new(),
         })
+    }
+
+    /// Marks infeasible, with `g_i` 0, every mask whose planned grasp repeats one of `failed`
+    /// ([`super::grasp_memory`]); returns their labels (also added to
+    /// [`Perception::repeats_ruled_out`]).
+    pub fn rule_out_repeats(&mut self, obs: &Observation, failed: &FailedGrasps) -> Vec<u16> {
+        let mut out = Vec::new();
+        for i in 0..self.best.len() {
+            let label = i as u16 + 1;
+            let Some(g) = self.best[i] else { continue };
+            let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label)) else {
+                continue;
+            };
+            if failed.repeats(&planned.position_world, planned.yaw_rad) {
+                self.best[i] = Some(Grasp { quality: 0.0, ..g });
+                self.feasible[i] = false;
+                out.push(label);
+            }
+        }
+        self.repeats_ruled_out.extend(&out);
+        out
     }
 
     /// The grasp quality `g_i` of mask `label` (0 when it has none).
@@ -644,7 +670,7 @@ impl Perceiver {
         let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
         let masks = segmenter.segment(obs)?;
         let grasps = self.estimator.grasp_maps(obs)?;
-        Perception::from_parts_checked(
+        let mut p = Perception::from_parts_checked(
             obs,
             masks,
             grasps,
@@ -652,6 +678,10 @@ impl Perceiver {
             &self.scoring,
             &belief.target().dims,
             belief.workspace(),
-        )
+        )?;
+        if belief.avoids_repeated_grasps() {
+            p.rule_out_repeats(obs, belief.failed_grasps());
+        }
+        Ok(p)
     }
 }

@@ -397,3 +397,58 @@ fn every_policy_name_round_trips_and_every_fusebot_variant_has_its_own_name() {
     );
     assert!(!by_name("xray", 1).unwrap().looks_from_home_for_target());
 }
+
+/// A grasp that lifted nothing is not planned again on the unchanged scene while the memory is
+/// on: its mask counts as infeasible and FuseBot takes the other, equally likely pile; lifting
+/// anything forgets it.
+#[test]
+fn a_failed_grasp_is_not_repeated_until_something_is_lifted() {
+    let s = scene(B);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let perceive = |b: &Belief| {
+        let mut p = Perception::from_parts(
+            &obs,
+            masks(&obs),
+            uniform_maps(&obs),
+            &TargetColor::default(),
+        )
+        .unwrap();
+        if b.avoids_repeated_grasps() {
+            p.rule_out_repeats(&obs, b.failed_grasps());
+        }
+        p
+    };
+    let decide_on = |b: &Belief, p: &Perception| {
+        let mut f = FuseBot {
+            move_camera: false,
+            ..FuseBot::default()
+        };
+        f.decide(&Step {
+            belief: b,
+            observation: &obs,
+            perception: p,
+        })
+        .unwrap()
+    };
+    let mut b = belief(&s, Vec::new(), None).with_repeat_avoidance(true);
+    let p = perceive(&b);
+    assert!(p.repeats_ruled_out.is_empty());
+    let first = decide_on(&b, &p);
+    let g = *first.grasp().unwrap();
+    let failed = g.label.unwrap();
+    b.record_grasp_outcome(&g, false);
+    assert_eq!(b.failed_grasps().attempts().len(), 1);
+    let p = perceive(&b);
+    assert_eq!(p.repeats_ruled_out, vec![failed]);
+    assert!(!p.is_feasible(failed));
+    assert_eq!(p.grasp_quality(failed), 0.0);
+    let second = decide_on(&b, &p);
+    assert_ne!(chosen(&second), Some(failed), "{}", second.reason);
+    // Without the memory the same failure changes nothing.
+    let mut off = belief(&s, Vec::new(), None);
+    off.record_grasp_outcome(&g, false);
+    assert!(perceive(&off).repeats_ruled_out.is_empty());
+    // Something lifted: the pile changed, the failure is forgotten.
+    b.record_grasp_outcome(&g, true);
+    assert!(perceive(&b).repeats_ruled_out.is_empty());
+}

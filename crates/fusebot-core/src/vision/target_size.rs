@@ -90,14 +90,15 @@ impl SizeLimits {
 }
 
 impl SightTest {
-    /// A short description for logs and decision files, e.g. `"colour and size: 2 blobs kept,
-    /// 1 too large (4100 px, 0.052 m², 0.31 m)"`.
+    /// A short description for logs and decision files, e.g. `"colour and size: 1 blob kept,
+    /// 1 too large for the target (4100 px, 0.0520 m², 0.310 m)"`.
     pub fn describe(&self) -> String {
         match self {
             Self::Off => "off".to_owned(),
             Self::Colour => "colour".to_owned(),
             Self::ColourAndSize(r) => {
-                let mut s = format!("colour and size: {} blobs kept", r.kept_blobs);
+                let plural = if r.kept_blobs == 1 { "" } else { "s" };
+                let mut s = format!("colour and size: {} blob{plural} kept", r.kept_blobs);
                 if r.outside_workspace > 0 {
                     s += &format!(
                         ", {} pixels outside the workspace dropped",

@@ -1,0 +1,95 @@
+//! The robot's memory of grasps that lifted nothing. A grasp that failed on a scene it barely
+//! changed, planned again from the same view, comes out the same: same centre, same closing
+//! axis, and mostly the same outcome (the jaws meet the same neighbour, the item is buried by
+//! the same load). So while nothing has been lifted since, a mask whose planned grasp repeats a
+//! remembered failure (centre within [`REPEAT_RADIUS_M`] horizontally, closing axis within
+//! [`REPEAT_YAW_RAD`]) is treated as infeasible: its `g_i` is 0 and the policies' rules for
+//! infeasible masks apply (remove what blocks it, or take another mask). Lifting anything
+//! changes the pile, and the memory is cleared.
+//!
+//! World frame, metres and radians. The memory holds only what the robot did and whether its
+//! gripper came up empty: no simulator state.
+
+use super::PlannedGrasp;
+use crate::geometry::PointWorld;
+use std::f64::consts::PI;
+
+/// Two grasp centres closer than this (horizontally, metres) are the same grasp.
+pub const REPEAT_RADIUS_M: f64 = 0.02;
+/// Two closing axes closer than this (radians, modulo a half turn) are the same grasp.
+pub const REPEAT_YAW_RAD: f64 = 20.0 * PI / 180.0;
+
+/// One grasp that lifted nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FailedGrasp {
+    /// The grasp centre, world frame, metres.
+    pub position_world: PointWorld,
+    /// The closing axis's angle about world +z from world +x, radians.
+    pub yaw_rad: f64,
+}
+
+/// The grasps that lifted nothing since something was last lifted.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FailedGrasps {
+    attempts: Vec<FailedGrasp>,
+}
+
+impl FailedGrasps {
+    /// Remembers a grasp that lifted nothing.
+    pub fn record(&mut self, grasp: &PlannedGrasp) {
+        self.attempts.push(FailedGrasp {
+            position_world: grasp.position_world,
+            yaw_rad: grasp.yaw_rad,
+        });
+    }
+
+    /// Forgets every failure (something was lifted: the pile has changed).
+    pub fn clear(&mut self) {
+        self.attempts.clear();
+    }
+
+    /// The failures remembered, oldest first.
+    pub fn attempts(&self) -> &[FailedGrasp] {
+        &self.attempts
+    }
+
+    /// Whether a grasp centred at `position_world` with closing-axis angle `yaw_rad` repeats a
+    /// remembered failure.
+    pub fn repeats(&self, position_world: &PointWorld, yaw_rad: f64) -> bool {
+        self.attempts.iter().any(|f| {
+            let d = (f.position_world.x - position_world.x)
+                .hypot(f.position_world.y - position_world.y);
+            // The closing axis is a line: angles a half turn apart are the same axis.
+            let dy = (f.yaw_rad - yaw_rad).rem_euclid(PI);
+            d < REPEAT_RADIUS_M && dy.min(PI - dy) < REPEAT_YAW_RAD
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grasp_repeats_a_failure_near_it_with_a_like_axis_until_cleared() {
+        let mut m = FailedGrasps::default();
+        let p = PointWorld::new(0.10, 0.20, 0.05);
+        assert!(!m.repeats(&p, 0.3));
+        m.attempts.push(FailedGrasp {
+            position_world: p,
+            yaw_rad: 0.3,
+        });
+        // 1.5 cm away and 10° off, at another height: the same grasp.
+        let near = PointWorld::new(0.112, 0.209, 0.09);
+        assert!(m.repeats(&near, 0.3 + 10f64.to_radians()));
+        // The same axis a half turn round.
+        assert!(m.repeats(&p, 0.3 + PI));
+        assert!(m.repeats(&p, 0.3 - PI + 0.1));
+        // 3 cm away, or the axis 45° off: another grasp.
+        assert!(!m.repeats(&PointWorld::new(0.13, 0.20, 0.05), 0.3));
+        assert!(!m.repeats(&p, 0.3 + 45f64.to_radians()));
+        m.clear();
+        assert!(!m.repeats(&p, 0.3));
+        assert!(m.attempts().is_empty());
+    }
+}
