@@ -11,7 +11,7 @@
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
 //! fully_occluded = true    # re-draw until no scan view sees the target
 //! burial = "paper"         # "paper": 1–4 items laid over the target | "deep": two thirds of its pile
-//! max_attempts = 250       # scene draws before giving up
+//! max_attempts = 1000      # scene draws before giving up
 //!
 //! [target]
 //! shape = "box"            # "box" | "flat_box" | "cylinder" | "capsule" | "ball" | "convex" | "random"
@@ -80,7 +80,7 @@ impl Default for ScenarioSpec {
             nearest_tag: NearestTag::Any,
             fully_occluded: true,
             burial: Burial::Paper,
-            max_attempts: 250,
+            max_attempts: 1000,
             target: TargetShapeSpec::default(),
             table: TableSpec::default(),
             scan: ScanSpec::default(),
