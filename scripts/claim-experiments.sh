@@ -28,8 +28,10 @@ $F bench table1 --policies fusebot-target --grasp-scoring raw --rf-kernel paper 
 $F bench table1 --policies fusebot-one-view --grasp-scoring raw --rf-kernel paper --out "$OUT/abl-c-tau" $J
 $F bench table1 --policies fusebot-one-view --rf-kernel paper --out "$OUT/abl-d-calibrated" $J
 $F bench table1 --policies fusebot-one-view --out "$OUT/abl-e-kernel" $J
-# A variant not in the default: the fit target kernel.
+# Variants not in the default: the fit target kernel; the memory of failed grasps (every
+# policy that acts on grasp feasibility is affected, so X-Ray runs again too).
 $F bench table1 --policies fusebot --target-kernel fit --out "$OUT/abl-g-fit" $J
+$F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-grasps.toml --out "$OUT/abl-h-memory" $J
 # The other suites with the defaults, and fig6b/fig6c with the paper's RF kernel too.
 for s in table3 fig6a fig6b fig6c; do
   $F bench $s --out "$OUT/$s" $J
