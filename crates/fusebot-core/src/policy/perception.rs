@@ -91,7 +91,7 @@ impl Perception {
         target_color: &TargetColor,
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
-        Self::build(obs, masks, grasps, Some(target_color), scoring)
+        Self::build(obs, masks, grasps, Some(target_color), scoring, None)
     }
 
     /// As [`Perception::from_parts_scored`], with the target's size check
@@ -106,16 +106,14 @@ impl Perception {
         dims: &BoxDims,
         workspace: &GridSpec,
     ) -> Result<Self, VisionError> {
-        let mut p = Self::build(obs, masks, grasps, Some(target_color), scoring)?;
-        check_target_size(
-            &mut p.detection,
+        Self::build(
             obs,
-            dims,
-            Some(workspace),
-            target_color.min_area,
-        );
-        p.target_pixels = p.detection.pixels_per_instance(&p.masks)?;
-        Ok(p)
+            masks,
+            grasps,
+            Some(target_color),
+            scoring,
+            Some((dims, workspace)),
+        )
     }
 
     /// As [`Perception::from_parts`] with target detection off: no pixel is the target's
@@ -126,16 +124,19 @@ impl Perception {
         masks: InstanceMasks,
         grasps: GraspMaps,
     ) -> Result<Self, VisionError> {
-        Self::build(obs, masks, grasps, None, &GraspScoring::RawMap)
+        Self::build(obs, masks, grasps, None, &GraspScoring::RawMap, None)
     }
 
-    /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`.
+    /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`,
+    /// followed by the size check for a target of box `size.0` inside workspace `size.1` when
+    /// `size` is given ([`crate::vision::target_size`]).
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
         grasps: GraspMaps,
         target_color: Option<&TargetColor>,
         scoring: &GraspScoring,
+        size: Option<(&BoxDims, &GridSpec)>,
     ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
         let quality = grasps.best_per_instance(&masks)?;
@@ -194,7 +195,13 @@ impl Perception {
             })
             .collect();
         let detection = match target_color {
-            Some(c) => detect_target(obs, c)?,
+            Some(c) => {
+                let mut d = detect_target(obs, c)?;
+                if let Some((dims, workspace)) = size {
+                    check_target_size(&mut d, obs, dims, Some(workspace), c.min_area);
+                }
+                d
+            }
             None => TargetDetection::off(obs.depth.width(), obs.depth.height()),
         };
         let target_pixels = detection.pixels_per_instance(&masks)?;
