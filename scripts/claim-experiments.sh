@@ -3,7 +3,7 @@
 # 0-29 (the README's main job); calibration seeds 1000-1059 (scenes and grasp physics, oracle
 # only); grasp-model training seeds 5000-5079, held-out grasp-model seeds 6000-6029;
 # development seeds 7000-7011 (policy variants tried before any report-seed run).
-# Usage: bash scripts/claim-experiments.sh [OUT]   (default out/claim; resumable)
+# Usage: bash scripts/claim-experiments.sh [OUT]   (default out/claim; resumable by the same build: records name the commit they were made by)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/claim}

@@ -192,6 +192,41 @@ fn merge_refuses_results_of_different_configurations() {
 }
 
 #[test]
+fn records_name_the_program_version_and_commit_and_merge_refuses_mixed_versions() {
+    let root = fresh_dir("versions");
+    let a = root.join("a");
+    let b = root.join("b");
+    ok(&common::one_trial_bench(&a, "3", &[]));
+    ok(&common::one_trial_bench(&b, "4", &[]));
+    let text = std::fs::read_to_string(b.join("results.jsonl")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(record["version"], env!("CARGO_PKG_VERSION"), "{record}");
+    let commit = record["commit"].as_str().unwrap();
+    assert!(
+        commit == "unknown"
+            || (commit.len() == 12 && commit.chars().all(|c| c.is_ascii_hexdigit())),
+        "{commit}"
+    );
+    // Records another version of the program wrote are not joined with these.
+    let older = text.replace(
+        &format!("\"version\":\"{}\"", env!("CARGO_PKG_VERSION")),
+        "\"version\":\"0.0.1\"",
+    );
+    assert_ne!(older, text);
+    std::fs::write(b.join("results.jsonl"), older).unwrap();
+    let merged = root.join("merged");
+    let r = common::bench_merge(&[&a, &b], &merged);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("fusebot 0.0.1")
+            && err.contains(&format!("fusebot {}", env!("CARGO_PKG_VERSION"))),
+        "{err}"
+    );
+    assert!(!merged.join("results.jsonl").exists());
+}
+
+#[test]
 fn shards_cover_the_plan_once_and_merge_into_one_summary() {
     let root = fresh_dir("shards");
     let mut all = Vec::new();
@@ -231,6 +266,16 @@ fn shards_cover_the_plan_once_and_merge_into_one_summary() {
     assert!(stdout.contains("merged 4 trials"), "{stdout}");
     let m: BTreeSet<_> = records(&merged).iter().map(key).collect();
     assert_eq!(m, keys);
+    // Merging copies every record unchanged, every float to the last digit.
+    let lines = |d: &Path| -> BTreeSet<String> {
+        std::fs::read_to_string(d.join("results.jsonl"))
+            .unwrap()
+            .lines()
+            .map(str::to_owned)
+            .collect()
+    };
+    let shard_lines: BTreeSet<String> = lines(&s0).union(&lines(&s1)).cloned().collect();
+    assert_eq!(lines(&merged), shard_lines);
     assert!(merged.join("summary.md").exists() && merged.join("table3_cdf.png").exists());
 }
 

@@ -76,7 +76,20 @@ pub struct Provenance {
     /// ([`fusebot_core::config::RunConfig::hash`]: FNV-1a 64 of its canonical TOML, 16 hex
     /// digits); empty in records written before it was recorded.
     pub config_hash: String,
+    /// The program's version ([`PROGRAM_VERSION`]); empty in records written before it was
+    /// recorded.
+    pub version: String,
+    /// The commit the program was built from ([`PROGRAM_COMMIT`]: the checkout's HEAD when it
+    /// was built, 12 hex digits, or `"unknown"`); empty in records written before it was
+    /// recorded.
+    pub commit: String,
 }
+
+/// The version of the program that writes records, `fusebot-sim`'s package version.
+pub const PROGRAM_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The commit the program was built from (see [`Provenance::commit`]).
+pub const PROGRAM_COMMIT: &str = env!("FUSEBOT_COMMIT");
 
 impl fmt::Display for Provenance {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -89,13 +102,16 @@ impl fmt::Display for Provenance {
         };
         write!(
             f,
-            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}, configuration {}",
+            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}, configuration {}, \
+             fusebot {} (commit {})",
             or_none(&self.grasp_model),
             or_none(&self.rf_kernel),
             or_none(&self.target_kernel),
             or_none(&self.tau),
             or_none(&self.burial),
-            or_none(&self.config_hash)
+            or_none(&self.config_hash),
+            or_none(&self.version),
+            or_none(&self.commit)
         )
     }
 }
@@ -387,6 +403,44 @@ mod tests {
         }
         let failed = serde_json::to_string(&record(7, "xray", false)).expect("serialize");
         assert!(failed.contains("\"failure\":\"max_actions\""));
+    }
+
+    #[test]
+    fn times_round_trip_exactly_through_the_file() {
+        // Every bit pattern of a double must survive write then read, so that merging shards
+        // copies records unchanged (serde_json's fast float parser is off by one ulp on some).
+        let dir = scratch("floats");
+        let path = dir.join("results.jsonl");
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            // Finite doubles between 2^-20 and 2^20, any mantissa.
+            f64::from_bits((state & 0x000f_ffff_ffff_ffff) | ((1003 + state % 40) << 52))
+        };
+        let written: Vec<TrialRecord> = (0..3000)
+            .map(|i| TrialRecord {
+                time_s: next(),
+                scan_time_s: next(),
+                compute_s: next(),
+                ..record(i, "fusebot", true)
+            })
+            .collect();
+        for r in &written {
+            append_jsonl(&path, r).expect("append");
+        }
+        let read = read_jsonl(&path).expect("read");
+        for (w, r) in written.iter().zip(&read) {
+            for (a, b) in [
+                (w.time_s, r.time_s),
+                (w.scan_time_s, r.scan_time_s),
+                (w.compute_s, r.compute_s),
+            ] {
+                assert_eq!(a.to_bits(), b.to_bits(), "{a:e} read back as {b:e}");
+            }
+        }
+        assert_eq!(read.len(), written.len());
     }
 
     #[test]

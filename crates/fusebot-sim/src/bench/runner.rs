@@ -13,7 +13,9 @@
 
 use super::error::BenchError;
 use super::plots::write_plots;
-use super::record::{Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl};
+use super::record::{
+    PROGRAM_COMMIT, PROGRAM_VERSION, Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl,
+};
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
 use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
@@ -97,6 +99,8 @@ impl BenchOptions {
             tau: self.config.policy.tau.to_string(),
             burial: self.burial.name().to_owned(),
             config_hash: self.config.hash(),
+            version: PROGRAM_VERSION.to_owned(),
+            commit: PROGRAM_COMMIT.to_owned(),
         }
     }
 }

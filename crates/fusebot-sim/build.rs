@@ -1,0 +1,42 @@
+//! Records the commit the simulator was built from (`FUSEBOT_COMMIT`, short hash or
+//! `"unknown"` outside a git checkout), so every benchmark record can name it.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git").args(args).output().ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let text = String::from_utf8(out.stdout).ok()?;
+    let text = text.trim();
+    (!text.is_empty()).then(|| text.to_owned())
+}
+
+fn main() {
+    let commit = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    println!("cargo:rustc-env=FUSEBOT_COMMIT={commit}");
+    // Rebuild when HEAD moves: HEAD itself (a branch switch) and the branch it names (a commit).
+    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        println!(
+            "cargo:rerun-if-changed={}",
+            PathBuf::from(&dir).join("HEAD").display()
+        );
+    }
+    if let (Some(common), Some(head_ref)) = (
+        git(&["rev-parse", "--git-common-dir"]),
+        git(&["symbolic-ref", "-q", "HEAD"]),
+    ) {
+        let common = PathBuf::from(common);
+        println!(
+            "cargo:rerun-if-changed={}",
+            common.join(&head_ref).display()
+        );
+        println!(
+            "cargo:rerun-if-changed={}",
+            common.join("packed-refs").display()
+        );
+    }
+    println!("cargo:rerun-if-changed=build.rs");
+}
