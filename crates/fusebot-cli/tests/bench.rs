@@ -402,3 +402,83 @@ fn bench_removes_its_lock_when_the_run_fails() {
     assert!(!out.join(".lock").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn faults_are_injected_recorded_and_never_mixed() {
+    let root = fresh_dir("faults");
+    let out = root.join("dropout");
+    ok(&common::one_trial_bench(
+        &out,
+        "3",
+        &["--faults", "tag_dropout=1, dropped_frames=0.5"],
+    ));
+    let recs = records(&out);
+    assert_eq!(recs[0]["faults"], "tag_dropout=1,dropped_frames=0.5");
+    // Every tag is silent, so none is localized.
+    assert_eq!(recs[0]["n_localized"], 0);
+    // Resuming with other faults (or none) does not mix them.
+    for other in [&["--faults", "extra_slip=0.1"][..], &[]] {
+        let r = fusebot(&common::one_trial_bench(&out, "3", other));
+        assert_eq!(r.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("faults tag_dropout=1,dropped_frames=0.5"),
+            "{err}"
+        );
+    }
+    // A spec that cannot be used names the field and value.
+    for (bad, field) in [
+        ("tag_dropout=2", "tag_dropout"),
+        ("holes=0.1", "holes"),
+        ("depth_holes", "depth_holes"),
+    ] {
+        let r = fusebot(&common::one_trial_bench(
+            &root.join("bad"),
+            "3",
+            &["--faults", bad],
+        ));
+        assert_eq!(r.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(field), "{bad}: {err}");
+    }
+}
+
+#[test]
+fn run_logs_what_the_faults_left_it_unable_to_use() {
+    let out = fresh_dir("run-faults");
+    ok(&[
+        "run",
+        "table1/tagged",
+        "--seed",
+        "2",
+        "--policy",
+        "fusebot",
+        "--out",
+        out.to_str().unwrap(),
+        "--analytic",
+        "--no-pictures",
+        "--faults",
+        "tag_dropout=1,depth_holes=0.1",
+    ]);
+    let log = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let header = &lines[0];
+    assert_eq!(header["faults"], "tag_dropout=1,depth_holes=0.1");
+    assert_eq!(header["rfid_reads"], 0);
+    let unread = header["tags_unread"].as_array().unwrap();
+    assert!(!unread.is_empty(), "{header}");
+    let steps: Vec<_> = lines.iter().filter(|l| l["type"] == "step").collect();
+    assert!(!steps.is_empty());
+    for s in steps {
+        assert!(s["depth_missing"].as_f64().unwrap() >= 0.1, "{s}");
+        assert_eq!(s["frames_dropped"], 0);
+    }
+    let scenario = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(
+        scenario.contains("[faults]") && scenario.contains("tag_dropout = 1"),
+        "{scenario}"
+    );
+}

@@ -72,7 +72,7 @@ fn episode_overhead(b: Bencher) {
             ..Default::default()
         })
         .unwrap();
-        let scan = sim.scan();
+        let scan = sim.scan().unwrap();
         let mut obs = scan.observations[0].clone();
         for k in 0..15 {
             let (u, v) = (200 + 17 * k, 150 + 11 * k);

@@ -270,6 +270,10 @@ pub struct StepRecord {
     /// moved view had nothing to grasp, or did not show the target to a policy that looks for
     /// it from there). Every frame is integrated into the map; `view` is the frame acted on.
     pub looks: u32,
+    /// Frames lost this step and taken again (the `dropped_frames` fault).
+    pub frames_dropped: u64,
+    /// The fraction of the acted-on frame's pixels without a depth reading.
+    pub depth_missing: f64,
     /// Compute timings, summed over the step's looks.
     pub timings: StepTimings,
 }
@@ -323,10 +327,19 @@ pub struct EpisodeHeader {
     pub rf_kernel: &'static str,
     /// The target kernel model of the distribution.
     pub target_kernel: &'static str,
-    /// Frames of the scan.
+    /// Frames of the scan (those that arrived).
     pub scan_frames: usize,
+    /// Scan frames that never arrived (the `dropped_frames` fault).
+    pub scan_frames_dropped: usize,
     /// RFID reads of the scan.
     pub rfid_reads: usize,
+    /// Catalog EPCs of which the scan gave no read.
+    pub tags_unread: Vec<String>,
+    /// EPCs the scan read but could not localize.
+    pub tags_not_localized: Vec<String>,
+    /// The faults the scenario injected ([`crate::FaultSpec::name`]; `"none"`). Written for
+    /// the experimenter; the policy never sees it.
+    pub faults: String,
     /// Localized tags: EPC and world position (metres).
     pub tags: Vec<(String, [f64; 3])>,
     /// The target's bounding-box sides, metres.
@@ -419,7 +432,7 @@ pub fn run_episode_in(
     let started = Instant::now();
     let name = contender.name();
     let spec = sim.spec().clone();
-    let scan = sim.scan();
+    let scan = sim.scan()?;
     let scan_time_s = sim.elapsed_s();
     let config = sim.scan_config_at(settings.resolution_m)?;
     let target = sim.target_spec();
@@ -438,6 +451,21 @@ pub fn run_episode_in(
     }
     let tags = localize_all(&scan.reads, &config.workspace, &settings.localize).estimates();
     let n_localized = tags.len();
+    // What the robot can tell it could not use: catalog tags it never heard, and tags it
+    // heard but could not localize.
+    let heard: std::collections::BTreeSet<&str> =
+        scan.reads.iter().map(|r| r.epc.0.as_str()).collect();
+    let catalog = sim.catalog();
+    let tags_unread: Vec<String> = catalog
+        .iter()
+        .map(|item| item.epc.0.clone())
+        .filter(|e| !heard.contains(e.as_str()))
+        .collect();
+    let tags_not_localized: Vec<String> = heard
+        .iter()
+        .filter(|e| !tags.iter().any(|t| t.epc.0 == **e))
+        .map(|e| (*e).to_owned())
+        .collect();
     let home = home_pose(&spec);
     observer.header(&EpisodeHeader {
         kind: "episode",
@@ -448,7 +476,11 @@ pub fn run_episode_in(
         rf_kernel: settings.rf_kernel.name(),
         target_kernel: settings.target_kernel.name(),
         scan_frames: scan.observations.len(),
+        scan_frames_dropped: scan.frames_dropped,
         rfid_reads: scan.reads.len(),
+        tags_unread,
+        tags_not_localized,
+        faults: sim.faults().name(),
         tags: tags
             .iter()
             .map(|t| {
@@ -477,6 +509,7 @@ pub fn run_episode_in(
             break Some(EpisodeFailure::EmptyGrasps);
         }
         step += 1;
+        let dropped_before = sim.frames_dropped();
         let mut pose = match contender {
             Contender::Policy(p) => p
                 .view(&belief, &home, sim.intrinsics())
@@ -569,6 +602,8 @@ pub fn run_episode_in(
             }),
             robot_time_s: 0.0,
             looks,
+            frames_dropped: sim.frames_dropped() - dropped_before,
+            depth_missing: missing_fraction(&obs),
             timings: spent,
         };
         let mut outcome_lifted = None;
@@ -644,6 +679,13 @@ pub fn run_episode_in(
         target_tagged: target.epc.is_some(),
         compute_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// The fraction of a frame's pixels without a usable depth reading.
+fn missing_fraction(obs: &Observation) -> f64 {
+    let d = obs.depth.as_slice();
+    let missing = d.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
+    missing as f64 / d.len().max(1) as f64
 }
 
 /// The simulator's reason for an empty grasp, as a short name.

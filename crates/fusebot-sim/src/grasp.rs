@@ -346,7 +346,8 @@ impl Simulator {
             Err(f) => return Ok((Lifted::Nothing, Some(f), None)),
         };
         let p_slip = BASE_SLIP + SLIP_PER_LOAD * load_ratio;
-        if self.grasp_rng.random::<f64>() < p_slip {
+        // The physics' slip first, then the `extra_slip` fault from its own stream.
+        if self.grasp_rng.random::<f64>() < p_slip || self.faults.slips() {
             return Ok((Lifted::Nothing, Some(GraspFailure::Slipped), None));
         }
         let lifted = if index == self.target {
@@ -354,7 +355,12 @@ impl Simulator {
         } else {
             Lifted::Distractor
         };
-        let tag = self.objects[index].tag.as_ref().map(|(e, _, _)| e.clone());
+        // A tag the `tag_dropout` fault silenced is not read from the lifted item either.
+        let tag = self.objects[index]
+            .tag
+            .as_ref()
+            .map(|(e, _, _)| e.clone())
+            .filter(|e| self.faults.reads_tag(e));
         self.remove_and_settle(index)?;
         Ok((lifted, None, tag))
     }

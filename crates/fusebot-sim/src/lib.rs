@@ -28,7 +28,7 @@
 //! use fusebot_sim::{Grasp, Lifted, ScenarioSpec, Simulator};
 //! let spec = ScenarioSpec { distractors: 12, tagged: 2, ..Default::default() };
 //! let mut sim = Simulator::new(&spec).unwrap();
-//! let scan = sim.scan(); // 8 frames from the square scan, RFID reads along it
+//! let scan = sim.scan().unwrap(); // 8 frames from the square scan, RFID reads along it
 //! assert_eq!(scan.observations.len(), 8);
 //! assert_eq!(sim.catalog().len(), 2);
 //! // The target is hidden from every scan view (the scenario's default).
@@ -53,6 +53,7 @@ pub mod bench;
 mod burial;
 pub mod episode;
 pub mod error;
+pub mod fault;
 pub mod grasp;
 pub mod mesh;
 pub mod oracle;
@@ -71,6 +72,7 @@ pub use episode::{
     EpisodeRules, SearchSettings, StepRecord, StepView, run_episode, run_episode_in,
 };
 pub use error::SimError;
+pub use fault::{FaultSpec, FaultSpecError};
 pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
 pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};

@@ -17,6 +17,9 @@
 //! shape = "box"            # "box" | "flat_box" | "cylinder" | "capsule" | "ball" | "convex" | "random"
 //! dims_m = [0.10, 0.06, 0.05]  # optional: bounding-box sides; random within 3–20 cm otherwise
 //! tagged = false
+//!
+//! [faults]                 # injected faults, all 0 by default (see `fault.rs`)
+//! tag_dropout = 0.0
 //! ```
 //!
 //! ```
@@ -26,6 +29,7 @@
 //! assert!(fusebot_sim::ScenarioSpec::from_toml_str("piles = 7\n").is_err());
 //! ```
 
+use crate::fault::FaultSpec;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -68,6 +72,8 @@ pub struct ScenarioSpec {
     pub meshes: MeshSpec,
     /// The robot's motion-time model.
     pub timing: TimingSpec,
+    /// Faults injected beyond the sensors' and the gripper's own noise (none by default).
+    pub faults: FaultSpec,
 }
 
 impl Default for ScenarioSpec {
@@ -88,6 +94,7 @@ impl Default for ScenarioSpec {
             physics: PhysicsSpec::default(),
             meshes: MeshSpec::default(),
             timing: TimingSpec::default(),
+            faults: FaultSpec::default(),
         }
     }
 }
@@ -396,6 +403,13 @@ impl ScenarioSpec {
         }
         if self.max_attempts == 0 {
             return Err(bad("max_attempts", self.max_attempts, "must be ≥ 1"));
+        }
+        if let Err(e) = self.faults.validate() {
+            return Err(SpecError {
+                field: format!("faults.{}", e.field),
+                value: e.value,
+                reason: e.reason,
+            });
         }
         if let Some(d) = self.target.dims_m {
             if d.iter().any(|s| !s.is_finite() || *s < 0.01 || *s > 0.25) {

@@ -6,6 +6,7 @@
 //! [`Simulator::instances`], for evaluation and oracle code.
 
 use crate::error::SimError;
+use crate::fault::{FaultInjector, FaultSpec, MAX_FRAME_RETRIES};
 use crate::mesh::MeshLibrary;
 use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
 use crate::render::{Raster, RenderItem, TablePlane, Window, rasterize, rasterize_window};
@@ -19,7 +20,8 @@ use fusebot_core::io::{ScanConfig, TargetSpec};
 use fusebot_core::rf::RfidRead;
 use fusebot_core::rf::model::ReaderModel;
 use fusebot_core::{
-    BoxDims, CameraPose, Catalog, CatalogItem, Epc, GridSpec, Intrinsics, Observation, PointWorld,
+    BoxDims, CameraPose, Catalog, CatalogItem, DepthImage, Epc, GridSpec, Intrinsics, Observation,
+    PointWorld,
 };
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
@@ -63,6 +65,8 @@ pub struct Simulator {
     pub(crate) sensor_rng: ChaCha8Rng,
     pub(crate) rfid_rng: ChaCha8Rng,
     pub(crate) grasp_rng: ChaCha8Rng,
+    /// The scenario's injected faults (nothing happens with none).
+    pub(crate) faults: FaultInjector,
     pub(crate) clock: MotionClock,
     pub(crate) attempts: usize,
     pub(crate) settle_steps: usize,
@@ -333,6 +337,10 @@ impl Simulator {
         attempts: usize,
         settle_steps: usize,
     ) -> Self {
+        let tags: Vec<Epc> = objects
+            .iter()
+            .filter_map(|o| o.tag.as_ref().map(|(e, _, _)| e.clone()))
+            .collect();
         Self {
             spec: spec.clone(),
             physics,
@@ -343,6 +351,9 @@ impl Simulator {
             sensor_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, 1 << 32)),
             rfid_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 1)),
             grasp_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 2)),
+            faults: FaultInjector::new(spec.faults, &tags, |k| {
+                sub_seed(spec.seed, (1 << 32) + 16 + k)
+            }),
             clock: MotionClock::new(
                 spec.timing.clone(),
                 Point3::new(0.0, 0.0, spec.scan.height_m),
@@ -476,8 +487,9 @@ impl Simulator {
 
     fn observation_from(&mut self, raster: &Raster, pose: &CameraPose) -> Observation {
         let palette = self.palette();
-        let (depth, color) =
+        let (mut depth, color) =
             apply_sensor(raster, &palette, &self.spec.camera, &mut self.sensor_rng);
+        self.faults.punch_holes(&mut depth);
         Observation {
             depth,
             color: Some(color),
@@ -487,11 +499,39 @@ impl Simulator {
     }
 
     /// Moves the wrist camera to `pose` (`T_world_camera`) and takes one RGB-D frame; the clock
-    /// advances by the travel time and one scan stop.
+    /// advances by the travel time and one scan stop. A frame lost to the scenario's
+    /// `dropped_frames` fault is taken again (another stop's wait), at most
+    /// [`MAX_FRAME_RETRIES`] times; then the frame has no depth readings.
+    /// [`Simulator::frames_dropped`] counts the lost frames.
     pub fn observe(&mut self, pose: &CameraPose) -> Observation {
         self.clock.move_to(pose.centre_world());
-        self.clock.wait(self.spec.timing.scan_stop_s);
-        self.capture(pose)
+        let mut retries = 0;
+        loop {
+            self.clock.wait(self.spec.timing.scan_stop_s);
+            let obs = self.capture(pose);
+            if !self.faults.drops_frame() {
+                return obs;
+            }
+            if retries == MAX_FRAME_RETRIES {
+                return Observation {
+                    depth: DepthImage::empty(obs.depth.width(), obs.depth.height()),
+                    color: None,
+                    ..obs
+                };
+            }
+            retries += 1;
+        }
+    }
+
+    /// Frames lost so far to the `dropped_frames` fault, in the scan and since (a robot knows
+    /// when its camera gave no frame).
+    pub fn frames_dropped(&self) -> u64 {
+        self.faults.frames_dropped()
+    }
+
+    /// The faults the scenario injects.
+    pub fn faults(&self) -> &FaultSpec {
+        self.faults.spec()
     }
 
     /// The ground-truth instance image from `pose`: row-major `(v, u)`, 0 = table or background,
@@ -532,6 +572,9 @@ impl Simulator {
             .filter(|o| o.present)
             .filter_map(|o| {
                 let (epc, local, offsets) = o.tag.as_ref()?;
+                if !self.faults.reads_tag(epc) {
+                    return None;
+                }
                 let pose = self.physics.pose(o.body);
                 let p = pose.transform_point(Vec3::new(
                     local[0] as f32,
@@ -570,6 +613,8 @@ impl Simulator {
                 &mut self.rfid_rng,
             ));
         }
+        self.faults
+            .corrupt_ranges(&mut out, self.reader.range.nlos_bias_m);
         out
     }
 
@@ -602,24 +647,84 @@ impl Simulator {
     }
 
     /// Runs the square scan: frames at every stop and range reads along the antenna's path;
-    /// the clock advances by the path at arm speed plus a dwell per stop.
-    pub fn scan(&mut self) -> ScanResult {
+    /// the clock advances by the path at arm speed plus a dwell per stop. Frames lost to the
+    /// `dropped_frames` fault are missing from the result; with the `moved_tags` fault, tagged
+    /// items are disturbed after the scan (see [`FaultSpec::moved_tags`]).
+    pub fn scan(&mut self) -> Result<ScanResult, SimError> {
         let plan = self.scan_plan();
         if let Some(first) = plan.camera_poses.first() {
             self.clock.move_to(first.centre_world());
         }
-        let observations: Vec<Observation> =
-            plan.camera_poses.iter().map(|p| self.capture(p)).collect();
+        let mut observations = Vec::with_capacity(plan.camera_poses.len());
+        let mut frames_dropped = 0;
+        for p in &plan.camera_poses {
+            // The frame is rendered either way, so that the sensor noise of the others does
+            // not depend on which were lost.
+            let obs = self.capture(p);
+            if self.faults.drops_frame() {
+                frames_dropped += 1;
+            } else {
+                observations.push(obs);
+            }
+        }
         let travel_s = plan.path_length_m / self.spec.timing.arm_speed_m_s;
         let per_stop = travel_s / plan.antenna_path.len().max(1) as f64;
         let reads = self.rfid_reads(&plan.antenna_path, per_stop);
         self.clock
             .wait(travel_s + self.spec.timing.scan_stop_s * plan.camera_poses.len() as f64);
-        ScanResult {
+        self.disturb_tagged_items()?;
+        Ok(ScanResult {
             observations,
             reads,
             plan,
+            frames_dropped,
+        })
+    }
+
+    /// The `moved_tags` fault: each present tagged item, with the fault's probability, is moved
+    /// and turned, dropped from 2 cm above the highest item, and the pile re-settles.
+    fn disturb_tagged_items(&mut self) -> Result<(), SimError> {
+        let mut moved = false;
+        for i in 0..self.objects.len() {
+            if !(self.objects[i].present && self.objects[i].tag.is_some()) {
+                continue;
+            }
+            let Some((shift, yaw)) = self.faults.disturbance() else {
+                continue;
+            };
+            let top = self
+                .objects
+                .iter()
+                .filter(|o| o.present)
+                .flat_map(|o| o.mesh.vertices_in(&self.physics.pose(o.body)))
+                .map(|v| v.z)
+                .fold(0.0f32, f32::max);
+            let o = &self.objects[i];
+            let pose = self.physics.pose(o.body);
+            let low = o
+                .mesh
+                .vertices_in(&pose)
+                .iter()
+                .map(|v| v.z)
+                .fold(f32::INFINITY, f32::min);
+            // Stay over the table, 10 cm in from its edges.
+            let half = self
+                .spec
+                .table
+                .half_extent_m
+                .map(|h| (h - 0.1).max(0.0) as f32);
+            let t = pose.translation;
+            let x = (t.x + shift[0] as f32).clamp(-half[0], half[0]);
+            let y = (t.y + shift[1] as f32).clamp(-half[1], half[1]);
+            let lift = top - low + 0.02;
+            self.physics
+                .nudge(o.body, Vec3::new(x - t.x, y - t.y, lift), yaw as f32);
+            moved = true;
         }
+        if moved {
+            self.settle_present("re-settling after moving tagged items (fault)")?;
+        }
+        Ok(())
     }
 
     /// The catalog of tagged items (EPC → bounding-box sides), as a warehouse would know it.
@@ -879,6 +984,8 @@ pub struct ScanResult {
     pub reads: Vec<RfidRead>,
     /// The plan that was followed.
     pub plan: ScanPlan,
+    /// Frames lost to the `dropped_frames` fault (missing from `observations`).
+    pub frames_dropped: usize,
 }
 
 /// Shapes that roll and get extra damping so they come to rest.

@@ -5,6 +5,7 @@
 
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
+use fusebot_sim::FaultSpec;
 use fusebot_sim::bench::error::BenchError;
 use fusebot_sim::bench::lock::OutLock;
 use fusebot_sim::bench::runner::{BenchOptions, Shard, merge, run_bench};
@@ -70,12 +71,22 @@ pub struct RunArgs {
     /// and burial.
     #[command(flatten)]
     pub search: SearchArgs,
+    /// Faults injected into every scene, `name=value` pairs separated by commas (tag_dropout,
+    /// range_outliers, depth_holes, dropped_frames, extra_slip, moved_tags), e.g.
+    /// `tag_dropout=0.3`; `none` by default.
+    #[arg(long, value_name = "SPEC", value_parser = parse_faults)]
+    pub faults: Option<FaultSpec>,
     /// Do not write the per-episode step logs under logs/.
     #[arg(long)]
     pub no_logs: bool,
     /// Do not show the progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `--faults SPEC` ([`FaultSpec::parse`]).
+pub fn parse_faults(text: &str) -> Result<FaultSpec, String> {
+    FaultSpec::parse(text).map_err(|e| e.to_string())
 }
 
 fn bench_error(e: BenchError) -> anyhow::Error {
@@ -126,6 +137,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         logs: !r.no_logs,
         config,
         burial: r.search.burial().unwrap_or_default(),
+        faults: r.faults.unwrap_or_default(),
     };
     // One run per output directory; the lock file goes when `lock` drops, on error too.
     let lock = OutLock::acquire(&opts.out).map_err(bench_error)?;

@@ -398,7 +398,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             ..ScenarioSpec::default()
         };
         let mut sim = Simulator::new(&spec).with_context(|| format!("scene of seed {seed}"))?;
-        let scan = sim.scan();
+        let scan = sim.scan().with_context(|| format!("scan of seed {seed}"))?;
         // The view with the most ground-truth item pixels (first on ties).
         let mut best_view = (0usize, 0usize, Vec::new());
         for (i, pose) in scan.plan.camera_poses.iter().enumerate() {

@@ -14,7 +14,7 @@ use fusebot_sim::bench::runner::{CONFIG_FILE, config_file_text};
 use fusebot_sim::bench::suite::suite_cells;
 use fusebot_sim::episode::{Both, EpisodeLog};
 use fusebot_sim::{
-    CONTENDER_NAMES, Contender, EpisodeObserver, ScenarioSpec, StepView, run_episode,
+    CONTENDER_NAMES, Contender, EpisodeObserver, FaultSpec, ScenarioSpec, StepView, run_episode,
 };
 use std::path::{Path, PathBuf};
 
@@ -37,6 +37,10 @@ pub struct Args {
     /// and burial.
     #[command(flatten)]
     pub search: SearchArgs,
+    /// Faults injected into the scene (overrides the scenario's `[faults]`), e.g.
+    /// `tag_dropout=0.3,extra_slip=0.1`; see `fusebot bench --faults`.
+    #[arg(long, value_name = "SPEC", value_parser = super::bench::parse_faults)]
+    pub faults: Option<FaultSpec>,
     /// Do not draw the step pictures.
     #[arg(long)]
     pub no_pictures: bool,
@@ -112,6 +116,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut spec = resolve_scenario(&a.scenario, a.seed)?;
     if let Some(b) = a.search.burial() {
         spec.burial = b;
+    }
+    if let Some(f) = a.faults {
+        spec.faults = f;
     }
     let super::search_args::Configured { config, perceiver } = a.search.effective()?;
     let mut contender = Contender::by_name_with(&a.policy, spec.seed, &config.policy.settings())

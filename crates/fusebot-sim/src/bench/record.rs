@@ -72,6 +72,9 @@ pub struct Provenance {
     pub tau: String,
     /// How the target is hidden (`"paper"` or `"deep"`).
     pub burial: String,
+    /// The faults injected ([`crate::FaultSpec::name`]: `"none"`, or e.g.
+    /// `"tag_dropout=0.3"`); empty in records written before it was recorded.
+    pub faults: String,
     /// The effective run configuration's hash
     /// ([`fusebot_core::config::RunConfig::hash`]: FNV-1a 64 of its canonical TOML, 16 hex
     /// digits); empty in records written before it was recorded.
@@ -102,13 +105,14 @@ impl fmt::Display for Provenance {
         };
         write!(
             f,
-            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}, configuration {}, \
-             fusebot {} (commit {})",
+            "grasp model {}, RF kernel {}, target kernel {}, tau {}, burial {}, faults {}, \
+             configuration {}, fusebot {} (commit {})",
             or_none(&self.grasp_model),
             or_none(&self.rf_kernel),
             or_none(&self.target_kernel),
             or_none(&self.tau),
             or_none(&self.burial),
+            or_none(&self.faults),
             or_none(&self.config_hash),
             or_none(&self.version),
             or_none(&self.commit)

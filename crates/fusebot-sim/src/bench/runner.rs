@@ -18,6 +18,7 @@ use super::record::{
 };
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
+use crate::FaultSpec;
 use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
 use crate::scenario::Burial;
 use fusebot_core::config::RunConfig;
@@ -83,6 +84,8 @@ pub struct BenchOptions {
     pub config: RunConfig,
     /// How every scene hides its target.
     pub burial: Burial,
+    /// The faults injected into every scene (none by default).
+    pub faults: FaultSpec,
 }
 
 impl BenchOptions {
@@ -98,6 +101,7 @@ impl BenchOptions {
             target_kernel: self.config.policy.target_kernel.name().to_owned(),
             tau: self.config.policy.tau.to_string(),
             burial: self.burial.name().to_owned(),
+            faults: self.faults.name(),
             config_hash: self.config.hash(),
             version: PROGRAM_VERSION.to_owned(),
             commit: PROGRAM_COMMIT.to_owned(),
@@ -176,6 +180,7 @@ pub fn run_trial(
 ) -> Result<TrialRecord, BenchError> {
     let mut spec = trial.cell.scenario(trial.scene_seed);
     spec.burial = opts.burial;
+    spec.faults = opts.faults;
     let settings = &SearchSettings::from_config(&opts.config);
     let policy = opts.config.policy.settings();
     let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &policy)
