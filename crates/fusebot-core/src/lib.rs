@@ -34,6 +34,7 @@ pub mod observation;
 pub mod occupancy;
 pub mod policy;
 pub mod rf;
+pub mod search;
 pub mod vision;
 pub mod viz;
 

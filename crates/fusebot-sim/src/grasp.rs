@@ -82,16 +82,8 @@ impl Grasp {
     }
 }
 
-/// What a grasp brought up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Lifted {
-    /// Nothing: the grasp failed.
-    Nothing,
-    /// An item that is not the target.
-    Distractor,
-    /// The target.
-    Target,
-}
+/// What a grasp brought up (the search loop's own type).
+pub use fusebot_core::search::Lifted;
 
 /// Why a grasp lifted nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]

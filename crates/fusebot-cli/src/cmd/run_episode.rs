@@ -153,7 +153,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &mut Both(&mut log, observer),
     )
     .map_err(|e| match e {
-        fusebot_sim::EpisodeError::Sim(fusebot_sim::SimError::Spec(s)) => {
+        fusebot_sim::EpisodeError::Robot(fusebot_sim::SimError::Spec(s)) => {
             anyhow::Error::new(BadInput(format!("scenario {}: {s}", a.scenario)))
         }
         other => anyhow::Error::new(other),

@@ -1,0 +1,333 @@
+//! The closed-loop search (paper Algorithm 1 and §VII-C) on any [`Robot`]: scan (camera +
+//! RFID), localize the tags, then repeat — choose a view, observe, update the map, perceive,
+//! decide, grasp — until the target is lifted or a stopping rule ends the search.
+//!
+//! Stopping rules ([`crate::config::EpisodeRules`]): every grasp attempt is one action (a
+//! distractor, the target or a miss); the search fails at `max_actions` actions without the
+//! target, or after `max_empty_grasps` consecutive grasps that lift nothing, or when the
+//! chooser finds nothing to grasp even from the overview pose. A tag read from a lifted item is
+//! forgotten (its item has left the scene).
+//!
+//! The chooser receives only what a robot has: the frames with their poses, the RFID reads (as
+//! tag estimates), the catalog, the target's description, and after each grasp whether
+//! something came up and the tag the wrist antenna read from it.
+//!
+//! ```
+//! # use fusebot_core::search::*;
+//! # fn demo<R: Robot>(robot: &mut R) -> Result<(), SearchError<R::Error>> {
+//! use fusebot_core::policy::{Perceiver, by_name};
+//! use fusebot_core::vision::VisionSettings;
+//! use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
+//! let mut policy = by_name("fusebot", 0).expect("a policy");
+//! let estimator = GraspEstimator::Analytic(AnalyticParams::default());
+//! let perceiver = Perceiver::new(VisionSettings::default(), estimator);
+//! let result = run_search(robot, &mut policy, &perceiver, &SearchSettings::default(), &mut ())?;
+//! println!("{} in {} actions", if result.success { "found" } else { "not found" }, result.actions);
+//! # Ok(()) }
+//! ```
+
+mod chooser;
+mod log;
+mod robot;
+mod settings;
+
+pub use chooser::Chooser;
+pub use log::{
+    Both, EpisodeFailure, EpisodeHeader, EpisodeLog, EpisodeObserver, EpisodeResult, LoggedGrasp,
+    LoggedMask, LoggedPose, StepRecord, StepTimings, StepView,
+};
+pub use robot::{GraspReport, Lifted, Robot, RobotScan, Workspace};
+pub use settings::SearchSettings;
+
+use crate::policy::{Action, Belief, Decision, Perceiver, Perception, PolicyError, Step};
+use crate::rf::localize_all;
+use crate::vision::VisionError;
+use crate::{CameraPose, Observation};
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+/// An error while searching.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SearchError<E: std::error::Error + 'static> {
+    /// The robot failed (a driver, the simulator's physics).
+    #[error(transparent)]
+    Robot(E),
+    /// The chooser failed.
+    #[error("policy {policy}: {source}")]
+    Policy {
+        /// The chooser's name.
+        policy: &'static str,
+        /// What failed.
+        source: PolicyError,
+    },
+    /// Perception failed on a frame.
+    #[error("perception: {0}")]
+    Perception(#[from] VisionError),
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// One look of a step: the pose, its frame, what perception made of it and the decision on it.
+type Looked = (CameraPose, Observation, Perception, Decision);
+
+/// The fraction of a frame's pixels without a usable depth reading.
+fn missing_fraction(obs: &Observation) -> f64 {
+    let d = obs.depth.as_slice();
+    let missing = d.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
+    missing as f64 / d.len().max(1) as f64
+}
+
+/// Runs one search of `chooser` on `robot`, reporting the header and every step to `observer`.
+/// The same robot state, chooser and perceiver give the same decisions and the same result
+/// (apart from compute timings).
+pub fn run_search<R, C>(
+    robot: &mut R,
+    chooser: &mut C,
+    perceiver: &Perceiver,
+    settings: &SearchSettings,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<EpisodeResult, SearchError<R::Error>>
+where
+    R: Robot + ?Sized,
+    C: Chooser<R> + ?Sized,
+{
+    let rules = &settings.rules;
+    let started = Instant::now();
+    let name = chooser.name();
+    let scan = robot.scan().map_err(SearchError::Robot)?;
+    let scan_time_s = robot.elapsed_s();
+    let workspace = robot
+        .workspace(settings.resolution_m)
+        .map_err(SearchError::Robot)?;
+    let target = robot.target();
+    let catalog = robot.catalog();
+    let n_tags = catalog.len();
+    let mut belief = Belief::new(
+        workspace.grid,
+        workspace.max_range_m,
+        catalog.clone(),
+        target.clone(),
+    )
+    .with_rf_kernel(settings.rf_kernel)
+    .with_target_kernel(settings.target_kernel)
+    .with_repeat_avoidance(rules.avoid_repeated_grasps);
+    for obs in &scan.observations {
+        belief.integrate(obs);
+    }
+    let tags = localize_all(&scan.reads, &workspace.grid, &settings.localize).estimates();
+    let n_localized = tags.len();
+    // What the robot can tell it could not use: catalog tags it never heard, and tags it
+    // heard but could not localize.
+    let heard: BTreeSet<&str> = scan.reads.iter().map(|r| r.epc.0.as_str()).collect();
+    let tags_unread: Vec<String> = catalog
+        .iter()
+        .map(|item| item.epc.0.clone())
+        .filter(|e| !heard.contains(e.as_str()))
+        .collect();
+    let tags_not_localized: Vec<String> = heard
+        .iter()
+        .filter(|e| !tags.iter().any(|t| t.epc.0 == **e))
+        .map(|e| (*e).to_owned())
+        .collect();
+    let home = robot.home();
+    let scene_seed = robot.scene_seed();
+    observer.header(&EpisodeHeader {
+        kind: "episode",
+        policy: name,
+        scene_seed,
+        grasp_model: perceiver.grasp_model().name(),
+        grasp_scoring: perceiver.scoring().name(),
+        rf_kernel: settings.rf_kernel.name(),
+        target_kernel: settings.target_kernel.name(),
+        scan_frames: scan.observations.len(),
+        scan_frames_dropped: scan.frames_dropped,
+        rfid_reads: scan.reads.len(),
+        tags_unread,
+        tags_not_localized,
+        faults: robot.injected_faults(),
+        tags: tags
+            .iter()
+            .map(|t| {
+                let p = t.position;
+                (t.epc.0.clone(), [p.x, p.y, p.z])
+            })
+            .collect(),
+        target_dims_m: target.dims.sides(),
+        target_epc: target.epc.as_ref().map(|e| e.0.clone()),
+        home: LoggedPose::from(&home),
+    });
+    belief.set_tags(tags);
+
+    let policy_error = |source| SearchError::Policy {
+        policy: name,
+        source,
+    };
+    let mut actions = 0u32;
+    let mut empty = 0u32;
+    let mut step = 0u32;
+    let look_for_target = chooser.looks_from_home_for_target();
+    let failure = loop {
+        if actions >= rules.max_actions {
+            break Some(EpisodeFailure::MaxActions);
+        }
+        if empty >= rules.max_empty_grasps {
+            break Some(EpisodeFailure::EmptyGrasps);
+        }
+        step += 1;
+        let dropped_before = robot.frames_dropped();
+        let mut pose = chooser.view(robot, &belief, &home).map_err(policy_error)?;
+        // Look, perceive, decide; a chooser that finds nothing to grasp from a moved view gets
+        // one more look from the overview pose, and so does one that asks to look for the
+        // target from there (`Policy::looks_from_home_for_target`): it acts on the overview's
+        // frame when that shows the target and gives a grasp, else on the moved view's.
+        let mut moved: Option<Looked> = None;
+        let mut looks = 0u32;
+        let mut spent = StepTimings::default();
+        let (pose, obs, perception, decision) = loop {
+            looks += 1;
+            let mut timings = StepTimings::default();
+            let t = Instant::now();
+            let obs = robot.observe(&pose).map_err(SearchError::Robot)?;
+            timings.observe_ms = ms(t);
+            let t = Instant::now();
+            belief.integrate(&obs);
+            timings.map_ms = ms(t);
+            let t = Instant::now();
+            let perception = perceiver.perceive(&obs, &belief)?;
+            timings.perceive_ms = ms(t);
+            let t = Instant::now();
+            let s = Step {
+                belief: &belief,
+                observation: &obs,
+                perception: &perception,
+            };
+            let decision = chooser.decide(robot, &s).map_err(policy_error)?;
+            timings.decide_ms = ms(t);
+            spent = spent.plus(timings);
+            if pose != home {
+                let has_grasp = decision.grasp().is_some();
+                if !has_grasp || (look_for_target && !perception.detection.in_sight) {
+                    if has_grasp {
+                        moved = Some((pose, obs, perception, decision));
+                    }
+                    pose = home;
+                    continue;
+                }
+            }
+            // The overview's frame wins over the moved view's only when it shows the target
+            // and gives a grasp.
+            let overview_acts = perception.detection.in_sight && decision.grasp().is_some();
+            if let Some(first) = moved.take()
+                && !overview_acts
+            {
+                break first;
+            }
+            break (pose, obs, perception, decision);
+        };
+        let mut record = StepRecord {
+            kind: "step",
+            step,
+            view: LoggedPose::from(&pose),
+            masks_found: perception.masks.count(),
+            target_in_sight: perception.detection.in_sight,
+            target_test: perception.detection.test.describe(),
+            repeats_ruled_out: perception.repeats_ruled_out.clone(),
+            reason: decision.reason.clone(),
+            grasp: None,
+            lifted: None,
+            grasp_failure: None,
+            lifted_tag: None,
+            masks: decision
+                .masks
+                .iter()
+                .map(|m| LoggedMask {
+                    label: m.label,
+                    pixels: m.pixels,
+                    score: m.score,
+                    grasp_quality: m.grasp_quality,
+                    target_pixels: m.target_pixels,
+                })
+                .collect(),
+            distribution_peak: belief.distribution().ok().map(|(d, _)| {
+                let (v, p) = d.argmax();
+                let c = d.grid().spec().centre(v);
+                ([c.x, c.y, c.z], p as f64)
+            }),
+            robot_time_s: 0.0,
+            looks,
+            frames_dropped: robot.frames_dropped() - dropped_before,
+            depth_missing: missing_fraction(&obs),
+            timings: spent,
+        };
+        let mut outcome_lifted = None;
+        if let Action::Grasp(g) = &decision.action {
+            let t = Instant::now();
+            let report = robot.execute(g).map_err(SearchError::Robot)?;
+            record.timings.execute_ms = ms(t);
+            actions += 1;
+            let p = g.position_world;
+            record.grasp = Some(LoggedGrasp {
+                label: g.label,
+                pixel: [g.pixel.u, g.pixel.v],
+                quality: g.pixel.quality as f64,
+                position: [p.x, p.y, p.z],
+                yaw_rad: g.yaw_rad,
+                opening_m: g.opening_m,
+                feasible: g.label.map(|l| perception.is_feasible(l)),
+                features: g.label.and_then(|l| perception.features_of(l).copied()),
+            });
+            record.lifted = Some(report.lifted.name());
+            record.grasp_failure = report.failure.clone();
+            record.lifted_tag = report.tag.as_ref().map(|e| e.0.clone());
+            if report.lifted == Lifted::Nothing {
+                empty += 1;
+            } else {
+                empty = 0;
+            }
+            if let Some(epc) = &report.tag {
+                belief.remove_tag(epc);
+            }
+            belief.record_grasp_outcome(g, report.lifted != Lifted::Nothing);
+            outcome_lifted = Some(report.lifted);
+        }
+        record.robot_time_s = robot.elapsed_s();
+        observer.step(&StepView {
+            record: &record,
+            observation: &obs,
+            perception: &perception,
+            belief: &belief,
+            decision: &decision,
+        });
+        match outcome_lifted {
+            Some(Lifted::Target) => break None,
+            Some(_) => {}
+            None => break Some(EpisodeFailure::NoGrasp),
+        }
+    };
+    // A vision-only policy's robot would not have scanned: its time starts at the overview.
+    let charged_scan_s = if chooser.uses_scan() {
+        scan_time_s
+    } else {
+        0.0
+    };
+    Ok(EpisodeResult {
+        kind: "result",
+        policy: name,
+        scene_seed,
+        success: failure.is_none(),
+        actions,
+        failure,
+        time_s: robot.elapsed_s() - scan_time_s + charged_scan_s,
+        scan_time_s: charged_scan_s,
+        n_tags,
+        n_localized,
+        target_tagged: target.epc.is_some(),
+        compute_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests;

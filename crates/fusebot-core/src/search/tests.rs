@@ -1,0 +1,329 @@
+//! The search loop on a fake robot made of boxes (no simulator): the target grasped once seen,
+//! the stopping rules, forgetting lifted tags, and robot errors.
+
+use super::*;
+use crate::catalog::{BoxDims, Catalog, CatalogItem, Epc};
+use crate::config::EpisodeRules;
+use crate::example::{BoxScene, SceneBox, camera_above};
+use crate::geometry::Intrinsics;
+use crate::grid::GridSpec;
+use crate::io::TargetSpec;
+use crate::policy::{PlannedGrasp, by_name};
+use crate::rf::{Measurement, RfidRead};
+use crate::vision::VisionSettings;
+use crate::vision::grasp::{AnalyticParams, GraspEstimator};
+use nalgebra::Point3;
+
+const BLUE: [u8; 3] = [40, 90, 200];
+const RED: [u8; 3] = [220, 20, 20];
+
+/// A robot over a table of boxes: frames rendered from any pose, a grasp lifts the box whose
+/// footprint holds the grasp point, unless `grip` says it slips.
+struct BoxRobot {
+    scene: BoxScene,
+    k: Intrinsics,
+    clock_s: f64,
+    /// Whether grasps ever lift anything.
+    grip: bool,
+    /// Fail with an error at this grasp (1-based).
+    fail_at: Option<u32>,
+    grasps: u32,
+    /// The tags read in the scan: (EPC, position) of the tagged boxes.
+    tags: Vec<(Epc, Point3<f64>)>,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("the arm stopped: {0}")]
+struct ArmError(&'static str);
+
+impl BoxRobot {
+    fn new(boxes: Vec<SceneBox>, target: usize, grip: bool) -> Self {
+        let tags = boxes
+            .iter()
+            .filter_map(|b| b.tag.as_ref().map(|(e, p)| (e.clone(), *p)))
+            .collect();
+        Self {
+            scene: BoxScene {
+                boxes,
+                target: Some(target),
+            },
+            k: Intrinsics::pinhole(320, 240, 307.5, 307.5, 159.5, 119.5),
+            clock_s: 0.0,
+            grip,
+            fail_at: None,
+            grasps: 0,
+            tags,
+        }
+    }
+}
+
+impl Robot for BoxRobot {
+    type Error = ArmError;
+
+    fn scan(&mut self) -> Result<RobotScan, ArmError> {
+        self.clock_s += 10.0;
+        let mut reads = Vec::new();
+        for (epc, p) in &self.tags {
+            for a in crate::example::square_scan([-0.25, 0.25], [-0.25, 0.25], 0.6, 3) {
+                reads.push(RfidRead {
+                    epc: epc.clone(),
+                    antenna_world: a,
+                    measurement: Measurement::Range {
+                        range_m: (a - p).norm(),
+                    },
+                    rssi_dbm: None,
+                    timestamp_s: None,
+                });
+            }
+        }
+        Ok(RobotScan {
+            observations: vec![self.scene.render(&self.k, &camera_above([0.0, 0.0, 0.6]))],
+            reads,
+            frames_dropped: 0,
+        })
+    }
+
+    fn observe(&mut self, pose: &CameraPose) -> Result<Observation, ArmError> {
+        self.clock_s += 1.0;
+        Ok(self.scene.render(&self.k, pose))
+    }
+
+    fn execute(&mut self, grasp: &PlannedGrasp) -> Result<GraspReport, ArmError> {
+        self.clock_s += 5.0;
+        self.grasps += 1;
+        if self.fail_at == Some(self.grasps) {
+            return Err(ArmError("emergency stop"));
+        }
+        let p = grasp.position_world;
+        // The highest box whose footprint holds the grasp point.
+        let hit = (0..self.scene.boxes.len())
+            .filter(|&i| {
+                let b = &self.scene.boxes[i];
+                (p.x - b.centre.x).abs() <= b.half[0] + 0.005
+                    && (p.y - b.centre.y).abs() <= b.half[1] + 0.005
+            })
+            .max_by(|&i, &j| {
+                let top = |k: usize| self.scene.boxes[k].centre.z + self.scene.boxes[k].half[2];
+                top(i).total_cmp(&top(j))
+            });
+        let (Some(i), true) = (hit, self.grip) else {
+            return Ok(GraspReport {
+                lifted: Lifted::Nothing,
+                failure: Some("slipped".into()),
+                tag: None,
+            });
+        };
+        let b = self.scene.boxes.remove(i);
+        let lifted = if Some(i) == self.scene.target {
+            self.scene.target = None;
+            Lifted::Target
+        } else {
+            if let Some(t) = self.scene.target.as_mut()
+                && *t > i
+            {
+                *t -= 1;
+            }
+            Lifted::Distractor
+        };
+        Ok(GraspReport {
+            lifted,
+            failure: None,
+            tag: b.tag.map(|(e, _)| e),
+        })
+    }
+
+    fn catalog(&self) -> Catalog {
+        let mut c = Catalog::new();
+        for (epc, _) in &self.tags {
+            c.insert(CatalogItem {
+                epc: epc.clone(),
+                dims: BoxDims::new([0.07, 0.12, 0.06]).unwrap(),
+                name: None,
+            });
+        }
+        c
+    }
+
+    fn target(&self) -> TargetSpec {
+        TargetSpec {
+            dims: BoxDims::new([0.06, 0.06, 0.04]).unwrap(),
+            epc: None,
+        }
+    }
+
+    fn workspace(&self, resolution_m: f64) -> Result<Workspace, ArmError> {
+        Ok(Workspace {
+            grid: GridSpec::from_bounds([-0.3, -0.3, 0.0], [0.3, 0.3, 0.2], resolution_m)
+                .map_err(|_| ArmError("bad grid"))?,
+            max_range_m: 2.0,
+        })
+    }
+
+    fn intrinsics(&self) -> &Intrinsics {
+        &self.k
+    }
+
+    fn home(&self) -> CameraPose {
+        camera_above([0.0, 0.0, 0.6])
+    }
+
+    fn elapsed_s(&self) -> f64 {
+        self.clock_s
+    }
+}
+
+fn perceiver() -> Perceiver {
+    Perceiver::new(
+        VisionSettings::default(),
+        GraspEstimator::Analytic(AnalyticParams::default()),
+    )
+}
+
+/// A red target (6 × 6 × 4 cm) in the open and a blue box (tagged `tag`) beside it.
+fn open_scene(tag: Option<&str>) -> Vec<SceneBox> {
+    let mut blue = SceneBox::on_table(-0.12, 0.0, [0.07, 0.12, 0.06], BLUE);
+    blue.tag = tag.map(|e| (Epc(e.into()), Point3::new(-0.12, 0.0, 0.06)));
+    vec![SceneBox::on_table(0.1, 0.05, [0.06, 0.06, 0.04], RED), blue]
+}
+
+fn search(robot: &mut BoxRobot, policy: &str) -> (EpisodeResult, EpisodeLog) {
+    let mut chooser = by_name(policy, 0).unwrap();
+    let mut log = EpisodeLog::default();
+    let result = run_search(
+        robot,
+        &mut chooser,
+        &perceiver(),
+        &SearchSettings::default(),
+        &mut log,
+    )
+    .unwrap();
+    (result, log)
+}
+
+fn lines(log: &EpisodeLog) -> Vec<serde_json::Value> {
+    log.lines
+        .iter()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn a_target_in_sight_is_grasped_first_and_ends_the_search() {
+    for policy in ["fusebot", "xray", "naive"] {
+        let mut robot = BoxRobot::new(open_scene(None), 0, true);
+        let (r, log) = search(&mut robot, policy);
+        assert!(r.success && r.actions == 1, "{policy}: {r:?}");
+        assert_eq!(r.failure, None);
+        let l = lines(&log);
+        assert_eq!(l[0]["type"], "episode");
+        assert_eq!(l[1]["type"], "step");
+        assert_eq!(l[1]["lifted"], "target");
+        assert_eq!(l[1]["target_in_sight"], true);
+        assert_eq!(l.len(), 2, "{policy}: header and one step");
+        // The robot's clock: scan 10 s, one look 1 s, one grasp 5 s.
+        assert_eq!(r.scan_time_s, if policy == "xray" { 0.0 } else { 10.0 });
+        assert_eq!(r.time_s, r.scan_time_s + 6.0, "{policy}");
+    }
+}
+
+#[test]
+fn grasps_that_never_lift_end_the_search_by_the_empty_grasp_rule() {
+    let mut robot = BoxRobot::new(open_scene(None), 0, false);
+    let (r, log) = search(&mut robot, "fusebot");
+    let rules = SearchSettings::default().rules;
+    assert!(!r.success);
+    assert_eq!(r.failure, Some(EpisodeFailure::EmptyGrasps));
+    assert_eq!(r.actions, rules.max_empty_grasps);
+    let steps = lines(&log);
+    assert!(steps[1..].iter().all(|s| s["lifted"] == "nothing"));
+    assert!(steps[1..].iter().all(|s| s["grasp_failure"] == "slipped"));
+}
+
+#[test]
+fn the_action_limit_ends_a_search_that_keeps_lifting_distractors() {
+    // Eight blue boxes and no visible target: the target is under the last one, which the
+    // robot never gets to within three actions.
+    let mut boxes: Vec<SceneBox> = (0..8)
+        .map(|i| SceneBox::on_table(-0.21 + 0.06 * i as f64, -0.15, [0.05, 0.05, 0.05], BLUE))
+        .collect();
+    boxes.push(SceneBox::on_table(0.2, 0.15, [0.05, 0.05, 0.03], BLUE));
+    let mut robot = BoxRobot::new(boxes, 8, true);
+    let mut chooser = by_name("largest-first", 0).unwrap();
+    let settings = SearchSettings {
+        rules: EpisodeRules {
+            max_actions: 3,
+            ..SearchSettings::default().rules
+        },
+        ..SearchSettings::default()
+    };
+    let r = run_search(&mut robot, &mut chooser, &perceiver(), &settings, &mut ()).unwrap();
+    assert_eq!(r.failure, Some(EpisodeFailure::MaxActions));
+    assert_eq!(r.actions, 3);
+    assert_eq!(robot.scene.boxes.len(), 6);
+}
+
+#[test]
+fn a_tag_read_from_a_lifted_item_is_forgotten_and_logged() {
+    // The red target under a tagged blue box that hides it from above: the box first, then
+    // the target.
+    let mut blue = SceneBox::from_corners([-0.035, -0.06, 0.04], [0.035, 0.06, 0.1], BLUE);
+    blue.tag = Some((Epc("E200".into()), Point3::new(0.0, 0.0, 0.1)));
+    let red = SceneBox::on_table(0.0, 0.0, [0.06, 0.06, 0.04], RED);
+    let mut robot = BoxRobot::new(vec![red, blue], 0, true);
+    /// The belief's tags after each step.
+    struct TagsSeen(Vec<Vec<String>>);
+    impl EpisodeObserver for TagsSeen {
+        fn step(&mut self, view: &StepView<'_>) {
+            let tags = view.belief.tags().iter().map(|t| t.epc.0.clone()).collect();
+            self.0.push(tags);
+        }
+    }
+    let mut seen = TagsSeen(Vec::new());
+    let mut log = EpisodeLog::default();
+    let mut chooser = by_name("largest-first", 0).unwrap();
+    let settings = SearchSettings::default();
+    let r = run_search(
+        &mut robot,
+        &mut chooser,
+        &perceiver(),
+        &settings,
+        &mut Both(&mut log, &mut seen),
+    )
+    .unwrap();
+    assert_eq!(
+        seen.0,
+        [Vec::<String>::new(), vec![]],
+        "forgotten once lifted"
+    );
+    let l = lines(&log);
+    assert_eq!(
+        l[0]["tags"][0][0], "E200",
+        "localized from the scan's reads"
+    );
+    assert_eq!(r.n_tags, 1);
+    assert_eq!(r.n_localized, 1);
+    let lifted_tags: Vec<_> = l[1..].iter().map(|s| s["lifted_tag"].clone()).collect();
+    assert_eq!(lifted_tags[0], "E200", "{lifted_tags:?}");
+    assert_eq!(l[1]["target_in_sight"], false);
+    assert!(r.success && r.actions == 2, "{r:?}");
+}
+
+#[test]
+fn a_robot_error_stops_the_search_with_the_robots_error() {
+    let mut robot = BoxRobot::new(open_scene(None), 0, true);
+    robot.fail_at = Some(1);
+    let mut chooser = by_name("fusebot", 0).unwrap();
+    let err = run_search(
+        &mut robot,
+        &mut chooser,
+        &perceiver(),
+        &SearchSettings::default(),
+        &mut (),
+    )
+    .unwrap_err();
+    assert!(matches!(
+        err,
+        SearchError::Robot(ArmError("emergency stop"))
+    ));
+    assert_eq!(err.to_string(), "the arm stopped: emergency stop");
+}
