@@ -95,6 +95,9 @@ pub enum ModelError {
         /// What is wrong with it.
         reason: String,
     },
+    /// The model could not be written ([`crate::io::output`]).
+    #[error(transparent)]
+    Output(#[from] crate::io::OutputError),
 }
 
 fn field_error(file: &Path, field: String, value: String, reason: &str) -> ModelError {
@@ -286,12 +289,14 @@ impl GraspSuccessModel {
         s
     }
 
-    /// Writes [`GraspSuccessModel::to_json_string`] to `path`.
+    /// Writes [`GraspSuccessModel::to_json_string`] to `path`, atomically
+    /// ([`crate::io::output::write_file`]).
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        std::fs::write(path, self.to_json_string()).map_err(|source| ModelError::Io {
-            file: path.to_path_buf(),
-            source,
-        })
+        Ok(crate::io::output::write_file(
+            path,
+            "the grasp-success model",
+            self.to_json_string().as_bytes(),
+        )?)
     }
 
     /// The linear score `bias + Σ_j weights[j] · (x_j − mean[j]) / scale[j]` (log-odds).

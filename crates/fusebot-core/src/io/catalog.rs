@@ -47,8 +47,8 @@ pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
     Ok(catalog)
 }
 
-/// Writes `catalog.toml`.
-pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
+/// The text of `catalog.toml`.
+pub fn catalog_toml(catalog: &Catalog) -> String {
     let mut out = String::from("# Tagged items: EPC and bounding-box sides in metres.\n");
     for item in catalog.iter() {
         let [a, b, c] = item.dims.sides();
@@ -60,7 +60,12 @@ pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
             out.push_str(&format!("name = {n:?}\n"));
         }
     }
-    write_bytes(path, out.as_bytes())
+    out
+}
+
+/// Writes `catalog.toml`.
+pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
+    write_bytes(path, catalog_toml(catalog).as_bytes())
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
-//! The error every reader of a scan directory returns: it names the file, and where one is at
-//! fault, the field and the value.
+//! The error every reader of a scan directory (and every writer of its files) returns: it names
+//! the file, and where one is at fault, the field and the value.
 
 use super::limits::{MAX_BINARY_BYTES, MAX_TEXT_BYTES};
+use super::output::OutputError;
 use std::path::{Path, PathBuf};
 
 /// A problem with an input file. Every variant names the file; `Field` also names the field
@@ -46,6 +47,9 @@ pub enum ScanError {
         /// Why it is wrong.
         reason: String,
     },
+    /// An output could not be written ([`super::output`]).
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 impl ScanError {
@@ -106,12 +110,13 @@ impl ScanError {
             | Self::Io { path, .. }
             | Self::Syntax { path, .. }
             | Self::Field { path, .. } => path,
+            Self::Output(e) => e.path(),
         }
     }
 }
 
 /// What kind of file system object `meta` describes, for an error message.
-fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+pub(crate) fn file_kind(meta: &std::fs::Metadata) -> &'static str {
     let t = meta.file_type();
     if t.is_dir() {
         return "directory";
@@ -229,18 +234,9 @@ pub fn io_error(path: &Path, what: &str, source: std::io::Error) -> ScanError {
     }
 }
 
-/// Writes a file, creating its parent directory.
+/// Writes a file atomically, creating its parent directory ([`super::output::write_file`]).
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), ScanError> {
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|source| ScanError::Io {
-            path: parent.to_owned(),
-            source,
-        })?;
-    }
-    std::fs::write(path, bytes).map_err(|source| ScanError::Io {
-        path: path.to_owned(),
-        source,
-    })
+    Ok(super::output::write_file(path, "the file", bytes)?)
 }
 
 #[cfg(test)]

@@ -2,9 +2,10 @@
 //! (`p.npy` → `p.json`) holding `{"min": [x, y, z], "resolution": r, "shape": [nx, ny, nz]}`
 //! (world frame, metres).
 
-use super::error::{ScanError, read_text, write_bytes};
+use super::error::{ScanError, read_text};
 use super::fields::{Doc, parse_json};
 use super::npy::{self, NpyElement};
+use super::output::Outputs;
 use crate::grid::{Grid, GridSpec};
 use std::path::{Path, PathBuf};
 
@@ -30,20 +31,40 @@ pub fn sidecar_json(spec: &GridSpec, extra: serde_json::Value) -> serde_json::Va
     doc
 }
 
-/// Writes a grid as `.npy` with its JSON sidecar; `extra` fields are merged into the sidecar.
+/// Stages a grid into `out` as `.npy` at `path` (described as `what` in errors) and its JSON
+/// sidecar beside it; `extra` fields are merged into the sidecar. Returns the sidecar's path.
+/// A `path` whose sidecar is itself (`x.json`, `x`) is refused, as is a sidecar over an input.
+pub fn stage_grid<T: NpyElement>(
+    out: &mut Outputs,
+    path: &Path,
+    what: &str,
+    grid: &Grid<T>,
+    extra: serde_json::Value,
+) -> Result<PathBuf, ScanError> {
+    out.put(
+        path,
+        what,
+        &npy::encode(&grid.spec().shape(), grid.as_slice()),
+    )?;
+    let side = sidecar_path(path);
+    let text = serde_json::to_string_pretty(&sidecar_json(grid.spec(), extra)).expect("json");
+    out.put(
+        &side,
+        &format!("the JSON sidecar of {}", path.display()),
+        text.as_bytes(),
+    )?;
+    Ok(side)
+}
+
+/// Writes a grid and its sidecar ([`stage_grid`]) together, atomically.
 pub fn write_grid<T: NpyElement>(
     path: &Path,
     grid: &Grid<T>,
     extra: serde_json::Value,
 ) -> Result<PathBuf, ScanError> {
-    npy::write(path, &grid.spec().shape(), grid.as_slice())?;
-    let side = sidecar_path(path);
-    write_bytes(
-        &side,
-        serde_json::to_string_pretty(&sidecar_json(grid.spec(), extra))
-            .expect("json")
-            .as_bytes(),
-    )?;
+    let mut out = Outputs::new();
+    let side = stage_grid(&mut out, path, "the grid", grid, extra)?;
+    out.commit()?;
     Ok(side)
 }
 

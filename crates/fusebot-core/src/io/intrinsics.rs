@@ -55,16 +55,18 @@ pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, ScanError> {
     })
 }
 
-/// Writes `intrinsics.json`.
-pub fn write_intrinsics(path: &Path, k: &Intrinsics) -> Result<(), ScanError> {
+/// The text of `intrinsics.json`.
+pub fn intrinsics_json(k: &Intrinsics) -> String {
     let doc = serde_json::json!({
         "width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "ppx": k.ppx, "ppy": k.ppy,
         "model": k.model, "coeffs": k.coeffs,
     });
-    write_bytes(
-        path,
-        serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
-    )
+    serde_json::to_string_pretty(&doc).expect("json")
+}
+
+/// Writes `intrinsics.json`.
+pub fn write_intrinsics(path: &Path, k: &Intrinsics) -> Result<(), ScanError> {
+    write_bytes(path, intrinsics_json(k).as_bytes())
 }
 
 #[cfg(test)]

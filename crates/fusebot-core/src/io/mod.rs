@@ -1,5 +1,7 @@
 //! File formats: the scan directory (the path to real robots) and the outputs.
-//! Every reader returns [`ScanError`], which names the file, field and value at fault.
+//! Every reader returns [`ScanError`], which names the file, field and value at fault; every
+//! output goes through [`Outputs`] (written whole or not at all, never through a link, never
+//! over an input).
 
 pub mod catalog;
 pub mod error;
@@ -9,6 +11,7 @@ pub mod grid_file;
 pub mod intrinsics;
 pub mod limits;
 pub mod npy;
+pub mod output;
 pub mod png_image;
 pub mod pose;
 pub mod rfid_csv;
@@ -17,6 +20,7 @@ pub mod scan_config;
 pub mod tags;
 
 pub use error::ScanError;
+pub use output::{OutputError, Outputs};
 pub use scan::{FrameFiles, Scan, ScanContents, write_scan};
 pub use scan_config::{ScanConfig, TargetSpec};
 pub use tags::{TagDocument, TagRecord, UnlocalizedTag};

@@ -6,6 +6,7 @@
 
 use super::error::{ScanError, open_regular, write_bytes};
 use super::limits::{MAX_BINARY_BYTES, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
+use super::output::Outputs;
 use crate::image::{DepthImage, RgbImage};
 use png::{BitDepth, ColorType};
 use std::io::BufReader;
@@ -265,20 +266,20 @@ fn encode(
     Ok(out)
 }
 
-fn write_encoded(path: &Path, r: Result<Vec<u8>, png::EncodingError>) -> Result<(), ScanError> {
-    let bytes = r.map_err(|e| ScanError::syntax(path, format!("cannot encode PNG: {e}")))?;
-    write_bytes(path, &bytes)
+/// An encoding error named after the file it was meant for.
+fn encoded(path: &Path, r: Result<Vec<u8>, png::EncodingError>) -> Result<Vec<u8>, ScanError> {
+    r.map_err(|e| ScanError::syntax(path, format!("cannot encode PNG: {e}")))
 }
 
-/// Writes a 16-bit greyscale PNG of raw values.
-pub fn write_gray16(
+/// A 16-bit greyscale PNG of raw values, encoded for `path` (named by an encoding error).
+pub fn gray16_png_bytes(
     path: &Path,
     width: usize,
     height: usize,
     values: &[u16],
-) -> Result<(), ScanError> {
+) -> Result<Vec<u8>, ScanError> {
     let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
-    write_encoded(
+    encoded(
         path,
         encode(
             width,
@@ -290,9 +291,24 @@ pub fn write_gray16(
     )
 }
 
-/// Writes a depth image as a 16-bit PNG in units of `depth_scale` metres (values are rounded;
-/// depths beyond the 16-bit range and non-finite values become 0, "no reading").
-pub fn write_depth_png(path: &Path, depth: &DepthImage, depth_scale: f64) -> Result<(), ScanError> {
+/// Writes a 16-bit greyscale PNG of raw values ([`gray16_png_bytes`]).
+pub fn write_gray16(
+    path: &Path,
+    width: usize,
+    height: usize,
+    values: &[u16],
+) -> Result<(), ScanError> {
+    write_bytes(path, &gray16_png_bytes(path, width, height, values)?)
+}
+
+/// A depth image as a 16-bit PNG in units of `depth_scale` metres (values are rounded;
+/// depths beyond the 16-bit range and non-finite values become 0, "no reading"), encoded for
+/// `path`.
+pub fn depth_png_bytes(
+    path: &Path,
+    depth: &DepthImage,
+    depth_scale: f64,
+) -> Result<Vec<u8>, ScanError> {
     let raw: Vec<u16> = depth
         .as_slice()
         .iter()
@@ -305,12 +321,17 @@ pub fn write_depth_png(path: &Path, depth: &DepthImage, depth_scale: f64) -> Res
             }
         })
         .collect();
-    write_gray16(path, depth.width(), depth.height(), &raw)
+    gray16_png_bytes(path, depth.width(), depth.height(), &raw)
 }
 
-/// Writes an 8-bit RGB PNG.
-pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<(), ScanError> {
-    write_encoded(
+/// Writes a depth image as a 16-bit PNG ([`depth_png_bytes`]).
+pub fn write_depth_png(path: &Path, depth: &DepthImage, depth_scale: f64) -> Result<(), ScanError> {
+    write_bytes(path, &depth_png_bytes(path, depth, depth_scale)?)
+}
+
+/// An 8-bit RGB PNG, encoded for `path` (named by an encoding error).
+pub fn rgb_png_bytes(path: &Path, image: &RgbImage) -> Result<Vec<u8>, ScanError> {
+    encoded(
         path,
         encode(
             image.width(),
@@ -322,6 +343,21 @@ pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<(), ScanError> {
     )
 }
 
+/// Stages an 8-bit RGB PNG at `path` (described as `what` in errors) into `out`.
+pub fn stage_rgb_png(
+    out: &mut Outputs,
+    path: &Path,
+    what: &str,
+    image: &RgbImage,
+) -> Result<(), ScanError> {
+    Ok(out.put(path, what, &rgb_png_bytes(path, image)?)?)
+}
+
+/// Writes an 8-bit RGB PNG ([`rgb_png_bytes`]).
+pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<(), ScanError> {
+    write_bytes(path, &rgb_png_bytes(path, image)?)
+}
+
 /// Writes an 8-bit greyscale PNG.
 pub fn write_gray8(
     path: &Path,
@@ -329,10 +365,11 @@ pub fn write_gray8(
     height: usize,
     values: &[u8],
 ) -> Result<(), ScanError> {
-    write_encoded(
+    let bytes = encoded(
         path,
         encode(width, height, ColorType::Grayscale, BitDepth::Eight, values),
-    )
+    )?;
+    write_bytes(path, &bytes)
 }
 
 #[cfg(test)]

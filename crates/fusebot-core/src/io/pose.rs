@@ -118,8 +118,8 @@ fn pose_from_matrix(doc: Doc<'_>) -> Result<CameraPose, ScanError> {
     )))
 }
 
-/// Writes a pose as `{"translation", "rotation_xyzw"}`.
-pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
+/// A pose as the JSON text `{"translation", "rotation_xyzw"}`.
+pub fn pose_json(pose: &CameraPose) -> String {
     let iso = pose.isometry();
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion().coords; // (i, j, k, w)
@@ -127,10 +127,12 @@ pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
         "translation": [t.x, t.y, t.z],
         "rotation_xyzw": [q.x, q.y, q.z, q.w],
     });
-    write_bytes(
-        path,
-        serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
-    )
+    serde_json::to_string_pretty(&doc).expect("json")
+}
+
+/// Writes a pose ([`pose_json`]).
+pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
+    write_bytes(path, pose_json(pose).as_bytes())
 }
 
 #[cfg(test)]

@@ -12,16 +12,17 @@
 //!   rfid.csv               optional: raw RFID reads
 //! ```
 
-use super::catalog::{read_catalog, write_catalog};
+use super::catalog::{catalog_toml, read_catalog};
 use super::error::{ScanError, io_error, regular_file_len};
-use super::intrinsics::{read_intrinsics, write_intrinsics};
+use super::intrinsics::{intrinsics_json, read_intrinsics};
 use super::npy;
+use super::output::Outputs;
 use super::png_image::{
-    SizeCheck, read_depth_png_checked, read_rgb_png_checked, write_depth_png, write_rgb_png,
+    SizeCheck, depth_png_bytes, read_depth_png_checked, read_rgb_png_checked, rgb_png_bytes,
 };
-use super::pose::{read_pose, write_pose};
-use super::scan_config::{ScanConfig, read_scan_config, write_scan_config};
-use super::tags::{TagDocument, read_tags, write_tags};
+use super::pose::{pose_json, read_pose};
+use super::scan_config::{ScanConfig, read_scan_config, scan_config_toml};
+use super::tags::{TagDocument, read_tags, tags_json};
 use crate::catalog::Catalog;
 use crate::geometry::Intrinsics;
 use crate::grid::GridError;
@@ -151,6 +152,20 @@ impl Scan {
                 reason,
             )
         })
+    }
+
+    /// Every file of the scan a command may read, present or not: `scan.toml`,
+    /// `intrinsics.json`, `catalog.toml`, `tags.json`, `rfid.csv` and each frame's files. The
+    /// commands protect them from their outputs ([`Outputs::protect`]).
+    pub fn files(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = SCAN_FILES.iter().map(|n| self.root.join(n)).collect();
+        for f in &self.frames {
+            files.push(f.depth.path().to_owned());
+            files.push(f.pose.clone());
+            files.extend(f.color.iter().cloned());
+            files.extend(f.masks.iter().cloned());
+        }
+        files
     }
 
     /// The frame with number `index`.
@@ -296,6 +311,15 @@ fn depth_npy_size(path: &Path, shape: &[usize]) -> Result<(usize, usize), ScanEr
         )),
     }
 }
+
+/// The files at the top of a scan directory.
+pub const SCAN_FILES: [&str; 5] = [
+    "scan.toml",
+    "intrinsics.json",
+    "catalog.toml",
+    "tags.json",
+    "rfid.csv",
+];
 
 /// The kinds of frame file a scan directory may hold, as `NNN.kind`.
 const FRAME_KINDS: [&str; 5] = [
@@ -451,35 +475,96 @@ pub struct ScanContents<'a> {
     pub tags: Option<&'a TagDocument>,
 }
 
-/// Writes a scan directory: `scan.toml`, `intrinsics.json`, `frames/NNN.{depth.png,color.png,
-/// pose.json}`, and `catalog.toml`/`tags.json` when given. Depth goes to PNG in units of
-/// `config.depth_scale`.
-pub fn write_scan(root: &Path, contents: &ScanContents<'_>) -> Result<(), ScanError> {
+/// Stages a scan directory into `out`: `scan.toml`, `intrinsics.json`,
+/// `frames/NNN.{depth.png,color.png,pose.json}`, and `catalog.toml`/`tags.json` when given.
+/// Depth goes to PNG in units of `config.depth_scale`.
+pub fn stage_scan(
+    out: &mut Outputs,
+    root: &Path,
+    contents: &ScanContents<'_>,
+) -> Result<(), ScanError> {
     let first = contents
         .observations
         .first()
         .ok_or_else(|| ScanError::missing(&root.join("frames"), "at least one frame to write"))?;
-    write_scan_config(&root.join("scan.toml"), contents.config)?;
-    write_intrinsics(&root.join("intrinsics.json"), &first.intrinsics)?;
+    let what = "a scan file";
+    let text = |out: &mut Outputs, name: &str, text: String| {
+        out.put(&root.join(name), what, text.as_bytes())
+    };
+    text(out, "scan.toml", scan_config_toml(contents.config))?;
+    text(out, "intrinsics.json", intrinsics_json(&first.intrinsics))?;
+    let frames = root.join("frames");
     for (i, obs) in contents.observations.iter().enumerate() {
-        let frames = root.join("frames");
-        write_depth_png(
-            &frames.join(format!("{i:03}.depth.png")),
-            &obs.depth,
-            contents.config.depth_scale,
-        )?;
+        let depth = frames.join(format!("{i:03}.depth.png"));
+        let bytes = depth_png_bytes(&depth, &obs.depth, contents.config.depth_scale)?;
+        out.put(&depth, what, &bytes)?;
         if let Some(c) = &obs.color {
-            write_rgb_png(&frames.join(format!("{i:03}.color.png")), c)?;
+            let color = frames.join(format!("{i:03}.color.png"));
+            out.put(&color, what, &rgb_png_bytes(&color, c)?)?;
         }
-        write_pose(&frames.join(format!("{i:03}.pose.json")), &obs.pose)?;
+        text(
+            out,
+            &format!("frames/{i:03}.pose.json"),
+            pose_json(&obs.pose),
+        )?;
     }
     if !contents.catalog.is_empty() {
-        write_catalog(&root.join("catalog.toml"), contents.catalog)?;
+        text(out, "catalog.toml", catalog_toml(contents.catalog))?;
     }
     if let Some(t) = contents.tags {
-        write_tags(&root.join("tags.json"), t)?;
+        text(out, "tags.json", tags_json(t))?;
     }
     Ok(())
+}
+
+/// Writes a scan directory ([`stage_scan`]): every file appears at once, or none.
+pub fn write_scan(root: &Path, contents: &ScanContents<'_>) -> Result<(), ScanError> {
+    let mut out = Outputs::new();
+    stage_scan(&mut out, root, contents)?;
+    out.commit()?;
+    Ok(())
+}
+
+/// Removes the scan files of `root` that are not in `written`: a top-level [`SCAN_FILES`]
+/// name or one of `also`, and every frame-numbered file of `frames/` (`NNN.anything`). For
+/// writing a new scan over an old one: its frames and tags must not outlive it. Returns the
+/// files removed; other files stay.
+pub fn remove_stale_scan_files(
+    root: &Path,
+    written: &[PathBuf],
+    also: &[&str],
+) -> Result<Vec<PathBuf>, ScanError> {
+    let mut candidates: Vec<PathBuf> = SCAN_FILES
+        .iter()
+        .chain(also)
+        .map(|n| root.join(n))
+        .collect();
+    let frames = root.join("frames");
+    if let Ok(entries) = std::fs::read_dir(&frames) {
+        for entry in entries {
+            let entry = entry.map_err(|e| io_error(&frames, "frames directory", e))?;
+            let name = entry.file_name();
+            let numbered = name
+                .to_str()
+                .and_then(|n| n.split_once('.'))
+                .is_some_and(|(num, _)| !num.is_empty() && num.bytes().all(|b| b.is_ascii_digit()));
+            if numbered {
+                candidates.push(entry.path());
+            }
+        }
+    }
+    let mut removed = Vec::new();
+    for p in candidates {
+        let is_file = std::fs::symlink_metadata(&p).is_ok_and(|m| !m.is_dir());
+        if is_file && !written.contains(&p) {
+            std::fs::remove_file(&p).map_err(|source| {
+                let what = "over the old scan (removing this file of it)";
+                super::output::OutputError::write(&p, what, source)
+            })?;
+            removed.push(p);
+        }
+    }
+    Ok(removed)
 }
 
 #[cfg(test)]

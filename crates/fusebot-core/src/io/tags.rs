@@ -165,14 +165,14 @@ pub fn tags_to_value(doc: &TagDocument) -> Value {
     json!({"tags": tags, "unlocalized": unlocalized})
 }
 
+/// The text of `tags.json`.
+pub fn tags_json(doc: &TagDocument) -> String {
+    serde_json::to_string_pretty(&tags_to_value(doc)).expect("json")
+}
+
 /// Writes `tags.json`.
 pub fn write_tags(path: &Path, doc: &TagDocument) -> Result<(), ScanError> {
-    write_bytes(
-        path,
-        serde_json::to_string_pretty(&tags_to_value(doc))
-            .expect("json")
-            .as_bytes(),
-    )
+    write_bytes(path, tags_json(doc).as_bytes())
 }
 
 #[cfg(test)]
