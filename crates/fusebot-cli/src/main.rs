@@ -1,5 +1,6 @@
 //! The `fusebot` command: parses arguments, calls the library, and decides the exit code in one
-//! place: 0 success, 2 bad input (a file, field or argument at fault), 1 any other failure.
+//! place: 0 success, 2 bad input (a file, field or argument at fault, or an output that cannot
+//! be written), 1 any other failure.
 
 mod cmd;
 mod exit;

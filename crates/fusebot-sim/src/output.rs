@@ -11,12 +11,17 @@
 
 use crate::error::SimError;
 use crate::sim::Simulator;
-use fusebot_core::io::png_image::write_gray16;
-use fusebot_core::io::rfid_csv::write_rfid_csv;
-use fusebot_core::io::{ScanContents, write_scan};
+use fusebot_core::io::png_image::gray16_png_bytes;
+use fusebot_core::io::rfid_csv::rfid_csv_text;
+use fusebot_core::io::scan::stage_scan;
+use fusebot_core::io::{Outputs, ScanContents};
 use std::path::Path;
 
-/// What [`write_scan_dir`] wrote.
+/// The files a simulated scan holds besides the core's scan files (and
+/// `frames/NNN.instances.png`): the ground truth and the scenario.
+pub const GROUND_TRUTH_FILES: [&str; 2] = ["truth.json", "scenario.toml"];
+
+/// What [`stage_scan_dir`] staged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScanSummary {
     /// Frames written.
@@ -27,14 +32,6 @@ pub struct ScanSummary {
     pub tagged: usize,
     /// Items in the scene.
     pub objects: usize,
-}
-
-fn io_err(path: &Path, e: std::io::Error) -> SimError {
-    SimError::Scan(fusebot_core::io::error::io_error(
-        path,
-        "simulator output",
-        e,
-    ))
 }
 
 /// Which RFID reads `rfid.csv` gets.
@@ -52,28 +49,34 @@ pub enum RfidKind {
 }
 
 /// Runs the scenario's square scan on `sim` and writes everything to `root` (created if
-/// missing), with range reads.
+/// missing), with range reads; every file appears at once ([`Outputs`]).
 pub fn write_scan_dir(sim: &mut Simulator, root: &Path) -> Result<ScanSummary, SimError> {
-    write_scan_dir_with(sim, root, RfidKind::Range)
+    let mut out = Outputs::new();
+    let summary = stage_scan_dir(sim, &mut out, root, RfidKind::Range)?;
+    out.commit().map_err(fusebot_core::io::ScanError::from)?;
+    Ok(summary)
 }
 
-/// As [`write_scan_dir`], with the chosen kind of RFID reads.
-pub fn write_scan_dir_with(
+/// Runs the scenario's square scan on `sim` and stages the scan directory `root` into `out`,
+/// with the chosen kind of RFID reads; nothing is in place before `out` is committed.
+pub fn stage_scan_dir(
     sim: &mut Simulator,
+    out: &mut Outputs,
     root: &Path,
     rfid: RfidKind,
 ) -> Result<ScanSummary, SimError> {
-    std::fs::create_dir_all(root.join("frames")).map_err(|e| io_err(root, e))?;
     let plan = sim.scan_plan();
     let mut observations = Vec::with_capacity(plan.camera_poses.len());
+    let what = "a scan file";
+    let put = |out: &mut Outputs, path: &Path, bytes: &[u8]| {
+        out.put(path, what, bytes)
+            .map_err(|e| SimError::Scan(e.into()))
+    };
     for (i, pose) in plan.camera_poses.iter().enumerate() {
         let (obs, ids) = sim.capture_with_instances(pose);
-        write_gray16(
-            &root.join("frames").join(format!("{i:03}.instances.png")),
-            obs.depth.width(),
-            obs.depth.height(),
-            &ids,
-        )?;
+        let path = root.join("frames").join(format!("{i:03}.instances.png"));
+        let bytes = gray16_png_bytes(&path, obs.depth.width(), obs.depth.height(), &ids)?;
+        put(out, &path, &bytes)?;
         observations.push(obs);
     }
     let travel_s = plan.path_length_m / sim.spec().timing.arm_speed_m_s;
@@ -85,7 +88,8 @@ pub fn write_scan_dir_with(
         }
     };
     let catalog = sim.catalog();
-    write_scan(
+    stage_scan(
+        out,
         root,
         &ScanContents {
             config: &sim.scan_config(),
@@ -94,12 +98,19 @@ pub fn write_scan_dir_with(
             tags: None,
         },
     )?;
-    write_rfid_csv(&root.join("rfid.csv"), &reads)?;
+    put(
+        out,
+        &root.join("rfid.csv"),
+        rfid_csv_text(&reads).as_bytes(),
+    )?;
     let truth = sim.truth();
-    let p = root.join("truth.json");
-    std::fs::write(&p, truth.to_json()).map_err(|e| io_err(&p, e))?;
-    let p = root.join("scenario.toml");
-    std::fs::write(&p, sim.spec().to_toml_string()).map_err(|e| io_err(&p, e))?;
+    let [truth_file, scenario_file] = GROUND_TRUTH_FILES;
+    put(out, &root.join(truth_file), truth.to_json().as_bytes())?;
+    put(
+        out,
+        &root.join(scenario_file),
+        sim.spec().to_toml_string().as_bytes(),
+    )?;
     Ok(ScanSummary {
         frames: observations.len(),
         reads: reads.len(),

@@ -86,6 +86,7 @@ fn bench_error(e: BenchError) -> anyhow::Error {
         | BenchError::BadLine { .. }
         | BenchError::MixedProvenance { .. }
         | BenchError::Locked { .. } => BadInput(e.to_string()).into(),
+        BenchError::Output(e) => e.into(),
         other => other.into(),
     }
 }
@@ -115,6 +116,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return Err(BadInput("--jobs must be at least 1".into()).into());
     }
     let super::search_args::Configured { config, perceiver } = r.search.effective()?;
+    let inputs = r.search.config.input_files(&config);
     let opts = BenchOptions {
         suite: r.suite.clone(),
         trials: r.trials,
@@ -126,6 +128,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         logs: !r.no_logs,
         config,
         burial: r.search.burial().unwrap_or_default(),
+        inputs,
     };
     // One run per output directory; the lock file goes when `lock` drops, on error too.
     let lock = OutLock::acquire(&opts.out).map_err(bench_error)?;

@@ -2,8 +2,9 @@
 
 use super::scan_map::{map_scan, scan_tags};
 use crate::exit::BadInput;
-use fusebot_core::io::grid_file::write_grid;
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::Outputs;
+use fusebot_core::io::grid_file::stage_grid;
+use fusebot_core::io::png_image::stage_rgb_png;
 use fusebot_core::occupancy::{
     DistributionMode, DistributionModels, RfKernelModel, TargetKernelModel,
     compute_distribution_with,
@@ -74,8 +75,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     for s in &report.skipped {
         eprintln!("fusebot: warning: tag {} not used: {}", s.epc, s.reason);
     }
-    let side = write_grid(
+    // Nothing is in place until every output is written; none overwrites a file of the scan.
+    let mut out = Outputs::protecting(m.scan.files());
+    let side = stage_grid(
+        &mut out,
         &a.out,
+        "the distribution (--out)",
         d.grid(),
         json!({
             "kind": "distribution",
@@ -89,11 +94,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }),
     )?;
     if let Some(png) = &a.png {
-        write_rgb_png(
-            png,
-            &value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None),
-        )?;
+        let picture = value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None);
+        stage_rgb_png(&mut out, png, "the picture (--png)", &picture)?;
     }
+    out.commit()?;
     println!(
         "distribution: {} frames, {} tags ({}), {} RF kernels ({}), mode {}; most likely voxel {:?} at ({:.3}, {:.3}, {:.3}) m with p = {:.5}; integration {:.1} ms, distribution {:.1} ms",
         m.scan.frames.len(),

@@ -2,9 +2,11 @@
 
 use crate::exit::BadInput;
 use fusebot_core::example::example_scan_with;
-use fusebot_core::io::rfid_csv::write_rfid_csv;
-use fusebot_core::io::{ScanContents, write_scan};
+use fusebot_core::io::rfid_csv::rfid_csv_text;
+use fusebot_core::io::scan::{remove_stale_scan_files, stage_scan};
+use fusebot_core::io::{Outputs, ScanContents};
 use fusebot_core::{GridSpec, Intrinsics};
+use fusebot_sim::output::GROUND_TRUTH_FILES;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `fusebot example`.
@@ -16,7 +18,8 @@ pub struct Args {
     /// Seed of the RFID read noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Write into a non-empty directory, replacing the scan files there.
+    /// Write into a non-empty directory, replacing the scan there: its scan files are
+    /// replaced, those of the old scan the new one lacks are removed, other files stay.
     #[arg(long)]
     pub force: bool,
     /// Camera: `small` (320×240, fx = 307.5) or `d415` (640×480, fx = 615).
@@ -51,7 +54,9 @@ pub fn write_example(
     let ws = ex.config.workspace;
     ex.config.workspace = GridSpec::from_bounds(ws.min(), ws.max(), resolution)
         .map_err(|e| BadInput(format!("--resolution {resolution}: {e}")))?;
-    write_scan(
+    let mut outputs = Outputs::new();
+    stage_scan(
+        &mut outputs,
         out,
         &ScanContents {
             config: &ex.config,
@@ -60,19 +65,35 @@ pub fn write_example(
             tags: None,
         },
     )?;
-    write_rfid_csv(&out.join("rfid.csv"), &ex.reads)?;
+    let reads = rfid_csv_text(&ex.reads);
+    outputs.put(&out.join("rfid.csv"), "a scan file", reads.as_bytes())?;
+    commit_scan(outputs, out)?;
     Ok(ex.observations.len())
+}
+
+/// Refuses to write a scan into `out` when it is a non-empty directory, unless `force`: a
+/// scan written over another would otherwise keep the old one's extra frames.
+pub(crate) fn refuse_non_empty(out: &Path, force: bool) -> Result<(), BadInput> {
+    if !force && out.read_dir().is_ok_and(|mut d| d.next().is_some()) {
+        return Err(BadInput(format!(
+            "{}: directory is not empty (use --force to write into it)",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Renames a staged scan into `out`, then removes the files of an older scan there that the
+/// new one does not have (frames beyond its own, a `tags.json`, a simulator's ground truth).
+pub(crate) fn commit_scan(outputs: Outputs, out: &Path) -> anyhow::Result<()> {
+    let written = outputs.commit()?;
+    remove_stale_scan_files(out, &written, &GROUND_TRUTH_FILES)?;
+    Ok(())
 }
 
 /// Runs `fusebot example`.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if !a.force && a.out.read_dir().is_ok_and(|mut d| d.next().is_some()) {
-        return Err(BadInput(format!(
-            "{}: directory is not empty (use --force to write into it)",
-            a.out.display()
-        ))
-        .into());
-    }
+    refuse_non_empty(&a.out, a.force)?;
     let n = write_example(&a.out, a.seed, a.camera, a.resolution)?;
     println!(
         "wrote an example scan with {n} frames to {}",

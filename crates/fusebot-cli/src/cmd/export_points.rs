@@ -6,7 +6,7 @@
 //! valid pixel's point (x, y, z), row-major, world frame, metres.
 
 use fusebot_core::DepthImage;
-use fusebot_core::io::Scan;
+use fusebot_core::io::{Outputs, Scan};
 use std::path::PathBuf;
 
 /// Arguments of `fusebot export-points`.
@@ -22,7 +22,8 @@ pub struct Args {
 /// Runs `fusebot export-points`.
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scan = Scan::open(&a.scan)?;
-    std::fs::create_dir_all(&a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
+    let mut out = Outputs::protecting(scan.files());
+    let mut counts = Vec::new();
     for frame in &scan.frames {
         let obs = scan.observation(frame)?;
         let c = obs.pose.centre_world();
@@ -47,7 +48,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             }
         }
         let path = a.out.join(format!("{:03}.points.bin", frame.index));
-        std::fs::write(&path, &bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        out.put(&path, "a frame's points", &bytes)?;
+        counts.push((path, n));
+    }
+    out.commit()?;
+    for (path, n) in counts {
         println!("{}: {n} points", path.display());
     }
     Ok(())

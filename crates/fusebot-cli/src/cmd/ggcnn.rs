@@ -4,7 +4,7 @@
 use super::models::require_weights;
 use super::segment::input_error;
 use crate::exit::BadInput;
-use fusebot_core::io::npy;
+use fusebot_core::io::{Outputs, npy};
 use fusebot_core::vision::ggcnn::{GgCnn, WINDOW};
 use std::path::PathBuf;
 
@@ -42,19 +42,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let input = array
         .to_f32()
         .ok_or_else(|| BadInput(format!("{}: expected a float32 array", a.input.display())))?;
-    let out = net.forward(&input).map_err(input_error)?;
+    let raw = net.forward(&input).map_err(input_error)?;
+    let mut out = Outputs::protecting([&a.input, &weights]);
     for (name, values) in [
-        ("pos", &out.pos),
-        ("cos", &out.cos),
-        ("sin", &out.sin),
-        ("width", &out.width),
+        ("pos", &raw.pos),
+        ("cos", &raw.cos),
+        ("sin", &raw.sin),
+        ("width", &raw.width),
     ] {
-        npy::write(
-            &a.out_dir.join(format!("{name}.npy")),
-            &[WINDOW, WINDOW],
-            values,
+        let path = a.out_dir.join(format!("{name}.npy"));
+        out.put(
+            &path,
+            "a network output",
+            &npy::encode(&[WINDOW, WINDOW], values),
         )?;
     }
+    out.commit()?;
     println!(
         "GG-CNN ({}) → {}/{{pos,cos,sin,width}}.npy",
         weights.display(),

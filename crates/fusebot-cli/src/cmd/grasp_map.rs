@@ -3,9 +3,9 @@
 
 use super::models::{Weights, find_weights};
 use super::segment::{find_frame, input_error};
-use fusebot_core::io::Scan;
 use fusebot_core::io::npy;
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::png_image::stage_rgb_png;
+use fusebot_core::io::{Outputs, Scan};
 use fusebot_core::vision::grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps};
 use fusebot_core::vision::{DepthSegmenter, InstanceMasks, VisionSettings, segment_frame};
 use fusebot_core::{DepthImage, RgbImage};
@@ -39,6 +39,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let frame = find_frame(&scan, a.frame)?;
     let obs = scan.checked_observation(frame)?;
     let analytic = || GraspEstimator::Analytic(AnalyticParams::default());
+    let mut out = Outputs::protecting(scan.files());
     let estimator = if a.analytic {
         eprintln!("grasp model: analytic (asked for with --analytic)");
         analytic()
@@ -46,6 +47,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
             Weights::Found(file) => {
                 eprintln!("grasp model: ggcnn (weights {})", file.display());
+                out.protect(&file);
                 GraspEstimator::ggcnn(&file).map_err(input_error)?
             }
             Weights::NotFound(looked) => {
@@ -60,13 +62,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (masks, _) = segment_frame(frame, &obs, &segmenter).map_err(input_error)?;
     let best = best_on_masks(&maps, &masks);
     let shape = [maps.image_height, maps.image_width];
-    npy::write(&a.out_dir.join("quality.npy"), &shape, &maps.quality)?;
-    npy::write(&a.out_dir.join("angle.npy"), &shape, &maps.angle)?;
-    npy::write(&a.out_dir.join("width.npy"), &shape, &maps.width)?;
-    write_rgb_png(
+    for (name, values) in [
+        ("quality", &maps.quality),
+        ("angle", &maps.angle),
+        ("width", &maps.width),
+    ] {
+        let path = a.out_dir.join(format!("{name}.npy"));
+        out.put(&path, "a grasp map", &npy::encode(&shape, values))?;
+    }
+    let picture = overlay(&obs.depth, &maps, best);
+    stage_rgb_png(
+        &mut out,
         &a.out_dir.join("overlay.png"),
-        &overlay(&obs.depth, &maps, best),
+        "the overlay",
+        &picture,
     )?;
+    out.commit()?;
     match best {
         Some(g) => println!(
             "frame {:03} ({}): best grasp at (u {}, v {}) quality {:.3}, angle {:.3} rad, width {:.1} px; wrote {}",

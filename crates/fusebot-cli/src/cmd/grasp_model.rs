@@ -2,15 +2,15 @@
 //! measure one's calibration on other logs.
 
 use crate::exit::BadInput;
-use anyhow::Context;
 use clap::Subcommand;
 use fusebot_core::grasp_success::{
     Attempt, Calibration, DEFAULT_L2, FitError, FitOptions, GraspSuccessModel, ReliabilitySeries,
     auc, brier, calibration, default_features, fit, log_loss, read_attempts, reliability_diagram,
 };
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::Outputs;
+use fusebot_core::io::png_image::stage_rgb_png;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The number of equal-width calibration bins.
 const BINS: usize = 10;
@@ -74,23 +74,28 @@ fn bad(e: impl std::fmt::Display) -> anyhow::Error {
 }
 
 /// The attempts of every path in order, the files read, and the lines skipped.
-fn read_all(paths: &[PathBuf]) -> anyhow::Result<(Vec<Attempt>, Vec<String>, usize)> {
+fn read_all(paths: &[PathBuf]) -> anyhow::Result<(Vec<Attempt>, Vec<PathBuf>, usize)> {
     let mut attempts = Vec::new();
     let mut files = Vec::new();
     let mut skipped = 0;
     for p in paths {
         let log = read_attempts(p).map_err(bad)?;
         attempts.extend(log.attempts);
-        files.extend(log.files.iter().map(|f| f.display().to_string()));
+        files.extend(log.files);
         skipped += log.skipped_lines;
     }
     if attempts.is_empty() {
         return Err(bad(format!(
             "no grasp attempts in {} (steps need grasp.features; see docs/formats.md)",
-            files.join(", ")
+            names(&files).join(", ")
         )));
     }
     Ok((attempts, files, skipped))
+}
+
+/// The paths as text, for the records.
+fn names(paths: &[PathBuf]) -> Vec<String> {
+    paths.iter().map(|p| p.display().to_string()).collect()
 }
 
 fn outcomes(attempts: &[Attempt]) -> Vec<bool> {
@@ -98,7 +103,7 @@ fn outcomes(attempts: &[Attempt]) -> Vec<bool> {
 }
 
 fn run_fit(a: FitArgs) -> anyhow::Result<()> {
-    let (attempts, sources, skipped) = read_all(&a.logs)?;
+    let (attempts, logs, skipped) = read_all(&a.logs)?;
     let command = std::iter::once("fusebot".to_string())
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
@@ -106,7 +111,7 @@ fn run_fit(a: FitArgs) -> anyhow::Result<()> {
     let options = FitOptions {
         features: a.features.unwrap_or_else(default_features),
         l2: a.l2,
-        sources,
+        sources: names(&logs),
         command,
         ..FitOptions::default()
     };
@@ -114,9 +119,13 @@ fn run_fit(a: FitArgs) -> anyhow::Result<()> {
         FitError::NotConverged { .. } => anyhow::Error::new(e),
         e => bad(e),
     })?;
-    model
-        .save(&a.out)
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    let mut out = Outputs::protecting(&logs);
+    out.put(
+        &a.out,
+        "the model (--out)",
+        model.to_json_string().as_bytes(),
+    )?;
+    out.commit()?;
     let p: Vec<f64> = attempts
         .iter()
         .map(|x| model.predict(&x.features))
@@ -203,8 +212,13 @@ fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         });
     }
     let picture = reliability_diagram(&series);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    write_rgb_png(&a.out.join("reliability.png"), &picture)?;
+    let mut out = Outputs::protecting(logs.iter().chain([&a.model]));
+    stage_rgb_png(
+        &mut out,
+        &a.out.join("reliability.png"),
+        "the reliability diagram",
+        &picture,
+    )?;
     let summary = format!(
         "{} attempts ({} lifted): ECE {:.4}, AUC {}, Brier {:.4}, log loss {:.4}",
         attempts.len(),
@@ -219,14 +233,17 @@ fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         .map(|(s, _)| format!("; map quality ECE {:.4}, AUC {}", s.ece, fmt_auc(s.auc)));
     let metrics = Metrics {
         model: a.model.display().to_string(),
-        logs,
+        logs: names(&logs),
         attempts: attempts.len(),
         successes: y.iter().filter(|&&v| v).count(),
         skipped_lines: skipped,
         scores,
         map_quality: baseline.map(|(s, _)| s),
     };
-    write_json(&a.out.join("metrics.json"), &metrics)?;
+    let mut text = serde_json::to_string_pretty(&metrics)?;
+    text.push('\n');
+    out.put(&a.out.join("metrics.json"), "the metrics", text.as_bytes())?;
+    out.commit()?;
     println!(
         "{summary}{}; wrote {}",
         baseline_summary.unwrap_or_default(),
@@ -237,10 +254,4 @@ fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
 
 fn fmt_auc(a: Option<f64>) -> String {
     a.map_or("n/a (one outcome)".to_string(), |a| format!("{a:.4}"))
-}
-
-fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
-    let mut text = serde_json::to_string_pretty(value)?;
-    text.push('\n');
-    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }

@@ -5,9 +5,9 @@
 //! frames and intrinsics are not read.
 
 use crate::exit::BadInput;
-use anyhow::Context;
+use fusebot_core::io::Outputs;
 use fusebot_core::io::scan_config::read_scan_config;
-use fusebot_core::io::tags::write_tags;
+use fusebot_core::io::tags::tags_json;
 use fusebot_core::rf::accuracy::{AccuracyProtocol, AccuracyReport, run_accuracy};
 use fusebot_core::rf::localize::{LocalizeParams, Method, localize_all};
 use fusebot_core::rf::model::ReaderModel;
@@ -28,11 +28,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if !a.scan.is_dir() {
         return Err(BadInput(format!("{}: missing scan directory", a.scan.display())).into());
     }
-    let config = read_scan_config(&a.scan.join("scan.toml"))?;
-    let reads = fusebot_core::io::rfid_csv::read_rfid_csv(&a.scan.join("rfid.csv"))?;
+    let inputs = [a.scan.join("scan.toml"), a.scan.join("rfid.csv")];
+    let config = read_scan_config(&inputs[0])?;
+    let reads = fusebot_core::io::rfid_csv::read_rfid_csv(&inputs[1])?;
     let doc = localize_all(&reads, &config.workspace, &LocalizeParams::default());
     let out = a.out.unwrap_or_else(|| a.scan.join("tags.json"));
-    write_tags(&out, &doc).with_context(|| format!("writing {}", out.display()))?;
+    let mut outputs = Outputs::protecting(&inputs);
+    outputs.put(&out, "the localized tags", tags_json(&doc).as_bytes())?;
+    outputs.commit()?;
     println!(
         "{} reads: {} tags localized, {} not localized -> {}",
         reads.len(),

@@ -2,9 +2,10 @@
 
 use super::scan_map::map_scan;
 use crate::exit::BadInput;
-use fusebot_core::io::grid_file::{read_sidecar, sidecar_path, write_grid};
+use fusebot_core::io::Outputs;
+use fusebot_core::io::grid_file::{read_sidecar, sidecar_path, stage_grid};
 use fusebot_core::io::npy::{self, NpyData};
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::png_image::stage_rgb_png;
 use fusebot_core::map::VisibilityMap;
 use fusebot_core::viz::{class_picture, value_picture};
 use fusebot_core::{Grid, GridSpec};
@@ -29,14 +30,20 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let m = map_scan(&a.scan, VisibilityMap::BYTES_PER_VOXEL)?;
     let classes = m.map.classes();
     let [unobserved, free, surface] = m.map.class_counts();
-    let side = write_grid(
+    // Nothing is in place until every output is written; none overwrites a file of the scan.
+    let mut out = Outputs::protecting(m.scan.files());
+    let side = stage_grid(
+        &mut out,
         &a.out,
+        "the map (--out)",
         &classes,
         json!({"kind": "visibility", "classes": {"0": "unobserved", "1": "free", "2": "surface"}, "frames": m.scan.frames.len()}),
     )?;
     if let Some(p) = &a.png {
-        write_rgb_png(p, &class_picture(&classes, "VISIBILITY MAP", None))?;
+        let picture = class_picture(&classes, "VISIBILITY MAP", None);
+        stage_rgb_png(&mut out, p, "the picture (--png)", &picture)?;
     }
+    out.commit()?;
     let s = classes.spec().shape();
     println!(
         "map: {} frames, {} rays, grid {}x{}x{} at {} m: {unobserved} unobserved, {free} free, {surface} surface voxels; integration {:.1} ms",
@@ -128,7 +135,9 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
             .into());
         }
     };
-    write_rgb_png(&a.out, &picture)?;
+    let mut out = Outputs::protecting([&a.grid, &sidecar_path(&a.grid)]);
+    stage_rgb_png(&mut out, &a.out, "the picture (--out)", &picture)?;
+    out.commit()?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -136,14 +145,10 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
 /// `render-map SCAN --out DIR`: the scan's map and distribution, drawn into `DIR`.
 fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
     let m = map_scan(&a.grid, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| BadInput(format!("{}: cannot create: {e}", a.out.display())))?;
+    let mut out = Outputs::protecting(m.scan.files());
     let vis = a.out.join("vis.png");
-    write_rgb_png(
-        &vis,
-        &class_picture(&m.map.classes(), "VISIBILITY MAP", None),
-    )?;
-    println!("wrote {}", vis.display());
+    let picture = class_picture(&m.map.classes(), "VISIBILITY MAP", None);
+    stage_rgb_png(&mut out, &vis, "the map's picture", &picture)?;
     if let Some(target) = &m.scan.config.target {
         let (tags, _) = super::scan_map::scan_tags(&m.scan, false, &Default::default())?;
         let (d, _) = fusebot_core::occupancy::compute_distribution(
@@ -154,7 +159,10 @@ fn render_scan(a: &RenderArgs) -> anyhow::Result<()> {
         )
         .map_err(|e| BadInput(format!("{}: {e}", a.grid.display())))?;
         let p = a.out.join("p.png");
-        write_rgb_png(&p, &value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None))?;
+        let picture = value_picture(d.grid(), "OCCUPANCY DISTRIBUTION", None);
+        stage_rgb_png(&mut out, &p, "the distribution's picture", &picture)?;
+    }
+    for p in out.commit()? {
         println!("wrote {}", p.display());
     }
     Ok(())

@@ -25,6 +25,7 @@ use super::models::{Weights, find_weights};
 use crate::exit::BadInput;
 use anyhow::Context;
 use fusebot_core::Observation;
+use fusebot_core::io::Outputs;
 use fusebot_core::vision::{
     AnalyticParams, DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter,
 };
@@ -373,9 +374,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.scenes == 0 {
         return Err(BadInput("--scenes must be at least 1".into()).into());
     }
+    let mut outputs = Outputs::new();
     let ggcnn = match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
         Weights::Found(file) => {
             eprintln!("GG-CNN weights: {}", file.display());
+            outputs.protect(&file);
             Some(GraspEstimator::ggcnn(&file).map_err(|e| BadInput(e.to_string()))?)
         }
         Weights::NotFound(looked) => {
@@ -582,10 +585,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             },
             "per_scene": scenes_json,
         });
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let path = dir.join("results.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&doc)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        let text = serde_json::to_string_pretty(&doc)? + "\n";
+        outputs.put(&path, "the results", text.as_bytes())?;
+        outputs.commit()?;
         println!("\nwrote {}", path.display());
     }
     Ok(())

@@ -8,8 +8,7 @@ use super::scan_map::{map_scan, scan_tags};
 use super::search_args::ConfigArgs;
 use super::segment::{find_frame, input_error};
 use crate::exit::BadInput;
-use fusebot_core::io::ScanError;
-use fusebot_core::io::error::write_bytes;
+use fusebot_core::io::{Outputs, ScanError};
 use fusebot_core::occupancy::DistributionMode;
 use fusebot_core::policy::{
     Belief, FuseBot, GraspScoring, Perception, PlannedGrasp, Policy, Step, mask_scores,
@@ -181,10 +180,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "distribution": {"mode": mode, "tag_source": tag_source.name(),
                          "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>()},
     });
-    write_bytes(
+    let mut outputs = Outputs::protecting(scan.files());
+    for input in a.config.input_files(&config) {
+        outputs.protect(&input);
+    }
+    outputs.put(
         &a.out,
+        "the decision (--out)",
         serde_json::to_string_pretty(&out).expect("json").as_bytes(),
     )?;
+    outputs.commit()?;
     match chosen {
         Some(g) => println!(
             "plan: grasp mask {} of {} ({}); grasp model {}; wrote {}",

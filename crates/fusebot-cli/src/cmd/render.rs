@@ -2,9 +2,10 @@
 //! square scan as a scan directory (core formats) plus `truth.json` and
 //! `frames/NNN.instances.png`.
 
+use super::example::{commit_scan, refuse_non_empty};
 use crate::exit::BadInput;
-use anyhow::Context;
-use fusebot_sim::output::{RfidKind, write_scan_dir_with};
+use fusebot_core::io::Outputs;
+use fusebot_sim::output::{RfidKind, stage_scan_dir};
 use fusebot_sim::{ScenarioSpec, SimError, Simulator};
 use std::path::PathBuf;
 
@@ -16,9 +17,13 @@ pub struct Args {
     /// Seed of the scene and the sensor noise (overrides the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Output scan directory (created if missing).
+    /// Output scan directory (created if missing; must be empty or absent unless --force).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write into a non-empty directory, replacing the scan there: its scan files are
+    /// replaced, those of the old scan the new one lacks are removed, other files stay.
+    #[arg(long)]
+    pub force: bool,
     /// Write phase reads (this many hopping channels per antenna position) instead of ranges.
     #[arg(long, value_name = "N")]
     pub phase_channels: Option<usize>,
@@ -26,6 +31,7 @@ pub struct Args {
 
 /// Runs `fusebot render`.
 pub fn run(a: Args) -> anyhow::Result<()> {
+    refuse_non_empty(&a.out, a.force)?;
     let mut spec = match &a.scenario {
         None => ScenarioSpec::default(),
         Some(p) => {
@@ -49,8 +55,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             channels_per_stop: n,
         },
     };
-    let summary = write_scan_dir_with(&mut sim, &a.out, rfid)
-        .with_context(|| format!("writing the scan to {}", a.out.display()))?;
+    let mut outputs = Outputs::protecting(&a.scenario);
+    // A file error stays a `ScanError` (exit 2), not hidden in the transparent `SimError`.
+    let summary = stage_scan_dir(&mut sim, &mut outputs, &a.out, rfid).map_err(|e| match e {
+        SimError::Scan(s) => anyhow::Error::new(s),
+        other => anyhow::Error::new(other),
+    })?;
+    commit_scan(outputs, &a.out)?;
     println!(
         "wrote {}: {} frames, {} RFID reads, {} objects ({} tagged), scene draw {} of seed {}",
         a.out.display(),

@@ -7,7 +7,8 @@
 
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::Outputs;
+use fusebot_core::io::png_image::stage_rgb_png;
 use fusebot_core::viz::step_picture;
 use fusebot_sim::SearchSettings;
 use fusebot_sim::bench::runner::{CONFIG_FILE, config_file_text};
@@ -74,10 +75,12 @@ pub fn resolve_scenario(name: &str, seed: Option<u64>) -> anyhow::Result<Scenari
     Ok(spec)
 }
 
+/// Draws each step into `out`, the run's outputs (renamed into place when the run ends).
 struct Pictures {
     dir: PathBuf,
     policy: &'static str,
-    error: Option<String>,
+    out: Outputs,
+    error: Option<anyhow::Error>,
 }
 
 impl EpisodeObserver for Pictures {
@@ -101,8 +104,8 @@ impl EpisodeObserver for Pictures {
             &title,
         );
         let path = self.dir.join(format!("step_{:02}.png", r.step));
-        if let Err(e) = write_rgb_png(&path, &image) {
-            self.error = Some(e.to_string());
+        if let Err(e) = stage_rgb_png(&mut self.out, &path, "a step picture", &image) {
+            self.error = Some(e.into());
         }
     }
 }
@@ -122,14 +125,28 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 CONTENDER_NAMES.join(", ")
             ))
         })?;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
-    std::fs::write(a.out.join("scenario.toml"), spec.to_toml_string())?;
-    std::fs::write(a.out.join(CONFIG_FILE), config_file_text(&config))?;
+    // Every output waits in `out` until the search ends; none overwrites an input.
+    let mut out = Outputs::protecting(a.search.config.input_files(&config));
+    if Path::new(&a.scenario).is_file() {
+        out.protect(Path::new(&a.scenario));
+    }
+    let scenario_toml = spec.to_toml_string();
+    out.put(
+        &a.out.join("scenario.toml"),
+        "the scenario",
+        scenario_toml.as_bytes(),
+    )?;
+    let config_toml = config_file_text(&config);
+    out.put(
+        &a.out.join(CONFIG_FILE),
+        "the run configuration",
+        config_toml.as_bytes(),
+    )?;
     let mut log = EpisodeLog::default();
     let mut pictures = Pictures {
         dir: a.out.clone(),
         policy: contender.name(),
+        out,
         error: None,
     };
     let mut none = ();
@@ -152,10 +169,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         other => anyhow::Error::new(other),
     })?;
     log.finish(&result);
-    std::fs::write(a.out.join("log.jsonl"), log.text())?;
     if let Some(e) = pictures.error {
-        anyhow::bail!("writing a step picture: {e}");
+        return Err(e.context("writing a step picture"));
     }
+    let mut out = pictures.out;
+    out.put(
+        &a.out.join("log.jsonl"),
+        "the step log",
+        log.text().as_bytes(),
+    )?;
+    out.commit()?;
     println!(
         "run {} seed {}: {} after {} actions ({:.0} s robot time, {:.0} s of it scanning; {} of {} tags localized); wrote {}",
         result.policy,

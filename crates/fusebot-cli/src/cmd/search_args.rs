@@ -101,6 +101,19 @@ impl ConfigArgs {
         Ok(config)
     }
 
+    /// The files a command configured by these options and `config` (their effective
+    /// configuration) reads: the `--config` file, the GG-CNN weights and the grasp-success
+    /// model. Its outputs must not overwrite them.
+    pub fn input_files(&self, config: &RunConfig) -> Vec<PathBuf> {
+        let p = &config.perception;
+        self.config
+            .iter()
+            .chain(&p.weights)
+            .chain(&p.grasp_success_model)
+            .cloned()
+            .collect()
+    }
+
     /// The grasp-map estimator `config` asks for, with the configuration made effective: the
     /// analytic model when it asks for it or when `needs_quality` is false (no scoring reads
     /// the maps' quality: `perception.grasp_model` becomes `"analytic"`), else GG-CNN, whose

@@ -1,8 +1,8 @@
 //! `fusebot segment`: the instance masks of one frame as a 16-bit label PNG.
 
 use crate::exit::BadInput;
-use fusebot_core::io::png_image::write_gray16;
-use fusebot_core::io::{FrameFiles, Scan};
+use fusebot_core::io::png_image::gray16_png_bytes;
+use fusebot_core::io::{FrameFiles, Outputs, Scan};
 use fusebot_core::vision::{
     DepthSegmenter, MaskSource, Segmenter, VisionError, VisionSettings, segment_frame,
 };
@@ -66,7 +66,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     } else {
         segment_frame(frame, &obs, &segmenter).map_err(input_error)?
     };
-    write_gray16(&a.out, masks.width(), masks.height(), masks.labels())?;
+    let labels = gray16_png_bytes(&a.out, masks.width(), masks.height(), masks.labels())?;
+    let mut out = Outputs::protecting(scan.files());
+    out.put(&a.out, "the label image (--out)", &labels)?;
+    out.commit()?;
     let from = match &source {
         MaskSource::External(p) => format!("external masks {}", p.display()),
         MaskSource::Segmenter => "depth segmentation".to_owned(),

@@ -87,4 +87,8 @@ pub enum BenchError {
         /// Why.
         reason: String,
     },
+    /// An output could not be written, or is refused: a symbolic link, a directory, an input
+    /// ([`fusebot_core::io::output`]).
+    #[error(transparent)]
+    Output(#[from] fusebot_core::io::OutputError),
 }

@@ -12,7 +12,8 @@
 use std::path::{Path, PathBuf};
 
 use fusebot_core::image::RgbImage;
-use fusebot_core::io::png_image::write_rgb_png;
+use fusebot_core::io::Outputs;
+use fusebot_core::io::png_image::rgb_png_bytes;
 use fusebot_core::viz::Canvas;
 
 use super::error::BenchError;
@@ -517,19 +518,14 @@ fn file_stem(suite: &str) -> String {
     }
 }
 
-/// Writes, for every suite in `records` (first-appearance order), `DIR/<suite>_actions.png`
-/// ([`actions_plot`]) and `DIR/<suite>_cdf.png` ([`cdf_plot`]), creating `dir` if needed;
-/// returns the files written. Characters of a suite name unsafe in a file name become `_`.
-pub fn write_plots(
+/// Stages into `out`, for every suite in `records` (first-appearance order),
+/// `DIR/<suite>_actions.png` ([`actions_plot`]) and `DIR/<suite>_cdf.png` ([`cdf_plot`]);
+/// returns the files staged. Characters of a suite name unsafe in a file name become `_`.
+pub fn stage_plots(
     records: &[TrialRecord],
-    dir: impl AsRef<Path>,
+    out: &mut Outputs,
+    dir: &Path,
 ) -> Result<Vec<PathBuf>, BenchError> {
-    let dir = dir.as_ref();
-    std::fs::create_dir_all(dir).map_err(|source| BenchError::Io {
-        path: dir.to_path_buf(),
-        action: "create the directory",
-        source,
-    })?;
     let mut written = Vec::new();
     for suite in first_appearance(records.iter().map(|r| r.suite.as_str())) {
         let stem = file_stem(suite);
@@ -540,13 +536,26 @@ pub fn write_plots(
         for (kind, image) in pictures {
             let Some(image) = image else { continue };
             let path = dir.join(format!("{stem}_{kind}.png"));
-            write_rgb_png(&path, &image).map_err(|e| BenchError::Picture {
+            let bytes = rgb_png_bytes(&path, &image).map_err(|e| BenchError::Picture {
                 path: path.clone(),
                 reason: e.to_string(),
             })?;
+            out.put(&path, "a plot", &bytes)?;
             written.push(path);
         }
     }
+    Ok(written)
+}
+
+/// Writes the plots of [`stage_plots`] into `dir` (created if needed), all at once; returns
+/// the files written.
+pub fn write_plots(
+    records: &[TrialRecord],
+    dir: impl AsRef<Path>,
+) -> Result<Vec<PathBuf>, BenchError> {
+    let mut out = Outputs::new();
+    let written = stage_plots(records, &mut out, dir.as_ref())?;
+    out.commit()?;
     Ok(written)
 }
 

@@ -6,7 +6,7 @@
 //! line. Any other line that is not a record is an error naming the file and the line.
 
 use std::fmt;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
@@ -293,7 +293,8 @@ fn end_last_line(file: &mut File) -> std::io::Result<()> {
 /// If the file ends with a record cut short by a killed run, that fragment is removed first
 /// (it is what [`read_jsonl`] would ignore); a complete but unterminated last line is kept and
 /// terminated. A record with a NaN or infinite time is refused ([`BenchError::NonFinite`]):
-/// JSON cannot hold it.
+/// JSON cannot hold it. A symbolic link (or anything but a regular file) at `path` is refused
+/// ([`fusebot_core::io::output::open_for_append`]): results are never appended through a link.
 pub fn append_jsonl(path: impl AsRef<Path>, record: &TrialRecord) -> Result<(), BenchError> {
     let path = path.as_ref();
     if let Some((field, value)) = record.non_finite_field() {
@@ -310,13 +311,7 @@ pub fn append_jsonl(path: impl AsRef<Path>, record: &TrialRecord) -> Result<(), 
     };
     let mut line = serde_json::to_string(record).map_err(|e| io_error(std::io::Error::other(e)))?;
     line.push('\n');
-    let mut file = OpenOptions::new()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(path)
-        .map_err(io_error)?;
+    let mut file = fusebot_core::io::output::open_for_append(path, "the results")?;
     end_last_line(&mut file).map_err(io_error)?;
     file.write_all(line.as_bytes()).map_err(io_error)?;
     file.flush().map_err(io_error)

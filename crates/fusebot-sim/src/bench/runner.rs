@@ -12,13 +12,15 @@
 //! - `.lock`: [`super::lock::OutLock`], held by the caller while a run lasts.
 
 use super::error::BenchError;
-use super::plots::write_plots;
+use super::plots::stage_plots;
 use super::record::{Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl};
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
 use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
 use crate::scenario::Burial;
 use fusebot_core::config::RunConfig;
+use fusebot_core::io::Outputs;
+use fusebot_core::io::output::write_file;
 use fusebot_core::policy::Perceiver;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
@@ -81,6 +83,9 @@ pub struct BenchOptions {
     pub config: RunConfig,
     /// How every scene hides its target.
     pub burial: Burial,
+    /// The files the run reads (its `--config`, grasp-success model, GG-CNN weights): no
+    /// output may overwrite one ([`Outputs::protect`]).
+    pub inputs: Vec<PathBuf>,
 }
 
 impl BenchOptions {
@@ -219,14 +224,11 @@ pub fn run_trial(
     }
     record.compute_s = started.elapsed().as_secs_f64();
     if let Some(dir) = log_dir {
-        let dir = dir.join(&record.suite).join(&record.cell);
-        std::fs::create_dir_all(&dir).map_err(|source| BenchError::Io {
-            path: dir.clone(),
-            action: "create",
-            source,
-        })?;
-        let path = dir.join(format!("{}_{}.jsonl", record.scene_seed, record.policy));
-        write_file(path, &log.text())?;
+        let path = dir
+            .join(&record.suite)
+            .join(&record.cell)
+            .join(format!("{}_{}.jsonl", record.scene_seed, record.policy));
+        write_file(&path, "the episode log", log.text().as_bytes())?;
     }
     Ok(record)
 }
@@ -296,14 +298,6 @@ pub fn config_file_text(config: &RunConfig) -> String {
     )
 }
 
-fn write_file(path: PathBuf, text: &str) -> Result<(), BenchError> {
-    std::fs::write(&path, text).map_err(|source| BenchError::Io {
-        path,
-        action: "write",
-        source,
-    })
-}
-
 /// Runs the plan of `opts`: trials already in `OUT/results.jsonl` are skipped, the others run
 /// `opts.jobs` at a time and are appended as they finish; `progress(record, done, total)` is
 /// called after each. Then the summary and plots of every record in the file are written.
@@ -321,6 +315,8 @@ pub fn run_bench(
         source,
     })?;
     let results = results_path(&opts.out);
+    // Appended, not replaced: checked (no link, not an input) before it is read.
+    Outputs::protecting(&opts.inputs).check(&results, "the results")?;
     let provenance = opts.provenance(perceiver);
     let done: BTreeSet<TrialKey> = if results.exists() {
         let existing = read_jsonl(&results)?;
@@ -336,7 +332,13 @@ pub fn run_bench(
         BTreeSet::new()
     };
     let config_text = config_file_text(&opts.config);
-    write_file(opts.out.join(CONFIG_FILE), &config_text)?;
+    let mut config_out = Outputs::protecting(&opts.inputs);
+    config_out.put(
+        &opts.out.join(CONFIG_FILE),
+        "the run configuration",
+        config_text.as_bytes(),
+    )?;
+    config_out.commit()?;
     let todo: Vec<&Trial> = plan.iter().filter(|t| !done.contains(&t.key())).collect();
     let skipped = plan.len() - todo.len();
     let log_dir = opts.logs.then(|| opts.out.join("logs"));
@@ -361,7 +363,9 @@ pub fn run_bench(
         })
     })?;
     let mut records = read_jsonl(&results)?;
-    let (summary, written) = write_reports(&mut records, &opts.out, Some(&config_text))?;
+    let mut out = Outputs::protecting(&opts.inputs);
+    let (summary, written) = stage_reports(&mut records, &mut out, &opts.out, Some(&config_text))?;
+    out.commit()?;
     Ok(BenchReport {
         planned: plan.len(),
         skipped,
@@ -371,11 +375,12 @@ pub fn run_bench(
     })
 }
 
-/// Writes `summary.md` (the summary of `records`, sorted canonically first, then `config`, the
-/// text of `config.toml`, when known) and the plots into `dir`. Returns the summary without
-/// the configuration and the files written.
-pub fn write_reports(
+/// Stages into `out` `summary.md` (the summary of `records`, sorted canonically first, then
+/// `config`, the text of `config.toml`, when known) and the plots of `dir`. Returns the
+/// summary without the configuration and the files staged.
+pub fn stage_reports(
     records: &mut [TrialRecord],
+    out: &mut Outputs,
     dir: &Path,
     config: Option<&str>,
 ) -> Result<(String, Vec<PathBuf>), BenchError> {
@@ -387,28 +392,36 @@ pub fn write_reports(
         None => "\n## Configuration\n\nNot known: no input directory holds its config.toml.\n"
             .to_owned(),
     };
-    write_file(path.clone(), &format!("{summary}{config_section}"))?;
+    out.put(
+        &path,
+        "the summary",
+        format!("{summary}{config_section}").as_bytes(),
+    )?;
     let mut written = vec![path];
-    written.extend(write_plots(records, dir)?);
+    written.extend(stage_plots(records, out, dir)?);
     Ok((summary, written))
 }
 
 /// Merges the `results.jsonl` of several output directories (shards) into `out`: one record
-/// per trial (the first seen wins), then the summary and plots. Returns the record count and
-/// the summary.
+/// per trial (the first seen wins), then the summary and plots, all written at once. No output
+/// may overwrite an input (a results file read, or the `config.toml` beside it). Returns the
+/// record count and the summary.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchError> {
     let mut seen = BTreeSet::new();
     let mut records: Vec<TrialRecord> = Vec::new();
     let mut config: Option<String> = None;
+    let mut outputs = Outputs::new();
     for dir in inputs {
         let file = if dir.is_dir() {
             results_path(dir)
         } else {
             dir.clone()
         };
+        let beside = file.with_file_name(CONFIG_FILE);
+        outputs.protect(&file);
+        outputs.protect(&beside);
         // The records carry the configuration's hash; its text is the input's config.toml.
         if config.is_none() {
-            let beside = file.with_file_name(CONFIG_FILE);
             config = std::fs::read_to_string(beside).ok();
         }
         for r in read_jsonl(&file)? {
@@ -426,11 +439,6 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchErr
             }
         }
     }
-    std::fs::create_dir_all(out).map_err(|source| BenchError::Io {
-        path: out.to_owned(),
-        action: "create",
-        source,
-    })?;
     canonical_sort(&mut records);
     let merged = results_path(out);
     let mut text = String::new();
@@ -442,7 +450,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchErr
         })?);
         text.push('\n');
     }
-    write_file(merged, &text)?;
+    outputs.put(&merged, "the merged results", text.as_bytes())?;
     // Only a config.toml whose hash is the records' describes them.
     let config = config.filter(|text| {
         let parsed = RunConfig::from_toml_str(Path::new(CONFIG_FILE), text);
@@ -452,8 +460,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<(usize, String), BenchErr
             .is_some_and(|(r, c)| c.hash() == r.provenance.config_hash)
     });
     if let Some(text) = &config {
-        write_file(out.join(CONFIG_FILE), text)?;
+        outputs.put(
+            &out.join(CONFIG_FILE),
+            "the run configuration",
+            text.as_bytes(),
+        )?;
     }
-    let (summary, _) = write_reports(&mut records, out, config.as_deref())?;
+    let (summary, _) = stage_reports(&mut records, &mut outputs, out, config.as_deref())?;
+    outputs.commit()?;
     Ok((records.len(), summary))
 }
