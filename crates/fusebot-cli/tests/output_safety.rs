@@ -69,14 +69,8 @@ fn map_replaces_its_outputs_by_rename_never_rewriting_them_in_place() {
         "--png",
         s(&png),
     ]));
-    assert_eq!(
-        std::fs::read_to_string(out.join("npy.link")).unwrap(),
-        "old"
-    );
-    assert_eq!(
-        std::fs::read_to_string(out.join("png.link")).unwrap(),
-        "old"
-    );
+    assert_eq!(std::fs::read(out.join("npy.link")).unwrap(), b"old");
+    assert_eq!(std::fs::read(out.join("png.link")).unwrap(), b"old");
     assert!(std::fs::read(&npy).unwrap().starts_with(b"\x93NUMPY"));
     // No temporary file is left beside them.
     assert_eq!(
