@@ -8,8 +8,12 @@ use std::path::Path;
 
 /// Reads `catalog.toml`.
 pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
-    let text = read_text(path, "item catalog")?;
-    let value = parse_toml(path, &text)?;
+    parse_catalog(path, &read_text(path, "item catalog")?)
+}
+
+/// Parses the text of a `catalog.toml`; `path` names the file in errors only.
+pub fn parse_catalog(path: &Path, text: &str) -> Result<Catalog, ScanError> {
+    let value = parse_toml(path, text)?;
     let doc = Doc::new(path, &value);
     let mut catalog = Catalog::new();
     let Some(items) = doc.get("item") else {
@@ -49,6 +53,11 @@ pub fn read_catalog(path: &Path) -> Result<Catalog, ScanError> {
 
 /// Writes `catalog.toml`.
 pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
+    write_bytes(path, catalog_toml(catalog).as_bytes())
+}
+
+/// The TOML text of a catalog, as [`write_catalog`] writes it.
+pub fn catalog_toml(catalog: &Catalog) -> String {
     let mut out = String::from("# Tagged items: EPC and bounding-box sides in metres.\n");
     for item in catalog.iter() {
         let [a, b, c] = item.dims.sides();
@@ -60,7 +69,7 @@ pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
             out.push_str(&format!("name = {n:?}\n"));
         }
     }
-    write_bytes(path, out.as_bytes())
+    out
 }
 
 #[cfg(test)]

@@ -8,8 +8,15 @@ use std::path::Path;
 
 /// Reads `intrinsics.json`.
 pub fn read_intrinsics(path: &Path) -> Result<Intrinsics, ScanError> {
-    let text = read_text(path, "camera intrinsics (rs2_intrinsics JSON)")?;
-    let value = parse_json(path, &text)?;
+    parse_intrinsics(
+        path,
+        &read_text(path, "camera intrinsics (rs2_intrinsics JSON)")?,
+    )
+}
+
+/// Parses the text of an `intrinsics.json`; `path` names the file in errors only.
+pub fn parse_intrinsics(path: &Path, text: &str) -> Result<Intrinsics, ScanError> {
+    let value = parse_json(path, text)?;
     let doc = Doc::new(path, &value);
     let width = doc.usize("width")?;
     let height = doc.usize("height")?;

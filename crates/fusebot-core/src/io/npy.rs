@@ -260,11 +260,7 @@ pub fn read_checked(path: &Path, check: Option<HeaderCheck<'_>>) -> Result<NpyAr
     let header_end = (start + header_len.min(MAX_NPY_HEADER_BYTES + 1)) as u64;
     let rest = header_end.saturating_sub(bytes.len() as u64);
     read_more(&mut file, &mut bytes, rest)?;
-    let header = parse_header(path, &bytes)?;
-    check_body_len(path, &header, len.saturating_sub(header.data_offset as u64))?;
-    if let Some(check) = check {
-        check(&header)?;
-    }
+    let header = checked_header(path, &bytes, len, check)?;
     bytes.reserve_exact(header.data_len as usize);
     let wanted = (header.data_offset as u64 + header.data_len).saturating_sub(bytes.len() as u64);
     // One byte more than declared, so that a file grown since its size was checked is caught.
@@ -272,9 +268,39 @@ pub fn read_checked(path: &Path, check: Option<HeaderCheck<'_>>) -> Result<NpyAr
     decode_parsed(path, &header, &bytes)
 }
 
+/// The header at the start of `bytes`, checked against a file of `file_len` bytes (the body
+/// must be exactly what it declares) and then by `check`.
+fn checked_header(
+    path: &Path,
+    bytes: &[u8],
+    file_len: u64,
+    check: Option<HeaderCheck<'_>>,
+) -> Result<NpyHeader, ScanError> {
+    let header = parse_header(path, bytes)?;
+    check_body_len(
+        path,
+        &header,
+        file_len.saturating_sub(header.data_offset as u64),
+    )?;
+    if let Some(check) = check {
+        check(&header)?;
+    }
+    Ok(header)
+}
+
 /// Decodes `.npy` bytes; `path` is only used in errors. The bytes must end with the array.
 pub fn decode(path: &Path, bytes: &[u8]) -> Result<NpyArray, ScanError> {
-    let header = parse_header(path, bytes)?;
+    decode_checked(path, bytes, None)
+}
+
+/// [`decode`], with `check` run on the header before the body is decoded, as
+/// [`read_checked`] does.
+pub fn decode_checked(
+    path: &Path,
+    bytes: &[u8],
+    check: Option<HeaderCheck<'_>>,
+) -> Result<NpyArray, ScanError> {
+    let header = checked_header(path, bytes, bytes.len() as u64, check)?;
     decode_parsed(path, &header, bytes)
 }
 

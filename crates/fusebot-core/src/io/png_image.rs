@@ -8,7 +8,7 @@ use super::error::{ScanError, open_regular, write_bytes};
 use super::limits::{MAX_BINARY_BYTES, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 use crate::image::{DepthImage, RgbImage};
 use png::{BitDepth, ColorType};
-use std::io::BufReader;
+use std::io::{BufRead, BufReader, Cursor, Seek};
 use std::path::Path;
 
 /// A check of an image's `(width, height)` in pixels, run on the PNG header before any pixel
@@ -48,14 +48,37 @@ pub fn check_image_limits(path: &Path, width: usize, height: usize) -> Result<()
     Ok(())
 }
 
+/// Where a PNG's bytes come from: a file (a regular file of at most [`MAX_BINARY_BYTES`]) or
+/// bytes already in memory. `path` names the file in errors either way.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    File,
+    Bytes(&'a [u8]),
+}
+
 fn decode(
     path: &Path,
+    source: Source<'_>,
     what: &str,
     expand: bool,
     check: Option<SizeCheck<'_>>,
 ) -> Result<Decoded, ScanError> {
-    let file = open_regular(path, what, MAX_BINARY_BYTES)?;
-    let mut decoder = png::Decoder::new(BufReader::new(file));
+    match source {
+        Source::File => {
+            let file = open_regular(path, what, MAX_BINARY_BYTES)?;
+            decode_from(path, BufReader::new(file), expand, check)
+        }
+        Source::Bytes(bytes) => decode_from(path, Cursor::new(bytes), expand, check),
+    }
+}
+
+fn decode_from<R: BufRead + Seek>(
+    path: &Path,
+    input: R,
+    expand: bool,
+    check: Option<SizeCheck<'_>>,
+) -> Result<Decoded, ScanError> {
+    let mut decoder = png::Decoder::new(input);
     if expand {
         decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     }
@@ -118,15 +141,44 @@ pub fn read_gray16_checked(
     what: &str,
     check: Option<SizeCheck<'_>>,
 ) -> Result<(usize, usize, Vec<u16>), ScanError> {
-    let d = decode(path, what, false, check)?;
+    gray16(path, Source::File, what, check)
+}
+
+/// Decodes a greyscale PNG; another colour type is an error saying `what` must be `kind`.
+fn decode_grey(
+    path: &Path,
+    source: Source<'_>,
+    what: &str,
+    kind: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<Decoded, ScanError> {
+    let d = decode(path, source, what, false, check)?;
     if d.color != ColorType::Grayscale {
         return Err(ScanError::field(
             path,
             "color_type",
             color_name(d.color),
-            format!("{what} must be a single-channel greyscale PNG"),
+            format!("{what} must be {kind}"),
         ));
     }
+    Ok(d)
+}
+
+/// 16-bit samples, big-endian in a PNG.
+fn samples16(bytes: &[u8]) -> Vec<u16> {
+    bytes
+        .chunks_exact(2)
+        .map(|c| u16::from_be_bytes([c[0], c[1]]))
+        .collect()
+}
+
+fn gray16(
+    path: &Path,
+    source: Source<'_>,
+    what: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode_grey(path, source, what, "a single-channel greyscale PNG", check)?;
     if d.depth != BitDepth::Sixteen {
         return Err(ScanError::field(
             path,
@@ -135,12 +187,7 @@ pub fn read_gray16_checked(
             format!("{what} must be a 16-bit PNG"),
         ));
     }
-    let values = d
-        .bytes
-        .chunks_exact(2)
-        .map(|c| u16::from_be_bytes([c[0], c[1]]))
-        .collect();
-    Ok((d.width, d.height, values))
+    Ok((d.width, d.height, samples16(&d.bytes)))
 }
 
 /// Reads a 16-bit depth PNG and scales it to metres (`value · depth_scale`; 0 stays "no reading").
@@ -154,7 +201,27 @@ pub fn read_depth_png_checked(
     depth_scale: f64,
     check: Option<SizeCheck<'_>>,
 ) -> Result<DepthImage, ScanError> {
-    let (w, h, raw) = read_gray16_checked(path, "depth image", check)?;
+    depth_png(path, Source::File, depth_scale, check)
+}
+
+/// [`read_depth_png_checked`] on the bytes of a PNG file already in memory; `path` names the
+/// file in errors only.
+pub fn parse_depth_png(
+    path: &Path,
+    bytes: &[u8],
+    depth_scale: f64,
+    check: Option<SizeCheck<'_>>,
+) -> Result<DepthImage, ScanError> {
+    depth_png(path, Source::Bytes(bytes), depth_scale, check)
+}
+
+fn depth_png(
+    path: &Path,
+    source: Source<'_>,
+    depth_scale: f64,
+    check: Option<SizeCheck<'_>>,
+) -> Result<DepthImage, ScanError> {
+    let (w, h, raw) = gray16(path, source, "depth image", check)?;
     let data = raw
         .iter()
         .map(|&v| (v as f64 * depth_scale) as f32)
@@ -173,21 +240,29 @@ pub fn read_labels_png_checked(
     what: &str,
     check: Option<SizeCheck<'_>>,
 ) -> Result<(usize, usize, Vec<u16>), ScanError> {
-    let d = decode(path, what, false, check)?;
-    if d.color != ColorType::Grayscale {
-        return Err(ScanError::field(
-            path,
-            "color_type",
-            color_name(d.color),
-            format!("{what} must be a greyscale label PNG"),
-        ));
-    }
+    labels_png(path, Source::File, what, check)
+}
+
+/// [`read_labels_png_checked`] on the bytes of a PNG file already in memory; `path` names the
+/// file in errors only.
+pub fn parse_labels_png(
+    path: &Path,
+    bytes: &[u8],
+    what: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    labels_png(path, Source::Bytes(bytes), what, check)
+}
+
+fn labels_png(
+    path: &Path,
+    source: Source<'_>,
+    what: &str,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(usize, usize, Vec<u16>), ScanError> {
+    let d = decode_grey(path, source, what, "a greyscale label PNG", check)?;
     let labels = match d.depth {
-        BitDepth::Sixteen => d
-            .bytes
-            .chunks_exact(2)
-            .map(|c| u16::from_be_bytes([c[0], c[1]]))
-            .collect(),
+        BitDepth::Sixteen => samples16(&d.bytes),
         BitDepth::Eight => d.bytes.iter().map(|&b| b as u16).collect(),
         other => {
             return Err(ScanError::field(
@@ -212,7 +287,25 @@ pub fn read_rgb_png_checked(
     path: &Path,
     check: Option<SizeCheck<'_>>,
 ) -> Result<RgbImage, ScanError> {
-    let d = decode(path, "colour image", true, check)?;
+    rgb_png(path, Source::File, check)
+}
+
+/// [`read_rgb_png_checked`] on the bytes of a PNG file already in memory; `path` names the
+/// file in errors only.
+pub fn parse_rgb_png(
+    path: &Path,
+    bytes: &[u8],
+    check: Option<SizeCheck<'_>>,
+) -> Result<RgbImage, ScanError> {
+    rgb_png(path, Source::Bytes(bytes), check)
+}
+
+fn rgb_png(
+    path: &Path,
+    source: Source<'_>,
+    check: Option<SizeCheck<'_>>,
+) -> Result<RgbImage, ScanError> {
+    let d = decode(path, source, "colour image", true, check)?;
     let px = d.width * d.height;
     let rgb: Vec<u8> = match d.color {
         ColorType::Rgb => d.bytes,
@@ -350,6 +443,31 @@ pub(crate) mod tests {
         for (a, b) in back.as_slice().iter().zip(want) {
             assert!((a - b).abs() < 1e-6, "{a} vs {b}");
         }
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn parsing_bytes_and_reading_the_file_agree() {
+        let dir = std::env::temp_dir().join(format!("fusebot-pngbytes-{}", std::process::id()));
+        let p = dir.join("000.depth.png");
+        let depth = DepthImage::new(3, 2, vec![0.0, 0.5, 1.25, 2.0, 0.001, 0.3]).unwrap();
+        write_depth_png(&p, &depth, 0.001).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(
+            parse_depth_png(&p, &bytes, 0.001, None).unwrap(),
+            read_depth_png(&p, 0.001).unwrap()
+        );
+        assert_eq!(
+            parse_labels_png(&p, &bytes, "instance masks", None).unwrap(),
+            read_labels_png(&p, "instance masks").unwrap()
+        );
+        let e = parse_depth_png(&p, &bytes[..bytes.len() / 2], 0.001, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("000.depth.png") && e.contains("invalid PNG"),
+            "{e}"
+        );
         std::fs::remove_dir_all(dir).ok();
     }
 

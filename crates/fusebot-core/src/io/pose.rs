@@ -14,8 +14,12 @@ const ROTATION_TOLERANCE: f64 = 1e-3;
 
 /// Reads a pose file.
 pub fn read_pose(path: &Path) -> Result<CameraPose, ScanError> {
-    let text = read_text(path, "camera pose (T_world_camera)")?;
-    let value = parse_json(path, &text)?;
+    parse_pose(path, &read_text(path, "camera pose (T_world_camera)")?)
+}
+
+/// Parses the text of a pose file; `path` names the file in errors only.
+pub fn parse_pose(path: &Path, text: &str) -> Result<CameraPose, ScanError> {
+    let value = parse_json(path, text)?;
     pose_from_doc(Doc::new(path, &value))
 }
 
@@ -118,8 +122,8 @@ fn pose_from_matrix(doc: Doc<'_>) -> Result<CameraPose, ScanError> {
     )))
 }
 
-/// Writes a pose as `{"translation", "rotation_xyzw"}`.
-pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
+/// The text of a pose file, `{"translation", "rotation_xyzw"}`, as [`write_pose`] writes it.
+pub fn pose_json(pose: &CameraPose) -> String {
     let iso = pose.isometry();
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion().coords; // (i, j, k, w)
@@ -127,10 +131,12 @@ pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
         "translation": [t.x, t.y, t.z],
         "rotation_xyzw": [q.x, q.y, q.z, q.w],
     });
-    write_bytes(
-        path,
-        serde_json::to_string_pretty(&doc).expect("json").as_bytes(),
-    )
+    serde_json::to_string_pretty(&doc).expect("json")
+}
+
+/// Writes a pose as `{"translation", "rotation_xyzw"}`.
+pub fn write_pose(path: &Path, pose: &CameraPose) -> Result<(), ScanError> {
+    write_bytes(path, pose_json(pose).as_bytes())
 }
 
 #[cfg(test)]

@@ -256,23 +256,44 @@ pub fn read_depth_npy_checked(
     path: &Path,
     check: Option<SizeCheck<'_>>,
 ) -> Result<DepthImage, ScanError> {
-    let header_check = |h: &npy::NpyHeader| -> Result<(), ScanError> {
-        if !matches!(h.descr.as_str(), "<f4" | "<f8") {
-            return Err(ScanError::field(
-                path,
-                "descr",
-                &h.descr,
-                "depth must be float32 (or float64) metres, not integers",
-            ));
-        }
-        let (w, h) = depth_npy_size(path, &h.shape)?;
-        super::png_image::check_image_limits(path, w, h)?;
-        match check {
-            Some(check) => check(w, h),
-            None => Ok(()),
-        }
-    };
-    let a = npy::read_checked(path, Some(&header_check))?;
+    let header_check = |h: &npy::NpyHeader| check_depth_npy_header(path, h, check);
+    depth_from_npy(path, npy::read_checked(path, Some(&header_check))?)
+}
+
+/// [`read_depth_npy_checked`] on the bytes of an `.npy` file already in memory; `path` names
+/// the file in errors only.
+pub fn parse_depth_npy(
+    path: &Path,
+    bytes: &[u8],
+    check: Option<SizeCheck<'_>>,
+) -> Result<DepthImage, ScanError> {
+    let header_check = |h: &npy::NpyHeader| check_depth_npy_header(path, h, check);
+    depth_from_npy(path, npy::decode_checked(path, bytes, Some(&header_check))?)
+}
+
+/// The element type, shape and size checks of a depth `.npy`, run on its header.
+fn check_depth_npy_header(
+    path: &Path,
+    h: &npy::NpyHeader,
+    check: Option<SizeCheck<'_>>,
+) -> Result<(), ScanError> {
+    if !matches!(h.descr.as_str(), "<f4" | "<f8") {
+        return Err(ScanError::field(
+            path,
+            "descr",
+            &h.descr,
+            "depth must be float32 (or float64) metres, not integers",
+        ));
+    }
+    let (w, h) = depth_npy_size(path, &h.shape)?;
+    super::png_image::check_image_limits(path, w, h)?;
+    match check {
+        Some(check) => check(w, h),
+        None => Ok(()),
+    }
+}
+
+fn depth_from_npy(path: &Path, a: npy::NpyArray) -> Result<DepthImage, ScanError> {
     let (w, h) = depth_npy_size(path, &a.shape)?;
     let data = a.to_f32().ok_or_else(|| {
         ScanError::field(path, "descr", "integer", "depth must be float32 metres")
@@ -626,6 +647,23 @@ mod tests {
         npy::write(&p, &[3, 4], &[0.5f32; 12]).unwrap();
         assert!(scan.observation(&scan.frames[0]).is_ok());
         std::fs::remove_dir_all(root).ok();
+    }
+
+    #[test]
+    fn depth_npy_bytes_parse_as_the_file_reads() {
+        let dir = std::env::temp_dir().join(format!("fusebot-npybytes-{}", std::process::id()));
+        let p = dir.join("000.depth.npy");
+        let values = [0.5f32, f32::NAN, -1.0, 0.0, 1.25, 2.0];
+        npy::write(&p, &[2, 3], &values).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let parsed = parse_depth_npy(&p, &bytes, None).unwrap();
+        assert_eq!(parsed, read_depth_npy(&p).unwrap());
+        assert_eq!(parsed.as_slice(), &[0.5, 0.0, 0.0, 0.0, 1.25, 2.0]);
+        let e = parse_depth_npy(&p, &npy::encode(&[2, 3], &[1u16; 6]), None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("000.depth.npy") && e.contains("<u2"), "{e}");
+        std::fs::remove_dir_all(dir).ok();
     }
 
     #[test]

@@ -54,8 +54,12 @@ pub struct ScanConfig {
 
 /// Reads `scan.toml`.
 pub fn read_scan_config(path: &Path) -> Result<ScanConfig, ScanError> {
-    let text = read_text(path, "scan description (scan.toml)")?;
-    let value = parse_toml(path, &text)?;
+    parse_scan_config(path, &read_text(path, "scan description (scan.toml)")?)
+}
+
+/// Parses the text of a `scan.toml`; `path` names the file in errors only.
+pub fn parse_scan_config(path: &Path, text: &str) -> Result<ScanConfig, ScanError> {
+    let value = parse_toml(path, text)?;
     let doc = Doc::new(path, &value);
     let ws = doc.table("workspace")?.ok_or_else(|| {
         doc.err(

@@ -50,9 +50,12 @@ impl TagDocument {
 
 /// Reads `tags.json`.
 pub fn read_tags(path: &Path) -> Result<TagDocument, ScanError> {
-    let text = read_text(path, "localized tags")?;
-    let value = parse_json(path, &text)?;
-    tags_from_value(path, &value)
+    parse_tags(path, &read_text(path, "localized tags")?)
+}
+
+/// Parses the text of a `tags.json`; `path` names the file in errors only.
+pub fn parse_tags(path: &Path, text: &str) -> Result<TagDocument, ScanError> {
+    tags_from_value(path, &parse_json(path, text)?)
 }
 
 fn tags_from_value(path: &Path, value: &Value) -> Result<TagDocument, ScanError> {
@@ -165,14 +168,14 @@ pub fn tags_to_value(doc: &TagDocument) -> Value {
     json!({"tags": tags, "unlocalized": unlocalized})
 }
 
+/// The text of `tags.json`, as [`write_tags`] writes it.
+pub fn tags_json(doc: &TagDocument) -> String {
+    serde_json::to_string_pretty(&tags_to_value(doc)).expect("json")
+}
+
 /// Writes `tags.json`.
 pub fn write_tags(path: &Path, doc: &TagDocument) -> Result<(), ScanError> {
-    write_bytes(
-        path,
-        serde_json::to_string_pretty(&tags_to_value(doc))
-            .expect("json")
-            .as_bytes(),
-    )
+    write_bytes(path, tags_json(doc).as_bytes())
 }
 
 #[cfg(test)]
