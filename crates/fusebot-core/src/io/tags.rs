@@ -205,6 +205,31 @@ mod tests {
     }
 
     #[test]
+    fn written_floats_read_back_bit_for_bit() {
+        // Found by the tags_json fuzz target: serde_json's default parser read
+        // "1.0000733142909635" as 1.0000733142909637.
+        let doc = TagDocument {
+            tags: vec![TagRecord {
+                estimate: TagEstimate {
+                    epc: Epc("E200001".into()),
+                    position: Point3::new(1.0000733142909635, 0.0460200548170419, 0.124),
+                    covariance: None,
+                },
+                reads: None,
+                residual_rms_m: Some(0.014776320638914476),
+                method: None,
+            }],
+            unlocalized: Vec::new(),
+        };
+        let back = parse_tags(Path::new("tags.json"), &tags_json(&doc)).unwrap();
+        assert_eq!(
+            back.tags[0].estimate.position.x.to_bits(),
+            1.0000733142909635f64.to_bits()
+        );
+        assert_eq!(back, doc);
+    }
+
+    #[test]
     fn bad_position_is_named() {
         let v = json!({"tags": [{"epc": "A", "position": [0, 1]}]});
         let err = tags_from_value(Path::new("tags.json"), &v)
