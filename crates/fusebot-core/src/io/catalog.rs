@@ -2,7 +2,7 @@
 //! `dims_m = [a, b, c]` (metres) and an optional `name`.
 
 use super::error::{ScanError, read_text, write_bytes};
-use super::fields::{Doc, parse_toml};
+use super::fields::{Doc, parse_toml, toml_floats, toml_string};
 use crate::catalog::{Catalog, CatalogItem, Epc};
 use std::path::Path;
 
@@ -60,13 +60,13 @@ pub fn write_catalog(path: &Path, catalog: &Catalog) -> Result<(), ScanError> {
 pub fn catalog_toml(catalog: &Catalog) -> String {
     let mut out = String::from("# Tagged items: EPC and bounding-box sides in metres.\n");
     for item in catalog.iter() {
-        let [a, b, c] = item.dims.sides();
         out.push_str(&format!(
-            "\n[[item]]\nepc = {:?}\ndims_m = [{a}, {b}, {c}]\n",
-            item.epc.0
+            "\n[[item]]\nepc = {}\ndims_m = {}\n",
+            toml_string(&item.epc.0),
+            toml_floats(item.dims.sides())
         ));
         if let Some(n) = &item.name {
-            out.push_str(&format!("name = {n:?}\n"));
+            out.push_str(&format!("name = {}\n", toml_string(n)));
         }
     }
     out
@@ -84,6 +84,22 @@ mod tests {
         let r = read_catalog(&p);
         std::fs::remove_dir_all(&dir).ok();
         r
+    }
+
+    #[test]
+    fn epcs_and_names_with_control_characters_read_back() {
+        // Was written in Rust's escapes (`"\u{7}"`), which TOML refuses.
+        let mut catalog = Catalog::new();
+        catalog.insert(CatalogItem {
+            epc: Epc("E\u{7}\"1\\".into()),
+            dims: crate::catalog::BoxDims::new([0.1, 0.2, 1.0]).unwrap(),
+            name: Some("box\u{1b}[0m\n".into()),
+        });
+        let text = catalog_toml(&catalog);
+        assert_eq!(
+            parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}")),
+            catalog
+        );
     }
 
     #[test]

@@ -24,6 +24,27 @@ pub fn parse_toml(path: &Path, text: &str) -> Result<Value, ScanError> {
     Ok(toml_to_json(toml::Value::Table(table)))
 }
 
+/// A number as TOML text that reads back as the same `f64` (`2.0`, `0.025`; `1e300` in full,
+/// not as an integer TOML could not hold).
+pub fn toml_float(x: f64) -> String {
+    toml::Value::Float(x).to_string()
+}
+
+/// A string as a TOML string, with TOML's escapes (control characters included).
+pub fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_owned()).to_string()
+}
+
+/// Three numbers as a TOML array, each as [`toml_float`] writes it.
+pub fn toml_floats(xs: [f64; 3]) -> String {
+    format!(
+        "[{}, {}, {}]",
+        toml_float(xs[0]),
+        toml_float(xs[1]),
+        toml_float(xs[2])
+    )
+}
+
 fn toml_to_json(v: toml::Value) -> Value {
     match v {
         toml::Value::String(s) => Value::String(s),

@@ -16,7 +16,7 @@
 //! ```
 
 use super::error::{ScanError, read_text, write_bytes};
-use super::fields::{Doc, parse_toml};
+use super::fields::{Doc, parse_toml, toml_float, toml_floats, toml_string};
 use crate::catalog::{BoxDims, Epc};
 use crate::grid::{GridError, GridSpec};
 use std::path::Path;
@@ -105,32 +105,43 @@ pub fn parse_scan_config(path: &Path, text: &str) -> Result<ScanConfig, ScanErro
     })
 }
 
-/// The TOML text of a scan description (only the fields this module knows).
+/// The TOML text of a scan description (only the fields this module knows). It reads back as
+/// the same description: `min`, `resolution` and every other number are written exactly.
 pub fn scan_config_toml(c: &ScanConfig) -> String {
     let ws = &c.workspace;
-    // Printed to the nanometre: min + n·res carries float noise (0.30000000000000004).
-    let nm = |x: f64| (x * 1e9).round() / 1e9;
-    let (min, max) = (ws.min().map(nm), ws.max().map(nm));
     let mut s = format!(
-        "[workspace]\nmin = [{}, {}, {}]\nmax = [{}, {}, {}]\nresolution = {}\n\n[camera]\ndepth_scale = {}\nmax_range = {}\n",
-        min[0],
-        min[1],
-        min[2],
-        max[0],
-        max[1],
-        max[2],
-        ws.resolution(),
-        c.depth_scale,
-        c.max_range
+        "[workspace]\nmin = {}\nmax = {}\nresolution = {}\n\n[camera]\ndepth_scale = {}\nmax_range = {}\n",
+        toml_floats(ws.min()),
+        toml_floats(written_max(ws)),
+        toml_float(ws.resolution()),
+        toml_float(c.depth_scale),
+        toml_float(c.max_range)
     );
     if let Some(t) = &c.target {
-        let [a, b, d] = t.dims.sides();
-        s.push_str(&format!("\n[target]\ndims_m = [{a}, {b}, {d}]\n"));
+        s.push_str(&format!(
+            "\n[target]\ndims_m = {}\n",
+            toml_floats(t.dims.sides())
+        ));
         if let Some(e) = &t.epc {
-            s.push_str(&format!("epc = {:?}\n", e.0));
+            s.push_str(&format!("epc = {}\n", toml_string(&e.0)));
         }
     }
     s
+}
+
+/// The `max` to write for a workspace grid: the first of `min + n·res` to the nanometre (it
+/// carries float noise, 0.30000000000000004), `min + n·res` itself, and the middle of the
+/// last voxel that reads back as the same grid. The last always does unless `min` dwarfs the
+/// grid so much that float rounding moves it by half a voxel.
+fn written_max(ws: &GridSpec) -> [f64; 3] {
+    let max = ws.max();
+    let nm = max.map(|x| (x * 1e9).round() / 1e9);
+    let (min, res) = (ws.min(), ws.resolution());
+    let mid = std::array::from_fn(|a| min[a] + (ws.shape()[a] as f64 - 0.5) * res);
+    [nm, max, mid]
+        .into_iter()
+        .find(|m| GridSpec::from_bounds(min, *m, res).is_ok_and(|g| g == *ws))
+        .unwrap_or(max)
 }
 
 /// Writes `scan.toml`.
@@ -200,6 +211,33 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("target.dims_m") && e.contains("positive"), "{e}");
+    }
+
+    #[test]
+    fn a_written_scan_toml_keeps_every_digit_and_escapes_the_epc() {
+        // Was: min printed to the nanometre, 1e300 printed as an integer TOML cannot hold and
+        // the EPC in Rust's escapes (`"\u{1}"`), which TOML refuses.
+        let c = parse("[workspace]\nmin = [-0.1234567891234, 0, 0]\nmax = [0.3, 0.2, 0.1]\nresolution = 1e-2\n[camera]\ndepth_scale = 1e300\n[target]\ndims_m = [0.1, 0.05, 0.04]\nepc = \"E\\u0001\\\"x\"\n").unwrap();
+        let text = scan_config_toml(&c);
+        let back = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back.workspace, c.workspace, "{text}");
+        assert_eq!(back.depth_scale, 1e300);
+        assert_eq!(back.target, c.target);
+        assert_eq!(back.target.unwrap().epc.unwrap().0, "E\u{1}\"x");
+    }
+
+    #[test]
+    fn a_workspace_whose_max_to_the_nanometre_would_add_a_voxel_reads_back() {
+        // At 0.1 mm voxels, half a nanometre of rounding is 5e-6 voxel: enough to add one.
+        let spec = GridSpec::new([0.000_000_000_6, 0.0, 0.0], 1e-4, [3, 2, 2]).unwrap();
+        let c = ScanConfig {
+            workspace: spec,
+            depth_scale: DEFAULT_DEPTH_SCALE,
+            max_range: DEFAULT_MAX_RANGE,
+            target: None,
+            raw: serde_json::Value::Null,
+        };
+        assert_eq!(parse(&scan_config_toml(&c)).unwrap().workspace, spec);
     }
 
     #[test]
