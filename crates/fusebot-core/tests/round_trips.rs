@@ -1,18 +1,19 @@
 //! Round trips through the file formats, as property tests: what a writer writes, its reader
-//! reads back unchanged. Grids (`.npy` and its JSON sidecar), tag documents (`tags.json`) and
-//! whole scan directories (`scan.toml`, `intrinsics.json`, depth and colour PNGs, poses,
-//! `catalog.toml`, `tags.json`).
+//! reads back unchanged. Grids (`.npy` and its JSON sidecar), tag documents (`tags.json`), RFID
+//! reads (`rfid.csv`) and whole scan directories (`scan.toml`, `intrinsics.json`, depth and
+//! colour PNGs, poses, `catalog.toml`, `tags.json`).
 
 use fusebot_core::catalog::{BoxDims, Catalog, CatalogItem, Epc};
 use fusebot_core::grid::{Grid, GridSpec};
 use fusebot_core::image::{DepthImage, RgbImage};
 use fusebot_core::io::grid_file::{read_grid_f32, write_grid};
 use fusebot_core::io::npy::{self, NpyData};
+use fusebot_core::io::rfid_csv::{read_rfid_csv, write_rfid_csv};
 use fusebot_core::io::tags::{read_tags, write_tags};
 use fusebot_core::io::{
     Scan, ScanConfig, ScanContents, TagDocument, TagRecord, TargetSpec, UnlocalizedTag, write_scan,
 };
-use fusebot_core::rf::TagEstimate;
+use fusebot_core::rf::{Measurement, RfidRead, TagEstimate};
 use fusebot_core::{CameraPose, Intrinsics, Observation};
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -78,6 +79,34 @@ fn tag_document() -> impl Strategy<Value = TagDocument> {
         prop::collection::vec(unlocalized, 0..3),
     )
         .prop_map(|(tags, unlocalized)| TagDocument { tags, unlocalized })
+}
+
+fn rfid_read() -> impl Strategy<Value = RfidRead> {
+    let measurement = prop_oneof![
+        finite().prop_map(|r| Measurement::Range { range_m: r.abs() }),
+        (finite(), finite().prop_filter("positive", |f| *f != 0.0)).prop_map(|(p, f)| {
+            Measurement::Phase {
+                phase_rad: p,
+                frequency_hz: f.abs(),
+            }
+        }),
+    ];
+    (
+        // The reader trims cells, so an EPC has no space at either end; `,`, `"` and a
+        // leading `#` need quoting.
+        "[#A-Z0-9,\"]{1,12}",
+        [finite(), finite(), finite()],
+        measurement,
+        prop::option::of(finite()),
+        prop::option::of(finite()),
+    )
+        .prop_map(|(epc, a, measurement, rssi_dbm, timestamp_s)| RfidRead {
+            epc: Epc(epc),
+            antenna_world: Point3::from(a),
+            measurement,
+            rssi_dbm,
+            timestamp_s,
+        })
 }
 
 /// A written scan directory's contents, owned.
@@ -226,6 +255,15 @@ proptest! {
         let back = npy::read(&path).unwrap();
         prop_assert_eq!(back.shape, shape.to_vec());
         prop_assert_eq!(back.data, NpyData::U8(values));
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn rfid_reads_read_back_unchanged(reads in prop::collection::vec(rfid_read(), 0..6)) {
+        let dir = scratch("rfid");
+        let path = dir.join("rfid.csv");
+        write_rfid_csv(&path, &reads).unwrap();
+        prop_assert_eq!(read_rfid_csv(&path).unwrap(), reads);
         std::fs::remove_dir_all(dir).ok();
     }
 

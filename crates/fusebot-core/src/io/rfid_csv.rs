@@ -204,7 +204,8 @@ pub fn rfid_csv_text(reads: &[RfidRead]) -> String {
                 frequency_hz,
             } => (None, Some(phase_rad), Some(frequency_hz)),
         };
-        let epc = if r.epc.0.contains([',', '"']) {
+        // Quoted where a bare EPC would split the row or make it a comment line.
+        let epc = if r.epc.0.contains([',', '"']) || r.epc.0.trim_start().starts_with('#') {
             format!("\"{}\"", r.epc.0.replace('"', "\"\""))
         } else {
             r.epc.0.clone()
@@ -256,6 +257,24 @@ mod tests {
         ];
         let back = parse_rfid_csv(Path::new("rfid.csv"), &rfid_csv_text(&reads)).unwrap();
         assert_eq!(back, reads);
+    }
+
+    #[test]
+    fn an_epc_starting_with_a_hash_is_written_quoted_not_as_a_comment() {
+        // Was written bare, so the row read back as a comment line and the read was lost.
+        let reads = vec![RfidRead {
+            epc: Epc("#E2".into()),
+            antenna_world: Point3::new(0.0, 0.0, 0.35),
+            measurement: Measurement::Range { range_m: 0.4 },
+            rssi_dbm: None,
+            timestamp_s: None,
+        }];
+        let text = rfid_csv_text(&reads);
+        assert_eq!(
+            parse_rfid_csv(Path::new("rfid.csv"), &text).unwrap(),
+            reads,
+            "{text}"
+        );
     }
 
     #[test]
