@@ -50,9 +50,12 @@ impl TagDocument {
 
 /// Reads `tags.json`.
 pub fn read_tags(path: &Path) -> Result<TagDocument, ScanError> {
-    let text = read_text(path, "localized tags")?;
-    let value = parse_json(path, &text)?;
-    tags_from_value(path, &value)
+    parse_tags(path, &read_text(path, "localized tags")?)
+}
+
+/// Parses the text of a `tags.json`; `path` names the file in errors only.
+pub fn parse_tags(path: &Path, text: &str) -> Result<TagDocument, ScanError> {
+    tags_from_value(path, &parse_json(path, text)?)
 }
 
 fn tags_from_value(path: &Path, value: &Value) -> Result<TagDocument, ScanError> {
@@ -165,7 +168,7 @@ pub fn tags_to_value(doc: &TagDocument) -> Value {
     json!({"tags": tags, "unlocalized": unlocalized})
 }
 
-/// The text of `tags.json`.
+/// The text of `tags.json`, as [`write_tags`] writes it.
 pub fn tags_json(doc: &TagDocument) -> String {
     serde_json::to_string_pretty(&tags_to_value(doc)).expect("json")
 }
@@ -198,6 +201,31 @@ mod tests {
             }],
         };
         let back = tags_from_value(Path::new("tags.json"), &tags_to_value(&doc)).unwrap();
+        assert_eq!(back, doc);
+    }
+
+    #[test]
+    fn written_floats_read_back_bit_for_bit() {
+        // Found by the tags_json fuzz target: serde_json's default parser read
+        // "1.0000733142909635" as 1.0000733142909637.
+        let doc = TagDocument {
+            tags: vec![TagRecord {
+                estimate: TagEstimate {
+                    epc: Epc("E200001".into()),
+                    position: Point3::new(1.0000733142909635, 0.0460200548170419, 0.124),
+                    covariance: None,
+                },
+                reads: None,
+                residual_rms_m: Some(0.014776320638914476),
+                method: None,
+            }],
+            unlocalized: Vec::new(),
+        };
+        let back = parse_tags(Path::new("tags.json"), &tags_json(&doc)).unwrap();
+        assert_eq!(
+            back.tags[0].estimate.position.x.to_bits(),
+            1.0000733142909635f64.to_bits()
+        );
         assert_eq!(back, doc);
     }
 
