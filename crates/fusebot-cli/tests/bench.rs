@@ -294,6 +294,22 @@ fn run_writes_a_picture_per_step_and_the_log() {
         "--analytic",
     ]);
     assert!(stdout.starts_with("run xray seed 2:"), "{stdout}");
+    // A picture an earlier, longer run left is removed by the next run into the directory.
+    std::fs::write(out.join("step_99.png"), b"old").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    ok(&[
+        "run",
+        "table1/untagged",
+        "--seed",
+        "2",
+        "--policy",
+        "xray",
+        "--out",
+        out.to_str().unwrap(),
+        "--analytic",
+    ]);
+    assert!(!out.join("step_99.png").exists());
+    assert!(out.join("notes.txt").exists(), "other files are kept");
     let log = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
     let steps = log
         .lines()

@@ -185,7 +185,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "the step log",
         log.text().as_bytes(),
     )?;
-    out.commit()?;
+    let written = out.commit()?;
+    remove_stale_pictures(&a.out, &written)?;
     println!(
         "run {} seed {}: {} after {} actions ({:.0} s robot time, {:.0} s of it scanning; {} of {} tags localized); wrote {}",
         result.policy,
@@ -201,5 +202,30 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         result.n_tags,
         a.out.display()
     );
+    Ok(())
+}
+
+/// Removes the `step_NN.png` pictures in `dir` that this run did not write (left by an earlier,
+/// longer run into the same directory), so that the directory shows this run only.
+fn remove_stale_pictures(dir: &Path, written: &[PathBuf]) -> anyhow::Result<()> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| anyhow::anyhow!("{}: cannot list the directory: {e}", dir.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let is_picture = name
+            .strip_prefix("step_")
+            .and_then(|n| n.strip_suffix(".png"))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        let path = entry.path();
+        if is_picture && entry.file_type().is_ok_and(|t| t.is_file()) && !written.contains(&path) {
+            std::fs::remove_file(&path).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: cannot remove a stale step picture: {e}",
+                    path.display()
+                )
+            })?;
+        }
+    }
     Ok(())
 }
