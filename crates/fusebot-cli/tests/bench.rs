@@ -282,7 +282,7 @@ fn shards_cover_the_plan_once_and_merge_into_one_summary() {
 #[test]
 fn run_writes_a_picture_per_step_and_the_log() {
     let out = fresh_dir("run");
-    let stdout = ok(&[
+    let args = [
         "run",
         "table1/untagged",
         "--seed",
@@ -292,22 +292,13 @@ fn run_writes_a_picture_per_step_and_the_log() {
         "--out",
         out.to_str().unwrap(),
         "--analytic",
-    ]);
+    ];
+    let stdout = ok(&args);
     assert!(stdout.starts_with("run xray seed 2:"), "{stdout}");
     // A picture an earlier, longer run left is removed by the next run into the directory.
     std::fs::write(out.join("step_99.png"), b"old").unwrap();
     std::fs::write(out.join("notes.txt"), b"mine").unwrap();
-    ok(&[
-        "run",
-        "table1/untagged",
-        "--seed",
-        "2",
-        "--policy",
-        "xray",
-        "--out",
-        out.to_str().unwrap(),
-        "--analytic",
-    ]);
+    ok(&args);
     assert!(!out.join("step_99.png").exists());
     assert!(out.join("notes.txt").exists(), "other files are kept");
     let log = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
