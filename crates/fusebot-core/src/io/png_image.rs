@@ -88,6 +88,7 @@ fn decode_from<R: BufRead + Seek>(
         .map_err(|e| ScanError::syntax(path, format!("invalid PNG: {e}")))?;
     let (width, height) = {
         let info = reader.info();
+        check_palette(path, info)?;
         (info.width as usize, info.height as usize)
     };
     check_image_limits(path, width, height)?;
@@ -109,6 +110,38 @@ fn decode_from<R: BufRead + Seek>(
         depth: frame.bit_depth,
         bytes,
     })
+}
+
+/// A palette (`PLTE`) of whole RGB entries, at most 256, and a transparency table (`tRNS`) no
+/// longer than it: the `png` crate indexes both without checking them and panics on a palette
+/// whose length is not a multiple of 3 (found by the `color_png` fuzz target).
+fn check_palette(path: &Path, info: &png::Info<'_>) -> Result<(), ScanError> {
+    let Some(palette) = info.palette.as_deref() else {
+        return Ok(());
+    };
+    let n = palette.len();
+    if n == 0 || n % 3 != 0 || n > 3 * 256 {
+        return Err(ScanError::syntax(
+            path,
+            format!(
+                "invalid PNG: a PLTE chunk of {n} bytes (a palette is 1 to 256 RGB entries, 3 bytes each)"
+            ),
+        ));
+    }
+    if info.color_type == ColorType::Indexed
+        && let Some(trns) = info.trns.as_deref()
+        && trns.len() > n / 3
+    {
+        return Err(ScanError::syntax(
+            path,
+            format!(
+                "invalid PNG: a tRNS chunk of {} entries for a palette of {}",
+                trns.len(),
+                n / 3
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn bit_depth_number(d: BitDepth) -> u8 {
@@ -468,6 +501,23 @@ pub fn write_gray8(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn a_palette_whose_length_is_not_whole_rgb_entries_is_an_error_not_a_panic() {
+        // Found by the `color_png` fuzz target: a PLTE chunk of 265 bytes made the png crate
+        // index past the palette's end.
+        let bytes = include_bytes!("../../../../fuzz/corpus/color_png/seed-bad-plte-length");
+        let p = Path::new("000.color.png");
+        let e = parse_rgb_png(p, bytes, None).unwrap_err().to_string();
+        assert!(
+            e.contains("000.color.png") && e.contains("PLTE chunk of 265 bytes"),
+            "{e}"
+        );
+        let e = parse_labels_png(p, bytes, "masks", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("PLTE"), "{e}");
+    }
 
     #[test]
     fn depth_round_trips_in_millimetres() {
