@@ -76,14 +76,10 @@ pub fn catalog_toml(catalog: &Catalog) -> String {
 mod tests {
     use super::*;
 
+    /// Parses the text as a `catalog.toml` (no file: the tests run in parallel threads of one
+    /// process, so a shared scratch file would race).
     fn parse(text: &str) -> Result<Catalog, ScanError> {
-        let dir = std::env::temp_dir().join(format!("fusebot-catalog-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("catalog.toml");
-        std::fs::write(&p, text).unwrap();
-        let r = read_catalog(&p);
-        std::fs::remove_dir_all(&dir).ok();
-        r
+        parse_catalog(Path::new("catalog.toml"), text)
     }
 
     #[test]
