@@ -76,7 +76,10 @@ type Looked = (CameraPose, Observation, Perception, Decision);
 /// The fraction of a frame's pixels without a usable depth reading.
 fn missing_fraction(obs: &Observation) -> f64 {
     let d = obs.depth.as_slice();
-    let missing = d.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
+    let missing = d
+        .iter()
+        .filter(|v| !crate::DepthImage::is_valid(**v))
+        .count();
     missing as f64 / d.len().max(1) as f64
 }
 
