@@ -7,7 +7,10 @@
 //!    axis, above the grasp height) spans at most the opening and lies between the jaws;
 //! 2. neither jaw, descending beside the item, hits another item above the grasp height;
 //! 3. the items resting on it weigh at most [`MAX_LOAD_RATIO`] times the item itself;
-//! 4. it does not slip: probability [`BASE_SLIP`] plus [`SLIP_PER_LOAD`] per unit of load ratio.
+//! 4. it does not slip. The slip probability ([`slip_probability`]) grows with what a robot
+//!    could see of the grasp: the lever arm of the item's centre of mass about the line through
+//!    the pads (an off-centre grip lets the item swing out), how little of the item the pads
+//!    hold (a thin item or rim), and the load on the item.
 //!
 //! The planner's own quality estimate plays no part.
 
@@ -29,12 +32,44 @@ pub const JAW_THICKNESS_M: f64 = 0.012;
 pub const GRASP_DEPTH_M: f64 = 0.03;
 /// A grasp fails when the mass resting on the item exceeds this multiple of its own.
 pub const MAX_LOAD_RATIO: f64 = 1.5;
-/// Slip probability of an unloaded item. Calibrated with the oracle alone on calibration seeds
-/// 1000–1059 (docs/results.md): its grasps then lift in 80–90 % of attempts (0.03 before the
-/// paper-like scenes' covers became graspable, when they lifted in 94.7 %).
-pub const BASE_SLIP: f64 = 0.10;
+/// Slip probability of a centred grasp holding the full grasp depth of an unloaded item.
+/// The slip constants were calibrated with the oracle alone on calibration seeds 1000–1059
+/// (docs/results.md, "Scenes and grasp physics"): its grasps then lift in 80–90 % of attempts.
+pub const BASE_SLIP: f64 = 0.03;
+/// Added slip probability per metre of lever arm: the horizontal distance from the item's
+/// centre of mass to the line through the pads' centres, about which a held item turns.
+pub const SLIP_PER_LEVER_M: f64 = 4.0;
+/// Added slip probability when the pads hold none of the grasp depth, falling linearly to 0 when
+/// they hold all of [`GRASP_DEPTH_M`] (a thin item gives them only half its height).
+pub const SLIP_SHALLOW: f64 = 0.15;
 /// Added slip probability per unit of load ratio.
 pub const SLIP_PER_LOAD: f64 = 0.15;
+/// The slip probability never exceeds this.
+pub const MAX_SLIP: f64 = 0.9;
+
+/// What the jaws hold when a grasp would lift an item (slip aside): ground truth, for the
+/// simulator's physics and the oracle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Hold {
+    /// The object index the grasp takes.
+    pub index: usize,
+    /// The mass resting on the item over its own.
+    pub load_ratio: f64,
+    /// Horizontal distance from the item's centre of mass to the closing line, metres.
+    pub lever_m: f64,
+    /// How far down the item the pads hold it, metres (at most [`GRASP_DEPTH_M`]).
+    pub contact_m: f64,
+}
+
+/// The probability that a grasp holding an item as `hold` describes lets it slip while lifting.
+pub(crate) fn slip_probability(hold: &Hold) -> f64 {
+    let shallow = (1.0 - hold.contact_m / GRASP_DEPTH_M).clamp(0.0, 1.0);
+    (BASE_SLIP
+        + SLIP_PER_LEVER_M * hold.lever_m
+        + SLIP_SHALLOW * shallow
+        + SLIP_PER_LOAD * hold.load_ratio)
+        .min(MAX_SLIP)
+}
 /// A failed grasp shifts the item its jaws met by up to this, metres.
 pub const DISTURB_SHIFT_M: f64 = 0.015;
 /// … and turns it by up to this about the vertical, radians.
@@ -244,10 +279,10 @@ impl Simulator {
         Ok(outcome)
     }
 
-    /// What a grasp would meet, by the simulator's geometry alone: the object index it would
-    /// take and the load ratio on it, or why it cannot lift anything (slip aside). Changes
-    /// nothing; the oracle uses it to plan (ground truth).
-    pub(crate) fn check(&self, grasp: &Grasp) -> Result<(usize, f64), GraspFailure> {
+    /// What a grasp would meet, by the simulator's geometry alone: what it would hold, or why it
+    /// cannot lift anything (slip aside). Changes nothing; the oracle uses it to plan (ground
+    /// truth).
+    pub(crate) fn check(&self, grasp: &Grasp) -> Result<Hold, GraspFailure> {
         let (cx, cy) = (grasp.point_world.x, grasp.point_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {
             return Err(GraspFailure::NothingThere);
@@ -325,7 +360,14 @@ impl Simulator {
         if load_ratio > MAX_LOAD_RATIO {
             return Err(GraspFailure::Buried { load_ratio });
         }
-        Ok((index, load_ratio))
+        let com = self.physics.center_of_mass(obj.body);
+        let (x, y) = (com.x as f64 - cx, com.y as f64 - cy);
+        Ok(Hold {
+            index,
+            load_ratio,
+            lever_m: (-x * dy + y * dx).abs(),
+            contact_m: zmax - grasp_z,
+        })
     }
 
     #[allow(clippy::type_complexity)]
@@ -333,11 +375,12 @@ impl Simulator {
         &mut self,
         grasp: &Grasp,
     ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
-        let (index, load_ratio) = match self.check(grasp) {
-            Ok(taken) => taken,
+        let hold = match self.check(grasp) {
+            Ok(hold) => hold,
             Err(f) => return Ok((Lifted::Nothing, Some(f), None)),
         };
-        let p_slip = BASE_SLIP + SLIP_PER_LOAD * load_ratio;
+        let index = hold.index;
+        let p_slip = slip_probability(&hold);
         // The physics' slip first, then the `extra_slip` fault from its own stream.
         if self.grasp_rng.random::<f64>() < p_slip || self.faults.slips() {
             return Ok((Lifted::Nothing, Some(GraspFailure::Slipped), None));
@@ -361,6 +404,39 @@ impl Simulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slip_grows_with_the_lever_arm_a_shallow_hold_and_the_load() {
+        let centred = Hold {
+            index: 0,
+            load_ratio: 0.0,
+            lever_m: 0.0,
+            contact_m: GRASP_DEPTH_M,
+        };
+        assert_eq!(slip_probability(&centred), BASE_SLIP);
+        let off = Hold {
+            lever_m: 0.03,
+            ..centred
+        };
+        assert!((slip_probability(&off) - (BASE_SLIP + 0.03 * SLIP_PER_LEVER_M)).abs() < 1e-12);
+        let thin = Hold {
+            contact_m: 0.5 * GRASP_DEPTH_M,
+            ..centred
+        };
+        assert!((slip_probability(&thin) - (BASE_SLIP + 0.5 * SLIP_SHALLOW)).abs() < 1e-12);
+        let loaded = Hold {
+            load_ratio: 1.0,
+            ..centred
+        };
+        assert!(slip_probability(&loaded) > slip_probability(&centred));
+        let hopeless = Hold {
+            lever_m: 1.0,
+            load_ratio: 1.5,
+            contact_m: 0.0,
+            ..centred
+        };
+        assert_eq!(slip_probability(&hopeless), MAX_SLIP);
+    }
     use fusebot_core::{CameraPose, DepthImage, Intrinsics};
 
     #[test]

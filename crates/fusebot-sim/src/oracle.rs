@@ -100,7 +100,7 @@ impl Oracle {
                     angle_rad: planned.yaw_rad,
                     opening_m: planned.opening_m,
                 })
-                .is_ok_and(|(i, _)| i == index);
+                .is_ok_and(|hold| hold.index == index);
             let rank = (takes_it, takes_it && index == sim.target, clear, hits);
             if best.as_ref().is_none_or(|b| rank > b.0) {
                 best = Some((rank, planned, id));

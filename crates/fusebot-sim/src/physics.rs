@@ -239,6 +239,11 @@ impl Physics {
         *self.world.bodies[body].position()
     }
 
+    /// The body's centre of mass in the world frame, metres.
+    pub fn center_of_mass(&self, body: RigidBodyHandle) -> Vector {
+        self.world.bodies[body].center_of_mass()
+    }
+
     /// The body's mass, kg.
     pub fn mass(&self, body: RigidBodyHandle) -> f32 {
         self.world.bodies[body].mass()
