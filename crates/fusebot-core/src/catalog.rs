@@ -44,6 +44,12 @@ impl BoxDims {
     pub fn longest(&self) -> f64 {
         self.sides.iter().copied().fold(0.0, f64::max)
     }
+
+    /// The area of the box's middle face (its shortest and its longest side), m²: the least a
+    /// box resting on one of its two larger faces shows on top.
+    pub fn middle_face_m2(&self) -> f64 {
+        self.shortest() * self.longest()
+    }
 }
 
 /// One catalogued item.

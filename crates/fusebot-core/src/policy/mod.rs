@@ -51,6 +51,7 @@ pub use view::{
 };
 pub use xray::{XRay, placement_counts};
 
+use crate::catalog::BoxDims;
 use crate::geometry::{CameraPose, Intrinsics};
 use crate::observation::Observation;
 use crate::vision::VisionError;
@@ -220,13 +221,21 @@ pub fn ratings(perception: &Perception, scores: &[Option<f64>]) -> Vec<MaskRatin
 pub enum TargetRule {
     /// Algorithm 1 as written: grasp the target's mask at once, whatever lies on it.
     Paper,
-    /// The target, once seen, is the goal: grasp it when its grasp is feasible; otherwise
-    /// remove what blocks it (masks lying on it, or under its jaws' descent), nearest first,
-    /// preferring those whose own grasp is feasible; the target itself when nothing is seen
-    /// blocking it.
+    /// The target, once seen, is the goal: grasp it when its grasp is feasible and it is not
+    /// partly hidden; otherwise remove what blocks it (masks lying on it, or under its jaws'
+    /// descent), nearest first, preferring those that can be taken now
+    /// ([`target_choice`]); the target itself when nothing is seen blocking it.
     #[default]
     Uncover,
 }
+
+/// A seen target counts as partly hidden when its mask shows less than this fraction of the
+/// area of its box's middle face ([`BoxDims::middle_face_m2`]). An item resting in a pile lies
+/// on one of its two larger faces (standing on its smallest face is the least stable rest), so
+/// its top face has at least that area, and a face seen within 45° of its normal keeps at least
+/// cos 45° ≈ 0.71 of it in view: a target showing less lies partly under something (or beyond
+/// the image's border).
+pub const PARTLY_HIDDEN_FRACTION: f64 = 0.7;
 
 /// The mask holding most target pixels when the target is in sight (ties to the lower label).
 pub fn target_mask(perception: &Perception) -> Option<u16> {
@@ -236,26 +245,68 @@ pub fn target_mask(perception: &Perception) -> Option<u16> {
     choose_mask(&[], true, &perception.target_pixels, DEFAULT_TAU).map(|s| s.label)
 }
 
+/// Whether the target's mask `t` shows less of the target than its box `dims` must show
+/// ([`PARTLY_HIDDEN_FRACTION`]).
+fn partly_hidden(perception: &Perception, t: u16, dims: &BoxDims) -> bool {
+    perception
+        .features_of(t)
+        .is_some_and(|f| f.mask_area_m2 < PARTLY_HIDDEN_FRACTION * dims.middle_face_m2())
+}
+
 /// What to grasp when the target is in sight, under `rule`, and why; `None` when it is not in
-/// sight.
-pub fn target_choice(perception: &Perception, rule: TargetRule) -> Option<(u16, String)> {
+/// sight. `target_box` is the target's box from its description (`None`: its size is unknown).
+///
+/// Under [`TargetRule::Uncover`] the target's mask is grasped when its grasp is feasible and,
+/// if its box is known, the mask is not [partly hidden](PARTLY_HIDDEN_FRACTION) under a seen
+/// blocker. Otherwise a blocker is removed, in this order of preference, each nearest first:
+/// a blocker whose grasp is feasible and which nothing blocks; a feasible, unblocked mask
+/// blocking one of the blockers (what lies on a blocker comes off first); a feasible blocker;
+/// the nearest blocker. With no blocker in view the target is grasped.
+pub fn target_choice(
+    perception: &Perception,
+    rule: TargetRule,
+    target_box: Option<&BoxDims>,
+) -> Option<(u16, String)> {
     let t = target_mask(perception)?;
     if rule == TargetRule::Paper {
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
-    if perception.is_feasible(t) {
+    let blockers = perception.blockers_of(t);
+    let hidden =
+        !blockers.is_empty() && target_box.is_some_and(|d| partly_hidden(perception, t, d));
+    if perception.is_feasible(t) && !hidden {
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
-    let blockers = perception.blockers_of(t);
+    let why = if hidden { "partly hidden" } else { "blocked" };
+    let free =
+        |b: u16| perception.is_feasible(b) && perception.blockers_of(b).iter().all(|&c| c == t);
     let pick = blockers
         .iter()
         .copied()
-        .find(|&b| perception.is_feasible(b))
-        .or_else(|| blockers.first().copied());
+        .find(|&b| free(b))
+        .map(|b| (b, "nearest blocker".to_owned()))
+        .or_else(|| {
+            blockers.iter().find_map(|&b| {
+                perception
+                    .blockers_of(b)
+                    .iter()
+                    .copied()
+                    .find(|&c| c != t && free(c))
+                    .map(|c| (c, format!("it lies on blocker {b}")))
+            })
+        })
+        .or_else(|| {
+            blockers
+                .iter()
+                .copied()
+                .find(|&b| perception.is_feasible(b))
+                .map(|b| (b, "nearest feasible blocker".to_owned()))
+        })
+        .or_else(|| blockers.first().map(|&b| (b, "nearest blocker".to_owned())));
     Some(match pick {
-        Some(b) => (
+        Some((b, which)) => (
             b,
-            format!("target in sight in mask {t}, blocked: remove mask {b} (nearest blocker)"),
+            format!("target in sight in mask {t}, {why}: remove mask {b} ({which})"),
         ),
         None => (
             t,
@@ -297,7 +348,7 @@ pub fn grasp_target_in_sight(
     masks: &[MaskRating],
     rule: TargetRule,
 ) -> Option<Decision> {
-    target_choice(step.perception, rule)
+    target_choice(step.perception, rule, Some(&step.belief.target().dims))
         .map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
 }
 

@@ -341,11 +341,53 @@ fn a_seen_but_covered_target_has_its_cover_removed_first() {
     assert!(!p.is_feasible(1), "the target lies under mask 2");
     assert_eq!(p.blockers_of(1), &[2]);
     assert!(p.is_feasible(2));
-    let (label, reason) = target_choice(&p, TargetRule::Uncover).unwrap();
+    let (label, reason) = target_choice(&p, TargetRule::Uncover, None).unwrap();
     assert_eq!(label, 2, "{reason}");
     assert!(reason.contains("remove mask 2"), "{reason}");
     // Algorithm 1 as written grasps the target anyway.
-    assert_eq!(target_choice(&p, TargetRule::Paper).unwrap().0, 1);
+    assert_eq!(target_choice(&p, TargetRule::Paper, None).unwrap().0, 1);
+}
+
+#[test]
+fn a_partly_hidden_target_has_its_blocker_removed_even_when_its_grasp_looks_feasible() {
+    let (_, mut p) = perceive_covered_target();
+    // As if the cover's edge had not been seen as covering the target.
+    p.feasible[0] = true;
+    let seen = p.features_of(1).unwrap().mask_area_m2;
+    // A box whose middle face is far larger than what the mask shows: partly hidden.
+    let big = BoxDims::new([0.06, 0.3, 0.04]).unwrap();
+    assert!(seen < PARTLY_HIDDEN_FRACTION * big.middle_face_m2(), "{seen}");
+    let (label, reason) = target_choice(&p, TargetRule::Uncover, Some(&big)).unwrap();
+    assert_eq!(label, 2, "{reason}");
+    assert!(reason.contains("partly hidden"), "{reason}");
+    // A box the mask can show whole, or no box known: the feasible target is grasped.
+    let small = BoxDims::new([0.02, 0.03, 0.02]).unwrap();
+    assert_eq!(target_choice(&p, TargetRule::Uncover, Some(&small)).unwrap().0, 1);
+    assert_eq!(target_choice(&p, TargetRule::Uncover, None).unwrap().0, 1);
+}
+
+#[test]
+fn what_lies_on_a_blocker_comes_off_before_the_blocker() {
+    // The target, a box across it, and a third box standing on that one.
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.06, 0.14, 0.04], RED),
+            SceneBox::from_corners([-0.26, -0.03, 0.04], [-0.14, 0.03, 0.08], A),
+            SceneBox::from_corners([-0.23, -0.02, 0.08], [-0.17, 0.02, 0.12], B),
+        ],
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let masks = masks_by(&obs, &[&[RED], &[A], &[B]]);
+    let p =
+        Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap();
+    assert!(p.blockers_of(1).contains(&2), "{:?}", p.blockers);
+    assert!(!p.is_feasible(2), "the middle box has the third on it");
+    assert_eq!(p.blockers_of(2), &[3]);
+    assert!(p.is_feasible(3) && p.blockers_of(3).is_empty());
+    let (label, reason) = target_choice(&p, TargetRule::Uncover, None).unwrap();
+    assert_eq!(label, 3, "{reason}");
+    assert!(reason.contains("it lies on blocker 2"), "{reason}");
 }
 
 #[test]
