@@ -334,6 +334,17 @@ pub fn fit(attempts: &[Attempt], options: &FitOptions) -> Result<GraspSuccessMod
         let step = chol.solve(&g);
         let j0 = problem.objective(&theta);
         let slope = g.dot(&step);
+        let newton: Vec<f64> = theta.iter().zip(step.iter()).map(|(p, d)| p - d).collect();
+        // Near the optimum the decrease a Newton step makes (about slope / 2) is below what the
+        // objective's rounding can show, and the Armijo test below would cut the step to
+        // nothing. There the full step is taken when it shrinks the gradient.
+        if slope.abs() <= 1e-12 * j0.abs().max(1.0) {
+            let (g_newton, _) = problem.derivatives(&newton);
+            if max_abs(&g_newton) < gradient {
+                theta = newton;
+                continue;
+            }
+        }
         let mut t = 1.0;
         let mut accepted = false;
         for _ in 0..40 {
@@ -473,6 +484,42 @@ pub(crate) mod tests {
         let m = GraspSuccessModel::from_json_str(&a).unwrap();
         assert_eq!(m.trained_on().sources, ["a.jsonl", "b.jsonl"]);
         assert_eq!(m.features(), default_features().as_slice());
+    }
+
+    #[test]
+    fn newton_converges_to_a_tight_tolerance_on_many_noisy_attempts() {
+        // Every default feature drawn at random and a noisy outcome: near the optimum the
+        // objective's rounding hides the decrease of a Newton step, which must still be taken.
+        for seed in 0..12 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let attempts: Vec<Attempt> = (0..2000)
+                .map(|_| {
+                    let features = GraspFeatures {
+                        map_quality: Some(rng.random_range(0.0..2.0)),
+                        jaw_clearance_m: rng.random_range(-0.1..0.1),
+                        chord_width_m: rng.random_range(0.01..0.12),
+                        width_margin_m: rng.random_range(-0.03..0.07),
+                        covered_fraction: rng.random_range(0.0..1.0),
+                        higher_neighbours: rng.random_range(0..5),
+                        mask_area_m2: rng.random_range(0.0005..0.03),
+                        top_height_m: rng.random_range(0.01..0.25),
+                        height_above_jaws_m: rng.random_range(-0.05..0.15),
+                        centre_offset_m: rng.random_range(0.0..0.05),
+                        roundness: rng.random_range(0.05..1.0),
+                        valid_depth_fraction: rng.random_range(0.5..1.0),
+                        at_image_border: rng.random_bool(0.2),
+                    };
+                    let z = 1.0 + 20.0 * features.jaw_clearance_m - 1.5 * features.covered_fraction;
+                    let lifted = rng.random_bool(sigmoid(z));
+                    Attempt { features, lifted }
+                })
+                .collect();
+            let opts = FitOptions {
+                tolerance: 1e-12,
+                ..FitOptions::default()
+            };
+            assert!(fit(&attempts, &opts).is_ok(), "seed {seed}");
+        }
     }
 
     #[test]
