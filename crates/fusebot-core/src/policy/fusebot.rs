@@ -105,8 +105,12 @@ impl Policy for FuseBot {
             by_label[s.label as usize - 1] = Some(s.score);
         }
         let rated = ratings(p, &by_label);
+        // With the memory of failed grasps on, a mask whose grasp would repeat one that just
+        // lifted nothing is no candidate (unless every mask's is): the τ rule's last branch
+        // would otherwise take it again.
         let candidates: Vec<MaskCandidate> = rated
             .iter()
+            .filter(|r| !p.repeats_ruled_out.contains(&r.label) || p.all_ruled_out(&rated))
             .map(|r| MaskCandidate {
                 label: r.label,
                 score: r.score.unwrap_or(0.0),

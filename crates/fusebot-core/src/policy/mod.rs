@@ -302,7 +302,14 @@ pub fn target_choice(
                 .find(|&b| perception.is_feasible(b))
                 .map(|b| (b, "nearest feasible blocker".to_owned()))
         })
-        .or_else(|| blockers.first().map(|&b| (b, "nearest blocker".to_owned())));
+        .or_else(|| {
+            // A blocker whose grasp would repeat one that just failed comes last.
+            blockers
+                .iter()
+                .find(|b| !perception.repeats_ruled_out.contains(b))
+                .or(blockers.first())
+                .map(|&b| (b, "nearest blocker".to_owned()))
+        });
     Some(match pick {
         Some((b, which)) => (
             b,

@@ -3,7 +3,7 @@
 //! the best grasp inside each mask, and the target-colour detection.
 
 use super::grasp_memory::FailedGrasps;
-use super::{Belief, PlannedGrasp};
+use super::{Belief, MaskRating, PlannedGrasp};
 use crate::catalog::BoxDims;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::grid::GridSpec;
@@ -238,6 +238,15 @@ impl Perception {
         }
         self.repeats_ruled_out.extend(&out);
         out
+    }
+
+    /// Whether every mask of `rated` is ruled out as a repeat of a failed grasp
+    /// ([`Perception::rule_out_repeats`]); false when nothing is ruled out.
+    pub fn all_ruled_out(&self, rated: &[MaskRating]) -> bool {
+        !self.repeats_ruled_out.is_empty()
+            && rated
+                .iter()
+                .all(|r| self.repeats_ruled_out.contains(&r.label))
     }
 
     /// The grasp quality `g_i` of mask `label` (0 when it has none).

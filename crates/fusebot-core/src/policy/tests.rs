@@ -448,6 +448,46 @@ fn every_policy_name_round_trips_and_every_fusebot_variant_has_its_own_name() {
     assert!(!by_name("xray", 1).unwrap().looks_from_home_for_target());
 }
 
+/// With the memory on, X-Ray's largest-sum rule passes over a mask whose grasp just failed,
+/// and without it takes the same mask again.
+#[test]
+fn xray_does_not_repeat_a_failed_grasp_while_the_memory_is_on() {
+    let s = scene(B);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let decide = |b: &Belief| {
+        let mut p = Perception::from_parts(
+            &obs,
+            masks(&obs),
+            uniform_maps(&obs),
+            &TargetColor::default(),
+        )
+        .unwrap();
+        if b.avoids_repeated_grasps() {
+            p.rule_out_repeats(&obs, b.failed_grasps());
+        }
+        by_name("xray", 1)
+            .unwrap()
+            .decide(&Step {
+                belief: b,
+                observation: &obs,
+                perception: &p,
+            })
+            .unwrap()
+    };
+    for memory in [true, false] {
+        let mut b = belief(&s, Vec::new(), None).with_repeat_avoidance(memory);
+        let first = decide(&b);
+        let g = *first.grasp().unwrap();
+        b.record_grasp_outcome(&g, false);
+        let second = decide(&b);
+        if memory {
+            assert_ne!(chosen(&second), g.label, "{}", second.reason);
+        } else {
+            assert_eq!(chosen(&second), g.label, "{}", second.reason);
+        }
+    }
+}
+
 /// A grasp that lifted nothing is not planned again on the unchanged scene while the memory is
 /// on: its mask counts as infeasible and FuseBot takes the other, equally likely pile; lifting
 /// anything forgets it.

@@ -213,9 +213,13 @@ impl Policy for XRay {
         if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);
         }
-        // The largest sum; ties (e.g. nothing could hide the target) to the larger mask.
+        // The largest sum; ties (e.g. nothing could hide the target) to the larger mask. With
+        // the memory of failed grasps on, masks whose grasp would repeat one that just lifted
+        // nothing are passed over (unless every mask's is).
+        let all_ruled_out = p.all_ruled_out(&rated);
         let best = rated
             .iter()
+            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
             .fold(None::<&super::MaskRating>, |b, r| match b {
                 Some(b) if (b.score, b.pixels) >= (r.score, r.pixels) => Some(b),
                 _ => Some(r),
