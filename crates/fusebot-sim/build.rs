@@ -1,5 +1,8 @@
 //! Records the commit the simulator was built from (`FUSEBOT_COMMIT`, short hash or
-//! `"unknown"` outside a git checkout), so every benchmark record can name it.
+//! `"unknown"` outside a git checkout), so every benchmark record can name it. A build from a
+//! checkout whose tracked sources (`crates/`, `models/`, the workspace's `Cargo.toml` and
+//! `Cargo.lock`) differ from that commit gets `-dirty` after the hash: its records were not
+//! made by the commit alone.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -15,7 +18,24 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let commit = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let commit = match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(hash) => {
+            let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+            let sources = ["crates", "models", "Cargo.toml", "Cargo.lock"].map(|p| root.join(p));
+            for p in &sources {
+                println!("cargo:rerun-if-changed={}", p.display());
+            }
+            let mut args = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+            let paths: Vec<String> = sources.iter().map(|p| p.display().to_string()).collect();
+            args.extend(paths.iter().map(String::as_str));
+            // `None` is a clean tree (git prints nothing) or a failed status (left unmarked).
+            match git(&args) {
+                Some(_) => format!("{hash}-dirty"),
+                None => hash,
+            }
+        }
+        None => "unknown".into(),
+    };
     println!("cargo:rustc-env=FUSEBOT_COMMIT={commit}");
     // Rebuild when HEAD moves: HEAD itself (a branch switch) and the branch it names (a commit).
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {

@@ -202,9 +202,9 @@ fn records_name_the_program_version_and_commit_and_merge_refuses_mixed_versions(
     let record: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     assert_eq!(record["version"], env!("CARGO_PKG_VERSION"), "{record}");
     let commit = record["commit"].as_str().unwrap();
+    let hash = commit.strip_suffix("-dirty").unwrap_or(commit);
     assert!(
-        commit == "unknown"
-            || (commit.len() == 12 && commit.chars().all(|c| c.is_ascii_hexdigit())),
+        commit == "unknown" || (hash.len() == 12 && hash.chars().all(|c| c.is_ascii_hexdigit())),
         "{commit}"
     );
     // Records another version of the program wrote are not joined with these.
