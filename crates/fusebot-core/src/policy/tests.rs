@@ -356,13 +356,21 @@ fn a_partly_hidden_target_has_its_blocker_removed_even_when_its_grasp_looks_feas
     let seen = p.features_of(1).unwrap().mask_area_m2;
     // A box whose middle face is far larger than what the mask shows: partly hidden.
     let big = BoxDims::new([0.06, 0.3, 0.04]).unwrap();
-    assert!(seen < PARTLY_HIDDEN_FRACTION * big.middle_face_m2(), "{seen}");
+    assert!(
+        seen < PARTLY_HIDDEN_FRACTION * big.middle_face_m2(),
+        "{seen}"
+    );
     let (label, reason) = target_choice(&p, TargetRule::Uncover, Some(&big)).unwrap();
     assert_eq!(label, 2, "{reason}");
     assert!(reason.contains("partly hidden"), "{reason}");
     // A box the mask can show whole, or no box known: the feasible target is grasped.
     let small = BoxDims::new([0.02, 0.03, 0.02]).unwrap();
-    assert_eq!(target_choice(&p, TargetRule::Uncover, Some(&small)).unwrap().0, 1);
+    assert_eq!(
+        target_choice(&p, TargetRule::Uncover, Some(&small))
+            .unwrap()
+            .0,
+        1
+    );
     assert_eq!(target_choice(&p, TargetRule::Uncover, None).unwrap().0, 1);
 }
 
