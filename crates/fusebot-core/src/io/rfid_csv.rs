@@ -52,10 +52,7 @@ fn parse_rfid_csv_limited(
     text: &str,
     max_rows: usize,
 ) -> Result<Vec<RfidRead>, ScanError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let mut lines = data_lines(text);
     let Some((_, header)) = lines.next() else {
         return Err(ScanError::field(
             path,
@@ -64,55 +61,129 @@ fn parse_rfid_csv_limited(
             "expected a header row naming the columns",
         ));
     };
-    let header: Vec<String> = split_line(header.trim_start_matches('\u{feff}'));
-    for (i, name) in header.iter().enumerate() {
-        if !name.is_empty() && header[..i].contains(name) {
+    let columns = Columns::from_header(path, split_line(header.trim_start_matches('\u{feff}')))?;
+    columns.read_rows(path, lines, max_rows)
+}
+
+/// The columns of `rfid.csv` in the order [`rfid_csv_text`] writes them (and `docs/formats.md`
+/// lists them).
+pub const RFID_COLUMNS: [&str; 9] = [
+    "epc",
+    "antenna_x",
+    "antenna_y",
+    "antenna_z",
+    "range_m",
+    "phase_rad",
+    "frequency_hz",
+    "rssi_dbm",
+    "timestamp_s",
+];
+
+/// Parses rows of reads that come without a header row, in the columns of [`RFID_COLUMNS`] in
+/// that order (trailing empty cells may be left off); a line that is that header itself, a
+/// blank line or a `#` line is skipped. Errors name `path` and `line N, column C`, `N`
+/// counting the lines of `text` from 1. For reads that arrive a few rows at a time (a ROS
+/// topic, see [`crate::io::bag`]).
+pub fn parse_rfid_rows(path: &Path, text: &str) -> Result<Vec<RfidRead>, ScanError> {
+    let header = RFID_COLUMNS.join(",");
+    let columns = Columns::from_header(path, RFID_COLUMNS.map(str::to_owned).to_vec())?;
+    let rows = data_lines(text).filter(|(_, l)| l.trim() != header);
+    columns.read_rows(path, rows, MAX_RFID_ROWS)
+}
+
+/// The lines of `text` that hold data, with their 0-based line index: not blank, not `#`.
+fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+}
+
+/// Where each column of a header is.
+struct Columns {
+    header: Vec<String>,
+    epc: usize,
+    antenna: [usize; 3],
+    range: Option<usize>,
+    phase: Option<usize>,
+    freq: Option<usize>,
+    rssi: Option<usize>,
+    time: Option<usize>,
+}
+
+impl Columns {
+    /// Finds the columns of a header row, refusing a column named twice or a missing one.
+    fn from_header(path: &Path, header: Vec<String>) -> Result<Self, ScanError> {
+        for (i, name) in header.iter().enumerate() {
+            if !name.is_empty() && header[..i].contains(name) {
+                return Err(ScanError::field(
+                    path,
+                    "header",
+                    header.join(","),
+                    format!("column `{name}` appears more than once"),
+                ));
+            }
+        }
+        let col = |name: &str| header.iter().position(|h| h == name);
+        let need = |name: &str| {
+            col(name).ok_or_else(|| {
+                ScanError::field(
+                    path,
+                    "header",
+                    header.join(","),
+                    format!("required column `{name}` is missing"),
+                )
+            })
+        };
+        let epc = need("epc")?;
+        let antenna = [need("antenna_x")?, need("antenna_y")?, need("antenna_z")?];
+        let (range, phase, freq) = (col("range_m"), col("phase_rad"), col("frequency_hz"));
+        if range.is_none() && (phase.is_none() || freq.is_none()) {
             return Err(ScanError::field(
                 path,
                 "header",
                 header.join(","),
-                format!("column `{name}` appears more than once"),
+                "need a `range_m` column, or both `phase_rad` and `frequency_hz`",
             ));
         }
-    }
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let need = |name: &str| {
-        col(name).ok_or_else(|| {
-            ScanError::field(
-                path,
-                "header",
-                header.join(","),
-                format!("required column `{name}` is missing"),
-            )
+        let (rssi, time) = (col("rssi_dbm"), col("timestamp_s"));
+        Ok(Self {
+            header,
+            epc,
+            antenna,
+            range,
+            phase,
+            freq,
+            rssi,
+            time,
         })
-    };
-    let (epc, ax, ay, az) = (
-        need("epc")?,
-        need("antenna_x")?,
-        need("antenna_y")?,
-        need("antenna_z")?,
-    );
-    let (range, phase, freq) = (col("range_m"), col("phase_rad"), col("frequency_hz"));
-    if range.is_none() && (phase.is_none() || freq.is_none()) {
-        return Err(ScanError::field(
-            path,
-            "header",
-            header.join(","),
-            "need a `range_m` column, or both `phase_rad` and `frequency_hz`",
-        ));
     }
-    let (rssi, time) = (col("rssi_dbm"), col("timestamp_s"));
-    let mut reads = Vec::new();
-    for (i, line) in lines {
-        let lineno = i + 1;
-        if reads.len() == max_rows {
-            return Err(ScanError::field(
-                path,
-                format!("line {lineno}"),
-                format!("row {}", max_rows + 1),
-                format!("more than {max_rows} rows of reads"),
-            ));
+
+    /// Reads data rows (0-based line index, text), at most `max_rows` of them.
+    fn read_rows<'t>(
+        &self,
+        path: &Path,
+        lines: impl Iterator<Item = (usize, &'t str)>,
+        max_rows: usize,
+    ) -> Result<Vec<RfidRead>, ScanError> {
+        let mut reads = Vec::new();
+        for (i, line) in lines {
+            let lineno = i + 1;
+            if reads.len() == max_rows {
+                return Err(ScanError::field(
+                    path,
+                    format!("line {lineno}"),
+                    format!("row {}", max_rows + 1),
+                    format!("more than {max_rows} rows of reads"),
+                ));
+            }
+            reads.push(self.read_row(path, lineno, line)?);
         }
+        Ok(reads)
+    }
+
+    /// Reads the row on line `lineno` (1-based).
+    fn read_row(&self, path: &Path, lineno: usize, line: &str) -> Result<RfidRead, ScanError> {
+        let header = &self.header;
         let fields = split_line(line);
         if fields.len() > header.len() {
             return Err(ScanError::field(
@@ -144,11 +215,12 @@ fn parse_rfid_csv_limited(
                 _ => Ok(None),
             }
         };
-        if at(epc).is_empty() {
-            return Err(bad(epc, "the EPC is empty"));
+        if at(self.epc).is_empty() {
+            return Err(bad(self.epc, "the EPC is empty"));
         }
+        let [ax, ay, az] = self.antenna;
         let antenna = Point3::new(number(ax)?, number(ay)?, number(az)?);
-        let measurement = match range.filter(|&c| !at(c).is_empty()) {
+        let measurement = match self.range.filter(|&c| !at(c).is_empty()) {
             Some(c) => {
                 let r = number(c)?;
                 if r < 0.0 {
@@ -156,7 +228,7 @@ fn parse_rfid_csv_limited(
                 }
                 Measurement::Range { range_m: r }
             }
-            None => match (phase, freq) {
+            None => match (self.phase, self.freq) {
                 (Some(p), Some(f)) => {
                     let frequency_hz = number(f)?;
                     if frequency_hz <= 0.0 {
@@ -169,21 +241,20 @@ fn parse_rfid_csv_limited(
                 }
                 _ => {
                     return Err(bad(
-                        range.unwrap_or(epc),
+                        self.range.unwrap_or(self.epc),
                         "the row has no range_m and the file has no phase columns",
                     ));
                 }
             },
         };
-        reads.push(RfidRead {
-            epc: Epc(at(epc).to_owned()),
+        Ok(RfidRead {
+            epc: Epc(at(self.epc).to_owned()),
             antenna_world: antenna,
             measurement,
-            rssi_dbm: optional(rssi)?,
-            timestamp_s: optional(time)?,
-        });
+            rssi_dbm: optional(self.rssi)?,
+            timestamp_s: optional(self.time)?,
+        })
     }
-    Ok(reads)
 }
 
 fn opt(x: Option<f64>) -> String {
@@ -192,9 +263,8 @@ fn opt(x: Option<f64>) -> String {
 
 /// The CSV text of a list of reads, with every column (empty where a read has no value).
 pub fn rfid_csv_text(reads: &[RfidRead]) -> String {
-    let mut out = String::from(
-        "epc,antenna_x,antenna_y,antenna_z,range_m,phase_rad,frequency_hz,rssi_dbm,timestamp_s\n",
-    );
+    let mut out = RFID_COLUMNS.join(",");
+    out.push('\n');
     for r in reads {
         let a = r.antenna_world;
         let (range, phase, freq) = match r.measurement {
