@@ -3,6 +3,7 @@
 //! output goes through [`Outputs`] (written whole or not at all, never through a link, never
 //! over an input).
 
+pub mod bag;
 pub mod catalog;
 pub mod error;
 pub mod fields;

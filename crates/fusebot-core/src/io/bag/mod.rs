@@ -1,0 +1,10 @@
+//! ROS 2 bags in: reading a rosbag2 recording (MCAP storage).
+//!
+//! - [`cdr`]: the CDR serialization of ROS 2 messages;
+//! - [`messages`]: the messages read (`sensor_msgs/msg/Image`, `sensor_msgs/msg/CameraInfo`,
+//!   `tf2_msgs/msg/TFMessage`, `std_msgs/msg/String`).
+
+pub mod cdr;
+pub mod messages;
+
+pub use messages::Stamp;
