@@ -32,9 +32,15 @@ impl Stamp {
         Self(sec as i64 * 1_000_000_000 + nanosec as i64)
     }
 
-    /// Seconds since the epoch (as a float: rounded to about 0.2 µs in this century).
+    /// Seconds since the epoch, as the float nearest `sec.nanosec` (to about 0.2 µs in this
+    /// century): whole seconds and the fraction are converted apart, so 1700000001.6 s prints
+    /// as such.
     pub fn seconds(self) -> f64 {
-        self.0 as f64 * 1e-9
+        let (sec, nanos) = (
+            self.0.div_euclid(1_000_000_000),
+            self.0.rem_euclid(1_000_000_000),
+        );
+        sec as f64 + nanos as f64 * 1e-9
     }
 
     /// The `sec` and `nanosec` fields, when the time fits them.
@@ -352,6 +358,10 @@ mod tests {
         );
         assert_eq!(Stamp(-1).to_string(), "-0.000000001 s");
         assert_eq!(Stamp(-1).to_parts(), Some((-1, 999_999_999)));
+        assert_eq!(
+            Stamp(1_700_000_001_600_000_000).seconds().to_string(),
+            "1700000001.6"
+        );
     }
 
     #[test]
