@@ -10,6 +10,7 @@ pub mod export_points;
 pub mod ggcnn;
 pub mod grasp_map;
 pub mod grasp_model;
+pub mod import_bag;
 pub mod localize;
 pub mod map;
 pub mod models;
@@ -43,6 +44,8 @@ enum Command {
     ExportPoints(export_points::Args),
     /// The main job: generate the example scan, map it, compute the distribution, draw it.
     Demo(demo::Args),
+    /// Convert a ROS 2 bag (MCAP) into a scan directory: depth, colour, camera info, tf poses, RFID reads.
+    ImportBag(import_bag::Args),
     /// Localize the RFID tags of a scan: SCAN/rfid.csv -> tags.json (world frame, metres).
     Localize(localize::Args),
     /// Measure RFID localization accuracy on random tags under a square scan (median, p90 error).
@@ -79,6 +82,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Example(a) => example::run(a),
         Command::Demo(a) => demo::run(a),
         Command::ExportPoints(a) => export_points::run(a),
+        Command::ImportBag(a) => import_bag::run(a),
         Command::Localize(a) => localize::run(a),
         Command::LocalizeAccuracy(a) => localize::run_accuracy_cmd(a),
         Command::Segment(a) => segment::run(a),
