@@ -487,7 +487,7 @@ fn for_each_message(
     let file = std::fs::File::open(bag).map_err(io)?;
     let options = mcap::sans_io::LinearReaderOptions::default()
         .with_record_length_limit(MAX_BAG_RECORD_BYTES as usize)
-        .with_validate_chunk_crcs(true);
+        .with_prevalidate_chunk_crcs(true);
     let reader = mcap::io::MessageReader::new_with_options(std::io::BufReader::new(file), options);
     for (index, message) in reader.enumerate() {
         let message = message.map_err(|source| BagError::Mcap {
