@@ -6,7 +6,6 @@ use common::{fresh_dir, fusebot};
 
 use fusebot_core::io::Scan;
 use fusebot_core::io::bag::example::{ExampleRecording, example_recording};
-use fusebot_core::io::bag::messages::{Image, TfMessage};
 use fusebot_core::io::bag::writer::BagCompression;
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -138,17 +137,10 @@ fn bad_bags_and_arguments_exit_2_naming_what_is_at_fault() {
     };
     // A depth image in an encoding the importer does not read.
     let mut rec = example_recording();
-    let m = rec
-        .messages
-        .iter_mut()
-        .find(|m| m.topic.ends_with("image_rect_raw"))
-        .unwrap();
-    let image = Image::from_cdr(&m.data).unwrap();
-    m.data = Image {
-        encoding: "bgr8".into(),
-        ..image
-    }
-    .to_cdr();
+    rec.edit_images("/camera/camera/depth/image_rect_raw", |i| {
+        i.encoding = "bgr8".into()
+    })
+    .unwrap();
     let dir = bag_dir("encoding", &rec, BagCompression::None);
     expect_2(
         &import(&dir, &dir.join("run.mcap"), &[]),
@@ -162,14 +154,10 @@ fn bad_bags_and_arguments_exit_2_naming_what_is_at_fault() {
 
     // A tf tree cut between the arm and the camera.
     let mut rec = example_recording();
-    let m = rec
-        .messages
-        .iter_mut()
-        .find(|m| m.topic == "/tf_static")
-        .unwrap();
-    let mut tf = TfMessage::from_cdr(&m.data).unwrap();
-    tf.transforms.retain(|t| t.child_frame_id != "camera_link");
-    m.data = tf.to_cdr();
+    rec.edit_transforms("/tf_static", |tf| {
+        tf.transforms.retain(|t| t.child_frame_id != "camera_link")
+    })
+    .unwrap();
     let dir = bag_dir("chain", &rec, BagCompression::None);
     expect_2(
         &import(&dir, &dir.join("run.mcap"), &["--world-frame", "world"]),

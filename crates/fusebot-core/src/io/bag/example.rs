@@ -9,6 +9,7 @@
 //! colour frames and two messages of RFID reads. [`ExampleRecording::messages`] can be edited
 //! (removed, reordered, replaced) before [`ExampleRecording::to_mcap`] writes the bag.
 
+use super::cdr::CdrError;
 use super::messages::{
     CameraInfo, Header, Image, Stamp, TfMessage, TransformStamped, schema, string_to_cdr,
 };
@@ -82,6 +83,47 @@ impl ExampleRecording {
         let t_world_base = Isometry3::translation(0.1, 0.0, 0.0);
         let t_base_tool = Isometry3::from_parts(Translation3::from(p), yaw_q(yaw));
         t_world_base * t_base_tool * t_tool_camera_link() * t_camera_link_optical()
+    }
+
+    /// Edits every image on `topic` in place (its encoding, header, …; its pixels are borrowed
+    /// and stay); returns how many there were.
+    pub fn edit_images(
+        &mut self,
+        topic: &str,
+        mut edit: impl FnMut(&mut Image<'_>),
+    ) -> Result<usize, CdrError> {
+        self.edit(topic, |data| {
+            let mut image = Image::from_cdr(data)?;
+            edit(&mut image);
+            Ok(image.to_cdr())
+        })
+    }
+
+    /// Edits every transform message on `topic` (`/tf` or `/tf_static`) in place; returns how
+    /// many there were.
+    pub fn edit_transforms(
+        &mut self,
+        topic: &str,
+        mut edit: impl FnMut(&mut TfMessage),
+    ) -> Result<usize, CdrError> {
+        self.edit(topic, |data| {
+            let mut tf = TfMessage::from_cdr(data)?;
+            edit(&mut tf);
+            Ok(tf.to_cdr())
+        })
+    }
+
+    fn edit(
+        &mut self,
+        topic: &str,
+        mut edit: impl FnMut(&[u8]) -> Result<Vec<u8>, CdrError>,
+    ) -> Result<usize, CdrError> {
+        let mut n = 0;
+        for m in self.messages.iter_mut().filter(|m| m.topic == topic) {
+            m.data = edit(&m.data)?;
+            n += 1;
+        }
+        Ok(n)
     }
 
     /// Writes the messages, in their current order, as an MCAP bag.

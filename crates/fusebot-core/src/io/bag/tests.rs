@@ -3,7 +3,7 @@
 use super::example::{
     EXAMPLE_CAMERA_FRAME, ExampleRecording, RecordedMessage, example_depth_image, example_recording,
 };
-use super::messages::{Header, Image, Stamp, TfMessage, schema};
+use super::messages::{Stamp, schema};
 use super::writer::BagCompression;
 use super::{BagError, ImportOptions, ScanTemplate, TfError, import_bag};
 use crate::io::Scan;
@@ -12,6 +12,8 @@ use crate::io::rfid_csv::read_rfid_csv;
 use crate::rf::Measurement;
 use std::path::{Path, PathBuf};
 
+const DEPTH: &str = "/camera/camera/depth/image_rect_raw";
+const COLOR: &str = "/camera/camera/color/image_raw";
 const TEMPLATE: &str = "[workspace]\nmin = [-0.3, -0.3, 0.0]\nmax = [0.4, 0.3, 0.3]\nresolution = 0.02\n\n[target]\ndims_m = [0.1, 0.06, 0.05]\n";
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -183,16 +185,10 @@ fn an_unsorted_bag_and_compressed_bags_give_the_same_scan() {
 fn a_broken_tf_chain_names_the_frames_and_their_roots() {
     let mut rec = example_recording();
     // Without tool0 → camera_link the camera's tree stops at camera_link.
-    let i = rec
-        .messages
-        .iter()
-        .position(|m| m.topic == "/tf_static")
-        .unwrap();
-    let mut statics = TfMessage::from_cdr(&rec.messages[i].data).unwrap();
-    statics
-        .transforms
-        .retain(|t| t.child_frame_id != "camera_link");
-    rec.messages[i].data = statics.to_cdr();
+    rec.edit_transforms("/tf_static", |tf| {
+        tf.transforms.retain(|t| t.child_frame_id != "camera_link")
+    })
+    .unwrap();
     let options = ImportOptions {
         world_frame: Some("world".into()),
         ..ImportOptions::default()
@@ -230,7 +226,7 @@ fn a_frame_outside_the_tf_history_names_its_stamp_and_the_range() {
     let mut rec = example_recording();
     let late = Stamp(super::example::EXAMPLE_T0.0 + 2_500_000_000);
     rec.messages.push(RecordedMessage {
-        topic: "/camera/camera/depth/image_rect_raw".into(),
+        topic: DEPTH.into(),
         schema: schema::IMAGE,
         log_time_ns: late.0 as u64,
         data: example_depth_image(late, "16UC1", &rec.intrinsics),
@@ -248,17 +244,8 @@ fn a_frame_outside_the_tf_history_names_its_stamp_and_the_range() {
 #[test]
 fn a_wrong_encoding_names_the_topic_field_and_value() {
     let mut rec = example_recording();
-    let m = rec
-        .messages
-        .iter_mut()
-        .find(|m| m.topic == "/camera/camera/depth/image_rect_raw")
+    rec.edit_images(DEPTH, |i| i.encoding = "8UC3".into())
         .unwrap();
-    let image = Image::from_cdr(&m.data).unwrap();
-    let rgb = Image {
-        encoding: "8UC3".into(),
-        ..image.clone()
-    };
-    m.data = rgb.to_cdr();
     let e = import_err("encoding", &rec);
     assert!(
         e.contains("topic `/camera/camera/depth/image_rect_raw`")
@@ -267,17 +254,8 @@ fn a_wrong_encoding_names_the_topic_field_and_value() {
         "{e}"
     );
     let mut rec = example_recording();
-    let m = rec
-        .messages
-        .iter_mut()
-        .find(|m| m.topic == "/camera/camera/color/image_raw")
+    rec.edit_images(COLOR, |i| i.encoding = "rgba8".into())
         .unwrap();
-    let image = Image::from_cdr(&m.data).unwrap();
-    m.data = Image {
-        encoding: "rgba8".into(),
-        ..image
-    }
-    .to_cdr();
     let e = import_err("color-encoding", &rec);
     assert!(
         e.contains("/camera/camera/color/image_raw")
@@ -290,21 +268,10 @@ fn a_wrong_encoding_names_the_topic_field_and_value() {
 #[test]
 fn unregistered_colour_is_refused_unless_colour_is_left_out() {
     let mut rec = example_recording();
-    for m in rec
-        .messages
-        .iter_mut()
-        .filter(|m| m.topic.contains("color"))
-    {
-        let image = Image::from_cdr(&m.data).unwrap();
-        m.data = Image {
-            header: Header {
-                frame_id: "camera_color_optical_frame".into(),
-                ..image.header.clone()
-            },
-            ..image
-        }
-        .to_cdr();
-    }
+    rec.edit_images(COLOR, |i| {
+        i.header.frame_id = "camera_color_optical_frame".into()
+    })
+    .unwrap();
     let e = import_err("unregistered", &rec);
     assert!(
         e.contains("header.frame_id")
