@@ -43,6 +43,37 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// Without `--scan-toml` the import still gives a scan: a default workspace under the cameras,
+/// no target, and a warning that says so.
+#[test]
+fn a_bag_imported_without_a_template_gets_a_default_workspace_under_the_cameras() {
+    let dir = bag_dir("no-template", &example_recording(), BagCompression::None);
+    let out = dir.join("scan");
+    let o = fusebot(&[
+        "import-bag",
+        dir.join("run.mcap").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("no --scan-toml") && stderr.contains("no [target]"),
+        "{stderr}"
+    );
+    let scan = Scan::open(&out).unwrap();
+    assert_eq!(scan.frames.len(), 4);
+    assert_eq!(scan.config.target, None);
+    let (lo, hi) = (scan.config.workspace.min(), scan.config.workspace.max());
+    assert!(
+        (hi[0] - lo[0] - 0.8).abs() < 0.03 && lo[2] == 0.0,
+        "{lo:?} {hi:?}"
+    );
+    let vis = dir.join("vis.npy");
+    let o = fusebot(&["map", out.to_str().unwrap(), "--out", vis.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
 #[test]
 fn an_imported_bag_is_a_scan_that_map_localize_and_segment_read() {
     let dir = bag_dir("ok", &example_recording(), BagCompression::Zstd);
@@ -167,16 +198,10 @@ fn bad_bags_and_arguments_exit_2_naming_what_is_at_fault() {
         ],
     );
 
-    // Arguments: no template, a template without [workspace], a missing bag, an input as output.
+    // Arguments: a template without [workspace], a missing bag, an input as output (no
+    // template at all is a default workspace: its own test above).
     let dir = bag_dir("args", &example_recording(), BagCompression::None);
     let bag = dir.join("run.mcap");
-    let o = fusebot(&[
-        "import-bag",
-        bag.to_str().unwrap(),
-        "--out",
-        dir.join("s").to_str().unwrap(),
-    ]);
-    expect_2(&o, &["--scan-toml"]);
     std::fs::write(
         dir.join("template.toml"),
         "[target]\ndims_m = [0.1, 0.1, 0.1]\n",

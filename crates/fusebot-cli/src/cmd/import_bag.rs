@@ -21,9 +21,10 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// What a bag cannot tell: a scan.toml whose [workspace] (required), [camera] max_range,
-    /// [target] and other tables are copied; [camera] depth_scale is set to 0.001.
+    /// [target] and other tables are copied; [camera] depth_scale is set to 0.001. Without it:
+    /// a 0.8 × 0.6 × 0.3 m workspace centred under the cameras, no [target] (with a warning).
     #[arg(long, value_name = "FILE")]
-    pub scan_toml: PathBuf,
+    pub scan_toml: Option<PathBuf>,
     /// Depth images (sensor_msgs/msg/Image: 16UC1 or mono16 millimetres, 32FC1 metres).
     #[arg(long, default_value = DEFAULT_DEPTH_TOPIC)]
     pub depth_topic: String,
@@ -104,7 +105,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let bag = bag_file(&a.bag)?;
     refuse_non_empty(&a.out, a.force)?;
-    let template = ScanTemplate::read(&a.scan_toml)?;
+    let template = a.scan_toml.as_deref().map(ScanTemplate::read).transpose()?;
     let options = ImportOptions {
         depth_topic: a.depth_topic,
         camera_info_topic: a.camera_info_topic,
@@ -114,8 +115,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         color_max_offset_s: a.color_max_offset,
         every: a.every as usize,
     };
-    let mut outputs = Outputs::protecting([&bag, &a.scan_toml]);
-    let report = stage_import(&mut outputs, &bag, &template, &a.out, &options)?;
+    let mut outputs = Outputs::protecting(std::iter::once(&bag).chain(a.scan_toml.as_ref()));
+    let report = stage_import(&mut outputs, &bag, template.as_ref(), &a.out, &options)?;
     commit_scan(outputs, &a.out)?;
     for w in &report.warnings {
         eprintln!("fusebot: warning: {w}");

@@ -165,7 +165,7 @@ struct Frame {
 pub fn stage_import(
     out: &mut Outputs,
     bag: &Path,
-    template: &ScanTemplate,
+    template: Option<&ScanTemplate>,
     root: &Path,
     options: &ImportOptions,
 ) -> Result<ImportReport, BagError> {
@@ -229,6 +229,26 @@ pub fn stage_import(
         ));
     }
     let reads = rfid_reads(bag, options, g.rfid)?;
+    let default_template;
+    let template = match template {
+        Some(t) => t,
+        None => {
+            let n = frames.len() as f64;
+            let (sx, sy) = frames.iter().fold((0.0, 0.0), |(x, y), f| {
+                let c = f.pose.centre_world();
+                (x + c.x, y + c.y)
+            });
+            default_template = ScanTemplate::default_around([sx / n, sy / n]);
+            let w = &default_template.config.workspace;
+            warnings.push(format!(
+                "no --scan-toml: scan.toml gets a {:?} m workspace from {} to {} (world frame `{world_frame}`), centred under the cameras, and no [target]; edit it or import again with --scan-toml",
+                super::template::DEFAULT_WORKSPACE_SIZE_M,
+                millimetres(w.min()),
+                millimetres(w.max()),
+            ));
+            &default_template
+        }
+    };
     if let Some(scale) = template.replaced_depth_scale() {
         warnings.push(format!(
             "{}: camera.depth_scale = {scale} is replaced by {IMPORTED_DEPTH_SCALE} (the imported depth PNGs are in millimetres)",
@@ -274,14 +294,20 @@ pub fn stage_import(
 /// appears at once, or none. `root`'s other files are left as they are.
 pub fn import_bag(
     bag: &Path,
-    template: &ScanTemplate,
+    template: Option<&ScanTemplate>,
     root: &Path,
     options: &ImportOptions,
 ) -> Result<ImportReport, BagError> {
-    let mut out = Outputs::protecting([bag, template.path.as_path()]);
+    let mut out =
+        Outputs::protecting(std::iter::once(bag).chain(template.map(|t| t.path.as_path())));
     let report = stage_import(&mut out, bag, template, root, options)?;
     out.commit()?;
     Ok(report)
+}
+
+/// A point as `[x, y, z]` in metres to the millimetre, for messages.
+fn millimetres(p: [f64; 3]) -> String {
+    format!("[{:.3}, {:.3}, {:.3}]", p[0], p[1], p[2])
 }
 
 /// Refuses depth frames whose size is not the camera info's.

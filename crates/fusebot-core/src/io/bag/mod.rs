@@ -17,7 +17,7 @@
 //! use fusebot_core::io::bag::{ImportOptions, ScanTemplate, import_bag};
 //! use std::path::Path;
 //! let template = ScanTemplate::read(Path::new("scan-template.toml"))?;
-//! let report = import_bag(Path::new("run.mcap"), &template, Path::new("SCAN"), &ImportOptions::default())?;
+//! let report = import_bag(Path::new("run.mcap"), Some(&template), Path::new("SCAN"), &ImportOptions::default())?;
 //! println!("{} frames, poses in `{}`", report.frames, report.world_frame);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

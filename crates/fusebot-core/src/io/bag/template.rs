@@ -12,6 +12,10 @@ use std::path::{Path, PathBuf};
 /// The tables of `scan.toml` the importer writes itself (from [`ScanConfig`]).
 const OWN_TABLES: [&str; 3] = ["workspace", "camera", "target"];
 
+/// The sides (x, y, z) of the workspace an import without a template writes, metres: a table
+/// area a wrist camera's scan covers, and the height of a pile on it.
+pub const DEFAULT_WORKSPACE_SIZE_M: [f64; 3] = [0.8, 0.6, 0.3];
+
 /// A checked `scan.toml` template.
 #[derive(Debug, Clone)]
 pub struct ScanTemplate {
@@ -36,6 +40,24 @@ impl ScanTemplate {
             path: path.to_owned(),
             config: parse_scan_config(path, text)?,
         })
+    }
+
+    /// The template of an import given none: a workspace of [`DEFAULT_WORKSPACE_SIZE_M`]
+    /// (x, y, z) centred in x and y on `centre_xy` (world frame, metres; the importer passes the
+    /// cameras' mean position) from the table top z = 0 up, at the default resolution, the
+    /// default range and no target. Its `path` names it in messages as `(default workspace)`.
+    pub fn default_around(centre_xy: [f64; 2]) -> Self {
+        let [sx, sy, sz] = DEFAULT_WORKSPACE_SIZE_M;
+        let [cx, cy] = centre_xy;
+        let text = format!(
+            "[workspace]\nmin = [{:?}, {:?}, 0.0]\nmax = [{:?}, {:?}, {sz:?}]\n",
+            cx - sx / 2.0,
+            cy - sy / 2.0,
+            cx + sx / 2.0,
+            cy + sy / 2.0,
+        );
+        Self::parse(Path::new("(default workspace)"), &text)
+            .expect("a finite box with positive sides is a valid scan.toml")
     }
 
     /// The template's `camera.depth_scale` when it sets one that the importer replaces.
@@ -111,6 +133,25 @@ mod tests {
         )
         .unwrap();
         assert_eq!(plain.replaced_depth_scale(), None);
+    }
+
+    #[test]
+    fn the_default_template_is_a_box_around_the_cameras_without_a_target() {
+        let t = ScanTemplate::default_around([0.5, -0.1]);
+        let back =
+            parse_scan_config(Path::new("scan.toml"), &t.imported_scan_toml().unwrap()).unwrap();
+        let (lo, hi) = (back.workspace.min(), back.workspace.max());
+        assert!(
+            (lo[0] - 0.1).abs() < 1e-9 && (lo[1] + 0.4).abs() < 1e-9,
+            "{lo:?}"
+        );
+        assert!(
+            (hi[0] - 0.9).abs() < 1e-9 && (hi[2] - 0.3).abs() < 1e-9,
+            "{hi:?}"
+        );
+        assert_eq!(lo[2], 0.0);
+        assert_eq!(back.target, None);
+        assert_eq!(t.replaced_depth_scale(), None);
     }
 
     #[test]

@@ -40,7 +40,7 @@ fn import(
     std::fs::write(&bag, rec.to_mcap(compression).unwrap()).unwrap();
     let template = ScanTemplate::parse(&dir.join("template.toml"), TEMPLATE).unwrap();
     let root = dir.join("scan");
-    let r = import_bag(&bag, &template, &root, options);
+    let r = import_bag(&bag, Some(&template), &root, options);
     (root, r)
 }
 
@@ -346,7 +346,7 @@ fn a_corrupt_bag_or_a_bad_rfid_line_is_an_error_not_a_panic() {
         std::fs::write(&bag, &good[..cut]).unwrap();
         let e = import_bag(
             &bag,
-            &template,
+            Some(&template),
             &dir.join("scan"),
             &ImportOptions::default(),
         )
@@ -362,7 +362,7 @@ fn a_corrupt_bag_or_a_bad_rfid_line_is_an_error_not_a_panic() {
     assert!(
         import_bag(
             &bag,
-            &template,
+            Some(&template),
             &dir.join("scan"),
             &ImportOptions::default()
         )
@@ -370,7 +370,7 @@ fn a_corrupt_bag_or_a_bad_rfid_line_is_an_error_not_a_panic() {
     );
     let e = import_bag(
         &dir.join("none.mcap"),
-        &template,
+        Some(&template),
         &dir.join("scan"),
         &ImportOptions::default(),
     )
