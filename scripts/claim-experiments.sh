@@ -29,7 +29,8 @@ $F bench table1 --policies fusebot-one-view --grasp-scoring raw --rf-kernel pape
 $F bench table1 --policies fusebot-one-view --rf-kernel paper --out "$OUT/abl-d-calibrated" $J
 $F bench table1 --policies fusebot-one-view --out "$OUT/abl-e-kernel" $J
 # Variants not in the default: the fit target kernel; the memory of failed grasps (every
-# policy that acts on grasp feasibility is affected, so X-Ray runs again too).
+# policy that acts on grasp feasibility is affected, so X-Ray runs again too; with today's
+# code this is docs/results.md's row H', out/claim3/abl-h2-memory).
 $F bench table1 --policies fusebot --target-kernel fit --out "$OUT/abl-g-fit" $J
 $F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-grasps.toml --out "$OUT/abl-h-memory" $J
 # The other suites with the defaults, and fig6b/fig6c with the paper's RF kernel too.
