@@ -238,7 +238,7 @@ pub fn stage_import(
                 let c = f.pose.centre_world();
                 (x + c.x, y + c.y)
             });
-            default_template = ScanTemplate::default_around([sx / n, sy / n]);
+            default_template = ScanTemplate::default_around([sx / n, sy / n])?;
             let w = &default_template.config.workspace;
             warnings.push(format!(
                 "no --scan-toml: scan.toml gets a {:?} m workspace from {} to {} (world frame `{world_frame}`), centred under the cameras, and no [target]; edit it or import again with --scan-toml",

@@ -46,7 +46,9 @@ impl ScanTemplate {
     /// (x, y, z) centred in x and y on `centre_xy` (world frame, metres; the importer passes the
     /// cameras' mean position) from the table top z = 0 up, at the default resolution, the
     /// default range and no target. Its `path` names it in messages as `(default workspace)`.
-    pub fn default_around(centre_xy: [f64; 2]) -> Self {
+    /// Fails (naming the box) only when the box is not a valid workspace, e.g. for cameras
+    /// beyond the range of a double.
+    pub fn default_around(centre_xy: [f64; 2]) -> Result<Self, ScanError> {
         let [sx, sy, sz] = DEFAULT_WORKSPACE_SIZE_M;
         let [cx, cy] = centre_xy;
         let text = format!(
@@ -57,7 +59,6 @@ impl ScanTemplate {
             cy + sy / 2.0,
         );
         Self::parse(Path::new("(default workspace)"), &text)
-            .expect("a finite box with positive sides is a valid scan.toml")
     }
 
     /// The template's `camera.depth_scale` when it sets one that the importer replaces.
@@ -137,7 +138,8 @@ mod tests {
 
     #[test]
     fn the_default_template_is_a_box_around_the_cameras_without_a_target() {
-        let t = ScanTemplate::default_around([0.5, -0.1]);
+        let t = ScanTemplate::default_around([0.5, -0.1]).unwrap();
+        assert!(ScanTemplate::default_around([f64::MAX, 0.0]).is_err());
         let back =
             parse_scan_config(Path::new("scan.toml"), &t.imported_scan_toml().unwrap()).unwrap();
         let (lo, hi) = (back.workspace.min(), back.workspace.max());
