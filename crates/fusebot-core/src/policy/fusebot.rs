@@ -108,9 +108,10 @@ impl Policy for FuseBot {
         // With the memory of failed grasps on, a mask whose grasp would repeat one that just
         // lifted nothing is no candidate (unless every mask's is): the τ rule's last branch
         // would otherwise take it again.
+        let all_ruled_out = p.all_ruled_out(&rated);
         let candidates: Vec<MaskCandidate> = rated
             .iter()
-            .filter(|r| !p.repeats_ruled_out.contains(&r.label) || p.all_ruled_out(&rated))
+            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
             .map(|r| MaskCandidate {
                 label: r.label,
                 score: r.score.unwrap_or(0.0),

@@ -448,6 +448,17 @@ fn every_policy_name_round_trips_and_every_fusebot_variant_has_its_own_name() {
     assert!(!by_name("xray", 1).unwrap().looks_from_home_for_target());
 }
 
+/// The perception of `obs` with uniform grasp maps, with the masks whose grasp repeats one of
+/// `b`'s failed grasps ruled out when `b` avoids repeats (as the search loop does).
+fn perceive_remembering(obs: &Observation, b: &Belief) -> Perception {
+    let mut p = Perception::from_parts(obs, masks(obs), uniform_maps(obs), &TargetColor::default())
+        .unwrap();
+    if b.avoids_repeated_grasps() {
+        p.rule_out_repeats(obs, b.failed_grasps());
+    }
+    p
+}
+
 /// With the memory on, X-Ray's largest-sum rule passes over a mask whose grasp just failed,
 /// and without it takes the same mask again.
 #[test]
@@ -455,16 +466,7 @@ fn xray_does_not_repeat_a_failed_grasp_while_the_memory_is_on() {
     let s = scene(B);
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let decide = |b: &Belief| {
-        let mut p = Perception::from_parts(
-            &obs,
-            masks(&obs),
-            uniform_maps(&obs),
-            &TargetColor::default(),
-        )
-        .unwrap();
-        if b.avoids_repeated_grasps() {
-            p.rule_out_repeats(&obs, b.failed_grasps());
-        }
+        let p = perceive_remembering(&obs, b);
         by_name("xray", 1)
             .unwrap()
             .decide(&Step {
@@ -495,19 +497,7 @@ fn xray_does_not_repeat_a_failed_grasp_while_the_memory_is_on() {
 fn a_failed_grasp_is_not_repeated_until_something_is_lifted() {
     let s = scene(B);
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    let perceive = |b: &Belief| {
-        let mut p = Perception::from_parts(
-            &obs,
-            masks(&obs),
-            uniform_maps(&obs),
-            &TargetColor::default(),
-        )
-        .unwrap();
-        if b.avoids_repeated_grasps() {
-            p.rule_out_repeats(&obs, b.failed_grasps());
-        }
-        p
-    };
+    let perceive = |b: &Belief| perceive_remembering(&obs, b);
     let decide_on = |b: &Belief, p: &Perception| {
         let mut f = FuseBot {
             move_camera: false,
