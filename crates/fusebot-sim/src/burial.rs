@@ -64,14 +64,20 @@ impl Viewer<'_> {
     }
 }
 
+/// How far beyond the target's reach the first ring's drop points lie, as a range of the
+/// item's bounding radius: at least its radius, so that no part of it starts over the target.
+const RING_CLEARANCE: (f32, f32) = (1.0, 1.4);
+
 /// Items of the first ring around the target, evenly spaced in direction so that they shield
 /// its sides from every scan view.
 const RING: usize = 6;
 
 /// The drop point of item `i` around the target (world xy): the first [`RING`] evenly spaced
-/// in direction (from a random start), the rest in random directions; at the target's
-/// horizontal radius plus part of the item's, so that it rests beside the target or leans on
-/// it rather than on top of it. The rest of the pile also spreads outwards over a disc of
+/// in direction (from a random start), the rest in random directions; at the target's reach
+/// in that direction plus 1.0–1.4 of the item's bounding radius for the ring, so that it
+/// stands beside the target and its covers instead of leaning on them (a ring that leaned on
+/// them, at 0.35–0.8 of the radius, left items of the pile over the covers for the robot to
+/// remove first: docs/results.md, calibration variants 9–12). The rest of the pile also spreads outwards over a disc of
 /// radius `spread` (uniform by area), as a heap of many items does, instead of stacking in one
 /// ring on the covers.
 fn around_xy(
@@ -89,8 +95,8 @@ fn around_xy(
         rng.random_range(0.0..2.0 * PI)
     };
     let dir = [a.cos(), a.sin()];
-    // The first ring leans on the target's sides; the rest of the pile lies beyond it.
-    let (near, far) = if i < RING { (0.35, 0.8) } else { (0.7, 1.3) };
+    // The first ring stands against the target's sides; the rest of the pile lies beyond it.
+    let (near, far) = if i < RING { RING_CLEARANCE } else { (0.7, 1.3) };
     let mut d = target.reach(dir) + margin + item_radius * rng.random_range(near..far);
     if i >= RING {
         d += spread * rng.random::<f32>().sqrt();
@@ -349,4 +355,42 @@ pub(crate) fn build_target_pile(
         steps += spec.physics.steps_between_drops;
     }
     Ok((steps, used))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn the_first_ring_starts_clear_of_the_target_and_the_rest_lies_beyond_it() {
+        // A 10 cm × 4 cm outline centred at (0.1, −0.2).
+        let target = Footprint {
+            centre: [0.1, -0.2],
+            offsets: vec![[0.05, 0.02], [-0.05, 0.02], [-0.05, -0.02], [0.05, -0.02]],
+        };
+        assert!(
+            RING_CLEARANCE.0 >= 1.0,
+            "the ring must start clear of the target"
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let r = 0.04;
+        for trial in 0..200 {
+            let i = trial % (RING + 3);
+            let [x, y] = around_xy(&target, 0.0, r, 0.07, i, 0.3, &mut rng);
+            let (dx, dy) = (x - target.centre[0], y - target.centre[1]);
+            let d = dx.hypot(dy);
+            let reach = target.reach([dx / d, dy / d]);
+            let clearance = (d - reach) / r;
+            let (lo, hi) = if i < RING {
+                RING_CLEARANCE
+            } else {
+                (0.7, 1.3 + 0.07 / r)
+            };
+            assert!(
+                clearance >= lo - 1e-4 && clearance <= hi + 1e-4,
+                "item {i}: {clearance} radii beyond the target's reach, outside [{lo}, {hi}]"
+            );
+        }
+    }
 }
