@@ -199,6 +199,16 @@ impl Outputs {
     /// Checks `path` ([`Outputs::check`]) and writes `bytes` to a temporary file beside it,
     /// creating its directory if needed; the file appears at `path` on [`Outputs::commit`].
     pub fn put(&mut self, path: &Path, what: &str, bytes: &[u8]) -> Result<(), OutputError> {
+        let mut file = self.stage_file(path, what)?;
+        file.write_all(bytes)
+            .map_err(|source| OutputError::write(path, what, source))
+    }
+
+    /// Checks `path` ([`Outputs::check`]) and opens the temporary file beside it for an output
+    /// written as it is made (a recording), creating its directory if needed. The caller writes
+    /// the file whole and closes it before [`Outputs::commit`] renames it to `path`; a set
+    /// dropped uncommitted removes it. An unwritable path fails here, before anything is made.
+    pub fn stage_file(&mut self, path: &Path, what: &str) -> Result<File, OutputError> {
         let here = self.check(path, what)?;
         let write_error = |source| OutputError::write(path, what, source);
         let name = path.file_name().ok_or_else(|| {
@@ -210,7 +220,7 @@ impl Outputs {
         let dir = path.parent().unwrap_or(Path::new(""));
         self.create_dirs(dir, what)?;
         let temp = dir.join(temp_name(name));
-        let mut file = File::options()
+        let file = File::options()
             .write(true)
             .create_new(true)
             .open(&temp)
@@ -221,7 +231,7 @@ impl Outputs {
             what: what.to_owned(),
             temp: Some(temp),
         });
-        file.write_all(bytes).map_err(write_error)
+        Ok(file)
     }
 
     /// The output paths staged so far, as given.
@@ -376,6 +386,32 @@ mod tests {
         assert_eq!(std::fs::read(d.join("a.txt")).unwrap(), b"new a");
         assert_eq!(std::fs::read(d.join("sub/b.txt")).unwrap(), b"b");
         assert_eq!(entries(&d), ["a.txt", "sub"]);
+        std::fs::remove_dir_all(d).ok();
+    }
+
+    #[test]
+    fn a_staged_file_written_as_it_goes_appears_on_commit_and_goes_with_a_dropped_set() {
+        let d = temp_dir("stage");
+        let mut o = Outputs::new();
+        let mut f = o
+            .stage_file(&d.join("rec/a.mcap"), "the recording")
+            .unwrap();
+        f.write_all(b"first ").unwrap();
+        f.write_all(b"second").unwrap();
+        drop(f);
+        assert!(!d.join("rec/a.mcap").exists());
+        o.commit().unwrap();
+        assert_eq!(
+            std::fs::read(d.join("rec/a.mcap")).unwrap(),
+            b"first second"
+        );
+        let mut o = Outputs::new();
+        let mut f = o
+            .stage_file(&d.join("new/b.mcap"), "the recording")
+            .unwrap();
+        f.write_all(b"half").unwrap();
+        drop(o);
+        assert_eq!(entries(&d), ["rec"]);
         std::fs::remove_dir_all(d).ok();
     }
 
