@@ -120,6 +120,22 @@ impl Intrinsics {
         Self::pinhole(640, 480, 615.0, 615.0, 319.5, 239.5)
     }
 
+    /// The intrinsic matrix `K = [fx 0 ppx; 0 fy ppy; 0 0 1]`, row-major, pixels (as
+    /// ROS's `CameraInfo.k` and Foxglove's `CameraCalibration.K`).
+    pub fn camera_matrix(&self) -> [f64; 9] {
+        [
+            self.fx, 0.0, self.ppx, 0.0, self.fy, self.ppy, 0.0, 0.0, 1.0,
+        ]
+    }
+
+    /// The projection matrix `P = [K | 0]` of a single camera, row-major 3 × 4, pixels.
+    pub fn projection_matrix(&self) -> [f64; 12] {
+        let k = self.camera_matrix();
+        [
+            k[0], k[1], k[2], 0.0, k[3], k[4], k[5], 0.0, k[6], k[7], k[8], 0.0,
+        ]
+    }
+
     /// The camera-frame point at `depth` metres (along the optical axis) behind pixel (u, v).
     pub fn deproject(&self, u: f64, v: f64, depth: f64) -> Point3<f64> {
         Point3::new(

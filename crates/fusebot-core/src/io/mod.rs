@@ -1,4 +1,5 @@
-//! File formats: the scan directory (the path to real robots) and the outputs.
+//! File formats: the scan directory (the path to real robots), ROS 2 bags in ([`bag`]),
+//! Foxglove recordings out ([`foxglove`]) and the outputs.
 //! Every reader returns [`ScanError`], which names the file, field and value at fault; every
 //! output goes through [`Outputs`] (written whole or not at all, never through a link, never
 //! over an input).
@@ -7,6 +8,7 @@ pub mod bag;
 pub mod catalog;
 pub mod error;
 pub mod fields;
+pub mod foxglove;
 pub mod frame_check;
 pub mod grid_file;
 pub mod intrinsics;

@@ -327,3 +327,70 @@ fn a_robot_error_stops_the_search_with_the_robots_error() {
     ));
     assert_eq!(err.to_string(), "the arm stopped: emergency stop");
 }
+
+/// The log lines without the wall-clock fields (`timings`, `compute_s`).
+fn decisions(log: &EpisodeLog) -> Vec<serde_json::Value> {
+    let mut l = lines(log);
+    for line in &mut l {
+        if let Some(o) = line.as_object_mut() {
+            o.remove("timings");
+            o.remove("compute_s");
+        }
+    }
+    l
+}
+
+#[test]
+fn a_recorded_search_decides_as_an_unrecorded_one() {
+    use crate::io::foxglove::{Recorder, RecordingSettings, topic};
+    // The tagged-box scene: two steps, a tag forgotten between them.
+    let scene = || {
+        let mut blue = SceneBox::from_corners([-0.035, -0.06, 0.04], [0.035, 0.06, 0.1], BLUE);
+        blue.tag = Some((Epc("E200".into()), Point3::new(0.0, 0.0, 0.1)));
+        vec![SceneBox::on_table(0.0, 0.0, [0.06, 0.06, 0.04], RED), blue]
+    };
+    let (plain, plain_log) = search(&mut BoxRobot::new(scene(), 0, true), "fusebot");
+    let mut robot = BoxRobot::new(scene(), 0, true);
+    let mut chooser = by_name("fusebot", 0).unwrap();
+    let mut log = EpisodeLog::default();
+    let mut recorder = Recorder::new(
+        std::io::Cursor::new(Vec::new()),
+        std::path::Path::new("search.mcap"),
+        RecordingSettings::default(),
+    )
+    .unwrap();
+    let recorded = run_search(
+        &mut robot,
+        &mut chooser,
+        &perceiver(),
+        &SearchSettings::default(),
+        &mut Both(&mut log, &mut recorder),
+    )
+    .unwrap();
+    assert_eq!(decisions(&log), decisions(&plain_log));
+    assert_eq!(
+        EpisodeResult {
+            compute_s: 0.0,
+            ..recorded
+        },
+        EpisodeResult {
+            compute_s: 0.0,
+            ..plain
+        }
+    );
+    let steps = recorder.steps();
+    assert_eq!(steps, plain.actions);
+    let bytes = recorder.finish().unwrap().into_inner();
+    let logged: Vec<f64> = lines(&log)[1..]
+        .iter()
+        .map(|s| s["robot_time_s"].as_f64().unwrap())
+        .collect();
+    let mut times = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == topic::LOG {
+            times.push(m.log_time as f64 / 1e9);
+        }
+    }
+    assert_eq!(times, logged, "one step each, at the robot's time");
+}

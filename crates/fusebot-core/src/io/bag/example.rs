@@ -257,11 +257,9 @@ pub fn example_recording() -> ExampleRecording {
         width: k.width as u32,
         distortion_model: "plumb_bob".into(),
         d: vec![0.0; 5],
-        k: [k.fx, 0.0, k.ppx, 0.0, k.fy, k.ppy, 0.0, 0.0, 1.0],
+        k: k.camera_matrix(),
         r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: [
-            k.fx, 0.0, k.ppx, 0.0, 0.0, k.fy, k.ppy, 0.0, 0.0, 0.0, 1.0, 0.0,
-        ],
+        p: k.projection_matrix(),
     };
     let color_data: Vec<u8> = (0..k.height)
         .flat_map(|v| (0..k.width).flat_map(move |u| ExampleRecording::rgb(u, v)))
