@@ -16,6 +16,7 @@ pub mod map;
 pub mod models;
 pub mod perception_eval;
 pub mod plan;
+pub mod recording;
 pub mod render;
 pub mod run_episode;
 pub mod scan_map;

@@ -2,12 +2,15 @@
 //! RF-Visual extraction's selection (paper §V, Algorithm 1): if the target is in sight, grasp
 //! it; else score every mask by the discounted vertical projection of the occupancy
 //! distribution (eq. 1), take its best grasp quality (eq. 2), and choose the highest score among
-//! masks with quality above τ, or the highest score overall.
+//! masks with quality above τ, or the highest score overall. With `--mcap OUT.mcap`, the
+//! decision as a one-step Foxglove recording (at time 0).
 
+use super::recording::RecordingArgs;
 use super::scan_map::{map_scan, scan_tags};
 use super::search_args::ConfigArgs;
 use super::segment::{find_frame, input_error};
 use crate::exit::BadInput;
+use fusebot_core::io::foxglove::{GraspOutcome, StepScene};
 use fusebot_core::io::{Outputs, ScanError};
 use fusebot_core::occupancy::DistributionMode;
 use fusebot_core::policy::{
@@ -37,6 +40,9 @@ pub struct Args {
     /// Discount per voxel below a mask's top, γ (`policy.gamma`, default 0.95).
     #[arg(long)]
     pub gamma: Option<f64>,
+    /// The Foxglove recording.
+    #[command(flatten)]
+    pub recording: RecordingArgs,
 }
 
 /// A planned grasp in the world: centre (metres, world frame), closing axis (unit vector,
@@ -86,6 +92,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (masks, source) = segment_frame(frame, &obs, &segmenter).map_err(input_error)?;
     // `plan` scores g_i by the raw map quality: the maps' quality is always read.
     let estimator = a.config.estimator(&mut config, true)?;
+    let mut outputs = Outputs::protecting(scan.files());
+    for input in a.config.input_files(&config) {
+        outputs.protect(&input);
+    }
+    // A recording that cannot be written stops the plan before it is made, and so does one
+    // that would be written where the decision goes.
+    let recorder = a.recording.stage(&mut outputs)?;
+    let decision_what = "the decision (--out)";
+    outputs.check(&a.out, decision_what)?;
     let maps = estimator.grasp_maps(&obs).map_err(input_error)?;
     let model = maps.model;
     // A depth-only frame plans with target detection off: the target is never in sight.
@@ -180,13 +195,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "distribution": {"mode": mode, "tag_source": tag_source.name(),
                          "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>()},
     });
-    let mut outputs = Outputs::protecting(scan.files());
-    for input in a.config.input_files(&config) {
-        outputs.protect(&input);
+    if let Some(mut r) = recorder {
+        r.record_step(&StepScene {
+            step: 1,
+            time_s: 0.0,
+            observation: &obs,
+            masks: &perception.masks,
+            belief: &belief,
+            grasp: chosen.map(|g| (g, GraspOutcome::Planned)),
+            reason: &decision.reason,
+        })?;
+        r.finish_file()?;
     }
     outputs.put(
         &a.out,
-        "the decision (--out)",
+        decision_what,
         serde_json::to_string_pretty(&out).expect("json").as_bytes(),
     )?;
     outputs.commit()?;

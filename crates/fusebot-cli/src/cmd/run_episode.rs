@@ -1,10 +1,12 @@
 //! `fusebot run SCENARIO --seed N --policy P --out DIR`: one simulated search, with a picture
 //! per step (`step_NN.png`: colour and grasp, masks, distribution projection, mask scores) and
-//! the step log (`log.jsonl`: the episode header, one line per step, the result).
+//! the step log (`log.jsonl`: the episode header, one line per step, the result), and with
+//! `--mcap OUT.mcap` a Foxglove recording of the search.
 //!
 //! SCENARIO is a scenario TOML file, or a benchmark cell named `SUITE/CELL` (e.g.
 //! `table1/untagged`, `fig6a/3x42`), or `default`.
 
+use super::recording::RecordingArgs;
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
 use fusebot_core::io::Outputs;
@@ -45,6 +47,9 @@ pub struct Args {
     /// Do not draw the step pictures.
     #[arg(long)]
     pub no_pictures: bool,
+    /// The Foxglove recording.
+    #[command(flatten)]
+    pub recording: RecordingArgs,
 }
 
 /// The scenario named by `name` (a file, `SUITE/CELL` or `default`) with `seed` applied.
@@ -149,6 +154,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "the run configuration",
         config_toml.as_bytes(),
     )?;
+    // A recording that cannot be written stops the run before it starts, and so does one
+    // that would be written where the step log goes.
+    let mut recorder = a.recording.stage(&mut out)?;
+    let log_path = a.out.join("log.jsonl");
+    out.check(&log_path, "the step log")?;
     let mut log = EpisodeLog::default();
     let mut pictures = Pictures {
         dir: a.out.clone(),
@@ -156,18 +166,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         out,
         error: None,
     };
-    let mut none = ();
+    let (mut no_pictures, mut no_recording) = ((), ());
     let observer: &mut dyn EpisodeObserver = if a.no_pictures {
-        &mut none
+        &mut no_pictures
     } else {
         &mut pictures
+    };
+    let recording: &mut dyn EpisodeObserver = match recorder.as_mut() {
+        Some(r) => r,
+        None => &mut no_recording,
     };
     let result = run_episode(
         &spec,
         &mut contender,
         &perceiver,
         &SearchSettings::from_config(&config),
-        &mut Both(&mut log, observer),
+        &mut Both(&mut log, &mut Both(observer, recording)),
     )
     .map_err(|e| match e {
         fusebot_sim::EpisodeError::Robot(fusebot_sim::SimError::Spec(s)) => {
@@ -179,12 +193,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(e) = pictures.error {
         return Err(e.context("writing a step picture"));
     }
+    if let Some(r) = recorder {
+        r.finish_file()?;
+    }
     let mut out = pictures.out;
-    out.put(
-        &a.out.join("log.jsonl"),
-        "the step log",
-        log.text().as_bytes(),
-    )?;
+    out.put(&log_path, "the step log", log.text().as_bytes())?;
     let written = out.commit()?;
     remove_stale_pictures(&a.out, &written)?;
     println!(
@@ -202,6 +215,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         result.n_tags,
         a.out.display()
     );
+    if let Some(p) = &a.recording.mcap {
+        println!("Foxglove recording: {}", p.display());
+    }
     Ok(())
 }
 
