@@ -296,3 +296,69 @@ fn a_failing_writer_is_an_error_naming_the_file() {
         "{chain}"
     );
 }
+
+/// A writer that takes `left` bytes and then fails, as a disk that fills up.
+struct FillsUp {
+    left: usize,
+    at: u64,
+}
+
+impl std::io::Write for FillsUp {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        if b.len() > self.left {
+            return Err(std::io::Error::other("no space left"));
+        }
+        self.left -= b.len();
+        self.at += b.len() as u64;
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for FillsUp {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        if let std::io::SeekFrom::Start(p) = pos {
+            self.at = p;
+        }
+        Ok(self.at)
+    }
+}
+
+#[test]
+fn a_disk_filling_up_mid_recording_is_an_error_naming_the_file_step_and_topic() {
+    let (scan, belief, perception, decision) = example_step();
+    let mut rec = Recorder::new(
+        FillsUp {
+            left: 64 * 1024,
+            at: 0,
+        },
+        Path::new("full.mcap"),
+        RecordingSettings::default(),
+    )
+    .unwrap();
+    // Chunks reach the writer when full (1 MiB before compression): within a few steps.
+    let e = (1..=10)
+        .find_map(|step| {
+            rec.record_step(&StepScene {
+                step,
+                time_s: f64::from(step),
+                observation: scan.observations.last().unwrap(),
+                masks: &perception.masks,
+                belief: &belief,
+                grasp: None,
+                reason: &decision.reason,
+            })
+            .err()
+            .map(|e| (step, e))
+        })
+        .expect("the disk fills up");
+    let (step, e) = (e.0, e.1.to_string());
+    assert!(
+        e.starts_with(&format!(
+            "full.mcap: cannot write step {step}'s message on /"
+        )),
+        "{e}"
+    );
+}
