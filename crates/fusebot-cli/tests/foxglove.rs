@@ -356,16 +356,40 @@ fn run_records_every_step_at_its_robot_time_and_decides_as_without() {
     for ((_, tf), s) in r.on("/tf").iter().zip(&steps) {
         assert_eq!(tf["translation"]["z"], s["view"]["translation"][2]);
     }
-    // The tagged target's tag is drawn green while it is known.
+    // Each step shows the tags in use at its end: the scan's, less those read from lifted
+    // items so far; the tagged target's own tag green.
     let header = &with[0];
     let target = header["target_epc"].as_str().unwrap();
-    let first_tags = r.on("/tags")[0].1["entities"].as_array().unwrap();
-    assert_eq!(first_tags.len(), header["tags"].as_array().unwrap().len());
-    let target_tag = first_tags
+    let mut known: Vec<String> = header["tags"]
+        .as_array()
+        .unwrap()
         .iter()
-        .find(|e| e["id"] == format!("tag/{target}"))
-        .unwrap();
-    assert_eq!(meta(target_tag, "target"), "true");
+        .map(|t| format!("tag/{}", t[0].as_str().unwrap()))
+        .collect();
+    for ((_, tags), s) in r.on("/tags").iter().zip(&steps) {
+        if let Some(lifted) = s["lifted_tag"].as_str() {
+            known.retain(|id| *id != format!("tag/{lifted}"));
+        }
+        let ids: Vec<&str> = tags["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["id"].as_str().unwrap())
+            .collect();
+        assert_eq!(ids, known, "step {}", s["step"]);
+        for e in tags["entities"].as_array().unwrap() {
+            let is_target = e["id"] == format!("tag/{target}");
+            assert_eq!(meta(e, "target"), is_target.to_string());
+        }
+    }
+    assert!(
+        r.on("/tags")[0].1["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["id"] == format!("tag/{target}")),
+        "the target's tag is drawn before it is lifted"
+    );
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -58,7 +58,9 @@ pub struct StepScene<'a> {
     pub observation: &'a Observation,
     /// Its instance masks.
     pub masks: &'a InstanceMasks,
-    /// The belief: the visibility map, the tags, the occupancy distribution.
+    /// The belief: the visibility map, the tags, the occupancy distribution. A search shows
+    /// it as it is at the end of the step (after the grasp: a tag read from the lifted item
+    /// is gone).
     pub belief: &'a Belief,
     /// The chosen grasp and what became of it; `None` when the policy stopped.
     pub grasp: Option<(&'a PlannedGrasp, GraspOutcome)>,
