@@ -18,9 +18,11 @@ pub mod output;
 pub mod png_image;
 pub mod pose;
 pub mod rfid_csv;
+pub mod safetensors;
 pub mod scan;
 pub mod scan_config;
 pub mod tags;
+pub mod torch;
 
 pub use error::ScanError;
 pub use output::{OutputError, Outputs};

@@ -1,7 +1,7 @@
 //! GG-CNN (Morrison, Corke, Leitner, RSS 2018) in pure Rust: the network and its safetensors
 //! loader. The library never searches the file system for the weights: the caller names them
-//! (the `fusebot` binary looks in `--models`, `$FUSEBOT_MODELS` and `shared/models` beside its
-//! checkout).
+//! (the `fusebot` binary looks in `--models`, `$FUSEBOT_MODELS`, the per-user models directory
+//! that `fusebot models fetch` fills, and `shared/models` beside its checkout).
 //!
 //! The network maps a 300×300 window of normalized depth (metres, minus the window's mean,
 //! clipped to ±1; see [`crate::vision::grasp`]) to four 300×300 maps: grasp quality `pos`,
@@ -17,6 +17,7 @@
 //! the product uses AVX2 + FMA when the processor has them (detected at run time).
 
 use super::error::VisionError;
+use crate::io::safetensors;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -482,70 +483,13 @@ impl std::fmt::Debug for GgCnn {
 /// One tensor of a safetensors file: shape and f32 values.
 type Tensor = (Vec<usize>, Vec<f32>);
 
-/// Parses a safetensors file (8-byte little-endian header length, JSON header, raw data) whose
-/// tensors are all little-endian f32.
+/// Parses a safetensors file of little-endian f32 tensors ([`crate::io::safetensors::read`]).
 fn parse_safetensors(path: &Path, bytes: &[u8]) -> Result<BTreeMap<String, Tensor>, VisionError> {
-    let bad = |reason: String| VisionError::model(path, reason);
-    let len_bytes: [u8; 8] = bytes
-        .get(..8)
-        .and_then(|b| b.try_into().ok())
-        .ok_or_else(|| bad("shorter than a safetensors header".into()))?;
-    let header_len = u64::from_le_bytes(len_bytes) as usize;
-    let header = bytes
-        .get(8..8usize.saturating_add(header_len))
-        .ok_or_else(|| {
-            bad(format!(
-                "header length {header_len} runs past the end of the file"
-            ))
-        })?;
-    let data = &bytes[8 + header_len..];
-    let header: serde_json::Value = serde_json::from_slice(header)
-        .map_err(|e| bad(format!("safetensors header is not JSON: {e}")))?;
-    let entries = header
-        .as_object()
-        .ok_or_else(|| bad("safetensors header is not a JSON object".into()))?;
-    let mut out = BTreeMap::new();
-    for (name, entry) in entries {
-        if name == "__metadata__" {
-            continue;
-        }
-        let dtype = entry
-            .get("dtype")
-            .and_then(|d| d.as_str())
-            .unwrap_or("<missing>");
-        if dtype != "F32" {
-            return Err(bad(format!(
-                "tensor `{name}` has dtype {dtype}, expected F32"
-            )));
-        }
-        let shape: Vec<usize> = entry
-            .get("shape")
-            .and_then(|s| s.as_array())
-            .and_then(|s| s.iter().map(|d| d.as_u64().map(|d| d as usize)).collect())
-            .ok_or_else(|| bad(format!("tensor `{name}` has no valid shape")))?;
-        let offsets: Vec<usize> = entry
-            .get("data_offsets")
-            .and_then(|s| s.as_array())
-            .and_then(|s| s.iter().map(|d| d.as_u64().map(|d| d as usize)).collect())
-            .filter(|o: &Vec<usize>| o.len() == 2 && o[0] <= o[1])
-            .ok_or_else(|| bad(format!("tensor `{name}` has no valid data_offsets")))?;
-        let raw = data
-            .get(offsets[0]..offsets[1])
-            .ok_or_else(|| bad(format!("tensor `{name}` lies outside the file")))?;
-        let count: usize = shape.iter().product();
-        if raw.len() != 4 * count {
-            return Err(bad(format!(
-                "tensor `{name}` holds {} bytes for shape {shape:?}",
-                raw.len()
-            )));
-        }
-        let values = raw
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
-        out.insert(name.clone(), (shape, values));
-    }
-    Ok(out)
+    let tensors = safetensors::read(bytes).map_err(|e| VisionError::model(path, e.to_string()))?;
+    Ok(tensors
+        .into_iter()
+        .map(|t| (t.name, (t.shape, t.values)))
+        .collect())
 }
 
 impl GgCnn {
