@@ -18,8 +18,9 @@ pub struct Args {
     /// Where to write pos.npy, cos.npy, sin.npy and width.npy (float32, 300×300).
     #[arg(long)]
     pub out_dir: PathBuf,
-    /// The models directory or the weights file (default: $FUSEBOT_MODELS, then shared/models
-    /// beside the current directory or the fusebot binary).
+    /// The models directory or the weights file (default: $FUSEBOT_MODELS, then the per-user
+    /// models directory of `fusebot models fetch`, then shared/models beside the current
+    /// directory or the fusebot binary).
     #[arg(long)]
     pub models: Option<PathBuf>,
 }

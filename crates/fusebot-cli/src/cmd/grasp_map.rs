@@ -23,8 +23,9 @@ pub struct Args {
     /// overlay.png.
     #[arg(long)]
     pub out_dir: PathBuf,
-    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// shared/models beside the current directory or the fusebot binary; the analytic model
+    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then the
+    /// per-user models directory of `fusebot models fetch`, then shared/models beside the
+    /// current directory or the fusebot binary; the analytic model
     /// runs, and says so, when none holds weights).
     #[arg(long)]
     pub models: Option<PathBuf>,

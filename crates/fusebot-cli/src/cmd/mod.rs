@@ -5,13 +5,16 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod demo;
 pub mod distribution;
+pub mod download;
 pub mod example;
 pub mod export_points;
+pub mod fetch;
 pub mod ggcnn;
 pub mod grasp_map;
 pub mod grasp_model;
 pub mod import_bag;
 pub mod localize;
+pub mod manifest;
 pub mod map;
 pub mod models;
 pub mod perception_eval;
@@ -69,6 +72,9 @@ enum Command {
     Bench(bench::Args),
     /// One simulated search with a picture per step and the step log (log.jsonl).
     Run(run_episode::Args),
+    /// Model weights: `list` what can be fetched, `fetch NAME` to download, verify and convert
+    /// one into the per-user models directory.
+    Models(fetch::Args),
     /// Print a run configuration as TOML: `--default` for the defaults, or a file checked and
     /// filled in.
     Config(search_args::PrintArgs),
@@ -95,6 +101,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::PerceptionEval(a) => perception_eval::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Run(a) => run_episode::run(a),
+        Command::Models(a) => fetch::run(a),
         Command::Config(a) => search_args::print(a),
     }
 }

@@ -54,8 +54,9 @@ pub struct Args {
     /// Directory to write `results.json` into (created if missing).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then
-    /// shared/models beside the current directory or the fusebot binary); without weights
+    /// The models directory or the GG-CNN weights file (default: $FUSEBOT_MODELS, then the
+    /// per-user models directory of `fusebot models fetch`, then shared/models beside the
+    /// current directory or the fusebot binary); without weights
     /// only the analytic model is measured.
     #[arg(long)]
     pub models: Option<PathBuf>,

@@ -60,8 +60,9 @@ pub struct ConfigArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// The models directory or GG-CNN weights file (overrides `perception.weights`; default:
-    /// $FUSEBOT_MODELS, then shared/models beside the current directory or the fusebot
-    /// binary). Without weights the GG-CNN model stops with an error.
+    /// $FUSEBOT_MODELS, then the per-user models directory of `fusebot models fetch`, then
+    /// shared/models beside the current directory or the fusebot binary). Without weights the
+    /// GG-CNN model stops with an error naming `fusebot models fetch ggcnn-cornell`.
     #[arg(long)]
     pub models: Option<PathBuf>,
     /// Use the analytic grasp maps (`perception.grasp_model = "analytic"`).

@@ -93,8 +93,8 @@ pub struct PerceptionConfig {
     pub grasp_model: GraspModel,
     /// The GG-CNN weights: a models directory holding `ggcnn_cornell.safetensors`, or the file.
     /// A relative path is relative to the configuration file. Default: none, the `fusebot`
-    /// binary's search (`--models`, then `$FUSEBOT_MODELS`, then `shared/models` beside the
-    /// checkout). Not part of [`RunConfig::hash`] (a machine's file layout).
+    /// binary's search (`--models`, then `$FUSEBOT_MODELS`, then the per-user models directory
+    /// of `fusebot models fetch`, then `shared/models` beside the checkout). Not part of [`RunConfig::hash`] (a machine's file layout).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub weights: Option<PathBuf>,
     /// How `g_i` is scored: `"calibrated"` or `"raw"`. Default `"calibrated"`.
