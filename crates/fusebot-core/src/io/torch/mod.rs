@@ -19,8 +19,9 @@
 //!
 //! Each tensor is copied out of its storage as a C-order (row-major) array of its `size`,
 //! following its `stride` and `offset` (in elements), so a transposed or sliced view reads as
-//! what it shows. Only float32 storages are converted, value for value; any other dtype is an
-//! error naming the tensor. Sizes are bounded ([`MAX_PICKLE_BYTES`], [`MAX_TENSOR_ELEMENTS`],
+//! what it shows; a view with more elements than its storage (an expanded, stride-0 tensor) is
+//! refused. Only float32 storages are converted, value for value; any other dtype is an error
+//! naming the tensor. Sizes are bounded ([`MAX_PICKLE_BYTES`], [`MAX_TENSOR_ELEMENTS`],
 //! [`MAX_MODULE_VISITS`]) and every fault is a [`TorchError`], never a panic.
 
 #[doc(hidden)]
@@ -187,7 +188,8 @@ fn read_entry(
             "{name} is {size} bytes, more than the {limit} read"
         )));
     }
-    let mut out = Vec::with_capacity(size as usize);
+    // What an entry declares is not trusted for the allocation: the vector grows as it reads.
+    let mut out = Vec::with_capacity(size.min(1 << 20) as usize);
     (&mut file)
         .take(limit)
         .read_to_end(&mut out)
@@ -467,6 +469,14 @@ fn materialize(
         })?;
     let storage = storages.get(&key, name)?;
     let numel = storage.len() / width;
+    // A view may not hold more elements than its storage (an expanded, stride-0 tensor could,
+    // and a hostile file would make gigabytes of a few bytes that way).
+    if count > numel {
+        return Err(bad(format!(
+            "size {shape:?} has {count} elements, more than its storage's {numel} (an expanded \
+             view: save the tensor with .contiguous())"
+        )));
+    }
     let values = if count == 0 {
         Vec::new()
     } else {

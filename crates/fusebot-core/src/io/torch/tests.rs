@@ -106,6 +106,15 @@ fn a_huge_size_is_refused_before_allocating() {
     let pkl = p.raw(b"u").finish();
     let zip = checkpoint_zip("archive", &pkl, &[("0", f32_bytes(&[0.0]))]);
     assert!(refused(&zip).contains("more than"));
+    // An expanded view: 2^20 elements of one stored float.
+    let mut p = Pickler::new();
+    p.ordered_dict().mark();
+    p.str("w")
+        .tensor("FloatStorage", "0", 1, 0, &[1024, 1024], &[0, 0]);
+    let pkl = p.raw(b"u").finish();
+    let zip = checkpoint_zip("archive", &pkl, &[("0", f32_bytes(&[0.0]))]);
+    let e = refused(&zip);
+    assert!(e.contains("more than its storage's 1"), "{e}");
 }
 
 #[test]
