@@ -77,9 +77,9 @@ const RING: usize = 6;
 /// in that direction plus 1.0–1.4 of the item's bounding radius for the ring, so that it
 /// stands beside the target and its covers instead of leaning on them (a ring that leaned on
 /// them, at 0.35–0.8 of the radius, left items of the pile over the covers for the robot to
-/// remove first: docs/results.md, calibration variants 9–12). The rest of the pile also spreads outwards over a disc of
-/// radius `spread` (uniform by area), as a heap of many items does, instead of stacking in one
-/// ring on the covers.
+/// remove first: docs/results.md, calibration variants 9–12). The rest of the pile also
+/// spreads outwards over a disc of radius `spread` (uniform by area), as a heap of many items
+/// does, instead of stacking in one ring on the covers.
 fn around_xy(
     target: &Footprint,
     margin: f32,
