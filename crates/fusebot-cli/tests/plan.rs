@@ -46,21 +46,32 @@ fn a_buried_target_gets_the_best_scored_graspable_mask() {
     let masks = d["masks"].as_array().unwrap();
     assert!(!masks.is_empty());
     let chosen = &d["chosen"];
-    // The rule: the highest score among masks with grasp quality above τ, else overall.
-    let pool: Vec<&Value> = masks
-        .iter()
-        .filter(|m| m["grasp_quality"].as_f64().unwrap() > tau)
-        .collect();
-    let pool = if pool.is_empty() {
-        masks.iter().collect()
-    } else {
-        pool
+    // The bounded τ rule (policy::selection): B, the best-scoring mask, when its quality is
+    // above τ; else the best graspable mask A when it scores at least half of B; else a
+    // graspable mask blocking B; else B itself.
+    let score = |m: &Value| m["score"].as_f64().unwrap();
+    let quality = |m: &Value| m["grasp_quality"].as_f64().unwrap();
+    let best = |pool: &mut dyn Iterator<Item = &Value>| {
+        pool.max_by(|a, b| score(a).total_cmp(&score(b)))
+            .map(|m| (m["label"].as_u64().unwrap(), score(m)))
     };
-    let best = pool
+    let (b_label, b_score) = best(&mut masks.iter()).unwrap();
+    let b_graspable = masks
         .iter()
-        .map(|m| m["score"].as_f64().unwrap())
-        .fold(f64::NEG_INFINITY, f64::max);
-    assert_eq!(chosen["score"].as_f64().unwrap(), best);
+        .any(|m| m["label"].as_u64() == Some(b_label) && quality(m) > tau);
+    let a = best(&mut masks.iter().filter(|m| quality(m) > tau));
+    let reason = d["reason"].as_str().unwrap();
+    let chosen_label = chosen["label"].as_u64().unwrap();
+    match a {
+        _ if b_graspable => assert_eq!(chosen_label, b_label),
+        Some((a_label, a_score)) if a_score >= 0.5 * b_score => {
+            assert_eq!(chosen_label, a_label)
+        }
+        _ if reason.contains("remove what blocks it") => {
+            assert!(quality(chosen) > tau, "{chosen}")
+        }
+        _ => assert_eq!(chosen_label, b_label, "{reason}"),
+    }
     let g = &chosen["grasp"];
     assert!(g["opening_m"].as_f64().unwrap() <= 0.085);
     let axis: Vec<f64> = g["closing_axis"]
