@@ -27,6 +27,7 @@ pub mod fingerprint;
 pub mod geometry;
 pub mod grasp_success;
 pub mod grid;
+pub mod gripper;
 pub mod image;
 pub mod io;
 pub mod map;

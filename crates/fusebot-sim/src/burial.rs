@@ -187,9 +187,10 @@ fn long_side_yaw(shape: &ItemShape, rotation: Quat) -> f32 {
 }
 
 /// The widest a cover may be across its narrow horizontal side, lying on its largest face,
-/// metres: the gripper's opening less a centimetre, so that the robot can take it off (a person
-/// setting up a scene for a parallel-jaw gripper covers the target with items it can grasp).
-pub(crate) const COVER_MAX_WIDTH_M: f64 = crate::grasp::MAX_OPENING_M - 0.01;
+/// metres: the default gripper's opening (a Robotiq 2F-85) less a centimetre, so that the robot
+/// can take it off (a person setting up a scene for a parallel-jaw gripper covers the target with
+/// items it can grasp). A scene does not depend on the run's gripper.
+pub(crate) const COVER_MAX_WIDTH_M: f64 = fusebot_core::gripper::ROBOTIQ_2F85_MAX_OPENING_M - 0.01;
 
 /// How many random distractors a cover is chosen from.
 const COVER_CANDIDATES: usize = 8;

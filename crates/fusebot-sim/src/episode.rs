@@ -197,8 +197,10 @@ pub fn home_pose(spec: &ScenarioSpec) -> CameraPose {
     CameraPose::looking_down(Vector3::new(0.0, 0.0, spec.scan.height_m))
 }
 
-/// Runs one episode of `contender` on the scene of `spec` (its seed). The same spec, contender
-/// and perceiver give the same decisions and the same result (apart from compute timings).
+/// Runs one episode of `contender` on the scene of `spec` (its seed). The simulator executes
+/// the grasps with the gripper the perceiver plans for ([`Perceiver::gripper`]): one gripper,
+/// as on a real robot. The same spec, contender and perceiver give the same decisions and the
+/// same result (apart from compute timings).
 pub fn run_episode(
     spec: &ScenarioSpec,
     contender: &mut Contender,
@@ -206,7 +208,9 @@ pub fn run_episode(
     settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<EpisodeResult, EpisodeError> {
-    let sim = Simulator::new(spec).map_err(EpisodeError::Robot)?;
+    let sim = Simulator::new(spec)
+        .and_then(|s| s.with_gripper(perceiver.gripper().clone()))
+        .map_err(EpisodeError::Robot)?;
     run_episode_in(sim, contender, perceiver, settings, observer)
 }
 

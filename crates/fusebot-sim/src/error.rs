@@ -49,6 +49,9 @@ pub enum SimError {
         /// Why it is rejected.
         reason: &'static str,
     },
+    /// A gripper field out of range.
+    #[error(transparent)]
+    Gripper(#[from] fusebot_core::gripper::GripperFieldError),
     /// Writing an output failed.
     #[error(transparent)]
     Scan(#[from] fusebot_core::io::ScanError),

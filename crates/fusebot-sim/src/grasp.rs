@@ -3,49 +3,28 @@
 //! The gripper descends vertically at the grasp point's (x, y) with its jaws `opening_m` apart
 //! along the closing axis `(cos θ, sin θ, 0)` of the world frame. The grasp lifts the item first
 //! hit by the vertical ray at (x, y) when:
-//! 1. the part of the item the closing pads meet (within the pads' 22 mm band across the closing
+//! 1. the part of the item the closing pads meet (within the pads' band across the closing
 //!    axis, above the grasp height) spans at most the opening and lies between the jaws;
-//! 2. neither jaw, descending beside the item, hits another item above the grasp height;
-//! 3. the items resting on it weigh at most [`MAX_LOAD_RATIO`] times the item itself;
+//! 2. neither jaw, descending beside the item, hits another item more than the jaws' tolerance
+//!    above the grasp height;
+//! 3. the items resting on it weigh at most the gripper's `max_load_ratio` times the item;
 //! 4. it does not slip. The slip probability ([`slip_probability`]) grows with what a robot
 //!    could see of the grasp: the lever arm of the item's centre of mass about the line through
 //!    the pads (an off-centre grip lets the item swing out), how little of the item the pads
 //!    hold (a thin item or rim), and the load on the item.
 //!
-//! The planner's own quality estimate plays no part.
+//! The gripper's dimensions and its slip and load limits are the simulator's
+//! [`GripperSpec`] ([`Simulator::with_gripper`]; default a Robotiq 2F-85). The planner's own
+//! quality estimate plays no part.
 
 use crate::error::SimError;
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
+use fusebot_core::gripper::GripperSpec;
 use fusebot_core::{Epc, Observation, PointWorld};
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rapier3d::glamx::Vec3;
-
-/// The widest jaw opening, metres (Robotiq 2F-85), the same gripper core's grasp planners assume.
-pub const MAX_OPENING_M: f64 = fusebot_core::vision::grasp::MAX_OPENING_M;
-/// Width of a jaw's pad across the closing axis, metres (Robotiq 2F-85: 22 mm).
-pub const JAW_WIDTH_M: f64 = 0.022;
-/// Thickness of a jaw along the closing axis, metres.
-pub const JAW_THICKNESS_M: f64 = 0.012;
-/// The jaws close at most this far below the item's top, metres.
-pub const GRASP_DEPTH_M: f64 = 0.03;
-/// A grasp fails when the mass resting on the item exceeds this multiple of its own.
-pub const MAX_LOAD_RATIO: f64 = 1.5;
-/// Slip probability of a centred grasp holding the full grasp depth of an unloaded item.
-/// The slip constants were calibrated with the oracle alone on calibration seeds 1000–1059
-/// (docs/results.md, "Scenes and grasp physics"): its grasps then lift in 80–90 % of attempts.
-pub const BASE_SLIP: f64 = 0.03;
-/// Added slip probability per metre of lever arm: the horizontal distance from the item's
-/// centre of mass to the line through the pads' centres, about which a held item turns.
-pub const SLIP_PER_LEVER_M: f64 = 4.0;
-/// Added slip probability when the pads hold none of the grasp depth, falling linearly to 0 when
-/// they hold all of [`GRASP_DEPTH_M`] (a thin item gives them only half its height).
-pub const SLIP_SHALLOW: f64 = 0.15;
-/// Added slip probability per unit of load ratio.
-pub const SLIP_PER_LOAD: f64 = 0.15;
-/// The slip probability never exceeds this.
-pub const MAX_SLIP: f64 = 0.9;
 
 /// What the jaws hold when a grasp would lift an item (slip aside): ground truth, for the
 /// simulator's physics and the oracle.
@@ -57,18 +36,19 @@ pub(crate) struct Hold {
     pub load_ratio: f64,
     /// Horizontal distance from the item's centre of mass to the closing line, metres.
     pub lever_m: f64,
-    /// How far down the item the pads hold it, metres (at most [`GRASP_DEPTH_M`]).
+    /// How far down the item the pads hold it, metres (at most the gripper's grasp depth).
     pub contact_m: f64,
 }
 
-/// The probability that a grasp holding an item as `hold` describes lets it slip while lifting.
-pub(crate) fn slip_probability(hold: &Hold) -> f64 {
-    let shallow = (1.0 - hold.contact_m / GRASP_DEPTH_M).clamp(0.0, 1.0);
-    (BASE_SLIP
-        + SLIP_PER_LEVER_M * hold.lever_m
-        + SLIP_SHALLOW * shallow
-        + SLIP_PER_LOAD * hold.load_ratio)
-        .min(MAX_SLIP)
+/// The probability that `gripper`, holding an item as `hold` describes, lets it slip while
+/// lifting ([`fusebot_core::gripper::SlipSpec::probability`]).
+pub(crate) fn slip_probability(gripper: &GripperSpec, hold: &Hold) -> f64 {
+    gripper.slip.probability(
+        hold.lever_m,
+        hold.contact_m,
+        gripper.grasp_depth_m,
+        hold.load_ratio,
+    )
 }
 /// A failed grasp shifts the item its jaws met by up to this, metres.
 pub const DISTURB_SHIFT_M: f64 = 0.015;
@@ -84,7 +64,7 @@ pub struct Grasp {
     pub point_world: PointWorld,
     /// Angle of the closing axis about world z from world +x, radians.
     pub angle_rad: f64,
-    /// Jaw opening before closing, metres, in `(0, MAX_OPENING_M]`.
+    /// Jaw opening before closing, metres, in `(0, max_opening_m]` of the gripper.
     pub opening_m: f64,
 }
 
@@ -200,11 +180,11 @@ impl Simulator {
     /// Executes a top-down grasp. A lifted item is removed and the pile re-settles; the clock
     /// advances by the travel to the grasp point and the grasp duration.
     pub fn execute(&mut self, grasp: &Grasp) -> Result<GraspOutcome, SimError> {
-        if !(grasp.opening_m > 0.0 && grasp.opening_m <= MAX_OPENING_M) {
+        if !(grasp.opening_m > 0.0 && grasp.opening_m <= self.gripper.max_opening_m) {
             return Err(SimError::InvalidGrasp {
                 field: "opening_m",
                 value: grasp.opening_m,
-                reason: "must be in (0, 0.085] m (Robotiq 2F-85)",
+                reason: "must be in (0, gripper.max_opening_m] (0.085 m for a Robotiq 2F-85)",
             });
         }
         if !grasp.angle_rad.is_finite() {
@@ -308,11 +288,12 @@ impl Simulator {
             .collect();
         let zmax = pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
         let zmin = pts.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        let g = &self.gripper;
         // The jaws close this far down the item.
-        let grasp_z = zmax - GRASP_DEPTH_M.min(0.5 * (zmax - zmin));
-        // What the closing jaws meet: the item within the pads' band |t| ≤ JAW_WIDTH_M / 2 and
+        let grasp_z = zmax - g.grasp_depth_m.min(0.5 * (zmax - zmin));
+        // What the closing jaws meet: the item within the pads' band |t| ≤ pad_width / 2 and
         // above the grasp height.
-        let (lo, hi) = jaw_section(&pts, &obj.mesh.triangles, 0.5 * JAW_WIDTH_M, grasp_z);
+        let (lo, hi) = jaw_section(&pts, &obj.mesh.triangles, 0.5 * g.pad_width_m, grasp_z);
         let width = hi - lo;
         let half = grasp.opening_m / 2.0;
         if width > grasp.opening_m {
@@ -323,11 +304,11 @@ impl Simulator {
         }
         // The jaws descend beside the item down to the grasp height.
         for side in [-1.0, 1.0] {
-            let off = side * (half + 0.5 * JAW_THICKNESS_M);
+            let off = side * (half + 0.5 * g.finger_thickness_m);
             if let Some((other, z)) = self.first_below(cx + off * dx, cy + off * dy)
                 && other != hit
                 && other != STATIC_USER_DATA
-                && z > grasp_z + 0.005
+                && z > grasp_z + g.jaw_tolerance_m
             {
                 return Err(GraspFailure::JawBlocked);
             }
@@ -357,7 +338,7 @@ impl Simulator {
             .map(|o| self.physics.mass(o.body) as f64)
             .sum();
         let load_ratio = load / own_mass.max(1e-9);
-        if load_ratio > MAX_LOAD_RATIO {
+        if load_ratio > g.max_load_ratio {
             return Err(GraspFailure::Buried { load_ratio });
         }
         let com = self.physics.center_of_mass(obj.body);
@@ -380,7 +361,7 @@ impl Simulator {
             Err(f) => return Ok((Lifted::Nothing, Some(f), None)),
         };
         let index = hold.index;
-        let p_slip = slip_probability(&hold);
+        let p_slip = slip_probability(&self.gripper, &hold);
         // The physics' slip first, then the `extra_slip` fault from its own stream.
         if self.grasp_rng.random::<f64>() < p_slip || self.faults.slips() {
             return Ok((Lifted::Nothing, Some(GraspFailure::Slipped), None));
@@ -404,38 +385,47 @@ impl Simulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fusebot_core::gripper::SlipSpec;
 
     #[test]
     fn slip_grows_with_the_lever_arm_a_shallow_hold_and_the_load() {
+        let g = GripperSpec::default();
+        let s = &g.slip;
         let centred = Hold {
             index: 0,
             load_ratio: 0.0,
             lever_m: 0.0,
-            contact_m: GRASP_DEPTH_M,
+            contact_m: g.grasp_depth_m,
         };
-        assert_eq!(slip_probability(&centred), BASE_SLIP);
+        assert_eq!(slip_probability(&g, &centred), s.base);
         let off = Hold {
             lever_m: 0.03,
             ..centred
         };
-        assert!((slip_probability(&off) - (BASE_SLIP + 0.03 * SLIP_PER_LEVER_M)).abs() < 1e-12);
+        assert!((slip_probability(&g, &off) - (s.base + 0.03 * s.per_lever_m)).abs() < 1e-12);
         let thin = Hold {
-            contact_m: 0.5 * GRASP_DEPTH_M,
+            contact_m: 0.5 * g.grasp_depth_m,
             ..centred
         };
-        assert!((slip_probability(&thin) - (BASE_SLIP + 0.5 * SLIP_SHALLOW)).abs() < 1e-12);
+        assert!((slip_probability(&g, &thin) - (s.base + 0.5 * s.shallow)).abs() < 1e-12);
         let loaded = Hold {
             load_ratio: 1.0,
             ..centred
         };
-        assert!(slip_probability(&loaded) > slip_probability(&centred));
+        assert!(slip_probability(&g, &loaded) > slip_probability(&g, &centred));
         let hopeless = Hold {
             lever_m: 1.0,
             load_ratio: 1.5,
             contact_m: 0.0,
             ..centred
         };
-        assert_eq!(slip_probability(&hopeless), MAX_SLIP);
+        assert_eq!(slip_probability(&g, &hopeless), s.max);
+        // A scenario's own slip model is the one used.
+        let sure = GripperSpec {
+            slip: SlipSpec::never(),
+            ..GripperSpec::default()
+        };
+        assert_eq!(slip_probability(&sure, &hopeless), 0.0);
     }
     use fusebot_core::{CameraPose, DepthImage, Intrinsics};
 

@@ -73,7 +73,7 @@ pub use episode::{
 };
 pub use error::SimError;
 pub use fault::{FaultSpec, FaultSpecError};
-pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted, MAX_OPENING_M};
+pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted};
 pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{Burial, NearestTag, ScenarioSpec, ShapeKind};

@@ -83,12 +83,14 @@ impl Oracle {
             let quality = grasps
                 .best_where(|i| ids[i] == id)
                 .map_or(0.0, |g| g.quality);
-            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(quality)) else {
+            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(quality), &sim.gripper) else {
                 continue;
             };
             let (g, clear) = (mg.grasp, mg.clear);
             let label = labels[g.v * grasps.image_width + g.u];
-            let Some(planned) = PlannedGrasp::on_frame(obs, &g, (label > 0).then_some(label))
+            let opening = sim.gripper.max_opening_m;
+            let Some(planned) =
+                PlannedGrasp::on_frame(obs, &g, (label > 0).then_some(label), opening)
             else {
                 continue;
             };

@@ -15,6 +15,7 @@ use crate::scenario::{Burial, NearestTag, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::truth::{ObjectTruth, PoseTruth, TagTruth, Truth};
+use fusebot_core::gripper::GripperSpec;
 use fusebot_core::io::scan_config::DEFAULT_RESOLUTION;
 use fusebot_core::io::{ScanConfig, TargetSpec};
 use fusebot_core::rf::RfidRead;
@@ -74,6 +75,8 @@ pub struct Simulator {
     pub(crate) covers_laid: Option<usize>,
     /// Tray walls: surface and `T_world_wall`, rendered as table (id 0).
     pub(crate) walls: Vec<(LocalMesh, Pose3)>,
+    /// The robot's gripper: its jaws and the slip and load limits of its grasps.
+    pub(crate) gripper: GripperSpec,
 }
 
 /// Why a drawn scene was thrown away (it is re-drawn).
@@ -362,7 +365,22 @@ impl Simulator {
             settle_steps,
             covers_laid: None,
             walls: wall_meshes(spec),
+            gripper: GripperSpec::default(),
         }
+    }
+
+    /// The same scene grasped with `gripper` (its jaws, slip and load limits) instead of the
+    /// default Robotiq 2F-85. The scene itself does not depend on the gripper. Errors name the
+    /// first `[gripper]` field out of range.
+    pub fn with_gripper(mut self, gripper: GripperSpec) -> Result<Self, SimError> {
+        gripper.check().map_err(SimError::Gripper)?;
+        self.gripper = gripper;
+        Ok(self)
+    }
+
+    /// The gripper the simulator's grasps are executed with.
+    pub fn gripper(&self) -> &GripperSpec {
+        &self.gripper
     }
 
     /// A hand-arranged scene (for tests and scripted demos): `items[0]` is the target; each item

@@ -462,3 +462,49 @@ fn only_the_part_between_the_pads_counts_toward_the_width() {
     }
     assert_eq!(lifted, Lifted::Target);
 }
+
+#[test]
+fn grasps_are_executed_with_the_gripper_given() {
+    use fusebot_core::gripper::{GripperSpec, SlipSpec};
+    let spec = ScenarioSpec::default();
+    let arranged =
+        || Simulator::arranged(&spec, &[box_item([0.10, 0.05, 0.04], [0.0, 0.0, 0.03])]).unwrap();
+    // Closing along x across the 10 cm side: too wide for the default 8.5 cm opening.
+    let across = |opening_m| Grasp {
+        point_world: Point3::new(0.0, 0.0, 0.04),
+        angle_rad: 0.0,
+        opening_m,
+    };
+    let mut sim = arranged();
+    assert!(sim.execute(&across(0.11)).is_err(), "beyond 0.085 m");
+    let out = sim.execute(&across(0.085)).unwrap();
+    assert!(matches!(out.failure, Some(GraspFailure::TooWide { .. })));
+    // A wider gripper that never slips takes it at once.
+    let wide = GripperSpec {
+        max_opening_m: 0.12,
+        slip: SlipSpec::never(),
+        ..GripperSpec::default()
+    };
+    let mut sim = arranged().with_gripper(wide.clone()).unwrap();
+    assert_eq!(sim.gripper(), &wide);
+    assert_eq!(sim.execute(&across(0.11)).unwrap().lifted, Lifted::Target);
+    // A gripper that always slips never lifts it.
+    let slippery = GripperSpec {
+        slip: SlipSpec {
+            base: 1.0,
+            max: 1.0,
+            ..wide.slip.clone()
+        },
+        ..wide
+    };
+    let mut sim = arranged().with_gripper(slippery).unwrap();
+    let out = sim.execute(&across(0.11)).unwrap();
+    assert_eq!(out.failure, Some(GraspFailure::Slipped));
+    // Fields out of range are refused by name.
+    let bad = GripperSpec {
+        pad_width_m: -0.01,
+        ..GripperSpec::default()
+    };
+    let err = arranged().with_gripper(bad).unwrap_err().to_string();
+    assert!(err.contains("gripper.pad_width_m"), "{err}");
+}

@@ -123,9 +123,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             &GraspScoring::RawMap,
             &target.dims,
             &scan.config.workspace,
+            &config.gripper,
         )
     } else {
-        Perception::from_parts_without_target(&obs, masks, maps)
+        Perception::from_parts_without_target(&obs, masks, maps, &config.gripper)
     }
     .map_err(input_error)?;
     let (tags, tag_source) = scan_tags(scan, false, &config.localize)?;

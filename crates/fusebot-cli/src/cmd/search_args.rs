@@ -234,7 +234,9 @@ impl SearchArgs {
             Some(m) => GraspScoring::Calibrated(Arc::new(m)),
             None => GraspScoring::RawMap,
         };
-        let perceiver = Perceiver::new(config.perception.vision(), estimator).with_scoring(scoring);
+        let perceiver = Perceiver::new(config.perception.vision(), estimator)
+            .with_scoring(scoring)
+            .with_gripper(config.gripper.clone());
         Ok(Configured { config, perceiver })
     }
 

@@ -141,13 +141,9 @@ pub(super) fn check(c: &RunConfig) -> Checked {
     let a = &p.analytic;
     let f = "perception.analytic.";
     for (key, x) in [
-        ("max_opening_m", a.max_opening),
-        ("finger_thickness_m", a.finger_thickness),
-        ("grasp_depth_m", a.grasp_depth),
         ("edge_drop_m", a.edge_drop),
         ("flatness_sigma_m", a.flatness_sigma),
         ("flatness_radius_m", a.flatness_radius),
-        ("pad_width_m", a.pad_width),
         ("face_tolerance_m", a.face_tolerance),
     ] {
         positive(&format!("{f}{key}"), x)?;
@@ -215,5 +211,10 @@ pub(super) fn check(c: &RunConfig) -> Checked {
         "episode.max_empty_grasps",
         e.max_empty_grasps,
         "must be at least 1",
-    )
+    )?;
+    c.gripper.check().map_err(|e| Problem {
+        field: format!("gripper.{}", e.field),
+        value: e.value.to_string(),
+        reason: e.rule.to_owned(),
+    })
 }

@@ -41,12 +41,32 @@ fn key_at(text: &str, offset: usize) -> Option<(String, String)> {
     None
 }
 
+/// Keys that moved to another table, with where they are now.
+const MOVED: [(&str, &str); 4] = [
+    ("perception.analytic.max_opening_m", "gripper.max_opening_m"),
+    (
+        "perception.analytic.finger_thickness_m",
+        "gripper.finger_thickness_m",
+    ),
+    ("perception.analytic.pad_width_m", "gripper.pad_width_m"),
+    (
+        "perception.analytic.grasp_depth_m",
+        "gripper.grasp_depth_m (the fingers need grasp_depth_m - jaw_tolerance_m beside an item)",
+    ),
+];
+
 /// `e`, an error of parsing `text` (the file `path`), naming the key and value it is about
-/// when its position falls on a `key = value` line, else a [`ScanError::Syntax`].
+/// when its position falls on a `key = value` line, else a [`ScanError::Syntax`]. A key that
+/// moved says where to.
 pub(super) fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ScanError {
-    let reason = e.message().trim().to_owned();
+    let mut reason = e.message().trim().to_owned();
     match e.span().and_then(|s| key_at(text, s.start)) {
-        Some((field, value)) => ScanError::field(path, field, value, reason),
+        Some((field, value)) => {
+            if let Some((_, now)) = MOVED.iter().find(|(old, _)| *old == field) {
+                reason = format!("{reason}; the gripper's dimensions moved to `[gripper]`: {now}");
+            }
+            ScanError::field(path, field, value, reason)
+        }
         None => ScanError::syntax(path, format!("invalid run configuration: {e}")),
     }
 }

@@ -28,6 +28,9 @@
 //! [episode]
 //! max_actions = 15
 //! max_empty_grasps = 5
+//! [gripper]                      # gripper::GripperSpec: jaws (perception, policy, simulator)
+//! max_opening_m = 0.085
+//! [gripper.slip]                 # gripper::SlipSpec: the simulator's slip model
 //! ```
 //!
 //! ```
@@ -42,6 +45,7 @@
 mod check;
 mod locate;
 
+use crate::gripper::GripperSpec;
 use crate::io::ScanError;
 use crate::io::scan_config::DEFAULT_RESOLUTION;
 use crate::occupancy::{RfKernelModel, TargetKernelModel};
@@ -67,6 +71,9 @@ pub struct RunConfig {
     pub localize: LocalizeParams,
     /// `[episode]`: the stopping rules of the search loop.
     pub episode: EpisodeRules,
+    /// `[gripper]`: the gripper's jaws, for which perception and the policies plan grasps and
+    /// with which a simulated search executes them (with its slip and load limits).
+    pub gripper: GripperSpec,
 }
 
 /// How `g_i`, a mask's grasp term, is scored.

@@ -60,8 +60,8 @@ fn unknown_fields_are_refused_by_name() {
     assert!(err.contains("run.toml") && err.contains("tua"), "{err}");
     let err = error_of("[perception.segment]\nmin_height = 0.01\n");
     assert!(err.contains("min_height"), "{err}");
-    let err = error_of("[gripper]\nmax_opening_m = 0.1\n");
-    assert!(err.contains("gripper"), "{err}");
+    let err = error_of("[robot]\nmax_opening_m = 0.1\n");
+    assert!(err.contains("robot"), "{err}");
     let err = error_of("[localize.range]\nloss = { kind = \"cauchy\", scale = 0.1, extra = 1 }\n");
     assert!(err.contains("extra"), "{err}");
 }
@@ -140,4 +140,39 @@ fn the_hash_ignores_file_paths_only() {
     c.perception.segment.min_area_m2 *= 2.0;
     assert_ne!(c.hash(), RunConfig::default().hash());
     assert_eq!(RunConfig::default().hash().len(), 16);
+}
+
+#[test]
+fn the_gripper_is_one_table_read_checked_and_hashed() {
+    assert_eq!(RunConfig::default().gripper, GripperSpec::default());
+    assert!(
+        RunConfig::default()
+            .to_toml_string()
+            .contains("[gripper.slip]")
+    );
+    let c = parse("[gripper]\nmax_opening_m = 0.11\n[gripper.slip]\nbase = 0.1\n").unwrap();
+    assert_eq!(c.gripper.max_opening_m, 0.11);
+    assert_eq!(c.gripper.slip.base, 0.1);
+    assert_eq!(c.gripper.pad_width_m, GripperSpec::default().pad_width_m);
+    assert_ne!(c.hash(), RunConfig::default().hash());
+    let err = error_of("[gripper]\njaw_tolerance_m = 0.05\n");
+    assert!(
+        err.contains("gripper.jaw_tolerance_m") && err.contains("0.05"),
+        "{err}"
+    );
+    let err = error_of("[gripper.slip]\nmax = 2.0\n");
+    assert!(err.contains("gripper.slip.max"), "{err}");
+    let err = error_of("[gripper]\nopening_m = 0.1\n");
+    assert!(err.contains("opening_m"), "{err}");
+}
+
+#[test]
+fn the_analytic_models_old_jaw_keys_say_where_they_went() {
+    let err = error_of("[perception.analytic]\ngrasp_depth_m = 0.02\n");
+    assert!(
+        err.contains("perception.analytic.grasp_depth_m") && err.contains("gripper.grasp_depth_m"),
+        "{err}"
+    );
+    let err = error_of("[perception.analytic]\nmargin_m = 0.004\npad_width_m = 0.02\n");
+    assert!(err.contains("gripper.pad_width_m"), "{err}");
 }

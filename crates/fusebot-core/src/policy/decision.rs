@@ -4,7 +4,7 @@
 use crate::geometry::PointWorld;
 use crate::image::DepthImage;
 use crate::observation::Observation;
-use crate::vision::grasp::{Grasp, MAX_OPENING_M};
+use crate::vision::grasp::Grasp;
 use nalgebra::Vector3;
 
 /// A top-down grasp planned on one frame.
@@ -22,16 +22,23 @@ pub struct PlannedGrasp {
     pub closing_axis_world: Vector3<f64>,
     /// The closing axis's angle about world +z from world +x, radians.
     pub yaw_rad: f64,
-    /// Jaw opening before closing, metres: the gripper's widest, [`MAX_OPENING_M`]. A mask
-    /// often shows only part of its item, so its visible width underestimates the item's; the
-    /// Robotiq 2F-85 opens fully before each top-down grasp.
+    /// Jaw opening before closing, metres: the gripper's widest
+    /// ([`crate::gripper::GripperSpec::max_opening_m`]). A mask often shows only part of its
+    /// item, so its visible width underestimates the item's; the gripper opens fully before
+    /// each top-down grasp.
     pub opening_m: f64,
 }
 
 impl PlannedGrasp {
-    /// Lifts an image grasp on `obs` into the world with the frame's depth and pose. `None` when
-    /// the pixel has no valid depth reading or lies outside the image.
-    pub fn on_frame(obs: &Observation, grasp: &Grasp, label: Option<u16>) -> Option<Self> {
+    /// Lifts an image grasp on `obs` into the world with the frame's depth and pose, the jaws
+    /// opened to `opening_m` (metres). `None` when the pixel has no valid depth reading or lies
+    /// outside the image.
+    pub fn on_frame(
+        obs: &Observation,
+        grasp: &Grasp,
+        label: Option<u16>,
+        opening_m: f64,
+    ) -> Option<Self> {
         if grasp.u >= obs.depth.width() || grasp.v >= obs.depth.height() {
             return None;
         }
@@ -69,14 +76,13 @@ impl PlannedGrasp {
         } else {
             (Vector3::x(), Vector3::x())
         };
-        let opening = MAX_OPENING_M;
         Some(Self {
             label,
             pixel: *grasp,
             position_world: centre,
             closing_axis_world: closing,
             yaw_rad: axis.y.atan2(axis.x),
-            opening_m: opening,
+            opening_m,
         })
     }
 }
@@ -179,7 +185,7 @@ mod tests {
                 angle,
                 width: 30.0,
             };
-            let p = PlannedGrasp::on_frame(&obs, &g, None).unwrap();
+            let p = PlannedGrasp::on_frame(&obs, &g, None, 0.085).unwrap();
             let a = p.closing_axis_world;
             assert!(a.z.abs() < 1e-12 && (a.norm() - 1.0).abs() < 1e-12, "{a:?}");
             assert!(
@@ -215,7 +221,7 @@ mod tests {
             angle: std::f32::consts::FRAC_PI_2,
             width: 30.0,
         };
-        let p = PlannedGrasp::on_frame(&obs, &g, None).unwrap();
+        let p = PlannedGrasp::on_frame(&obs, &g, None, 0.085).unwrap();
         // Image −v is world +y for a downward camera.
         assert!(
             (p.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-6,

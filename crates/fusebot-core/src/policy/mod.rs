@@ -331,11 +331,14 @@ pub fn grasp_mask(
     masks: Vec<MaskRating>,
 ) -> Decision {
     let reason = reason.into();
-    match step
-        .perception
-        .best_grasp(label)
-        .and_then(|g| PlannedGrasp::on_frame(step.observation, &g, Some(label)))
-    {
+    match step.perception.best_grasp(label).and_then(|g| {
+        PlannedGrasp::on_frame(
+            step.observation,
+            &g,
+            Some(label),
+            step.perception.gripper.max_opening_m,
+        )
+    }) {
         Some(g) => Decision {
             action: Action::Grasp(g),
             reason,

@@ -101,7 +101,9 @@ impl Policy for Naive {
                 "best grasp within {:.0} cm of the most probable voxel",
                 self.radius_m * 100.0
             );
-            if let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label)) {
+            if let Some(planned) =
+                PlannedGrasp::on_frame(obs, &g, Some(label), p.gripper.max_opening_m)
+            {
                 return Ok(Decision {
                     action: Action::Grasp(planned),
                     reason,

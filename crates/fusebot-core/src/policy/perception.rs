@@ -7,6 +7,7 @@ use super::{Belief, MaskRating, PlannedGrasp};
 use crate::catalog::BoxDims;
 use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::grid::GridSpec;
+use crate::gripper::GripperSpec;
 use crate::observation::Observation;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
 use crate::vision::segment::metres_to_pixels;
@@ -47,6 +48,8 @@ pub struct Perception {
     /// Masks whose grasp repeats a grasp that lifted nothing, ruled out
     /// ([`Perception::rule_out_repeats`]); empty unless the belief avoids repeats.
     pub repeats_ruled_out: Vec<u16>,
+    /// The gripper the mask grasps were planned for.
+    pub gripper: GripperSpec,
 }
 
 /// How the perception turns a mask's grasp into `g_i`, the grasp quality the policies weigh.
@@ -72,8 +75,8 @@ impl GraspScoring {
 
 impl Perception {
     /// Computes everything from masks and maps that were made elsewhere (e.g. a robot's own
-    /// segmentation network), with the raw grasp-map quality as `g_i`. Fails when their sizes
-    /// disagree with the frame's.
+    /// segmentation network), with the raw grasp-map quality as `g_i`, for the default gripper
+    /// (a Robotiq 2F-85). Fails when their sizes disagree with the frame's.
     pub fn from_parts(
         obs: &Observation,
         masks: InstanceMasks,
@@ -91,12 +94,22 @@ impl Perception {
         target_color: &TargetColor,
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
-        Self::build(obs, masks, grasps, Some(target_color), scoring, None)
+        let gripper = GripperSpec::default();
+        Self::build(
+            obs,
+            masks,
+            grasps,
+            Some(target_color),
+            scoring,
+            None,
+            &gripper,
+        )
     }
 
-    /// As [`Perception::from_parts_scored`], with the target's size check
+    /// As [`Perception::from_parts_scored`] for `gripper`, with the target's size check
     /// ([`crate::vision::target_size`]): target-coloured blobs outside `workspace` or larger
     /// than the target's box `dims` can show are not the target.
+    #[allow(clippy::too_many_arguments)]
     pub fn from_parts_checked(
         obs: &Observation,
         masks: InstanceMasks,
@@ -105,6 +118,7 @@ impl Perception {
         scoring: &GraspScoring,
         dims: &BoxDims,
         workspace: &GridSpec,
+        gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         Self::build(
             obs,
@@ -113,18 +127,28 @@ impl Perception {
             Some(target_color),
             scoring,
             Some((dims, workspace)),
+            gripper,
         )
     }
 
-    /// As [`Perception::from_parts`] with target detection off: no pixel is the target's
-    /// ([`TargetDetection::off`]), so the target is never in sight. For frames without a
-    /// colour image (a depth-only scan), which [`Perception::from_parts`] refuses.
+    /// As [`Perception::from_parts`] for `gripper` with target detection off: no pixel is the
+    /// target's ([`TargetDetection::off`]), so the target is never in sight. For frames without
+    /// a colour image (a depth-only scan), which [`Perception::from_parts`] refuses.
     pub fn from_parts_without_target(
         obs: &Observation,
         masks: InstanceMasks,
         grasps: GraspMaps,
+        gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        Self::build(obs, masks, grasps, None, &GraspScoring::RawMap, None)
+        Self::build(
+            obs,
+            masks,
+            grasps,
+            None,
+            &GraspScoring::RawMap,
+            None,
+            gripper,
+        )
     }
 
     /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`,
@@ -137,6 +161,7 @@ impl Perception {
         target_color: Option<&TargetColor>,
         scoring: &GraspScoring,
         size: Option<(&BoxDims, &GridSpec)>,
+        gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
         let quality = grasps.best_per_instance(&masks)?;
@@ -149,7 +174,7 @@ impl Perception {
         let mut centroids = Vec::with_capacity(n);
         for l in 1..=n as u16 {
             let map_q = quality[l as usize - 1].map(|g| g.quality);
-            let Some(mg) = map_q.and_then(|q| mask_grasp(obs, &masks, l, Some(q))) else {
+            let Some(mg) = map_q.and_then(|q| mask_grasp(obs, &masks, l, Some(q), gripper)) else {
                 best.push(None);
                 feasible.push(false);
                 features.push(None);
@@ -216,6 +241,7 @@ impl Perception {
             detection,
             target_pixels,
             repeats_ruled_out: Vec::new(),
+            gripper: gripper.clone(),
         })
     }
 
@@ -227,7 +253,8 @@ impl Perception {
         for i in 0..self.best.len() {
             let label = i as u16 + 1;
             let Some(g) = self.best[i] else { continue };
-            let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label)) else {
+            let opening = self.gripper.max_opening_m;
+            let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label), opening) else {
                 continue;
             };
             if failed.repeats(&planned.position_world, planned.yaw_rad) {
@@ -388,11 +415,9 @@ pub fn covered_fractions(obs: &Observation, masks: &InstanceMasks) -> Vec<f64> {
 
 /// Closing-axis candidates tried by [`mask_grasp`], evenly over 180°.
 pub const GRASP_AXES: usize = 36;
-/// A jaw is blocked where the surface beside the item rises above the item's top minus this,
-/// metres (the jaws close this far below the top).
-pub const JAW_DEPTH_M: f64 = 0.025;
-/// Half the width of a jaw pad across the closing axis, metres (Robotiq 2F-85: 22 mm pads).
-pub const JAW_HALF_WIDTH_M: f64 = 0.011;
+/// A chord wider than the gripper's opening less this is too wide to plan a grasp on, metres
+/// (a mask's visible chord underestimates its item's).
+pub const OPENING_MARGIN_M: f64 = 0.005;
 
 /// A mask's planned grasp with what the robot sees of it.
 #[derive(Debug, Clone, PartialEq)]
@@ -413,9 +438,10 @@ pub struct MaskGrasp {
 /// A top-down parallel-jaw grasp from a mask's shape and the depth around it. Candidate centres
 /// are the centroid of the mask's depth points (world x–y) and four points along its major
 /// axis; for each and each of [`GRASP_AXES`] closing axes, the jaws (fully open) are centred on
-/// the mask's chord under the jaw pads, and the depth image is checked where each jaw descends:
-/// the surface there must be lower than the mask's top minus [`JAW_DEPTH_M`], and the chord
-/// must fit the gripper. Feasible grasps win, then the centre nearest the centroid, then the
+/// the mask's chord under the jaw pads, and the depth image is checked where each jaw of
+/// `gripper` descends: the surface there must be lower than the mask's top minus
+/// [`GripperSpec::jaw_clearance_m`], and the chord must fit the opening less
+/// [`OPENING_MARGIN_M`]. Feasible grasps win, then the centre nearest the centroid, then the
 /// narrowest chord. The grasp's pixel is the mask pixel nearest the centre, its width (pixels) the
 /// extent; its quality is `map_quality` (0 without one). `None` when the mask has no valid
 /// depth pixel.
@@ -428,8 +454,10 @@ pub fn mask_grasp(
     masks: &InstanceMasks,
     label: u16,
     map_quality: Option<f32>,
+    gripper: &GripperSpec,
 ) -> Option<MaskGrasp> {
-    use crate::vision::grasp::MAX_OPENING_M;
+    let jaw_depth = gripper.jaw_clearance_m();
+    let jaw_half_width = gripper.pad_half_width_m();
     let (w, h) = (masks.width(), masks.height());
     let labels = masks.labels();
     let k = &obs.intrinsics;
@@ -514,10 +542,10 @@ pub fn mask_grasp(
     // (blocked or too wide, distance from the centroid, width): smaller is better.
     type Rank = (bool, f64, f64);
     let mut best: Option<(Rank, f64, [f64; 2], f64)> = None;
-    let reach = 0.5 * MAX_OPENING_M + 0.006;
+    let reach = gripper.open_jaw_offset_m();
     let jaw_points = |centre: [f64; 2], ax: f64, ay: f64| {
         [-1.0, 1.0].into_iter().flat_map(move |side| {
-            [-JAW_HALF_WIDTH_M, 0.0, JAW_HALF_WIDTH_M]
+            [-jaw_half_width, 0.0, jaw_half_width]
                 .into_iter()
                 .map(move |t| {
                     (
@@ -536,7 +564,7 @@ pub fn mask_grasp(
                 pts.iter()
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, p)| {
                         let (dx, dy) = (p.x - ox, p.y - oy);
-                        if (-dx * ay + dy * ax).abs() > JAW_HALF_WIDTH_M {
+                        if (-dx * ay + dy * ax).abs() > jaw_half_width {
                             return (lo, hi);
                         }
                         let s = dx * ax + dy * ay;
@@ -548,9 +576,9 @@ pub fn mask_grasp(
             let width = hi - lo;
             let mid = 0.5 * (lo + hi);
             let centre = [ox + mid * ax, oy + mid * ay];
-            let too_wide = width > MAX_OPENING_M - 0.005;
+            let too_wide = width > gripper.max_opening_m - OPENING_MARGIN_M;
             let blocked = jaw_points(centre, ax, ay)
-                .any(|(x, y)| surface(x, y).is_some_and(|(z, _)| z > top - JAW_DEPTH_M));
+                .any(|(x, y)| surface(x, y).is_some_and(|(z, _)| z > top - jaw_depth));
             let key = (blocked || too_wide, offset, width);
             if best.is_none_or(|(b, ..)| key.partial_cmp(&b) == Some(std::cmp::Ordering::Less)) {
                 best = Some((key, phi, centre, width));
@@ -565,9 +593,9 @@ pub fn mask_grasp(
     let mut jaw_blockers = Vec::new();
     for (x, y) in jaw_points(centre, ax, ay) {
         if let Some((z, l)) = surface(x, y) {
-            clearance = clearance.min(top - JAW_DEPTH_M - z);
+            clearance = clearance.min(top - jaw_depth - z);
             highest_jaw = highest_jaw.max(z);
-            if z > top - JAW_DEPTH_M && l != 0 && l != label && !jaw_blockers.contains(&l) {
+            if z > top - jaw_depth && l != 0 && l != label && !jaw_blockers.contains(&l) {
                 jaw_blockers.push(l);
             }
         }
@@ -614,7 +642,7 @@ pub fn mask_grasp(
         map_quality: map_quality.map(|q| (q as f64).clamp(0.0, 2.0)),
         jaw_clearance_m: clearance.clamp(-0.1, 0.1),
         chord_width_m: width,
-        width_margin_m: MAX_OPENING_M - width,
+        width_margin_m: gripper.max_opening_m - width,
         covered_fraction: 0.0,
         higher_neighbours: 0,
         mask_area_m2: area,
@@ -651,17 +679,35 @@ pub struct Perceiver {
     estimator: GraspEstimator,
     target_color: TargetColor,
     scoring: GraspScoring,
+    gripper: GripperSpec,
 }
 
 impl Perceiver {
-    /// A pipeline from perception settings and a grasp estimator.
+    /// A pipeline from perception settings and a grasp estimator, planning mask grasps for the
+    /// default gripper (a Robotiq 2F-85).
     pub fn new(settings: VisionSettings, estimator: GraspEstimator) -> Self {
         Self {
             segmenter: DepthSegmenter::new(settings.segment),
             estimator,
             target_color: settings.target,
             scoring: GraspScoring::RawMap,
+            gripper: GripperSpec::default(),
         }
+    }
+
+    /// The same pipeline planning mask grasps for `gripper` (the run configuration's
+    /// `[gripper]`). A simulated search executes its grasps with the same gripper.
+    /// The analytic grasp maps are computed for the same gripper.
+    pub fn with_gripper(mut self, gripper: GripperSpec) -> Self {
+        if let GraspEstimator::Analytic(p) = &mut self.estimator {
+            p.gripper = gripper.clone();
+        }
+        Self { gripper, ..self }
+    }
+
+    /// The gripper mask grasps are planned for.
+    pub fn gripper(&self) -> &GripperSpec {
+        &self.gripper
     }
 
     /// The same pipeline with `g_i` from `scoring`.
@@ -694,6 +740,7 @@ impl Perceiver {
             &self.scoring,
             &belief.target().dims,
             belief.workspace(),
+            &self.gripper,
         )?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(obs, belief.failed_grasps());

@@ -5,6 +5,7 @@ use crate::catalog::{BoxDims, Catalog, CatalogItem, Epc};
 use crate::example::SceneBox;
 use crate::example::{BoxScene, camera_above};
 use crate::grid::GridSpec;
+use crate::gripper::GripperSpec;
 use crate::io::TargetSpec;
 use crate::rf::TagEstimate;
 use crate::vision::grasp::{GraspMaps, GraspModel};
@@ -247,10 +248,37 @@ fn grasp_of(boxes: Vec<SceneBox>) -> (Option<MaskGrasp>, Vec<f64>, Observation) 
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let m = masks(&obs);
     (
-        mask_grasp(&obs, &m, 1, Some(0.9)),
+        mask_grasp(&obs, &m, 1, Some(0.9), &GripperSpec::default()),
         covered_fractions(&obs, &m),
         obs,
     )
+}
+
+#[test]
+fn mask_grasps_are_planned_for_the_gripper_given() {
+    // A 7 cm wide box: the default 8.5 cm opening takes it, a 6 cm gripper cannot.
+    let s = BoxScene {
+        boxes: vec![SceneBox::on_table(-0.2, 0.0, [0.07, 0.16, 0.05], A)],
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let m = masks(&obs);
+    let wide = mask_grasp(&obs, &m, 1, Some(0.9), &GripperSpec::default()).unwrap();
+    assert!(wide.clear);
+    let narrow = GripperSpec {
+        max_opening_m: 0.06,
+        ..GripperSpec::default()
+    };
+    let g = mask_grasp(&obs, &m, 1, Some(0.9), &narrow).unwrap();
+    assert!(!g.clear, "{g:?}");
+    assert!(g.features.width_margin_m < 0.0, "{:?}", g.features);
+    // A jaw needing more depth beside the item than the box's 5 cm cannot descend.
+    let deep = GripperSpec {
+        grasp_depth_m: 0.08,
+        ..GripperSpec::default()
+    };
+    let g = mask_grasp(&obs, &m, 1, Some(0.9), &deep).unwrap();
+    assert!(g.features.jaw_clearance_m < wide.features.jaw_clearance_m);
 }
 
 #[test]
@@ -267,8 +295,9 @@ fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
     assert!((f.mask_area_m2 - 0.07 * 0.16).abs() < 0.002, "{f:?}");
     assert!(f.roundness < 0.6 && f.valid_depth_fraction > 0.99, "{f:?}");
     assert_eq!(f.map_quality, Some(0.9f32 as f64));
-    let p = PlannedGrasp::on_frame(&obs, &mg.grasp, Some(1)).unwrap();
+    let p = PlannedGrasp::on_frame(&obs, &mg.grasp, Some(1), 0.085).unwrap();
     assert!(p.closing_axis_world.x.abs() > 0.99, "{p:?}");
+    assert_eq!(p.opening_m, 0.085);
     assert!(
         (p.position_world.x + 0.2).abs() < 0.01 && p.position_world.y.abs() < 0.02,
         "{p:?}"

@@ -16,6 +16,7 @@ use super::error::VisionError;
 use super::ggcnn::{GgCnn, WINDOW};
 use super::segment::InstanceMasks;
 use crate::geometry::{CameraPose, Intrinsics};
+use crate::gripper::GripperSpec;
 use crate::image::DepthImage;
 use crate::observation::Observation;
 use rayon::prelude::*;
@@ -66,8 +67,8 @@ pub struct GraspMaps {
     pub model: GraspModel,
 }
 
-/// The widest jaw opening of the gripper (Robotiq 2F-85), metres.
-pub const MAX_OPENING_M: f64 = 0.085;
+/// The widest jaw opening of the default gripper (Robotiq 2F-85), metres.
+pub const MAX_OPENING_M: f64 = crate::gripper::ROBOTIQ_2F85_MAX_OPENING_M;
 
 /// One grasp: where, how good, at which angle and opening.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -346,26 +347,22 @@ pub fn clip_quality(quality: &mut [f32], depth: &DepthImage) {
 /// Settings of the analytic grasp model. Lengths in metres.
 ///
 /// The `[perception.analytic]` table of a run configuration ([`crate::config`]); the names
-/// there carry their unit (`max_opening_m`, …), every key is optional. The jaw fields
-/// (`max_opening_m`, `margin_m`, `finger_thickness_m`, `grasp_depth_m`, `pad_width_m`) are the
-/// only gripper dimensions that are settings today; the planner's mask grasps and the
-/// simulator's grasp execution use their own constants.
+/// there carry their unit (`margin_m`, …), every key is optional. The jaws are the run's
+/// gripper (`[gripper]`, [`GripperSpec`]): its opening, finger thickness and pad width, and
+/// the depth its fingers need beside the item ([`GripperSpec::jaw_clearance_m`]), the same the
+/// policies' mask grasps and the simulator use.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AnalyticParams {
-    /// Largest jaw opening, metres. Default 0.085 (Robotiq 2F-85, [`MAX_OPENING_M`]).
-    #[serde(rename = "max_opening_m")]
-    pub max_opening: f64,
+    /// The gripper the maps are for: not a key of `[perception.analytic]` but the run's
+    /// `[gripper]` ([`crate::policy::Perceiver::with_gripper`] sets it). Default a Robotiq
+    /// 2F-85.
+    #[serde(skip)]
+    pub gripper: GripperSpec,
     /// Clearance kept between each finger and the item when the jaws open, metres. Default
     /// 0.005.
     #[serde(rename = "margin_m")]
     pub margin: f64,
-    /// Finger pad thickness along the closing axis, metres. Default 0.01.
-    #[serde(rename = "finger_thickness_m")]
-    pub finger_thickness: f64,
-    /// How far below the grasped surface the fingers must reach, metres. Default 0.02.
-    #[serde(rename = "grasp_depth_m")]
-    pub grasp_depth: f64,
     /// A drop in height of at least this much, along the closing axis, ends the item, metres.
     /// Default 0.01.
     #[serde(rename = "edge_drop_m")]
@@ -384,9 +381,6 @@ pub struct AnalyticParams {
     /// 0.0023.
     #[serde(rename = "flatness_radius_m")]
     pub flatness_radius: f64,
-    /// Width of the finger pads across the closing axis, metres. Default 0.02.
-    #[serde(rename = "pad_width_m")]
-    pub pad_width: f64,
     /// Parallel lines sampled across the pads. Default 5.
     pub pad_lines: usize,
     /// Spread of the item's edge distance across the pads, averaged over the two sides, at
@@ -403,16 +397,13 @@ pub struct AnalyticParams {
 impl Default for AnalyticParams {
     fn default() -> Self {
         Self {
-            max_opening: MAX_OPENING_M,
+            gripper: GripperSpec::default(),
             margin: 0.005,
-            finger_thickness: 0.01,
-            grasp_depth: 0.02,
             edge_drop: 0.01,
             min_height: 0.005,
             angles: 8,
             flatness_sigma: 0.004,
             flatness_radius: 0.0023,
-            pad_width: 0.02,
             pad_lines: 5,
             face_tolerance: 0.003,
             stride: 2,
@@ -440,13 +431,15 @@ pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -
 /// The analytic top-down parallel-jaw grasp maps of one frame.
 ///
 /// For each pixel at least `min_height` above the table and each of `angles` closing axes,
-/// `pad_lines` lines parallel to the axis are laid across the finger pads (`pad_width`). On
+/// `pad_lines` lines parallel to the axis are laid across the finger pads (the gripper's
+/// `pad_width_m`). On
 /// each line that starts on the item (within `edge_drop` of the centre's height), the item's
 /// extent is found by walking both ways until the surface drops by `edge_drop`. The jaws,
 /// centred on the pixel, must open to the farthest edge plus `margin` on both sides, within
-/// `max_opening`; then the quality is the product of
-/// - clearance: the worse side's fraction of finger-footprint samples lying `grasp_depth`
-///   below the centre (or without a reading),
+/// the gripper's `max_opening_m`; then the quality is the product of
+/// - clearance: the worse side's fraction of finger-footprint samples (the gripper's
+///   `finger_thickness_m` by `pad_width_m`) lying [`GripperSpec::jaw_clearance_m`] below the
+///   centre (or without a reading),
 /// - centring: 1 − ½·|e₁ − e₂|/(e₁ + e₂) for the farthest edge distances e₁, e₂,
 /// - contact: the fraction of pad lines that start on the item,
 /// - faces: exp(−(r₁ + r₂) / (2·face_tolerance)) for the spreads r₁, r₂ of the edge distances
@@ -462,6 +455,8 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
     let (w, h) = (depth.width(), depth.height());
     let z = heights(depth, &obs.intrinsics, &obs.pose);
     let fx = obs.intrinsics.fx;
+    let jaws = &params.gripper;
+    let jaw_depth = jaws.jaw_clearance_m();
     let axes: Vec<(f32, f64, f64)> = (0..params.angles.max(1))
         .map(|k| {
             let theta = std::f64::consts::PI * k as f64 / params.angles.max(1) as f64;
@@ -506,11 +501,11 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                     &obs.intrinsics,
                 );
                 let flat = flatness(&z, w, h, u, v, radius, params.flatness_sigma);
-                let max_half_px = params.max_opening / 2.0 * px_per_m;
+                let max_half_px = jaws.max_opening_m / 2.0 * px_per_m;
                 let margin_px = params.margin * px_per_m;
-                let finger_px = (params.finger_thickness * px_per_m).max(1.0);
+                let finger_px = (jaws.finger_thickness_m * px_per_m).max(1.0);
                 let (uf, vf) = (u as f64, v as f64);
-                let pad_px = params.pad_width * px_per_m;
+                let pad_px = jaws.pad_width_m * px_per_m;
                 let tol_px = params.face_tolerance * px_per_m;
                 let lines = params.pad_lines.max(1);
                 for &(theta, du, dv) in &axes {
@@ -573,11 +568,7 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                                 let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
                                 match sample(su + sign * t * du, sv + sign * t * dv) {
                                     None => ok += 1,
-                                    Some(s)
-                                        if s.is_nan() || s <= h0 - params.grasp_depth as f32 =>
-                                    {
-                                        ok += 1
-                                    }
+                                    Some(s) if s.is_nan() || s <= h0 - jaw_depth as f32 => ok += 1,
                                     Some(_) => {}
                                 }
                             }
@@ -789,6 +780,26 @@ mod tests {
         // The table is never a grasp.
         let (tu, tv) = pixel_of(&obs, -0.2, -0.15, 0.0);
         assert_eq!(maps.at(tu, tv).quality, 0.0);
+    }
+
+    #[test]
+    fn analytic_maps_are_for_the_gripper_given() {
+        // A 7 cm wide box: at its centre the default 8.5 cm opening takes it across its width,
+        // a 6 cm one cannot.
+        let b = SceneBox::on_table(0.0, 0.0, [0.07, 0.16, 0.05], [200, 30, 30]);
+        let obs = scene(&[b]);
+        let (cu, cv) = pixel_of(&obs, 0.0, 0.0, 0.05);
+        let wide = analytic_grasp_maps(&obs, &AnalyticParams::default());
+        assert!(wide.at(cu, cv).quality > 0.5, "{:?}", wide.at(cu, cv));
+        let narrow = AnalyticParams {
+            gripper: GripperSpec {
+                max_opening_m: 0.06,
+                ..GripperSpec::default()
+            },
+            ..AnalyticParams::default()
+        };
+        let maps = analytic_grasp_maps(&obs, &narrow);
+        assert_eq!(maps.at(cu, cv).quality, 0.0, "{:?}", maps.at(cu, cv));
     }
 
     #[test]
