@@ -32,6 +32,7 @@ pub mod io;
 pub mod map;
 pub mod observation;
 pub mod occupancy;
+pub mod plan;
 pub mod policy;
 pub mod rf;
 pub mod search;

@@ -14,7 +14,6 @@ use fusebot_core::io::png_image::stage_rgb_png;
 use fusebot_core::viz::step_picture;
 use fusebot_sim::SearchSettings;
 use fusebot_sim::bench::runner::{CONFIG_FILE, config_file_text};
-use fusebot_sim::bench::suite::suite_cells;
 use fusebot_sim::episode::{Both, EpisodeLog};
 use fusebot_sim::{
     CONTENDER_NAMES, Contender, EpisodeObserver, FaultSpec, ScenarioSpec, StepView, run_episode,
@@ -54,34 +53,7 @@ pub struct Args {
 
 /// The scenario named by `name` (a file, `SUITE/CELL` or `default`) with `seed` applied.
 pub fn resolve_scenario(name: &str, seed: Option<u64>) -> anyhow::Result<ScenarioSpec> {
-    let path = Path::new(name);
-    let mut spec = if path.is_file() {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| BadInput(format!("cannot read scenario {}: {e}", path.display())))?;
-        ScenarioSpec::from_toml_str(&text)
-            .map_err(|e| BadInput(format!("scenario {}: {e}", path.display())))?
-    } else if name == "default" {
-        ScenarioSpec::default()
-    } else if let Some((suite, cell)) = name.split_once('/') {
-        let cells = suite_cells(suite).map_err(|e| BadInput(format!("scenario {name}: {e}")))?;
-        let c = cells.iter().find(|c| c.name == cell).ok_or_else(|| {
-            let known: Vec<&str> = cells.iter().map(|c| c.name).collect();
-            BadInput(format!(
-                "scenario {name}: suite {suite} has no cell `{cell}` (cells: {})",
-                known.join(", ")
-            ))
-        })?;
-        c.scenario(seed.unwrap_or(0))
-    } else {
-        return Err(BadInput(format!(
-            "scenario {name}: no such file, and not `default` or a benchmark cell SUITE/CELL"
-        ))
-        .into());
-    };
-    if let Some(s) = seed {
-        spec.seed = s;
-    }
-    Ok(spec)
+    fusebot_sim::bench::suite::resolve_scenario(name, seed).map_err(|e| BadInput(e.0).into())
 }
 
 /// Draws each step into `out`, the run's outputs (renamed into place when the run ends).

@@ -3,6 +3,7 @@
 use crate::exit::BadInput;
 use fusebot_core::io::png_image::gray16_png_bytes;
 use fusebot_core::io::{FrameFiles, Outputs, Scan};
+use fusebot_core::plan::PlanError;
 use fusebot_core::vision::{
     DepthSegmenter, MaskSource, Segmenter, VisionError, VisionSettings, segment_frame,
 };
@@ -36,18 +37,19 @@ pub(crate) fn input_error(e: VisionError) -> anyhow::Error {
 
 /// The frame `index` of `scan`, or a bad-input error listing the frames it has.
 pub(crate) fn find_frame(scan: &Scan, index: u32) -> anyhow::Result<&FrameFiles> {
-    scan.frame(index).ok_or_else(|| {
-        let have: Vec<String> = scan
-            .frames
-            .iter()
-            .map(|f| format!("{:03}", f.index))
-            .collect();
-        anyhow::Error::new(BadInput(format!(
-            "{}: no frame {index:03} (the scan has frames {})",
-            scan.root.display(),
-            have.join(", ")
-        )))
-    })
+    fusebot_core::plan::find_frame(scan, index).map_err(plan_error)
+}
+
+/// A planning error as an input problem (exit 2): file errors keep their [`ScanError`]
+/// (fusebot_core::io::ScanError), perception errors go through [`input_error`], the rest
+/// becomes [`BadInput`].
+pub(crate) fn plan_error(e: PlanError) -> anyhow::Error {
+    match e {
+        PlanError::Scan(s) => anyhow::Error::new(s),
+        PlanError::Vision(v) => input_error(v),
+        PlanError::Tags(t) => super::scan_map::tags_error(t),
+        other => anyhow::Error::new(BadInput(other.to_string())),
+    }
 }
 
 /// Runs `fusebot segment`.

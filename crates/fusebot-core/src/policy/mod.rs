@@ -66,6 +66,10 @@ pub enum PolicyError {
     /// The perception inputs disagree (sizes, missing colour).
     #[error(transparent)]
     Vision(#[from] VisionError),
+    /// A policy implemented outside the library (a Python policy of the `fusebot` package)
+    /// failed, with its message.
+    #[error("{0}")]
+    Failed(String),
 }
 
 /// One decision's inputs: the belief after integrating the latest frame, that frame, and its

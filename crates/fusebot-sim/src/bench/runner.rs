@@ -183,19 +183,32 @@ pub fn run_trial(
     opts: &BenchOptions,
     log_dir: Option<&Path>,
 ) -> Result<TrialRecord, BenchError> {
-    let mut spec = trial.cell.scenario(trial.scene_seed);
-    spec.burial = opts.burial;
-    spec.faults = opts.faults;
-    let settings = &SearchSettings::from_config(&opts.config);
     let policy = opts.config.policy.settings();
     let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &policy)
         .ok_or_else(|| BenchError::UnknownPolicy {
             name: trial.policy.clone(),
             known: CONTENDER_NAMES.join(", "),
         })?;
+    run_trial_with(trial, &mut contender, perceiver, opts, log_dir)
+}
+
+/// [`run_trial`] with a contender built by the caller (a policy written outside this
+/// workspace, such as a Python one): the same scene, search and record. `trial.policy` names
+/// it in the record.
+pub fn run_trial_with(
+    trial: &Trial,
+    contender: &mut Contender,
+    perceiver: &Perceiver,
+    opts: &BenchOptions,
+    log_dir: Option<&Path>,
+) -> Result<TrialRecord, BenchError> {
+    let mut spec = trial.cell.scenario(trial.scene_seed);
+    spec.burial = opts.burial;
+    spec.faults = opts.faults;
+    let settings = &SearchSettings::from_config(&opts.config);
     let mut log = EpisodeLog::default();
     let started = std::time::Instant::now();
-    let result = run_episode(&spec, &mut contender, perceiver, settings, &mut log);
+    let result = run_episode(&spec, contender, perceiver, settings, &mut log);
     let mut record = TrialRecord {
         suite: trial.cell.suite.to_owned(),
         cell: trial.cell.name.to_owned(),

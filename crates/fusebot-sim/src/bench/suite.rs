@@ -196,3 +196,41 @@ mod tests {
         assert!(t.scenario(4).target.tagged);
     }
 }
+
+/// A scenario name that names no scenario (its message names it and says why).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ScenarioNameError(pub String);
+
+/// The scenario named by `name`: a scenario TOML file, a benchmark cell `SUITE/CELL` (e.g.
+/// `table1/untagged`, at scene `seed`, else 0) or `default`; with `seed` applied.
+pub fn resolve_scenario(name: &str, seed: Option<u64>) -> Result<ScenarioSpec, ScenarioNameError> {
+    let bad = |m: String| ScenarioNameError(m);
+    let path = std::path::Path::new(name);
+    let mut spec = if path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad(format!("cannot read scenario {}: {e}", path.display())))?;
+        ScenarioSpec::from_toml_str(&text)
+            .map_err(|e| bad(format!("scenario {}: {e}", path.display())))?
+    } else if name == "default" {
+        ScenarioSpec::default()
+    } else if let Some((suite, cell)) = name.split_once('/') {
+        let cells = suite_cells(suite).map_err(|e| bad(format!("scenario {name}: {e}")))?;
+        let c = cells.iter().find(|c| c.name == cell).ok_or_else(|| {
+            let known: Vec<&str> = cells.iter().map(|c| c.name).collect();
+            bad(format!(
+                "scenario {name}: suite {suite} has no cell `{cell}` (cells: {})",
+                known.join(", ")
+            ))
+        })?;
+        c.scenario(seed.unwrap_or(0))
+    } else {
+        return Err(bad(format!(
+            "scenario {name}: no such file, and not `default` or a benchmark cell SUITE/CELL"
+        )));
+    };
+    if let Some(s) = seed {
+        spec.seed = s;
+    }
+    Ok(spec)
+}

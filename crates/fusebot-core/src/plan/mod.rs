@@ -1,0 +1,275 @@
+//! The next grasp on a robot's recorded scan (what `fusebot plan` writes to `decision.json`),
+//! by RF-Visual extraction's selection (paper §V, Algorithm 1): if the target is in sight,
+//! grasp it; else score every mask by the discounted vertical projection of the occupancy
+//! distribution (eq. 1), take its best grasp quality (eq. 2), and choose by the τ rule.
+//!
+//! Two steps, so that a caller can check its outputs between them before the costly part:
+//! [`PlanFrame::prepare`] (the target, the frame, its observation and masks) and
+//! [`PlanFrame::decide`] (grasp maps, perception, tags, the distribution and the decision).
+
+mod scan_map;
+
+pub use scan_map::{MappedScan, ScanTags, TagSource, TagsError, map_scan, scan_tags};
+
+use crate::config::RunConfig;
+use crate::io::{FrameFiles, Scan, ScanError, TargetSpec};
+use crate::observation::Observation;
+use crate::occupancy::DistributionMode;
+use crate::policy::{
+    Belief, Decision, FuseBot, GraspScoring, Perception, PlannedGrasp, Policy, Step, mask_scores,
+};
+use crate::vision::grasp::GraspEstimator;
+use crate::vision::{
+    DepthSegmenter, InstanceMasks, MaskSource, VisionError, VisionSettings, segment_frame,
+};
+use serde_json::{Value, json};
+
+/// `decision.json`'s `target_detection` for a frame without a colour image (else `"on"`).
+pub const TARGET_DETECTION_NO_COLOUR: &str = "off: no colour image";
+
+/// Why a plan could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// A file of the scan (its path, field and value).
+    #[error(transparent)]
+    Scan(#[from] ScanError),
+    /// The scan's tags.
+    #[error(transparent)]
+    Tags(#[from] TagsError),
+    /// Perception: sizes that disagree, a model file.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+    /// A request the scan cannot answer (a frame it does not have) or a decision that failed,
+    /// with the scan's path.
+    #[error("{0}")]
+    Input(String),
+}
+
+/// The frame `index` of `scan`, or an error listing the frames it has.
+pub fn find_frame(scan: &Scan, index: u32) -> Result<&FrameFiles, PlanError> {
+    scan.frame(index).ok_or_else(|| {
+        let have: Vec<String> = scan
+            .frames
+            .iter()
+            .map(|f| format!("{:03}", f.index))
+            .collect();
+        PlanError::Input(format!(
+            "{}: no frame {index:03} (the scan has frames {})",
+            scan.root.display(),
+            have.join(", ")
+        ))
+    })
+}
+
+/// A frame of a mapped scan, ready to be planned on.
+#[derive(Debug)]
+pub struct PlanFrame {
+    /// The scan and its visibility map (every frame integrated).
+    pub mapped: MappedScan,
+    /// The target's description (`scan.toml`'s `[target]`).
+    pub target: TargetSpec,
+    /// The frame's number.
+    pub index: u32,
+    /// The frame: depth, colour (when the scan has it), intrinsics, `T_world_camera`.
+    pub observation: Observation,
+    /// The vision settings: the configuration's, with the scan's `[vision]` keys over them.
+    pub settings: VisionSettings,
+    /// The frame's instance masks (external `NNN.masks.png` first).
+    pub masks: InstanceMasks,
+    /// Where the masks came from.
+    pub mask_source: MaskSource,
+}
+
+/// A plan: `decision.json` and what it was made from.
+#[derive(Debug)]
+pub struct Plan {
+    /// The document `fusebot plan` writes (docs/formats.md, "decision.json").
+    pub document: Value,
+    /// The decision.
+    pub decision: Decision,
+    /// The frame planned on.
+    pub observation: Observation,
+    /// Its perception.
+    pub perception: Perception,
+    /// The belief: map, tags, catalog, target and distribution.
+    pub belief: Belief,
+    /// Warnings for the user (a frame without colour, tags not localized), one line each.
+    pub warnings: Vec<String>,
+}
+
+/// A planned grasp in the world: centre (metres, world frame), closing axis (unit vector,
+/// world frame), yaw about +z, opening (metres), and the pixel it was planned on.
+fn grasp_json(g: &PlannedGrasp) -> Value {
+    let (p, a) = (g.position_world, g.closing_axis_world);
+    json!({
+        "pixel": [g.pixel.u, g.pixel.v],
+        "position": [p.x, p.y, p.z],
+        "closing_axis": [a.x, a.y, a.z],
+        "yaw_rad": g.yaw_rad,
+        "approach": [0.0, 0.0, -1.0],
+        "opening_m": g.opening_m,
+        "quality": g.pixel.quality,
+    })
+}
+
+impl PlanFrame {
+    /// Frame `frame` of `mapped` (default: the last one, the latest view), with its
+    /// observation and masks, under `config`'s vision settings.
+    pub fn prepare(
+        mapped: MappedScan,
+        frame: Option<u32>,
+        config: &RunConfig,
+    ) -> Result<Self, PlanError> {
+        let scan = &mapped.scan;
+        let target = scan.config.target.clone().ok_or_else(|| {
+            ScanError::field(
+                &scan.root.join("scan.toml"),
+                "target.dims_m",
+                "<missing>",
+                "planning needs the target's size: add [target] dims_m = [a, b, c]",
+            )
+        })?;
+        let index = frame.unwrap_or_else(|| scan.frames.last().map_or(0, |f| f.index));
+        let files = find_frame(scan, index)?;
+        // `map_scan` has already refused every frame that can only give garbage.
+        let observation = scan.observation(files)?;
+        let settings = VisionSettings::from_scan_over(scan, config.perception.vision())?;
+        let segmenter =
+            DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);
+        let (masks, mask_source) = segment_frame(files, &observation, &segmenter)?;
+        Ok(Self {
+            mapped,
+            target,
+            index,
+            observation,
+            settings,
+            masks,
+            mask_source,
+        })
+    }
+
+    /// Plans with `estimator`'s grasp maps under `config`, the effective configuration (its
+    /// hash goes into the document). `g_i` is scored by the raw map quality.
+    pub fn decide(self, estimator: &GraspEstimator, config: &RunConfig) -> Result<Plan, PlanError> {
+        let Self {
+            mapped,
+            target,
+            index,
+            observation: obs,
+            settings,
+            masks,
+            mask_source,
+        } = self;
+        let scan = &mapped.scan;
+        let root = scan.root.display().to_string();
+        let failed = |e: &dyn std::fmt::Display| PlanError::Input(format!("{root}: {e}"));
+        let mut warnings = Vec::new();
+        let maps = estimator.grasp_maps(&obs)?;
+        let model = maps.model;
+        // A depth-only frame plans with target detection off: the target is never in sight.
+        let target_detection = if obs.color.is_some() {
+            "on"
+        } else {
+            warnings.push(format!(
+                "{root}: frame {index} has no colour image: target detection is off \
+                 (the target is never in sight)"
+            ));
+            TARGET_DETECTION_NO_COLOUR
+        };
+        let perception = if obs.color.is_some() {
+            Perception::from_parts_checked(
+                &obs,
+                masks,
+                maps,
+                &settings.target,
+                &GraspScoring::RawMap,
+                &target.dims,
+                &scan.config.workspace,
+            )
+        } else {
+            Perception::from_parts_without_target(&obs, masks, maps)
+        }?;
+        let tags = scan_tags(scan, false, &config.localize)?;
+        for u in &tags.unlocalized {
+            warnings.push(format!("tag {} not localized: {}", u.epc, u.reason));
+        }
+        let catalog = scan.read_catalog()?;
+        let q = config.policy;
+        let max_range = scan.config.max_range;
+        let (tag_source, segmentation) = (
+            tags.source,
+            match mask_source {
+                MaskSource::External(_) => "external",
+                MaskSource::Segmenter => "depth",
+            },
+        );
+        let mut belief = Belief::from_map(mapped.map, max_range, catalog, target)
+            .with_rf_kernel(q.rf_kernel)
+            .with_target_kernel(q.target_kernel);
+        belief.set_tags(tags.tags);
+        let mut policy = FuseBot {
+            gamma: q.gamma,
+            tau: q.tau,
+            move_camera: false,
+            ..FuseBot::default()
+        };
+        let decision = policy
+            .decide(&Step {
+                belief: &belief,
+                observation: &obs,
+                perception: &perception,
+            })
+            .map_err(|e| failed(&e))?;
+        let (dist, report) = belief.distribution().map_err(|e| failed(&e))?;
+        let chosen = decision.grasp();
+        let chosen_json = chosen.map(|g| {
+            let r = decision.masks.iter().find(|r| Some(r.label) == g.label);
+            json!({"label": g.label, "score": r.and_then(|r| r.score),
+                   "grasp_quality": r.map(|r| r.grasp_quality), "grasp": grasp_json(g)})
+        });
+        // Eq. 1's geometry of each mask (its voxel columns and top layer), for the record.
+        let geometry = mask_scores(&perception.masks, &obs, dist, q.gamma)?;
+        let masks_json: Vec<Value> = decision
+            .masks
+            .iter()
+            .map(|r| {
+                let g = geometry.iter().find(|g| g.label == r.label);
+                json!({"label": r.label, "pixels": r.pixels,
+                       "columns": g.map(|g| g.columns), "top_layer": g.and_then(|g| g.top_layer),
+                       "score": r.score, "grasp_quality": r.grasp_quality,
+                       "target_pixels": r.target_pixels})
+            })
+            .collect();
+        let mode = match &report.mode {
+            DistributionMode::Untagged => json!("untagged"),
+            DistributionMode::TaggedTarget(e) => json!({"tagged_target": e.0}),
+        };
+        let document = json!({
+            "frame": index,
+            "action": if chosen.is_some() { "grasp" } else { "none" },
+            "reason": decision.reason,
+            "chosen": chosen_json,
+            "masks": masks_json,
+            "target_in_sight": perception.detection.in_sight,
+            "target_pixels": perception.detection.pixel_count,
+            "target_detection": target_detection,
+            "target_test": perception.detection.test.describe(),
+            "segmentation": segmentation,
+            "grasp_model": model.name(),
+            "tau": q.tau,
+            "gamma": q.gamma,
+            "config_hash": config.hash(),
+            "distribution": {"mode": mode, "tag_source": tag_source.name(),
+                             "kernels": report.kernels.iter().map(|e| e.0.clone()).collect::<Vec<_>>()},
+        });
+        Ok(Plan {
+            document,
+            decision,
+            observation: obs,
+            perception,
+            belief,
+            warnings,
+        })
+    }
+}
