@@ -145,6 +145,9 @@ def grasp_maps(
     """``quality`` [0, 1], ``angle`` (radians), ``width`` (pixels): float32 (h, w); ``model``."""
 
 def load_scan(dir: _Path) -> Scan: ...
+def example_bag(path: _Path) -> None:
+    """Writes the library's small synthetic ROS 2 recording (MCAP) to ``path``."""
+
 def plan(
     scan: Union[Scan, _Path],
     frame: Optional[int] = None,

@@ -18,9 +18,10 @@ use std::path::Path;
 /// The elements of `a` in C (row-major) order: one copy of the block when `a` is
 /// C-contiguous, else a walk in logical order.
 pub fn c_order<T: Element + Copy, D: Dimension>(a: &numpy::PyReadonlyArray<'_, T, D>) -> Vec<T> {
+    // `as_slice` also accepts Fortran-contiguous memory, which is not C order.
     match a.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => a.as_array().iter().copied().collect(),
+        Ok(s) if a.is_c_contiguous() => s.to_vec(),
+        _ => a.as_array().iter().copied().collect(),
     }
 }
 

@@ -34,6 +34,7 @@ fn _fusebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vision::grasp_maps, m)?)?;
     m.add_function(wrap_pyfunction!(scan::load_scan, m)?)?;
     m.add_function(wrap_pyfunction!(scan::plan, m)?)?;
+    m.add_function(wrap_pyfunction!(scan::example_bag, m)?)?;
     m.add_function(wrap_pyfunction!(sim::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(sim::run_trial, m)?)?;
     Ok(())

@@ -404,3 +404,19 @@ pub fn json_lines<'py>(py: Python<'py>, lines: &[String]) -> PyResult<Bound<'py,
     }
     Ok(list)
 }
+
+/// Writes the small synthetic ROS 2 recording of the library (a 16 × 12 depth camera on an
+/// arm above a table: `/tf`, `/tf_static`, depth, colour and camera info on the RealSense
+/// driver's default topics, and `/rfid/reads`) to `path` as an MCAP bag, for trying
+/// `fusebot import-bag` and for tests.
+#[pyfunction]
+pub fn example_bag(path: PathBuf) -> PyResult<()> {
+    let bytes = fusebot_core::io::bag::example::example_recording()
+        .to_mcap(fusebot_core::io::bag::writer::BagCompression::Zstd)
+        .map_err(fusebot_error)?;
+    let mut out = fusebot_core::io::Outputs::new();
+    out.put(&path, "the example bag", &bytes)
+        .map_err(fusebot_error)?;
+    out.commit().map_err(fusebot_error)?;
+    Ok(())
+}

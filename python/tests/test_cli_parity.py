@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,14 @@ def test_saved_map_is_the_cli_map_byte_for_byte(cli, scan, scan_dir, tmp_path):
 
 
 def test_numpy_frames_integrate_to_the_cli_map(cli, scan, scan_dir, tmp_path):
-    cli("map", scan_dir, "--out", tmp_path / "cli.npy")
+    # The same scan with every pose file written as the 4 x 4 matrix `scan.pose(i)` gives:
+    # the command then reads the very poses the arrays hold.
+    copy = tmp_path / "SCAN"
+    shutil.copytree(scan_dir, copy)
+    for i in scan.frames:
+        pose = {"matrix": scan.pose(i).tolist()}
+        (copy / "frames" / f"{i:03}.pose.json").write_text(json.dumps(pose))
+    cli("map", copy, "--out", tmp_path / "cli.npy")
     ws = scan.workspace
     vis = fusebot.VisibilityMap(ws["min"], ws["max"], ws["resolution"])
     assert vis.grid["shape"] == ws["shape"]
@@ -35,8 +43,12 @@ def test_numpy_frames_integrate_to_the_cli_map(cli, scan, scan_dir, tmp_path):
         vis.integrate(scan.depth(i), scan.K, scan.pose(i), max_range=scan.max_range)
     classes = vis.classes()
     assert classes.dtype == np.uint8 and list(classes.shape) == ws["shape"]
-    assert np.array_equal(classes, np.load(tmp_path / "cli.npy"))
+    assert classes.tobytes() == np.load(tmp_path / "cli.npy").tobytes()
     assert set(np.unique(classes)) <= {0, 1, 2} and (classes == 2).any()
+    # Against the scan's own quaternion poses, the matrix round trip (a few 1e-16 in the
+    # rotation) moves at most a handful of voxels on a lattice boundary.
+    differ = int((classes != scan.map().classes()).sum())
+    assert differ <= classes.size // 1000, differ
 
 
 def test_fortran_order_and_strided_inputs_give_the_same_map(scan):

@@ -98,7 +98,9 @@ def test_run_trial_is_the_benchmark_record():
     for k in ("success", "actions", "time_s", "scan_time_s", "n_tags", "n_localized"):
         assert record[k] == episode["result"][k], k
     assert record["policy"] == "py-largest" and record["suite"] == "table1"
-    assert record["provenance"]["config_hash"]
+    builtin = sim.run_trial("table1/untagged", 3, "largest-first", analytic=True)
+    assert set(record) == set(builtin)
+    assert record["config_hash"] == builtin["config_hash"] and record["cell"] == "untagged"
 
 
 class Boom(fusebot.Policy):
