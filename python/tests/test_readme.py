@@ -4,6 +4,7 @@ without GG-CNN weights, `analytic=True` are substituted."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -43,5 +44,12 @@ def test_the_readme_example_goes_from_a_bag_to_a_plan(cli, tmp_path):
         [sys.executable, "example.py"], cwd=tmp_path, capture_output=True, text=True, check=False
     )
     assert p.returncode == 0, p.stderr
-    assert p.stdout.startswith(("grasp at", "no grasp:")), p.stdout
-    assert (tmp_path / "SCAN" / "scan.toml").is_file()
+    # What it printed is the command's decision on the scan it imported.
+    cli("plan", tmp_path / "SCAN", "--analytic", "--out", tmp_path / "decision.json")
+    d = json.loads((tmp_path / "decision.json").read_text())
+    if d["action"] == "grasp":
+        g = d["chosen"]["grasp"]
+        want = f"grasp at {g['position']} m, yaw {g['yaw_rad']} rad, opening {g['opening_m']} m"
+    else:
+        want = f"no grasp: {d['reason']}"
+    assert p.stdout.splitlines()[-1] == want, p.stdout
