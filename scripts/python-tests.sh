@@ -15,5 +15,5 @@ if [ ! -x "$venv/bin/python" ]; then
     "$python" -m venv "$venv"
 fi
 cargo build --release -p fusebot-cli
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest numpy
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest numpy mypy
 FUSEBOT_BIN="$CARGO_TARGET_DIR/release/fusebot" "$venv/bin/python" -m pytest -q python/tests "$@"

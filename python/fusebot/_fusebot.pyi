@@ -3,7 +3,8 @@
 camera (OpenCV axes); ``T_world_camera`` maps camera-frame points to the world frame."""
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -16,17 +17,20 @@ __version__: str
 class FusebotError(ValueError):
     """Bad input: the message names the file, the field and the value, as ``fusebot``'s."""
 
+@final
 class VisibilityMap:
     """A voxel map of a box of the world frame: unobserved / free / surface (log-odds)."""
 
-    def __init__(self, min: Sequence[float], max: Sequence[float], resolution: float) -> None:
+    def __new__(
+        cls, min: Sequence[float], max: Sequence[float], resolution: float
+    ) -> "VisibilityMap":
         """The box ``[min, max]`` (world frame, metres) in cubes of ``resolution`` metres."""
     def integrate(
         self,
         depth: npt.NDArray[np.float32],
         K: npt.NDArray[np.float64],
         T_world_camera: npt.NDArray[np.float64],
-        max_range: float = 2.0,
+        max_range: float = ...,
     ) -> int:
         """Integrates a depth frame (float32 (h, w), metres) seen with intrinsics ``K``
         (3 x 3, pixels) from ``T_world_camera`` (4 x 4); returns the rays integrated."""
@@ -42,18 +46,19 @@ class VisibilityMap:
     @property
     def frames(self) -> int:
         """Frames integrated."""
-    def save(self, path: _Path) -> str:
+    def save(self, path: _Path) -> Path:
         """Writes the classes as ``fusebot map --out PATH`` (``.npy`` + JSON sidecar)."""
 
+@final
 class Tag:
     """A localized RFID tag (world frame, metres)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         epc: str,
         position: Sequence[float],
         covariance: Optional[Sequence[Sequence[float]]] = None,
-    ) -> None: ...
+    ) -> "Tag": ...
     @property
     def epc(self) -> str: ...
     @property
@@ -70,11 +75,12 @@ class Tag:
     @property
     def method(self) -> Optional[str]: ...
 
+@final
 class Scan:
     """An opened scan directory (docs/formats.md)."""
 
     @property
-    def root(self) -> str: ...
+    def root(self) -> Path: ...
     @property
     def frames(self) -> List[int]: ...
     @property
@@ -159,16 +165,17 @@ def plan(
 ) -> Dict[str, Any]:
     """The document of ``fusebot plan``'s decision.json."""
 
+@final
 class Scenario:
     """A simulated scene: ``"default"``, ``"SUITE/CELL"`` or a scenario TOML file."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         name: str = "default",
         seed: Optional[int] = None,
         burial: Optional[str] = None,
         faults: Optional[str] = None,
-    ) -> None: ...
+    ) -> "Scenario": ...
     @staticmethod
     def from_toml(text: str) -> "Scenario": ...
     @property
