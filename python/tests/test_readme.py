@@ -34,7 +34,8 @@ def test_the_readme_example_goes_from_a_bag_to_a_plan(cli, tmp_path):
     code = code.replace('"fusebot", "import-bag"', f'{cli.exe!r}, "import-bag"')
     code = code.replace("/camera/camera/aligned_depth_to_color/image_raw", "/camera/camera/depth/image_rect_raw")
     code = code.replace("/camera/camera/aligned_depth_to_color/camera_info", "/camera/camera/depth/camera_info")
-    if not os.environ.get("FUSEBOT_MODELS"):
+    analytic = [] if os.environ.get("FUSEBOT_MODELS") else ["--analytic"]
+    if analytic:
         code = code.replace("fusebot.plan(scan)", "fusebot.plan(scan, analytic=True)")
     (tmp_path / "run").mkdir()
     fusebot.example_bag(tmp_path / "run" / "run_0.mcap")
@@ -45,7 +46,7 @@ def test_the_readme_example_goes_from_a_bag_to_a_plan(cli, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     # What it printed is the command's decision on the scan it imported.
-    cli("plan", tmp_path / "SCAN", "--analytic", "--out", tmp_path / "decision.json")
+    cli("plan", tmp_path / "SCAN", *analytic, "--out", tmp_path / "decision.json")
     d = json.loads((tmp_path / "decision.json").read_text())
     if d["action"] == "grasp":
         g = d["chosen"]["grasp"]
