@@ -10,7 +10,7 @@ use fusebot_core::Observation;
 use fusebot_core::config::RunConfig;
 use fusebot_core::io::{self, FrameFiles, ScanError, TargetSpec};
 use fusebot_core::plan::{PlanFrame, find_frame, map_scan, scan_tags};
-use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
+use fusebot_core::vision::grasp::GraspEstimator;
 use fusebot_core::vision::{DepthSegmenter, GraspModel, Segmenter, VisionSettings, segment_frame};
 use numpy::ndarray::IxDyn;
 use numpy::{PyArray, PyArray2};
@@ -338,11 +338,11 @@ pub fn configured_estimator(
     config: &mut RunConfig,
     needs_quality: bool,
 ) -> PyResult<GraspEstimator> {
+    let analytic = config.analytic_params();
     let p = &mut config.perception;
     if p.grasp_model == GraspModel::Analytic || !needs_quality {
         p.grasp_model = GraspModel::Analytic;
-        let params: AnalyticParams = p.analytic.clone();
-        return Ok(GraspEstimator::Analytic(params));
+        return Ok(GraspEstimator::Analytic(analytic));
     }
     let file = ggcnn_weights(p.weights.clone())?;
     let estimator = GraspEstimator::ggcnn(&file).map_err(fusebot_error)?;

@@ -81,6 +81,32 @@ fn a_buried_target_gets_the_best_scored_graspable_mask() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert!((axis.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
+    // The run configuration's `[gripper]` is the one planned for: a narrower gripper gives
+    // other analytic grasp maps and never opens wider than it can.
+    let config = root.join("narrow.toml");
+    std::fs::write(
+        &config,
+        "[gripper]\nmax_opening_m = 0.05\npad_width_m = 0.03\ngrasp_depth_m = 0.04\n",
+    )
+    .unwrap();
+    let narrow = plan(
+        &scan,
+        &root.join("narrow.json"),
+        &["--analytic", "--config", config.to_str().unwrap()],
+    );
+    assert_ne!(narrow["config_hash"], d["config_hash"]);
+    let qualities = |d: &Value| -> Vec<f64> {
+        d["masks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["grasp_quality"].as_f64().unwrap())
+            .collect()
+    };
+    assert_ne!(qualities(&narrow), qualities(&d));
+    if let Some(o) = narrow["chosen"]["grasp"]["opening_m"].as_f64() {
+        assert!(o <= 0.05, "{o}");
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
 

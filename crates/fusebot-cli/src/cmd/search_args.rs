@@ -124,10 +124,11 @@ impl ConfigArgs {
         config: &mut RunConfig,
         needs_quality: bool,
     ) -> anyhow::Result<GraspEstimator> {
+        let analytic = config.analytic_params();
         let p = &mut config.perception;
         if p.grasp_model == GraspModel::Analytic || !needs_quality {
             p.grasp_model = GraspModel::Analytic;
-            return Ok(GraspEstimator::Analytic(p.analytic.clone()));
+            return Ok(GraspEstimator::Analytic(analytic));
         }
         let how = match (&self.models, &self.config) {
             (Some(_), _) => "--models".to_owned(),
@@ -271,4 +272,26 @@ pub fn print(a: PrintArgs) -> anyhow::Result<()> {
         config.to_toml_string()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_analytic_estimator_is_for_the_configurations_gripper() {
+        let args = ConfigArgs {
+            config: None,
+            models: None,
+            analytic: true,
+            tau: None,
+        };
+        let mut config = args.load().unwrap();
+        config.gripper.max_opening_m = 0.05;
+        config.gripper.grasp_depth_m = 0.04;
+        match args.estimator(&mut config, true).unwrap() {
+            GraspEstimator::Analytic(p) => assert_eq!(p.gripper, config.gripper),
+            other => panic!("not the analytic model: {other:?}"),
+        }
+    }
 }

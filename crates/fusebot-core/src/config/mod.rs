@@ -260,6 +260,15 @@ impl RunConfig {
         Ok(config)
     }
 
+    /// The analytic grasp model's parameters for this configuration's gripper
+    /// (`[perception.analytic]` with `[gripper]`'s jaws).
+    pub fn analytic_params(&self) -> AnalyticParams {
+        AnalyticParams {
+            gripper: self.gripper.clone(),
+            ..self.perception.analytic.clone()
+        }
+    }
+
     /// The configuration as TOML; [`RunConfig::from_toml_str`] reads it back to an equal value.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("a run configuration always serializes")
