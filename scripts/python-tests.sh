@@ -14,6 +14,9 @@ venv="$CARGO_TARGET_DIR/py-venv"
 if [ ! -x "$venv/bin/python" ]; then
     "$python" -m venv "$venv"
 fi
-cargo build --release -p fusebot-cli
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest numpy mypy
-FUSEBOT_BIN="$CARGO_TARGET_DIR/release/fusebot" "$venv/bin/python" -m pytest -q python/tests "$@"
+# The dev profile (the workspace's `cargo test` build, so that after it little is compiled
+# again); the command and the package are built alike, so their numbers agree byte for byte.
+cargo build -p fusebot-cli
+MATURIN_PEP517_ARGS="--profile dev" \
+    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest numpy mypy
+FUSEBOT_BIN="$CARGO_TARGET_DIR/debug/fusebot" "$venv/bin/python" -m pytest -q python/tests "$@"
