@@ -16,7 +16,7 @@ command prints: the file, the field and the value.
 from __future__ import annotations
 
 import warnings as _warnings
-from typing import Any, List, Mapping, Union
+from typing import Any, List, Mapping, Optional, Union
 
 from . import _fusebot
 from ._fusebot import (
@@ -42,6 +42,7 @@ __all__ = [
     "Tag",
     "VisibilityMap",
     "__version__",
+    "antenna_box",
     "distribution",
     "example_bag",
     "grasp_maps",
@@ -71,8 +72,43 @@ def reads_columns(reads: Any) -> dict:
     )
 
 
+#: The box :func:`localize` searches when no workspace is given: this far (metres) beside the
+#: antenna's positions, from just below the table top (z = 0) up to the lowest antenna position,
+#: in cells of this size.
+DEFAULT_SEARCH_MARGIN_M = 0.5
+DEFAULT_SEARCH_RESOLUTION_M = 0.025
+
+
+def antenna_box(columns: Mapping[str, Any]) -> tuple:
+    """The ``(min, max, resolution)`` box (world frame, metres) that :func:`localize` searches
+    when it is given no workspace: the antenna's positions grown by
+    ``DEFAULT_SEARCH_MARGIN_M`` horizontally, from 5 cm below the table top (z = 0) to the
+    lowest antenna position (the antenna looks down on the pile)."""
+    try:
+        xyz = [[float(v) for v in columns[c]] for c in ("antenna_x", "antenna_y", "antenna_z")]
+    except KeyError as e:
+        raise FusebotError(f"reads: no column {e.args[0]}") from None
+    except (TypeError, ValueError) as e:
+        raise FusebotError(f"reads: antenna position: {e}") from None
+    finite = [[v for v in c if v == v and abs(v) != float("inf")] for c in xyz]
+    if not all(finite):
+        raise FusebotError("reads: no row with a finite antenna position")
+    m = DEFAULT_SEARCH_MARGIN_M
+    top = min(finite[2])
+    if not top > 0.0:
+        raise FusebotError(
+            f"reads: the lowest antenna_z is {top} m: the antenna must be above the table "
+            "(z = 0); give the workspace"
+        )
+    lo = (min(finite[0]) - m, min(finite[1]) - m, -0.05)
+    hi = (max(finite[0]) + m, max(finite[1]) + m, top)
+    return (lo, hi, DEFAULT_SEARCH_RESOLUTION_M)
+
+
 def localize(
-    reads: Any, workspace: Union[VisibilityMap, Scan, tuple], warn: bool = True
+    reads: Any,
+    workspace: Optional[Union[VisibilityMap, Scan, tuple]] = None,
+    warn: bool = True,
 ) -> List[Tag]:
     """Localizes every tag of ``reads`` (RFID reads), as ``fusebot localize`` does.
 
@@ -86,11 +122,15 @@ def localize(
 
     ``workspace``: the box the tags are in (a ``VisibilityMap``, a ``Scan``, or ``(min, max,
     resolution)`` in metres, world frame); it resolves the mirror ambiguity of a planar scan.
+    Default: :func:`antenna_box`, the space below the antenna's positions down to the table.
 
     Returns the localized tags in EPC order (world frame, metres). Tags that could not be
     localized are reported with ``warnings.warn`` unless ``warn`` is false.
     """
-    tags, unlocalized = _fusebot.localize_columns(reads_columns(reads), workspace)
+    columns = reads_columns(reads)
+    if workspace is None:
+        workspace = antenna_box(columns)
+    tags, unlocalized = _fusebot.localize_columns(columns, workspace)
     if warn:
         for epc, reason in unlocalized:
             _warnings.warn(f"tag {epc} not localized: {reason}", stacklevel=2)

@@ -89,6 +89,21 @@ def test_localize_takes_a_structured_array(scan):
     assert [(t.epc, t.position) for t in by_array] == [(t.epc, t.position) for t in by_dict]
 
 
+def test_localize_without_a_workspace_searches_below_the_antenna(scan):
+    cols = scan.reads()
+    lo, hi, res = fusebot.antenna_box(cols)
+    assert lo[2] < 0.0 < hi[2] == min(cols["antenna_z"])
+    assert lo[0] == min(cols["antenna_x"]) - 0.5 and hi[1] == max(cols["antenna_y"]) + 0.5
+    in_scan = {t.epc: t.position for t in fusebot.localize(cols, scan, warn=False)}
+    alone = {t.epc: t.position for t in fusebot.localize(cols, warn=False)}
+    assert alone.keys() == in_scan.keys() and alone
+    for epc, p in alone.items():
+        assert max(abs(a - b) for a, b in zip(p, in_scan[epc])) < 0.02, (epc, p, in_scan[epc])
+    low = dict(cols, antenna_z=[-0.1] * len(cols["antenna_z"]))
+    with pytest.raises(fusebot.FusebotError, match="antenna_z"):
+        fusebot.localize(low)
+
+
 def test_distribution_is_the_cli_distribution_byte_for_byte(cli, scan, scan_dir, tmp_path):
     cli("distribution", scan_dir, "--out", tmp_path / "p.npy")
     want = np.load(tmp_path / "p.npy")
