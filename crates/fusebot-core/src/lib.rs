@@ -37,6 +37,7 @@ pub mod plan;
 pub mod policy;
 pub mod rf;
 pub mod search;
+pub mod top_down_grasp;
 pub mod vision;
 pub mod viz;
 
@@ -46,3 +47,4 @@ pub use grid::{Grid, GridSpec, VoxelIndex};
 pub use image::{DepthImage, RgbImage};
 pub use observation::Observation;
 pub use rf::TagEstimate;
+pub use top_down_grasp::TopDownGrasp;

@@ -3,7 +3,8 @@
 
 use divan::Bencher;
 use fusebot_core::CameraPose;
-use fusebot_sim::{Grasp, ScenarioSpec, Simulator};
+use fusebot_core::vision::grasp::Grasp;
+use fusebot_sim::{ScenarioSpec, Simulator, TopDownGrasp};
 use nalgebra::{Point3, Vector3};
 
 fn main() {
@@ -76,11 +77,19 @@ fn episode_overhead(b: Bencher) {
         let mut obs = scan.observations[0].clone();
         for k in 0..15 {
             let (u, v) = (200 + 17 * k, 150 + 11 * k);
-            let g = Grasp::from_pixel(&obs, u, v, 0.3 * k as f64, 0.085).unwrap_or(Grasp {
-                point_world: Point3::new(0.0, 0.0, 0.1),
-                angle_rad: 0.0,
-                opening_m: 0.085,
-            });
+            let pixel = Grasp {
+                u,
+                v,
+                quality: 1.0,
+                angle: 0.3 * k as f32,
+                width: 0.0,
+            };
+            let g = pixel.lift(&obs, 0.085, 0.03).unwrap_or(TopDownGrasp::new(
+                Point3::new(0.0, 0.0, 0.1),
+                0.0,
+                0.085,
+                0.03,
+            ));
             sim.execute(&g).unwrap();
             obs = sim.observe(&CameraPose::looking_down(Vector3::new(0.0, 0.0, 0.65)));
         }

@@ -2,7 +2,8 @@
 //! centroid of its pixels, trying 12 closing angles, and tally the outcomes.
 //! `cargo run --release -p fusebot-sim --example grasp_probe`.
 use fusebot_core::CameraPose;
-use fusebot_sim::{Grasp, Lifted, ScenarioSpec, Simulator};
+use fusebot_core::vision::grasp::Grasp;
+use fusebot_sim::{Lifted, ScenarioSpec, Simulator};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -35,9 +36,14 @@ fn main() {
             let (u, v) = ((su / n as f64) as usize, (sv / n as f64) as usize);
             let mut min_w = f64::INFINITY;
             for a in 0..12 {
-                let Some(g) =
-                    Grasp::from_pixel(&obs, u, v, a as f64 * std::f64::consts::PI / 12.0, 0.085)
-                else {
+                let pixel = Grasp {
+                    u,
+                    v,
+                    quality: 1.0,
+                    angle: (a as f64 * std::f64::consts::PI / 12.0) as f32,
+                    width: 0.0,
+                };
+                let Some(g) = pixel.lift(&obs, 0.085, 0.03) else {
                     *tally.entry("no depth".into()).or_default() += 1;
                     continue;
                 };

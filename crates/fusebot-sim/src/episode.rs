@@ -5,12 +5,11 @@
 //! simulator's truth).
 
 use crate::error::SimError;
-use crate::grasp::Grasp;
 use crate::oracle::Oracle;
 use crate::scenario::ScenarioSpec;
 use crate::sim::Simulator;
+use fusebot_core::TopDownGrasp;
 use fusebot_core::io::TargetSpec;
-use fusebot_core::policy::PlannedGrasp;
 use fusebot_core::policy::{
     Belief, Decision, POLICY_NAMES, Perceiver, Policy, PolicyError, PolicySettings, Step,
 };
@@ -135,15 +134,8 @@ impl Robot for Simulator {
         Ok(Simulator::observe(self, pose))
     }
 
-    fn execute(&mut self, grasp: &PlannedGrasp) -> Result<GraspReport, SimError> {
-        let outcome = Simulator::execute(
-            self,
-            &Grasp {
-                point_world: grasp.position_world,
-                angle_rad: grasp.yaw_rad,
-                opening_m: grasp.opening_m,
-            },
-        )?;
+    fn execute(&mut self, grasp: &TopDownGrasp) -> Result<GraspReport, SimError> {
+        let outcome = Simulator::execute(self, grasp)?;
         Ok(GraspReport {
             lifted: outcome.lifted,
             failure: outcome.failure.map(failure_name),

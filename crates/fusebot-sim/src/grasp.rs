@@ -1,8 +1,9 @@
 //! Top-down parallel-jaw grasps (a Robotiq 2F-85) decided by the simulator's geometry.
 //!
-//! The gripper descends vertically at the grasp point's (x, y) with its jaws `opening_m` apart
-//! along the closing axis `(cos θ, sin θ, 0)` of the world frame. The grasp lifts the item first
-//! hit by the vertical ray at (x, y) when:
+//! A grasp is the planner's [`TopDownGrasp`]: the gripper descends vertically at its centre's
+//! (x, y) with its jaws `opening_m` apart along the closing axis `(cos yaw, sin yaw, 0)` of the
+//! world frame, and closes `depth_m` below the top of the item (at most half its height). The
+//! grasp lifts the item first hit by the vertical ray at (x, y) when:
 //! 1. the part of the item the closing pads meet (within the pads' band across the closing
 //!    axis, above the grasp height) spans at most the opening and lies between the jaws;
 //! 2. neither jaw, descending beside the item, hits another item more than the jaws' tolerance
@@ -21,8 +22,8 @@ use crate::error::SimError;
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
 use fusebot_core::gripper::GripperSpec;
-use fusebot_core::{Epc, Observation, PointWorld};
-use nalgebra::{Point3, Vector3};
+use fusebot_core::{Epc, TopDownGrasp};
+use nalgebra::Point3;
 use rand::Rng;
 use rapier3d::glamx::Vec3;
 
@@ -56,46 +57,6 @@ pub const DISTURB_SHIFT_M: f64 = 0.015;
 pub const DISTURB_YAW_RAD: f64 = 0.3;
 /// Height of the wrist above the table while approaching a grasp, metres.
 pub const APPROACH_HEIGHT_M: f64 = 0.35;
-
-/// A top-down grasp request.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Grasp {
-    /// The grasp centre in the world frame, metres; only x and y steer the descent.
-    pub point_world: PointWorld,
-    /// Angle of the closing axis about world z from world +x, radians.
-    pub angle_rad: f64,
-    /// Jaw opening before closing, metres, in `(0, max_opening_m]` of the gripper.
-    pub opening_m: f64,
-}
-
-impl Grasp {
-    /// A grasp at pixel (u, v) of `obs`, deprojected with its depth reading; `angle_image_rad` is
-    /// the closing axis in the image (from +u towards +v). `None` when the pixel has no depth.
-    pub fn from_pixel(
-        obs: &Observation,
-        u: usize,
-        v: usize,
-        angle_image_rad: f64,
-        opening_m: f64,
-    ) -> Option<Self> {
-        if u >= obs.depth.width() || v >= obs.depth.height() {
-            return None;
-        }
-        let z = obs.depth.at(u, v);
-        if !(z > 0.0) {
-            return None;
-        }
-        let p_cam = obs.intrinsics.deproject(u as f64, v as f64, z as f64);
-        let point_world = obs.pose.camera_to_world(&p_cam);
-        let axis_cam = Vector3::new(angle_image_rad.cos(), angle_image_rad.sin(), 0.0);
-        let axis_world = obs.pose.isometry().rotation * axis_cam;
-        Some(Self {
-            point_world,
-            angle_rad: axis_world.y.atan2(axis_world.x),
-            opening_m,
-        })
-    }
-}
 
 /// What a grasp brought up (the search loop's own type).
 pub use fusebot_core::search::Lifted;
@@ -179,7 +140,7 @@ fn jaw_section(pts: &[[f64; 3]], tris: &[[u32; 3]], half_band: f64, z_min: f64) 
 impl Simulator {
     /// Executes a top-down grasp. A lifted item is removed and the pile re-settles; the clock
     /// advances by the travel to the grasp point and the grasp duration.
-    pub fn execute(&mut self, grasp: &Grasp) -> Result<GraspOutcome, SimError> {
+    pub fn execute(&mut self, grasp: &TopDownGrasp) -> Result<GraspOutcome, SimError> {
         if !(grasp.opening_m > 0.0 && grasp.opening_m <= self.gripper.max_opening_m) {
             return Err(SimError::InvalidGrasp {
                 field: "opening_m",
@@ -187,17 +148,24 @@ impl Simulator {
                 reason: "must be in (0, gripper.max_opening_m] (0.085 m for a Robotiq 2F-85)",
             });
         }
-        if !grasp.angle_rad.is_finite() {
+        if !(grasp.depth_m > 0.0 && grasp.depth_m <= self.gripper.grasp_depth_m) {
             return Err(SimError::InvalidGrasp {
-                field: "angle_rad",
-                value: grasp.angle_rad,
+                field: "depth_m",
+                value: grasp.depth_m,
+                reason: "must be in (0, gripper.grasp_depth_m] (the pads' depth, 0.03 m by default)",
+            });
+        }
+        if !grasp.yaw_rad.is_finite() {
+            return Err(SimError::InvalidGrasp {
+                field: "yaw_rad",
+                value: grasp.yaw_rad,
                 reason: "must be finite",
             });
         }
-        let p = grasp.point_world;
+        let p = grasp.centre_world;
         if !(p.x.is_finite() && p.y.is_finite()) {
             return Err(SimError::InvalidGrasp {
-                field: "point_world",
+                field: "centre_world",
                 value: if p.x.is_finite() { p.y } else { p.x },
                 reason: "x and y must be finite",
             });
@@ -246,12 +214,12 @@ impl Simulator {
     #[allow(clippy::type_complexity)]
     fn decide(
         &mut self,
-        grasp: &Grasp,
+        grasp: &TopDownGrasp,
     ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
         let outcome = self.attempt(grasp)?;
         if let (Lifted::Nothing, Some(f), _) = &outcome
             && !matches!(f, GraspFailure::NothingThere)
-            && let Some((hit, _)) = self.first_below(grasp.point_world.x, grasp.point_world.y)
+            && let Some((hit, _)) = self.first_below(grasp.centre_world.x, grasp.centre_world.y)
             && hit != STATIC_USER_DATA
         {
             self.disturb(hit as usize)?;
@@ -262,8 +230,8 @@ impl Simulator {
     /// What a grasp would meet, by the simulator's geometry alone: what it would hold, or why it
     /// cannot lift anything (slip aside). Changes nothing; the oracle uses it to plan (ground
     /// truth).
-    pub(crate) fn check(&self, grasp: &Grasp) -> Result<Hold, GraspFailure> {
-        let (cx, cy) = (grasp.point_world.x, grasp.point_world.y);
+    pub(crate) fn check(&self, grasp: &TopDownGrasp) -> Result<Hold, GraspFailure> {
+        let (cx, cy) = (grasp.centre_world.x, grasp.centre_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {
             return Err(GraspFailure::NothingThere);
         };
@@ -273,7 +241,7 @@ impl Simulator {
         let index = hit as usize;
         let obj = &self.objects[index];
         let pose = self.physics.pose(obj.body);
-        let (dx, dy) = (grasp.angle_rad.cos(), grasp.angle_rad.sin());
+        let (dx, dy) = (grasp.yaw_rad.cos(), grasp.yaw_rad.sin());
         // Item vertices in grasp coordinates: s along the closing axis, t across it (both from
         // the grasp centre), z up.
         let pts: Vec<[f64; 3]> = obj
@@ -290,7 +258,7 @@ impl Simulator {
         let zmin = pts.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
         let g = &self.gripper;
         // The jaws close this far down the item.
-        let grasp_z = zmax - g.grasp_depth_m.min(0.5 * (zmax - zmin));
+        let grasp_z = zmax - grasp.depth_m.min(0.5 * (zmax - zmin));
         // What the closing jaws meet: the item within the pads' band |t| ≤ pad_width / 2 and
         // above the grasp height.
         let (lo, hi) = jaw_section(&pts, &obj.mesh.triangles, 0.5 * g.pad_width_m, grasp_z);
@@ -354,7 +322,7 @@ impl Simulator {
     #[allow(clippy::type_complexity)]
     fn attempt(
         &mut self,
-        grasp: &Grasp,
+        grasp: &TopDownGrasp,
     ) -> Result<(Lifted, Option<GraspFailure>, Option<Epc>), SimError> {
         let hold = match self.check(grasp) {
             Ok(hold) => hold,
@@ -426,26 +394,5 @@ mod tests {
             ..GripperSpec::default()
         };
         assert_eq!(slip_probability(&sure, &hopeless), 0.0);
-    }
-    use fusebot_core::{CameraPose, DepthImage, Intrinsics};
-
-    #[test]
-    fn pixel_grasp_deprojects_and_maps_the_image_angle_to_the_world() {
-        let k = Intrinsics::d415_default();
-        let mut depth = DepthImage::empty(k.width, k.height);
-        depth.set(400, 100, 0.5);
-        let obs = Observation {
-            depth,
-            color: None,
-            intrinsics: k.clone(),
-            pose: CameraPose::looking_down(Vector3::new(0.1, 0.0, 0.6)),
-        };
-        // Image +v is world −y for a downward camera: a closing axis along +v is −π/2.
-        let g = Grasp::from_pixel(&obs, 400, 100, std::f64::consts::FRAC_PI_2, 0.05).unwrap();
-        assert!((g.angle_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-        let x = 0.1 + (400.0 - k.ppx) / k.fx * 0.5;
-        let y = -(100.0 - k.ppy) / k.fy * 0.5;
-        assert!((g.point_world - Point3::new(x, y, 0.1)).norm() < 1e-9);
-        assert!(Grasp::from_pixel(&obs, 10, 10, 0.0, 0.05).is_none());
     }
 }

@@ -25,7 +25,8 @@
 //! scene is re-drawn (next sub-seed) until no scan view sees a target pixel.
 //!
 //! ```
-//! use fusebot_sim::{Grasp, Lifted, ScenarioSpec, Simulator};
+//! use fusebot_core::vision::grasp::Grasp;
+//! use fusebot_sim::{Lifted, ScenarioSpec, Simulator};
 //! let spec = ScenarioSpec { distractors: 12, tagged: 2, ..Default::default() };
 //! let mut sim = Simulator::new(&spec).unwrap();
 //! let scan = sim.scan().unwrap(); // 8 frames from the square scan, RFID reads along it
@@ -36,9 +37,11 @@
 //! for pose in &scan.plan.camera_poses {
 //!     assert_eq!(sim.target_pixels(pose), 0);
 //! }
-//! // A grasp at the image centre; the simulator's geometry decides what comes up.
+//! // A grasp at the image centre, lifted into the world (jaws 8.5 cm open, closing 3 cm down);
+//! // the simulator's geometry decides what comes up.
 //! let obs = &scan.observations[0];
-//! if let Some(grasp) = Grasp::from_pixel(obs, 320, 240, 0.0, 0.085) {
+//! let pixel = Grasp { u: 320, v: 240, quality: 1.0, angle: 0.0, width: 0.0 };
+//! if let Some(grasp) = pixel.lift(obs, 0.085, 0.03) {
 //!     let outcome = sim.execute(&grasp).unwrap();
 //!     assert!(outcome.duration_s >= spec.timing.grasp_s);
 //!     assert_eq!(outcome.lifted == Lifted::Nothing, outcome.failure.is_some());
@@ -73,7 +76,8 @@ pub use episode::{
 };
 pub use error::SimError;
 pub use fault::{FaultSpec, FaultSpecError};
-pub use grasp::{Grasp, GraspFailure, GraspOutcome, Lifted};
+pub use fusebot_core::TopDownGrasp;
+pub use grasp::{GraspFailure, GraspOutcome, Lifted};
 pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{Burial, NearestTag, ScenarioSpec, ShapeKind};

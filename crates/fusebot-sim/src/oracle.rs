@@ -88,20 +88,15 @@ impl Oracle {
             };
             let (g, clear) = (mg.grasp, mg.clear);
             let label = labels[g.v * grasps.image_width + g.u];
-            let opening = sim.gripper.max_opening_m;
-            let Some(planned) =
-                PlannedGrasp::on_frame(obs, &g, (label > 0).then_some(label), opening)
-            else {
-                continue;
+            let planned = PlannedGrasp {
+                label: (label > 0).then_some(label),
+                pixel: g,
+                grasp: mg.world,
             };
             // A well-planned grasp: the simulator's own geometry says it takes this item (slip
             // aside); ground truth, as everywhere in the oracle.
             let takes_it = sim
-                .check(&crate::grasp::Grasp {
-                    point_world: planned.position_world,
-                    angle_rad: planned.yaw_rad,
-                    opening_m: planned.opening_m,
-                })
+                .check(&planned.grasp)
                 .is_ok_and(|hold| hold.index == index);
             let rank = (takes_it, takes_it && index == sim.target, clear, hits);
             if best.as_ref().is_none_or(|b| rank > b.0) {

@@ -1,7 +1,7 @@
 //! The injected faults (`[faults]`, `fusebot bench --faults`) do what they say, and nothing
 //! when they are off.
 
-use fusebot_sim::{ArrangedItem, FaultSpec, Grasp, GraspFailure, ItemShape, Lifted};
+use fusebot_sim::{ArrangedItem, FaultSpec, GraspFailure, ItemShape, Lifted, TopDownGrasp};
 use fusebot_sim::{ScenarioSpec, Simulator};
 use nalgebra::Point3;
 
@@ -61,10 +61,11 @@ fn one_item(faults: FaultSpec, tagged: bool) -> Simulator {
 }
 
 /// A grasp of [`one_item`]'s box across its narrow side.
-const CENTRE: Grasp = Grasp {
-    point_world: Point3::new(0.0, 0.0, 0.04),
-    angle_rad: 0.0,
+const CENTRE: TopDownGrasp = TopDownGrasp {
+    centre_world: Point3::new(0.0, 0.0, 0.04),
+    yaw_rad: 0.0,
     opening_m: 0.085,
+    depth_m: 0.03,
 };
 
 #[test]

@@ -3,7 +3,8 @@
 use fusebot_core::rf::Measurement;
 use fusebot_core::{CameraPose, DepthImage};
 use fusebot_sim::{
-    ArrangedItem, Grasp, GraspFailure, ItemShape, Lifted, NearestTag, ScenarioSpec, Simulator,
+    ArrangedItem, GraspFailure, ItemShape, Lifted, NearestTag, ScenarioSpec, Simulator,
+    TopDownGrasp,
 };
 use nalgebra::{Point3, Vector3};
 
@@ -143,10 +144,11 @@ fn grasp_on_item_wider_than_gripper_fails() {
     let mut sim =
         Simulator::arranged(&spec, &[box_item([0.15, 0.12, 0.05], [0.0, 0.0, 0.03])]).unwrap();
     for angle in [0.0, std::f64::consts::FRAC_PI_2, 0.7] {
-        let g = Grasp {
-            point_world: Point3::new(0.0, 0.0, 0.05),
-            angle_rad: angle,
+        let g = TopDownGrasp {
+            centre_world: Point3::new(0.0, 0.0, 0.05),
+            yaw_rad: angle,
             opening_m: 0.085,
+            depth_m: 0.03,
         };
         let out = sim.execute(&g).unwrap();
         assert_eq!(out.lifted, Lifted::Nothing);
@@ -158,12 +160,23 @@ fn grasp_on_item_wider_than_gripper_fails() {
     }
     assert!(sim.target_present());
     // An opening beyond the Robotiq 2F-85 is refused.
-    let g = Grasp {
-        point_world: Point3::new(0.0, 0.0, 0.05),
-        angle_rad: 0.0,
+    let g = TopDownGrasp {
+        centre_world: Point3::new(0.0, 0.0, 0.05),
+        yaw_rad: 0.0,
         opening_m: 0.12,
+        depth_m: 0.03,
     };
     assert!(sim.execute(&g).is_err());
+    // So is a grasp deeper than the pads, or of no depth.
+    for depth_m in [0.0, 0.031, f64::NAN] {
+        let g = TopDownGrasp {
+            opening_m: 0.085,
+            depth_m,
+            ..g
+        };
+        let e = sim.execute(&g).unwrap_err().to_string();
+        assert!(e.contains("depth_m"), "{e}");
+    }
 }
 
 #[test]
@@ -178,19 +191,21 @@ fn narrow_free_item_is_lifted_and_the_table_is_a_miss() {
     )
     .unwrap();
     let miss = sim
-        .execute(&Grasp {
-            point_world: Point3::new(-0.2, 0.2, 0.0),
-            angle_rad: 0.0,
+        .execute(&TopDownGrasp {
+            centre_world: Point3::new(-0.2, 0.2, 0.0),
+            yaw_rad: 0.0,
             opening_m: 0.08,
+            depth_m: 0.03,
         })
         .unwrap();
     assert_eq!(miss.failure, Some(GraspFailure::NothingThere));
     // Closing along x (5 cm) fits; along y (12 cm) would not.
     let along_y = sim
-        .execute(&Grasp {
-            point_world: Point3::new(0.0, 0.0, 0.04),
-            angle_rad: std::f64::consts::FRAC_PI_2,
+        .execute(&TopDownGrasp {
+            centre_world: Point3::new(0.0, 0.0, 0.04),
+            yaw_rad: std::f64::consts::FRAC_PI_2,
             opening_m: 0.085,
+            depth_m: 0.03,
         })
         .unwrap();
     assert!(matches!(
@@ -199,10 +214,11 @@ fn narrow_free_item_is_lifted_and_the_table_is_a_miss() {
     ));
     // Off-centre by 1.5 cm with a 6 cm opening: the item sticks out past a jaw.
     let off = sim
-        .execute(&Grasp {
-            point_world: Point3::new(0.015, 0.0, 0.04),
-            angle_rad: 0.0,
+        .execute(&TopDownGrasp {
+            centre_world: Point3::new(0.015, 0.0, 0.04),
+            yaw_rad: 0.0,
             opening_m: 0.06,
+            depth_m: 0.03,
         })
         .unwrap();
     assert_eq!(off.failure, Some(GraspFailure::OffCentre));
@@ -210,10 +226,11 @@ fn narrow_free_item_is_lifted_and_the_table_is_a_miss() {
     let mut lifted = Lifted::Nothing;
     for _ in 0..5 {
         let out = sim
-            .execute(&Grasp {
-                point_world: Point3::new(0.0, 0.0, 0.04),
-                angle_rad: 0.0,
+            .execute(&TopDownGrasp {
+                centre_world: Point3::new(0.0, 0.0, 0.04),
+                yaw_rad: 0.0,
                 opening_m: 0.085,
+                depth_m: 0.03,
             })
             .unwrap();
         lifted = out.lifted;
@@ -445,10 +462,11 @@ fn only_the_part_between_the_pads_counts_toward_the_width() {
     let mut lifted = Lifted::Nothing;
     for _ in 0..5 {
         let out = sim
-            .execute(&Grasp {
-                point_world: Point3::new(0.0, 0.0, 0.04),
-                angle_rad: 10f64.to_radians(),
+            .execute(&TopDownGrasp {
+                centre_world: Point3::new(0.0, 0.0, 0.04),
+                yaw_rad: 10f64.to_radians(),
                 opening_m: 0.085,
+                depth_m: 0.03,
             })
             .unwrap();
         assert!(
@@ -470,10 +488,11 @@ fn grasps_are_executed_with_the_gripper_given() {
     let arranged =
         || Simulator::arranged(&spec, &[box_item([0.10, 0.05, 0.04], [0.0, 0.0, 0.03])]).unwrap();
     // Closing along x across the 10 cm side: too wide for the default 8.5 cm opening.
-    let across = |opening_m| Grasp {
-        point_world: Point3::new(0.0, 0.0, 0.04),
-        angle_rad: 0.0,
+    let across = |opening_m| TopDownGrasp {
+        centre_world: Point3::new(0.0, 0.0, 0.04),
+        yaw_rad: 0.0,
         opening_m,
+        depth_m: 0.03,
     };
     let mut sim = arranged();
     assert!(sim.execute(&across(0.11)).is_err(), "beyond 0.085 m");

@@ -29,7 +29,7 @@ use fusebot_core::io::Outputs;
 use fusebot_core::vision::{
     AnalyticParams, DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter,
 };
-use fusebot_sim::{Grasp, GraspFailure, Lifted, ScenarioSpec, Simulator};
+use fusebot_sim::{GraspFailure, Lifted, ScenarioSpec, Simulator};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -306,9 +306,6 @@ fn best_grasp_outcome(
         return Ok(GraspResult::failed("no_mask"));
     };
     let z = obs.depth.at(best.u, best.v) as f64;
-    // GG-CNN's θ is counter-clockwise on screen, (cos θ, −sin θ) in (u, v);
-    // Grasp::from_pixel wants the angle from +u towards +v.
-    let angle_image = -(best.angle as f64);
     let opening = best.opening_m(z, obs.intrinsics.fx);
     let mut r = GraspResult {
         outcome: String::new(),
@@ -321,7 +318,8 @@ fn best_grasp_outcome(
         r.outcome = "invalid_opening".into();
         return Ok(r);
     }
-    let Some(grasp) = Grasp::from_pixel(obs, best.u, best.v, angle_image, opening) else {
+    let depth_m = fusebot_core::gripper::GripperSpec::default().grasp_depth_m;
+    let Some(grasp) = best.lift(obs, opening, depth_m) else {
         r.outcome = "no_depth".into();
         return Ok(r);
     };

@@ -99,16 +99,18 @@ pub struct Plan {
 }
 
 /// A planned grasp in the world: centre (metres, world frame), closing axis (unit vector,
-/// world frame), yaw about +z, opening (metres), and the pixel it was planned on.
+/// world frame), yaw about +z, opening and depth below the item's top (metres), and the pixel
+/// it was planned on.
 fn grasp_json(g: &PlannedGrasp) -> Value {
-    let (p, a) = (g.position_world, g.closing_axis_world);
+    let (p, a) = (g.grasp.centre_world, g.grasp.closing_axis_world());
     json!({
         "pixel": [g.pixel.u, g.pixel.v],
         "position": [p.x, p.y, p.z],
         "closing_axis": [a.x, a.y, a.z],
-        "yaw_rad": g.yaw_rad,
+        "yaw_rad": g.grasp.yaw_rad,
         "approach": [0.0, 0.0, -1.0],
-        "opening_m": g.opening_m,
+        "opening_m": g.grasp.opening_m,
+        "depth_m": g.grasp.depth_m,
         "quality": g.pixel.quality,
     })
 }

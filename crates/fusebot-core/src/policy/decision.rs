@@ -1,88 +1,40 @@
 //! What a policy decides: the next grasp (in the image and in the world) or to stop, why, and
 //! how every visible mask was rated, so that a log can replay the choice.
 
-use crate::geometry::PointWorld;
-use crate::image::DepthImage;
+use crate::gripper::GripperSpec;
 use crate::observation::Observation;
+use crate::top_down_grasp::TopDownGrasp;
 use crate::vision::grasp::Grasp;
-use nalgebra::Vector3;
 
-/// A top-down grasp planned on one frame.
+/// A grasp planned on one frame: the world grasp a robot executes, with the mask it is meant to
+/// take and the image grasp it was planned at (for logs and pictures).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannedGrasp {
     /// The mask the grasp is meant to take (`None` when the grasp was not chosen by mask).
     pub label: Option<u16>,
-    /// The grasp in the image (pixel, quality, angle in the grasp maps' convention, opening in
-    /// pixels).
+    /// Where in the image it was planned: the pixel, the quality the policy rated it with, the
+    /// grasp maps' angle and the opening in pixels. Only logs and pictures read it.
     pub pixel: Grasp,
-    /// The grasp centre: the depth point of the pixel, world frame, metres.
-    pub position_world: PointWorld,
-    /// The jaws' closing axis, a horizontal unit vector in the world frame (on every view: the
-    /// approach is straight down), at [`PlannedGrasp::yaw_rad`] from world +x.
-    pub closing_axis_world: Vector3<f64>,
-    /// The closing axis's angle about world +z from world +x, radians.
-    pub yaw_rad: f64,
-    /// Jaw opening before closing, metres: the gripper's widest
-    /// ([`crate::gripper::GripperSpec::max_opening_m`]). A mask often shows only part of its
-    /// item, so its visible width underestimates the item's; the gripper opens fully before
-    /// each top-down grasp.
-    pub opening_m: f64,
+    /// The grasp, world frame: what a [`crate::search::Robot`] executes.
+    pub grasp: TopDownGrasp,
 }
 
 impl PlannedGrasp {
-    /// Lifts an image grasp on `obs` into the world with the frame's depth and pose, the jaws
-    /// opened to `opening_m` (metres). `None` when the pixel has no valid depth reading or lies
-    /// outside the image.
+    /// Lifts an image grasp of the grasp maps on `obs` into the world once, with the frame's
+    /// depth and pose ([`Grasp::lift`]), for `gripper`: the jaws opened to its widest, closing
+    /// its grasp depth down. `None` when the pixel has no valid depth reading or lies outside
+    /// the image.
     pub fn on_frame(
         obs: &Observation,
-        grasp: &Grasp,
+        pixel: &Grasp,
         label: Option<u16>,
-        opening_m: f64,
+        gripper: &GripperSpec,
     ) -> Option<Self> {
-        if grasp.u >= obs.depth.width() || grasp.v >= obs.depth.height() {
-            return None;
-        }
-        let d = obs.depth.at(grasp.u, grasp.v);
-        if !DepthImage::is_valid(d) {
-            return None;
-        }
-        let k = &obs.intrinsics;
-        let d = d as f64;
-        let (u, v) = (grasp.u as f64, grasp.v as f64);
-        let centre = obs.pose.camera_to_world(&k.deproject(u, v, d));
-        // The maps' closing axis is (cos θ, −sin θ) in image (u, v). The jaws close in the
-        // horizontal plane through the centre (the approach is straight down), along the
-        // direction that the image shows along that axis on that plane: where the ray through
-        // the pixel one step along it meets the plane. For a camera looking straight down the
-        // plane is the centre's depth plane, so that point is the one at the same depth.
-        let (s, c) = (grasp.angle as f64).sin_cos();
-        let along = obs.pose.camera_to_world(&k.deproject(u + c, v - s, d));
-        let axis = along - centre;
-        let axis = if axis.z.abs() <= 1e-12 * axis.norm() {
-            axis
-        } else {
-            let origin = obs.pose.centre_world();
-            let ray = obs.pose.camera_to_world(&k.deproject(u + c, v - s, 1.0)) - origin;
-            let t = (centre.z - origin.z) / ray.z;
-            if ray.z.abs() > 1e-12 && t > 0.0 {
-                origin + ray * t - centre
-            } else {
-                axis
-            }
-        };
-        let flat = Vector3::new(axis.x, axis.y, 0.0);
-        let (axis, closing) = if flat.norm() > 0.0 {
-            (axis.normalize(), flat.normalize())
-        } else {
-            (Vector3::x(), Vector3::x())
-        };
+        let grasp = pixel.lift(obs, gripper.max_opening_m, gripper.grasp_depth_m)?;
         Some(Self {
             label,
-            pixel: *grasp,
-            position_world: centre,
-            closing_axis_world: closing,
-            yaw_rad: axis.y.atan2(axis.x),
-            opening_m,
+            pixel: *pixel,
+            grasp,
         })
     }
 }
@@ -147,7 +99,8 @@ impl Decision {
 mod tests {
     use super::*;
     use crate::geometry::{CameraPose, Intrinsics};
-    use nalgebra::UnitQuaternion;
+    use crate::image::DepthImage;
+    use nalgebra::{UnitQuaternion, Vector3};
 
     /// A frame of the table top (z = 0) from `pose`, with depth only at pixel `(u, v)`.
     fn table_frame(pose: CameraPose, u: usize, v: usize) -> Observation {
@@ -185,23 +138,23 @@ mod tests {
                 angle,
                 width: 30.0,
             };
-            let p = PlannedGrasp::on_frame(&obs, &g, None, 0.085).unwrap();
-            let a = p.closing_axis_world;
+            let gripper = GripperSpec::default();
+            let p = PlannedGrasp::on_frame(&obs, &g, None, &gripper)
+                .unwrap()
+                .grasp;
+            assert_eq!((p.opening_m, p.depth_m), (0.085, 0.03));
+            let a = p.closing_axis_world();
             assert!(a.z.abs() < 1e-12 && (a.norm() - 1.0).abs() < 1e-12, "{a:?}");
-            assert!(
-                (a.y.atan2(a.x) - p.yaw_rad).abs() < 1e-9,
-                "{a:?} {}",
-                p.yaw_rad
-            );
-            assert!(p.position_world.z.abs() < 1e-6, "{:?}", p.position_world);
-            // A step along the axis on the table shows along the image angle.
+            assert!(p.centre_world.z.abs() < 1e-6, "{:?}", p.centre_world);
+            // A step along the axis on the table shows along the image angle (either way: the
+            // axis is a line).
             let k = &obs.intrinsics;
-            let ahead = obs.pose.world_to_camera(&(p.position_world + a * 1e-4));
+            let ahead = obs.pose.world_to_camera(&(p.centre_world + a * 1e-4));
             let (pu, pv) = k.project(&ahead).unwrap();
             let dir = Vector3::new(pu - u as f64, pv - v as f64, 0.0).normalize();
             let want = Vector3::new((angle as f64).cos(), -(angle as f64).sin(), 0.0);
             assert!(
-                (dir - want).norm() < 1e-3,
+                (dir - want).norm().min((dir + want).norm()) < 1e-3,
                 "angle {angle}: {dir:?} vs {want:?}"
             );
         }
@@ -221,13 +174,16 @@ mod tests {
             angle: std::f32::consts::FRAC_PI_2,
             width: 30.0,
         };
-        let p = PlannedGrasp::on_frame(&obs, &g, None, 0.085).unwrap();
-        // Image −v is world +y for a downward camera.
+        let p = PlannedGrasp::on_frame(&obs, &g, None, &GripperSpec::default())
+            .unwrap()
+            .grasp;
+        // Image −v is world +y for a downward camera: the line of ±π/2 (the f32 image angle
+        // may put it just past either end of (−π/2, π/2]).
         assert!(
-            (p.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
+            (p.yaw_rad.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
             "{}",
             p.yaw_rad
         );
-        assert!((p.closing_axis_world - Vector3::y()).norm() < 1e-6);
+        assert!(p.closing_axis_world().dot(&Vector3::y()).abs() > 1.0 - 1e-9);
     }
 }

@@ -38,8 +38,8 @@ impl FailedGrasps {
     /// Remembers a grasp that lifted nothing.
     pub fn record(&mut self, grasp: &PlannedGrasp) {
         self.attempts.push(FailedGrasp {
-            position_world: grasp.position_world,
-            yaw_rad: grasp.yaw_rad,
+            position_world: grasp.grasp.centre_world,
+            yaw_rad: grasp.grasp.yaw_rad,
         });
     }
 

@@ -335,14 +335,7 @@ pub fn grasp_mask(
     masks: Vec<MaskRating>,
 ) -> Decision {
     let reason = reason.into();
-    match step.perception.best_grasp(label).and_then(|g| {
-        PlannedGrasp::on_frame(
-            step.observation,
-            &g,
-            Some(label),
-            step.perception.gripper.max_opening_m,
-        )
-    }) {
+    match step.perception.planned_grasp(label) {
         Some(g) => Decision {
             action: Action::Grasp(g),
             reason,

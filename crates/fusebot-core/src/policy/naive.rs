@@ -101,9 +101,7 @@ impl Policy for Naive {
                 "best grasp within {:.0} cm of the most probable voxel",
                 self.radius_m * 100.0
             );
-            if let Some(planned) =
-                PlannedGrasp::on_frame(obs, &g, Some(label), p.gripper.max_opening_m)
-            {
+            if let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label), &p.gripper) {
                 return Ok(Decision {
                     action: Action::Grasp(planned),
                     reason,

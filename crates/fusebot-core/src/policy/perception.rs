@@ -9,6 +9,7 @@ use crate::grasp_success::{GraspFeatures, SuccessPredictor};
 use crate::grid::GridSpec;
 use crate::gripper::GripperSpec;
 use crate::observation::Observation;
+use crate::top_down_grasp::TopDownGrasp;
 use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
 use crate::vision::segment::metres_to_pixels;
 use crate::vision::{
@@ -25,11 +26,11 @@ pub struct Perception {
     /// Grasp maps over the whole frame.
     pub grasps: GraspMaps,
     /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
-    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side); its
-    /// quality is `g_i` of eq. 2 as the perception's [`GraspScoring`] gives it: the best raw
-    /// grasp-map quality inside a feasible mask (0 when infeasible), or the calibrated
-    /// probability that the grasp lifts the item.
-    pub best: Vec<Option<Grasp>>,
+    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), planned in
+    /// the world; its pixel's quality is `g_i` of eq. 2 as the perception's [`GraspScoring`]
+    /// gives it: the best raw grasp-map quality inside a feasible mask (0 when infeasible), or
+    /// the calibrated probability that the grasp lifts the item.
+    pub best: Vec<Option<PlannedGrasp>>,
     /// Whether each mask's grasp is feasible: some closing axis lets both jaws descend clear
     /// of the surroundings with the item between them, and no neighbour lies on the item
     /// ([`CoverGraph::covered_fraction`] under [`MAX_COVERED_FRACTION`]).
@@ -191,9 +192,13 @@ impl Perception {
                 GraspScoring::RawMap => 0.0,
                 GraspScoring::Calibrated(m) => m.predict(&f) as f32,
             };
-            best.push(Some(Grasp {
-                quality: q,
-                ..mg.grasp
+            best.push(Some(PlannedGrasp {
+                label: Some(l),
+                pixel: Grasp {
+                    quality: q,
+                    ..mg.grasp
+                },
+                grasp: mg.world,
             }));
             feasible.push(ok);
             features.push(Some(f));
@@ -248,17 +253,15 @@ impl Perception {
     /// Marks infeasible, with `g_i` 0, every mask whose planned grasp repeats one of `failed`
     /// ([`super::grasp_memory`]); returns their labels (also added to
     /// [`Perception::repeats_ruled_out`]).
-    pub fn rule_out_repeats(&mut self, obs: &Observation, failed: &FailedGrasps) -> Vec<u16> {
+    pub fn rule_out_repeats(&mut self, failed: &FailedGrasps) -> Vec<u16> {
         let mut out = Vec::new();
         for i in 0..self.best.len() {
             let label = i as u16 + 1;
-            let Some(g) = self.best[i] else { continue };
-            let opening = self.gripper.max_opening_m;
-            let Some(planned) = PlannedGrasp::on_frame(obs, &g, Some(label), opening) else {
+            let Some(planned) = &mut self.best[i] else {
                 continue;
             };
-            if failed.repeats(&planned.position_world, planned.yaw_rad) {
-                self.best[i] = Some(Grasp { quality: 0.0, ..g });
+            if failed.repeats(&planned.grasp.centre_world, planned.grasp.yaw_rad) {
+                planned.pixel.quality = 0.0;
                 self.feasible[i] = false;
                 out.push(label);
             }
@@ -281,8 +284,13 @@ impl Perception {
         self.best_grasp(label).map_or(0.0, |g| g.quality as f64)
     }
 
-    /// The grasp of mask `label`.
+    /// The grasp of mask `label`, in the image (its quality is `g_i`).
     pub fn best_grasp(&self, label: u16) -> Option<Grasp> {
+        self.planned_grasp(label).map(|p| p.pixel)
+    }
+
+    /// The grasp of mask `label`, planned in the world.
+    pub fn planned_grasp(&self, label: u16) -> Option<PlannedGrasp> {
         (label as usize)
             .checked_sub(1)
             .and_then(|i| self.best.get(i).copied().flatten())
@@ -422,8 +430,13 @@ pub const OPENING_MARGIN_M: f64 = 0.005;
 /// A mask's planned grasp with what the robot sees of it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaskGrasp {
-    /// The grasp in the image (quality: the grasp-map quality given, or 0 without one).
+    /// The grasp in the image (quality: the grasp-map quality given, or 0 without one), for
+    /// logs and pictures.
     pub grasp: Grasp,
+    /// The grasp, world frame: centred on the depth point of the mask pixel nearest the
+    /// planned centre, on the chosen closing axis, the jaws fully open, closing the gripper's
+    /// grasp depth down.
+    pub world: TopDownGrasp,
     /// Whether the chosen axis is clear (both jaws descend free) and the chord fits the gripper.
     pub clear: bool,
     /// Its features; `covered_fraction` and `higher_neighbours` are 0 here (they need every
@@ -658,6 +671,7 @@ pub fn mask_grasp(
         at_image_border: at_border,
     };
     Some(MaskGrasp {
+        world: TopDownGrasp::new(c_world, phi, gripper.max_opening_m, gripper.grasp_depth_m),
         grasp: Grasp {
             u,
             v,
@@ -743,7 +757,7 @@ impl Perceiver {
             &self.gripper,
         )?;
         if belief.avoids_repeated_grasps() {
-            p.rule_out_repeats(obs, belief.failed_grasps());
+            p.rule_out_repeats(belief.failed_grasps());
         }
         Ok(p)
     }

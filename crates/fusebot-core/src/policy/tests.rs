@@ -170,7 +170,7 @@ fn every_policy_grasps_the_target_once_in_sight() {
         );
         let g = d.grasp().unwrap();
         assert!(
-            g.position_world.x > 0.1 && g.opening_m > 0.0,
+            g.grasp.centre_world.x > 0.1 && g.grasp.opening_m > 0.0,
             "{name}: {g:?}"
         );
     }
@@ -295,12 +295,23 @@ fn a_mask_grasp_closes_across_the_narrow_side_when_the_jaws_are_clear() {
     assert!((f.mask_area_m2 - 0.07 * 0.16).abs() < 0.002, "{f:?}");
     assert!(f.roundness < 0.6 && f.valid_depth_fraction > 0.99, "{f:?}");
     assert_eq!(f.map_quality, Some(0.9f32 as f64));
-    let p = PlannedGrasp::on_frame(&obs, &mg.grasp, Some(1), 0.085).unwrap();
-    assert!(p.closing_axis_world.x.abs() > 0.99, "{p:?}");
-    assert_eq!(p.opening_m, 0.085);
+    let p = mg.world;
+    assert!(p.closing_axis_world().x.abs() > 0.99, "{p:?}");
+    assert_eq!((p.opening_m, p.depth_m), (0.085, 0.03));
     assert!(
-        (p.position_world.x + 0.2).abs() < 0.01 && p.position_world.y.abs() < 0.02,
+        (p.centre_world.x + 0.2).abs() < 0.01 && p.centre_world.y.abs() < 0.02,
         "{p:?}"
+    );
+    // The image grasp of the pictures lifts back to the same world grasp.
+    let lifted = mg.grasp.lift(&obs, p.opening_m, p.depth_m).unwrap();
+    assert!(
+        (lifted.centre_world - p.centre_world).norm() < 1e-9,
+        "{lifted:?}"
+    );
+    let turn = (lifted.yaw_rad - p.yaw_rad).rem_euclid(std::f64::consts::PI);
+    assert!(
+        turn.min(std::f64::consts::PI - turn) < 1e-6,
+        "{lifted:?} {p:?}"
     );
     assert!(cover[1] < MAX_COVERED_FRACTION);
     // Too wide every way: a grasp is returned but marked infeasible.
@@ -483,7 +494,7 @@ fn perceive_remembering(obs: &Observation, b: &Belief) -> Perception {
     let mut p = Perception::from_parts(obs, masks(obs), uniform_maps(obs), &TargetColor::default())
         .unwrap();
     if b.avoids_repeated_grasps() {
-        p.rule_out_repeats(obs, b.failed_grasps());
+        p.rule_out_repeats(b.failed_grasps());
     }
     p
 }

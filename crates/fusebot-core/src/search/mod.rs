@@ -268,17 +268,17 @@ where
         let mut outcome_lifted = None;
         if let Action::Grasp(g) = &decision.action {
             let t = Instant::now();
-            let report = robot.execute(g).map_err(SearchError::Robot)?;
+            let report = robot.execute(&g.grasp).map_err(SearchError::Robot)?;
             record.timings.execute_ms = ms(t);
             actions += 1;
-            let p = g.position_world;
+            let p = g.grasp.centre_world;
             record.grasp = Some(LoggedGrasp {
                 label: g.label,
                 pixel: [g.pixel.u, g.pixel.v],
                 quality: g.pixel.quality as f64,
                 position: [p.x, p.y, p.z],
-                yaw_rad: g.yaw_rad,
-                opening_m: g.opening_m,
+                yaw_rad: g.grasp.yaw_rad,
+                opening_m: g.grasp.opening_m,
                 feasible: g.label.map(|l| perception.is_feasible(l)),
                 features: g.label.and_then(|l| perception.features_of(l).copied()),
             });

@@ -6,8 +6,8 @@ use crate::geometry::{CameraPose, Intrinsics};
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
 use crate::observation::Observation;
-use crate::policy::PlannedGrasp;
 use crate::rf::RfidRead;
+use crate::top_down_grasp::TopDownGrasp;
 use serde::Serialize;
 
 /// The square scan of paper §IV-A as the robot delivers it.
@@ -80,9 +80,10 @@ pub trait Robot {
     /// Moves the wrist camera to `pose` and takes one frame there.
     fn observe(&mut self, pose: &CameraPose) -> Result<Observation, Self::Error>;
 
-    /// Executes a top-down grasp (straight down at `grasp.position_world`, closing along
-    /// `grasp.yaw_rad`, opened to `grasp.opening_m`), lifts, and says what came up.
-    fn execute(&mut self, grasp: &PlannedGrasp) -> Result<GraspReport, Self::Error>;
+    /// Executes a top-down grasp (straight down over `grasp.centre_world`, the jaws opened to
+    /// `grasp.opening_m` along `grasp.closing_axis_world()`, closing `grasp.depth_m` below the
+    /// item's top), lifts, and says what came up.
+    fn execute(&mut self, grasp: &TopDownGrasp) -> Result<GraspReport, Self::Error>;
 
     /// The catalog of tagged items (EPC → box), as the warehouse knows it.
     fn catalog(&self) -> Catalog;

@@ -8,8 +8,9 @@ use crate::example::{BoxScene, SceneBox, camera_above};
 use crate::geometry::Intrinsics;
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
-use crate::policy::{PlannedGrasp, by_name};
+use crate::policy::by_name;
 use crate::rf::{Measurement, RfidRead};
+use crate::top_down_grasp::TopDownGrasp;
 use crate::vision::VisionSettings;
 use crate::vision::grasp::{AnalyticParams, GraspEstimator};
 use nalgebra::Point3;
@@ -88,13 +89,13 @@ impl Robot for BoxRobot {
         Ok(self.scene.render(&self.k, pose))
     }
 
-    fn execute(&mut self, grasp: &PlannedGrasp) -> Result<GraspReport, ArmError> {
+    fn execute(&mut self, grasp: &TopDownGrasp) -> Result<GraspReport, ArmError> {
         self.clock_s += 5.0;
         self.grasps += 1;
         if self.fail_at == Some(self.grasps) {
             return Err(ArmError("emergency stop"));
         }
-        let p = grasp.position_world;
+        let p = grasp.centre_world;
         // The highest box whose footprint holds the grasp point.
         let hit = (0..self.scene.boxes.len())
             .filter(|&i| {

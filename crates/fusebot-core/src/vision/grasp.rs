@@ -19,6 +19,7 @@ use crate::geometry::{CameraPose, Intrinsics};
 use crate::gripper::GripperSpec;
 use crate::image::DepthImage;
 use crate::observation::Observation;
+use crate::top_down_grasp::TopDownGrasp;
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -86,6 +87,49 @@ pub struct Grasp {
 }
 
 impl Grasp {
+    /// This image grasp of the grasp maps on `obs`, lifted into the world with the frame's
+    /// depth and pose: centred on the depth point of its pixel, closing in the horizontal plane
+    /// through it (the approach is straight down) along the direction the image shows along
+    /// its angle on that plane, the jaws `opening_m` apart and closing `depth_m` below the
+    /// item's top (metres). `None` when the pixel has no valid depth reading or lies outside
+    /// the image. This is the only place an image grasp becomes a world grasp.
+    pub fn lift(&self, obs: &Observation, opening_m: f64, depth_m: f64) -> Option<TopDownGrasp> {
+        if self.u >= obs.depth.width() || self.v >= obs.depth.height() {
+            return None;
+        }
+        let d = obs.depth.at(self.u, self.v);
+        if !DepthImage::is_valid(d) {
+            return None;
+        }
+        let k = &obs.intrinsics;
+        let d = d as f64;
+        let (u, v) = (self.u as f64, self.v as f64);
+        let centre = obs.pose.camera_to_world(&k.deproject(u, v, d));
+        // The maps' closing axis is (cos θ, −sin θ) in image (u, v): where the ray through the
+        // pixel one step along it meets the horizontal plane through the centre. For a camera
+        // looking straight down that plane is the centre's depth plane, so that point is the
+        // one at the same depth.
+        let (s, c) = (self.angle as f64).sin_cos();
+        let along = obs.pose.camera_to_world(&k.deproject(u + c, v - s, d));
+        let axis = along - centre;
+        let axis = if axis.z.abs() <= 1e-12 * axis.norm() {
+            axis
+        } else {
+            let origin = obs.pose.centre_world();
+            let ray = obs.pose.camera_to_world(&k.deproject(u + c, v - s, 1.0)) - origin;
+            let t = (centre.z - origin.z) / ray.z;
+            if ray.z.abs() > 1e-12 && t > 0.0 {
+                origin + ray * t - centre
+            } else {
+                axis
+            }
+        };
+        Some(
+            TopDownGrasp::along(centre, &axis, opening_m, depth_m)
+                .unwrap_or_else(|| TopDownGrasp::new(centre, 0.0, opening_m, depth_m)),
+        )
+    }
+
     /// The jaw opening in metres for a grasp on a surface `depth_m` metres from a camera with
     /// focal length `fx` pixels: `width · depth_m / fx`, capped at [`MAX_OPENING_M`].
     pub fn opening_m(&self, depth_m: f64, fx: f64) -> f64 {

@@ -148,7 +148,7 @@ pub fn step_picture(
         let (s, co) = (g.pixel.angle as f64).sin_cos();
         let (du, dv) = (co, -s);
         let d = obs.depth.at(g.pixel.u, g.pixel.v) as f64;
-        let half_px = 0.5 * g.opening_m * obs.intrinsics.fx / d.max(1e-3) / 2.0;
+        let half_px = 0.5 * g.grasp.opening_m * obs.intrinsics.fx / d.max(1e-3) / 2.0;
         let mut dot = |x: f64, y: f64, rgb| {
             if x >= 0.0 && y >= 0.0 {
                 c.fill(x as usize, y as usize, 2, 2, rgb);

@@ -312,8 +312,8 @@ const WRIST_M: f64 = 0.15;
 /// the grasp centre's height, a palm joining them, the wrist as a line upwards, a 1 cm sphere
 /// at the grasp centre and a label. Coloured by `outcome`.
 pub fn gripper_entity(g: &PlannedGrasp, outcome: GraspOutcome, t: Time) -> SceneEntity {
-    let yaw = UnitQuaternion::from_axis_angle(&NVector3::z_axis(), g.yaw_rad);
-    let centre = g.position_world.coords;
+    let yaw = UnitQuaternion::from_axis_angle(&NVector3::z_axis(), g.grasp.yaw_rad);
+    let centre = g.grasp.centre_world.coords;
     let at = |local: [f64; 3]| {
         let w = centre + yaw * NVector3::new(local[0], local[1], local[2]);
         [w.x, w.y, w.z]
@@ -329,20 +329,20 @@ pub fn gripper_entity(g: &PlannedGrasp, outcome: GraspOutcome, t: Time) -> Scene
         size: Vector3::new(size),
         color,
     };
-    let half = g.opening_m / 2.0 + FINGER_M[0] / 2.0;
+    let half = g.grasp.opening_m / 2.0 + FINGER_M[0] / 2.0;
     let top = FINGER_M[2];
     let mut e = SceneEntity::new(t, "grasp")
         .with_meta("outcome", outcome.name())
         .with_meta("mask", g.label.map_or("none".to_owned(), |l| l.to_string()))
         .with_meta("quality", g.pixel.quality)
-        .with_meta("yaw_rad", g.yaw_rad)
-        .with_meta("opening_m", g.opening_m);
+        .with_meta("yaw_rad", g.grasp.yaw_rad)
+        .with_meta("opening_m", g.grasp.opening_m);
     e.cubes = vec![
         cube([-half, 0.0, top / 2.0], FINGER_M),
         cube([half, 0.0, top / 2.0], FINGER_M),
         cube(
             [0.0, 0.0, top + PALM_M / 2.0],
-            [g.opening_m + 2.0 * FINGER_M[0], FINGER_M[1], PALM_M],
+            [g.grasp.opening_m + 2.0 * FINGER_M[0], FINGER_M[1], PALM_M],
         ),
     ];
     e.spheres.push(SpherePrimitive {
@@ -501,10 +501,12 @@ mod tests {
                 angle: 0.0,
                 width: 10.0,
             },
-            position_world: Point3::new(0.1, 0.2, 0.05),
-            closing_axis_world: NVector3::y(),
-            yaw_rad: std::f64::consts::FRAC_PI_2,
-            opening_m: 0.08,
+            grasp: crate::TopDownGrasp::new(
+                Point3::new(0.1, 0.2, 0.05),
+                std::f64::consts::FRAC_PI_2,
+                0.08,
+                0.03,
+            ),
         };
         let e = gripper_entity(&g, GraspOutcome::Executed(Lifted::Target), Time::from_ns(0));
         let [a, b, palm] = [&e.cubes[0], &e.cubes[1], &e.cubes[2]];
