@@ -11,7 +11,6 @@
 
 use crate::physics::{Physics, STATIC_USER_DATA};
 use crate::render::{RenderItem, TablePlane};
-use crate::robot::ScanPlan;
 use crate::scenario::{MAX_PAPER_COVERS, ScenarioSpec};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::sim::{Draw, SimObject, bounding_radius, drop_item, resting_rotation};
@@ -36,7 +35,7 @@ impl Viewer<'_> {
         let table = TablePlane {
             half_extent_m: self.spec.table.half_extent_m.map(|h| h as f32),
         };
-        ScanPlan::square(&self.spec.scan)
+        crate::robot::ScanPlan::square(&self.spec.scan)
             .camera_poses
             .iter()
             .map(|pose| {

@@ -51,6 +51,8 @@
 
 pub mod bench;
 mod burial;
+pub mod d4xx;
+pub mod dressing;
 pub mod episode;
 pub mod error;
 pub mod fault;
@@ -67,6 +69,7 @@ pub mod shapes;
 pub mod sim;
 pub mod truth;
 
+pub use dressing::{DressingSpec, SensorModel};
 pub use episode::{
     CONTENDER_NAMES, Contender, EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult,
     EpisodeRules, SearchSettings, StepRecord, StepView, run_episode, run_episode_in,

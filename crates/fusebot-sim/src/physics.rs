@@ -82,7 +82,7 @@ pub struct Spawn {
 }
 
 impl Physics {
-    /// A table of the scenario's size (and its tray, if any), nothing else.
+    /// A table of the scenario's size (and its tray and dressing pieces, if any), nothing else.
     pub fn new(spec: &ScenarioSpec) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2);
@@ -110,6 +110,17 @@ impl Physics {
                     Some(b),
                 );
             }
+        }
+        for piece in spec.dressing.pieces(spec) {
+            let b = world.insert_body(RigidBodyBuilder::fixed().pose(piece.pose_world));
+            let collider = piece
+                .shape
+                .collider()
+                .expect("dressing pieces are boxes and cylinders");
+            world.insert_collider(
+                collider.friction(friction).user_data(STATIC_USER_DATA),
+                Some(b),
+            );
         }
         Self {
             world,

@@ -20,6 +20,9 @@
 //!
 //! [faults]                 # injected faults, all 0 by default (see `fault.rs`)
 //! tag_dropout = 0.0
+//!
+//! [dressing]               # robot base, wall, second table, bin, oblique views, D4xx sensor;
+//! view_tilt_deg = 0.0      # all off by default (see `dressing.rs`)
 //! ```
 //!
 //! ```
@@ -29,6 +32,7 @@
 //! assert!(fusebot_sim::ScenarioSpec::from_toml_str("piles = 7\n").is_err());
 //! ```
 
+use crate::dressing::DressingSpec;
 use crate::fault::FaultSpec;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -74,6 +78,10 @@ pub struct ScenarioSpec {
     pub timing: TimingSpec,
     /// Faults injected beyond the sensors' and the gripper's own noise (none by default).
     pub faults: FaultSpec,
+    /// Scene dressing outside the workspace, oblique views and the D4xx sensor model (none by
+    /// default; left out of the TOML when off, so undressed scenarios serialize as before).
+    #[serde(skip_serializing_if = "DressingSpec::is_off")]
+    pub dressing: DressingSpec,
 }
 
 impl Default for ScenarioSpec {
@@ -95,6 +103,7 @@ impl Default for ScenarioSpec {
             meshes: MeshSpec::default(),
             timing: TimingSpec::default(),
             faults: FaultSpec::default(),
+            dressing: DressingSpec::default(),
         }
     }
 }
@@ -347,7 +356,8 @@ pub struct SpecError {
     pub reason: String,
 }
 
-fn bad(field: &str, value: impl std::fmt::Debug, reason: &str) -> SpecError {
+/// A [`SpecError`] for `field` (dotted) holding `value`.
+pub(crate) fn bad(field: &str, value: impl std::fmt::Debug, reason: &str) -> SpecError {
     SpecError {
         field: field.to_owned(),
         value: format!("{value:?}"),
@@ -493,6 +503,7 @@ impl ScenarioSpec {
                 "must be in [0, 1]",
             ));
         }
+        self.dressing.validate_against(self)?;
         let tm = &self.timing;
         if !(tm.arm_speed_m_s > 0.0) || !(tm.grasp_s >= 0.0) || !(tm.scan_stop_s >= 0.0) {
             return Err(bad(

@@ -4,7 +4,7 @@
 
 use crate::render::Raster;
 use crate::scenario::CameraSpec;
-use fusebot_core::{DepthImage, RgbImage};
+use fusebot_core::{DepthImage, Intrinsics, RgbImage};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -12,6 +12,21 @@ use rayon::prelude::*;
 
 /// Colour of the table top (8-bit RGB).
 pub const TABLE_RGB: [u8; 3] = [196, 186, 168];
+
+/// The D415-like camera mode of `width × height` pixels: fx = fy = 615 · height / 480 (the
+/// colour camera's 615 px at 640×480, 922.5 px at 1280×720, 1383.75 px at 1920×1080), the
+/// principal point at the image centre. At 640×480 it is [`Intrinsics::d415_default`].
+pub fn d4xx_intrinsics(width: usize, height: usize) -> Intrinsics {
+    let f = 615.0 * height as f64 / 480.0;
+    Intrinsics::pinhole(
+        width,
+        height,
+        f,
+        f,
+        (width as f64 - 1.0) / 2.0,
+        (height as f64 - 1.0) / 2.0,
+    )
+}
 
 /// Rows per band of the sensor model; each band draws from its own stream.
 const BAND_ROWS: usize = 32;
@@ -148,6 +163,13 @@ mod tests {
             id: vec![0; w * h],
             shade: vec![1.0; w * h],
         }
+    }
+
+    #[test]
+    fn the_640_by_480_mode_is_the_default_camera() {
+        assert_eq!(d4xx_intrinsics(640, 480), Intrinsics::d415_default());
+        let k = d4xx_intrinsics(1280, 720);
+        assert_eq!((k.fx, k.ppx, k.ppy), (922.5, 639.5, 359.5));
     }
 
     #[test]

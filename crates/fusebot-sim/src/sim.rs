@@ -5,6 +5,8 @@
 //! [`Simulator::execute`](crate::grasp); the ground truth only through [`Simulator::truth`] and
 //! [`Simulator::instances`], for evaluation and oracle code.
 
+use crate::d4xx::apply_d4xx;
+use crate::dressing::SensorModel;
 use crate::error::SimError;
 use crate::fault::{FaultInjector, FaultSpec, MAX_FRAME_RETRIES};
 use crate::mesh::MeshLibrary;
@@ -65,6 +67,8 @@ pub struct Simulator {
     pub(crate) sensor_rng: ChaCha8Rng,
     pub(crate) rfid_rng: ChaCha8Rng,
     pub(crate) grasp_rng: ChaCha8Rng,
+    /// The D4xx sensor model's stream (drawn from only with `[dressing] sensor = "d4xx"`).
+    pub(crate) dressing_rng: ChaCha8Rng,
     /// The scenario's injected faults (nothing happens with none).
     pub(crate) faults: FaultInjector,
     pub(crate) clock: MotionClock,
@@ -72,7 +76,7 @@ pub struct Simulator {
     pub(crate) settle_steps: usize,
     /// Items the `paper` burial laid over the target.
     pub(crate) covers_laid: Option<usize>,
-    /// Tray walls: surface and `T_world_wall`, rendered as table (id 0).
+    /// Tray walls and dressing pieces: surface and `T_world_wall`, rendered as table (id 0).
     pub(crate) walls: Vec<(LocalMesh, Pose3)>,
 }
 
@@ -317,7 +321,9 @@ impl Simulator {
         let mut sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
         sim.covers_laid = covers_laid;
         if spec.fully_occluded {
-            for (k, pose) in sim.scan_plan().camera_poses.iter().enumerate() {
+            // From the untilted square scan: the pile is hidden as one arranges it, looking
+            // from above; tilted views (`dressing.view_tilt_deg`) may see more of it.
+            for (k, pose) in ScanPlan::square(&spec.scan).camera_poses.iter().enumerate() {
                 let seen = sim.target_pixels(pose);
                 if seen > 0 {
                     return Err(Draw::Reject(format!(
@@ -351,6 +357,7 @@ impl Simulator {
             sensor_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, 1 << 32)),
             rfid_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 1)),
             grasp_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 2)),
+            dressing_rng: ChaCha8Rng::seed_from_u64(sub_seed(spec.seed, (1 << 32) + 8)),
             faults: FaultInjector::new(spec.faults, &tags, |k| {
                 sub_seed(spec.seed, (1 << 32) + 16 + k)
             }),
@@ -436,9 +443,16 @@ impl Simulator {
         &self.intrinsics
     }
 
-    /// The square scan of the scenario.
+    /// The square scan of the scenario, its views tilted by the dressing's `view_tilt_deg`.
     pub fn scan_plan(&self) -> ScanPlan {
-        ScanPlan::square(&self.spec.scan)
+        crate::dressing::scan_plan(&self.spec)
+    }
+
+    /// Renders every frame from now on with intrinsics `k` (a camera mode of another
+    /// resolution, e.g. [`crate::sensor::d4xx_intrinsics`]); the scene is unchanged. The scene
+    /// was drawn (and the target's occlusion checked) at the default 640×480.
+    pub fn set_intrinsics(&mut self, k: Intrinsics) {
+        self.intrinsics = k;
     }
 
     /// Seconds of robot time spent so far (travel, scans, grasps).
@@ -489,6 +503,17 @@ impl Simulator {
         let palette = self.palette();
         let (mut depth, color) =
             apply_sensor(raster, &palette, &self.spec.camera, &mut self.sensor_rng);
+        if self.spec.dressing.sensor == SensorModel::D4xx {
+            apply_d4xx(
+                raster,
+                &palette,
+                &self.spec.dressing.d4xx,
+                self.spec.camera.edge_threshold_m,
+                &self.intrinsics,
+                &mut depth,
+                &mut self.dressing_rng,
+            );
+        }
         self.faults.punch_holes(&mut depth);
         Observation {
             depth,
@@ -934,7 +959,7 @@ pub(crate) fn target_pixels_among(
     r.id.iter().filter(|&&i| i == target.id).count()
 }
 
-/// The tray walls of a scenario as render meshes with `T_world_wall`.
+/// The tray walls and dressing pieces of a scenario as render meshes with `T_world_wall`.
 fn wall_meshes(spec: &ScenarioSpec) -> Vec<(LocalMesh, Pose3)> {
     crate::physics::tray_walls(spec)
         .into_iter()
@@ -944,6 +969,12 @@ fn wall_meshes(spec: &ScenarioSpec) -> Vec<(LocalMesh, Pose3)> {
             };
             (shape.local_mesh(), Pose3::from_translation(c))
         })
+        .chain(
+            spec.dressing
+                .pieces(spec)
+                .into_iter()
+                .map(|p| (p.shape.local_mesh(), p.pose_world)),
+        )
         .collect()
 }
 
