@@ -116,6 +116,8 @@ pub(super) fn check(c: &RunConfig) -> Checked {
         false,
         FRAC_PI_2,
     )?;
+    non_negative(&format!("{f}hole_fill_max_m2"), s.hole_fill_max_m2)?;
+    non_negative(&format!("{f}fragment_border_m"), s.fragment_border_m)?;
     positive(&format!("{f}plane_band_m"), s.plane_band)?;
     positive(&format!("{f}plane_inlier_m"), s.plane_inlier)?;
     count(

@@ -1,7 +1,8 @@
 //! Perception: what one RGB-D frame tells the extraction policy.
 //!
 //! - [`segment`]: instance masks, from depth (table removal, discontinuities, creases) or from
-//!   an external `frames/NNN.masks.png`.
+//!   an external `frames/NNN.masks.png`; [`hole_fill`]: the small holes of a stereo depth
+//!   frame filled from the surface around them, before segmenting.
 //! - [`grasp`]: per-pixel top-down grasp quality, angle and opening for a whole frame, from
 //!   GG-CNN ([`ggcnn`]) or, without weights, from an analytic model; [`GraspModel`] says which.
 //! - [`detect`]: the "target in sight" test by HSV colour thresholds, and [`target_size`]:
@@ -42,6 +43,7 @@ pub mod detect;
 pub mod error;
 pub mod ggcnn;
 pub mod grasp;
+pub mod hole_fill;
 pub mod npz;
 pub mod segment;
 pub mod target_size;

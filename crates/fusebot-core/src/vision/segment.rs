@@ -2,6 +2,9 @@
 //!
 //! [`Segmenter`] is the seam for other segmenters (a learned one, say). [`DepthSegmenter`]
 //! works from depth alone:
+//! 0. small holes (no reading) enclosed by one surface are filled from that surface
+//!    ([`super::hole_fill`], up to `hole_fill_max_m2`), so that a stereo camera's holes do not
+//!    cut items in two;
 //! 1. every pixel is lifted to the world frame with the intrinsics and `T_world_camera`;
 //! 2. the table plane is the pose's z = 0, checked by a RANSAC plane fit over the pixels near
 //!    it: when the fit finds a well-supported, nearly horizontal plane, heights are measured
@@ -18,7 +21,10 @@
 //!    components smaller than `min_area_m2` merge into the neighbour they share the longest
 //!    border with, or are dropped when they touch none;
 //! 6. the other foreground pixels (item sides, rims) then take the label of the nearest
-//!    instance they connect to, so that two items with flush sides do not merge through them.
+//!    instance they connect to, so that two items with flush sides do not merge through them;
+//! 7. (off by default) two instances whose non-side pixels meet across joined edges along at
+//!    least `fragment_border_m` are fragments of one surface (cut apart by a hole and the band
+//!    around it where normals cannot be measured) and merge.
 //!
 //! Every threshold is metric, so the result does not depend on the image's resolution: a
 //! length `L` becomes `max(1, round(L · f / depth))` pixels at each pixel (`f` the mean focal
@@ -29,6 +35,7 @@
 //! one (0 = background, 1..N = instances, 8- or 16-bit: the WISDOM dataset's layout).
 
 use super::error::VisionError;
+use super::hole_fill::fill_surface_holes;
 use crate::grid::GridSpec;
 use crate::image::DepthImage;
 use crate::io::FrameFiles;
@@ -236,6 +243,17 @@ pub struct SegmentParams {
     /// RANSAC: a fitted plane is used only if this fraction of the candidates are inliers.
     /// Default 0.5.
     pub plane_min_support: f64,
+    /// Enclosed holes up to this area (m², pixel footprints at the depth of the hole's rim)
+    /// whose rim lies on one surface are filled from it before segmenting
+    /// ([`super::hole_fill`]); 0 fills nothing. Default 3e-4 (a disc of 1 cm radius: the D4xx
+    /// model's holes are at most 8 mm in radius).
+    pub hole_fill_max_m2: f64,
+    /// Two masks whose upward-facing (or normal-less) pixels meet across joined edges (no
+    /// jump, no crease) along at least this much border are fragments of one surface and
+    /// merge, metres; 0 merges nothing. Default 0 (off): at 0.0066 m (twice `normal_step_m`)
+    /// it also merges touching items, and `perception-eval` on calibration seeds 1000–1019
+    /// lost recall with it (plain 640×480 0.933 → 0.898, dressed 0.870 → 0.773).
+    pub fragment_border_m: f64,
 }
 
 impl Default for SegmentParams {
@@ -255,6 +273,8 @@ impl Default for SegmentParams {
             plane_iterations: 64,
             plane_max_tilt: 10f64.to_radians(),
             plane_min_support: 0.5,
+            hole_fill_max_m2: 3e-4,
+            fragment_border_m: 0.0,
         }
     }
 }
@@ -485,6 +505,22 @@ impl DepthSegmenter {
                 (w, h),
             ));
         }
+        let filled;
+        let obs = if p.hole_fill_max_m2 > 0.0 {
+            filled = Observation {
+                depth: fill_surface_holes(
+                    &obs.depth,
+                    k,
+                    p.hole_fill_max_m2,
+                    p.depth_jump,
+                    p.depth_jump_ratio,
+                ),
+                ..obs.clone()
+            };
+            &filled
+        } else {
+            obs
+        };
         let points = Self::world_points(obs);
         let plane = self.table_plane(&points);
         let depth = obs.depth.as_slice();
@@ -636,6 +672,20 @@ impl DepthSegmenter {
                 }
             }
         }
+        let not_side: Vec<bool> = normals
+            .iter()
+            .map(|n| n[0].is_nan() || n[2] >= cos_wall)
+            .collect();
+        let count = merge_fragments(
+            &mut labels,
+            count,
+            (w, h),
+            (&joined_right, &joined_down),
+            &not_side,
+            depth,
+            k,
+            p.fragment_border_m,
+        );
         Ok((
             InstanceMasks {
                 width: w,
@@ -690,6 +740,78 @@ impl DepthSegmenter {
         });
         n
     }
+}
+
+/// Step 7 of the segmenter: labels whose pixels meet across joined edges (no depth jump, no
+/// crease) between pixels that are not item sides (facing up, or without a measurable normal)
+/// along at least `min_border_m` metres of border (each such edge counts `depth / f` metres)
+/// are one surface cut apart (by a sensor hole and the band around it where normals cannot be
+/// measured) and merge. Labels are renumbered 1..N in order of first appearance; returns N.
+#[allow(clippy::too_many_arguments)]
+fn merge_fragments(
+    labels: &mut [u16],
+    count: usize,
+    (w, h): (usize, usize),
+    (right, down): (&[bool], &[bool]),
+    not_side: &[bool],
+    depth: &[f32],
+    k: &crate::geometry::Intrinsics,
+    min_border_m: f64,
+) -> usize {
+    if min_border_m.is_nan() || min_border_m <= 0.0 || count < 2 {
+        return count;
+    }
+    let f = 0.5 * (k.fx + k.fy);
+    let mut border: std::collections::BTreeMap<(u16, u16), f64> = Default::default();
+    for i in 0..w * h {
+        let a = labels[i];
+        if a == 0 || !not_side[i] {
+            continue;
+        }
+        let across = [
+            (right[i] && i % w + 1 < w).then_some(i + 1),
+            (down[i] && i + w < w * h).then_some(i + w),
+        ];
+        for j in across.into_iter().flatten() {
+            let b = labels[j];
+            if b == 0 || b == a || !not_side[j] {
+                continue;
+            }
+            *border.entry((a.min(b), a.max(b))).or_default() += depth[i] as f64 / f;
+        }
+    }
+    let mut parent: Vec<u16> = (0..=count as u16).collect();
+    fn root(parent: &mut [u16], mut x: u16) -> u16 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    let mut merged = false;
+    for (&(a, b), &len) in &border {
+        if len >= min_border_m {
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
+                merged = true;
+            }
+        }
+    }
+    if !merged {
+        return count;
+    }
+    let mut new_of_root = vec![0u16; count + 1];
+    let mut n = 0u16;
+    for l in labels.iter_mut().filter(|l| **l > 0) {
+        let r = root(&mut parent, *l) as usize;
+        if new_of_root[r] == 0 {
+            n += 1;
+            new_of_root[r] = n;
+        }
+        *l = new_of_root[r];
+    }
+    n as usize
 }
 
 /// The 4-neighbours of pixel `i` in a `w × h` image with whether the edge to each is joined
@@ -1124,6 +1246,123 @@ mod tests {
             plane.offset
         );
         assert_eq!(masks.count(), 1, "areas {:?}", masks.areas());
+    }
+
+    /// A narrow box (2.4 cm × 10 cm, top 0.65 m from the camera) with a stereo hole of
+    /// 7 px (≈ 7.4 mm) radius in the middle of its top: the hole and the band around it where
+    /// normals cannot be measured cut the top's seed pixels in two.
+    fn box_with_a_hole() -> (Observation, SceneBox) {
+        let (k, pose) = camera();
+        let b = SceneBox::on_table(0.0, 0.0, [0.024, 0.1, 0.05], [200, 30, 30]);
+        let mut obs = render_boxes(&k, &pose, std::slice::from_ref(&b));
+        let centre = Point3::new(b.centre.x, b.centre.y, b.centre.z + b.half[2]);
+        let (cu, cv) = k.project(&pose.world_to_camera(&centre)).unwrap();
+        let (cu, cv) = (cu.round() as i64, cv.round() as i64);
+        for v in cv - 7..=cv + 7 {
+            for u in cu - 7..=cu + 7 {
+                if (u - cu).pow(2) + (v - cv).pow(2) <= 49 {
+                    obs.depth.set(u as usize, v as usize, 0.0);
+                }
+            }
+        }
+        (obs, b)
+    }
+
+    fn segment_with(obs: &Observation, hole_fill_max_m2: f64, fragment_border_m: f64) -> usize {
+        DepthSegmenter::new(SegmentParams {
+            hole_fill_max_m2,
+            fragment_border_m,
+            ..SegmentParams::default()
+        })
+        .segment(obs)
+        .unwrap()
+        .count()
+    }
+
+    #[test]
+    fn a_hole_that_cuts_an_item_in_two_splits_it_without_steps_0_and_7() {
+        let (obs, _) = box_with_a_hole();
+        assert_eq!(segment_with(&obs, 0.0, 0.0), 2);
+    }
+
+    #[test]
+    fn hole_filling_keeps_an_item_with_a_hole_in_one_piece() {
+        let (obs, b) = box_with_a_hole();
+        assert_eq!(
+            segment_with(&obs, SegmentParams::default().hole_fill_max_m2, 0.0),
+            1
+        );
+        // The filled top is labelled, centre included.
+        let masks = DepthSegmenter::new(SegmentParams {
+            fragment_border_m: 0.0,
+            ..SegmentParams::default()
+        })
+        .segment(&obs)
+        .unwrap();
+        assert_eq!(label_under(&masks, &obs, &b), 1);
+        // A hole larger than the limit is left alone.
+        assert_eq!(segment_with(&obs, 1e-4, 0.0), 2);
+    }
+
+    #[test]
+    fn fragments_of_one_surface_merge_when_step_7_is_on() {
+        let (obs, _) = box_with_a_hole();
+        // Step 7 is off by default.
+        assert_eq!(SegmentParams::default().fragment_border_m, 0.0);
+        assert_eq!(segment_with(&obs, 0.0, 0.0066), 1);
+        // Their shared border (about 2 × 4 mm beside the hole) is below a 5 cm requirement.
+        assert_eq!(segment_with(&obs, 0.0, 0.05), 2);
+    }
+
+    #[test]
+    fn merge_fragments_needs_a_joined_border_of_upward_pixels_long_enough() {
+        // Labels 1 | 2 | 3 side by side in 30 × 20 px at 0.6 m (≈ 1 mm per pixel): 1 and 2
+        // meet along 20 px ≈ 19.5 mm; 2 and 3 meet only where `not_side` allows.
+        let (w, h) = (30, 20);
+        let k = Intrinsics {
+            width: w,
+            height: h,
+            ..Intrinsics::d415_default()
+        };
+        let labels: Vec<u16> = (0..w * h).map(|i| 1 + (i % w / 10) as u16).collect();
+        let depth = vec![0.6f32; w * h];
+        let joined = vec![true; w * h];
+        let run = |not_side: &[bool], right: &[bool], border_m: f64| {
+            let mut l = labels.clone();
+            let n = merge_fragments(
+                &mut l,
+                3,
+                (w, h),
+                (right, &joined),
+                not_side,
+                &depth,
+                &k,
+                border_m,
+            );
+            (n, l)
+        };
+        let up = vec![true; w * h];
+        // Everything joined and facing up: one surface.
+        let (n, l) = run(&up, &joined, 0.0066);
+        assert_eq!(n, 1);
+        assert!(l.iter().all(|&x| x == 1));
+        // Off, or a border requirement longer than the 19.5 mm they share: nothing merges.
+        assert_eq!(run(&up, &joined, 0.0).0, 3);
+        assert_eq!(run(&up, &joined, 0.03).0, 3);
+        // Column 20 (label 3's first) an item side in all but 3 rows: 2 and 3 share ~3 mm.
+        let mut side = up.clone();
+        for v in 3..h {
+            side[v * w + 20] = false;
+        }
+        let (n, l) = run(&side, &joined, 0.0066);
+        assert_eq!(n, 2);
+        assert_eq!((l[0], l[10], l[20]), (1, 1, 2));
+        // The edges between columns 19 and 20 cut (a jump or a crease): 2 and 3 stay apart.
+        let mut right = joined.clone();
+        for v in 0..h {
+            right[v * w + 19] = false;
+        }
+        assert_eq!(run(&up, &right, 0.0066).0, 2);
     }
 
     #[test]
