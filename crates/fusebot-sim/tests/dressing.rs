@@ -138,7 +138,7 @@ fn segmentation_of_a_dressed_scene_keeps_no_pixel_outside_the_workspace() {
     let spec = dressed(7, 55.0, SensorModel::D4xx);
     let mut sim = Simulator::new(&spec).unwrap();
     let ws = sim.scan_config().workspace;
-    let segmenter = DepthSegmenter::default().with_workspace(ws.clone());
+    let segmenter = DepthSegmenter::default().with_workspace(ws);
     let mut labelled = 0;
     for pose in sim.scan_plan().camera_poses.iter().take(4) {
         let obs = sim.capture(pose);
