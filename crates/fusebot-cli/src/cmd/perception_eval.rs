@@ -1,11 +1,21 @@
-//! `fusebot perception-eval [--scenes N] [--seed S] [--out DIR]`: measures the perception stack
-//! on simulated scenes against the simulator's ground truth (issue 5, "Measured quality").
+//! `fusebot perception-eval [--scenes N] [--seed S] [--out DIR] [--dressing plain|dressed|both]
+//! [--resolution 640x480,1280x720]`: measures the perception stack on simulated scenes against
+//! the simulator's ground truth (issue 5, "Measured quality"; issue 12, dressed frames).
+//!
+//! Every (dressing, resolution) pair is a *condition*. Dressed scenes are [`dressed_spec`]: the
+//! default scenario plus robot base, wall, second table, a bin, the D4xx sensor model and the
+//! views tilted 5° · (seed mod 14) from vertical. Each scene is built and scanned once at
+//! 640×480; the evaluated view is taken again in every other camera mode, and items smaller
+//! than [`min_gt_pixels`] (400 px at 640×480, scaled with the pixel footprint) are ignored.
+//! Grasps are measured on the plain 640×480 frames only. With the defaults (plain, 640×480)
+//! the output is that of issue 5.
 //!
 //! For each scene seed `S, S+1, …` (the default [`ScenarioSpec`] otherwise):
 //! - the square scan is run and ONE frame is evaluated: the scan view with the most
 //!   ground-truth item pixels (the first such view on ties);
-//! - **segmentation**: [`DepthSegmenter::default`], inside the scene's workspace box, on that
-//!   frame against the simulator's instance image. Ground-truth items with at least [`MIN_GT_PIXELS`] visible pixels are
+//! - **segmentation**: [`DepthSegmenter::default`] (or `--config`'s `[perception.segment]`),
+//!   inside the scene's workspace box, on that frame against the simulator's instance image.
+//!   Ground-truth items with at least [`MIN_GT_PIXELS`] visible pixels are
 //!   *evaluated*; visible items with fewer are *ignored*. Predicted masks and evaluated items
 //!   are matched one-to-one, greedily by decreasing IoU, among pairs with IoU ≥ 0.5. A match is
 //!   a true positive; an evaluated item left unmatched is a false negative; a predicted mask
@@ -24,12 +34,12 @@
 use super::models::{Weights, find_weights};
 use crate::exit::BadInput;
 use anyhow::Context;
-use fusebot_core::Observation;
+use fusebot_core::config::RunConfig;
 use fusebot_core::io::Outputs;
-use fusebot_core::vision::{
-    AnalyticParams, DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter,
-};
-use fusebot_sim::{Grasp, GraspFailure, Lifted, ScenarioSpec, Simulator};
+use fusebot_core::vision::{DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter};
+use fusebot_core::{Intrinsics, Observation};
+use fusebot_sim::sensor::d4xx_intrinsics;
+use fusebot_sim::{DressingSpec, Grasp, GraspFailure, Lifted, ScenarioSpec, Simulator};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
@@ -60,6 +70,23 @@ pub struct Args {
     /// only the analytic model is measured.
     #[arg(long)]
     pub models: Option<PathBuf>,
+    /// Which scenes: `plain` (the default scenario), `dressed` (robot base, wall, second table,
+    /// bin, D4xx sensor, views tilted 0–65°; see [`dressed_spec`]) or `both`.
+    #[arg(long, value_enum, default_value = "plain")]
+    pub dressing: DressingChoice,
+    /// Camera modes to evaluate, comma-separated `WIDTHxHEIGHT` (fx = fy = 615 · height / 480);
+    /// every mode evaluates the same view of the same scene.
+    #[arg(long, default_value = "640x480")]
+    pub resolution: String,
+    /// Dressed scenes from this scenario file (its `[dressing]` and every other field; the seed
+    /// and the view tilt are set per scene as for the built-in dressed scenes).
+    #[arg(long)]
+    pub dressed_scenario: Option<PathBuf>,
+    /// A run configuration (docs/formats.md) whose `[perception.segment]` and
+    /// `[perception.analytic]` set the segmenter and the analytic grasp model (default: their
+    /// defaults); its other tables are checked and otherwise unused.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Segmentation counts of one frame.
@@ -129,6 +156,7 @@ fn evaluate_segmentation(
     masks: &InstanceMasks,
     gt: &[u16],
     shape_of: &dyn Fn(u16) -> &'static str,
+    min_gt_pixels: usize,
 ) -> SegCounts {
     let mut gt_area: BTreeMap<u16, usize> = BTreeMap::new();
     let mut pred_area: BTreeMap<u16, usize> = BTreeMap::new();
@@ -151,13 +179,13 @@ fn evaluate_segmentation(
     };
     let evaluated: Vec<u16> = gt_area
         .iter()
-        .filter(|(_, a)| **a >= MIN_GT_PIXELS)
+        .filter(|(_, a)| **a >= min_gt_pixels)
         .map(|(g, _)| *g)
         .collect();
     // Candidate pairs with IoU ≥ threshold, best first (ties: lower item id, lower label).
     let mut pairs: Vec<(f64, u16, u16)> = inter
         .keys()
-        .filter(|(_, g)| gt_area[g] >= MIN_GT_PIXELS)
+        .filter(|(_, g)| gt_area[g] >= min_gt_pixels)
         .map(|&(p, g)| (iou(p, g), g, p))
         .filter(|(x, _, _)| *x >= IOU_THRESHOLD)
         .collect();
@@ -193,7 +221,7 @@ fn evaluate_segmentation(
         }
         let covers_ignored = gt_area
             .iter()
-            .any(|(&g, &a)| a < MIN_GT_PIXELS && iou(p, g) >= IOU_THRESHOLD);
+            .any(|(&g, &a)| a < min_gt_pixels && iou(p, g) >= IOU_THRESHOLD);
         if covers_ignored {
             c.ignored_predictions += 1;
             continue;
@@ -370,123 +398,149 @@ impl GraspTally {
     }
 }
 
-/// Runs `fusebot perception-eval`.
-pub fn run(a: Args) -> anyhow::Result<()> {
-    if a.scenes == 0 {
-        return Err(BadInput("--scenes must be at least 1".into()).into());
-    }
-    let mut outputs = Outputs::new();
-    let ggcnn = match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
-        Weights::Found(file) => {
-            eprintln!("GG-CNN weights: {}", file.display());
-            outputs.protect(&file);
-            Some(GraspEstimator::ggcnn(&file).map_err(|e| BadInput(e.to_string()))?)
-        }
-        Weights::NotFound(looked) => {
-            eprintln!("no GG-CNN weights found ({looked}): measuring the analytic model only");
-            None
-        }
-    };
-    let analytic = GraspEstimator::Analytic(AnalyticParams::default());
-    let segmenter = DepthSegmenter::default();
-    let mut total = SegCounts::default();
-    let (mut tally_ggcnn, mut tally_analytic) = (GraspTally::default(), GraspTally::default());
-    let mut scenes_json = Vec::new();
-    println!(
-        "{:>6} {:>5} {:>4} {:>4} {:>4} {:>4} {:>4} {:>6} {:>14} {:>14}",
-        "seed", "view", "gt", "ign", "pred", "tp", "fp", "mIoU", "ggcnn", "analytic"
-    );
-    for seed in a.seed..a.seed + a.scenes {
-        let spec = ScenarioSpec {
-            seed,
-            ..ScenarioSpec::default()
-        };
-        let mut sim = Simulator::new(&spec).with_context(|| format!("scene of seed {seed}"))?;
-        let scan = sim.scan().with_context(|| format!("scan of seed {seed}"))?;
-        // The view with the most ground-truth item pixels (first on ties).
-        let mut best_view = (0usize, 0usize, Vec::new());
-        for (i, pose) in scan.plan.camera_poses.iter().enumerate() {
-            let ids = sim.instances(pose);
-            let n = ids.iter().filter(|&&g| g != 0).count();
-            if i == 0 || n > best_view.1 {
-                best_view = (i, n, ids);
-            }
-        }
-        let (view, _, gt) = best_view;
-        let obs = &scan.observations[view];
-        let truth = sim.truth();
-        let shapes: HashMap<u16, &'static str> = truth
-            .objects
-            .iter()
-            .map(|o| (o.id, o.shape.kind_name()))
-            .collect();
-        let masks = segmenter
-            .clone()
-            .with_workspace(sim.scan_config().workspace)
-            .segment(obs)
-            .with_context(|| format!("segmenting seed {seed}"))?;
-        let shape_of = |g: u16| shapes.get(&g).copied().unwrap_or("unknown");
-        let seg = evaluate_segmentation(&masks, &gt, &shape_of);
-        total.add(&seg);
+/// Which scenes `--dressing` evaluates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DressingChoice {
+    /// The default scenario (no dressing).
+    Plain,
+    /// The default scenario with [`dressed_spec`]'s dressing.
+    Dressed,
+    /// Both, plain first.
+    Both,
+}
 
-        let run_model = |est: &GraspEstimator| -> anyhow::Result<GraspResult> {
-            let maps = est.grasp_maps(obs)?;
-            best_grasp_outcome(&spec, obs, &gt, &masks, &maps)
-        };
-        let g_ggcnn = match &ggcnn {
-            Some(est) => Some(run_model(est).with_context(|| format!("GG-CNN on seed {seed}"))?),
-            None => None,
-        };
-        let g_analytic =
-            run_model(&analytic).with_context(|| format!("analytic grasp on seed {seed}"))?;
-        if let Some(g) = &g_ggcnn {
-            tally_ggcnn.add(g);
-        }
-        tally_analytic.add(&g_analytic);
-        println!(
-            "{:>6} {:>5} {:>4} {:>4} {:>4} {:>4} {:>4} {:>6.3} {:>14} {:>14}",
-            seed,
-            view,
-            seg.evaluated,
-            seg.ignored_items,
-            seg.predicted,
-            seg.tp,
-            seg.fp,
-            seg.mean_iou(),
-            g_ggcnn.as_ref().map_or("-", |g| g.outcome.as_str()),
-            g_analytic.outcome,
-        );
-        scenes_json.push(json!({
-            "seed": seed,
-            "view": view,
-            "evaluated_items": seg.evaluated,
-            "ignored_items": seg.ignored_items,
-            "predicted_masks": seg.predicted,
-            "true_positives": seg.tp,
-            "false_positives": seg.fp,
-            "ignored_predictions": seg.ignored_predictions,
-            "precision": seg.precision(),
-            "recall": seg.recall(),
-            "mean_iou": seg.mean_iou(),
-            "grasp_ggcnn": g_ggcnn.as_ref().map(GraspResult::to_json),
-            "grasp_analytic": g_analytic.to_json(),
-        }));
+/// A camera mode `WIDTHxHEIGHT` of `--resolution`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Resolution {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+}
+
+impl std::fmt::Display for Resolution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
     }
-    let by_shape: BTreeMap<&str, Value> = total
-        .by_shape
-        .iter()
-        .map(|(k, v)| {
-            (
-                *k,
-                json!({"evaluated": v[0], "matched": v[1], "merged": v[2], "split": v[3], "missed": v[4], "partial": v[5], "fragment_false_positives": v[6]}),
-            )
+}
+
+/// Parses `640x480`.
+fn parse_resolution(s: &str) -> Result<Resolution, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT (e.g. 640x480)"))?;
+    let px = |t: &str| {
+        t.trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|&n| (16..=4096).contains(&n))
+            .ok_or_else(|| format!("`{t}` in `{s}` is not a size of 16 to 4096 pixels"))
+    };
+    Ok(Resolution {
+        width: px(w)?,
+        height: px(h)?,
+    })
+}
+
+/// The view tilt of dressed scene `seed`, degrees from vertical: 0°, 5°, …, 65° in turn.
+pub fn dressed_tilt_deg(seed: u64) -> f64 {
+    5.0 * (seed % 14) as f64
+}
+
+/// The dressed scenario of `seed`: the default scenario with robot base, wall, second table, a
+/// 0.12 m bin around the workspace, the D4xx sensor model and the views tilted
+/// [`dressed_tilt_deg`].
+pub fn dressed_spec(seed: u64) -> ScenarioSpec {
+    ScenarioSpec {
+        seed,
+        dressing: DressingSpec::full(dressed_tilt_deg(seed)),
+        ..ScenarioSpec::default()
+    }
+}
+
+/// `base` (a `--dressed-scenario`) for scene `seed`: its seed and view tilt set as for
+/// [`dressed_spec`].
+fn dressed_from(base: &ScenarioSpec, seed: u64) -> ScenarioSpec {
+    let mut spec = base.clone();
+    spec.seed = seed;
+    spec.dressing.view_tilt_deg = dressed_tilt_deg(seed);
+    spec
+}
+
+/// Items smaller than this many pixels are ignored at intrinsics `k`: [`MIN_GT_PIXELS`] at the
+/// D415's 615 px focal length, scaled by `fx · fy / 615²`, so the smallest evaluated item has
+/// the same angular (and, at a given distance, metric) size at every resolution: 400 px at
+/// 640×480, 900 px at 1280×720.
+pub fn min_gt_pixels(k: &Intrinsics) -> usize {
+    (MIN_GT_PIXELS as f64 * k.fx * k.fy / (615.0 * 615.0)).round() as usize
+}
+
+/// One (dressing, resolution) condition's tally.
+struct Condition {
+    dressed: bool,
+    resolution: Resolution,
+    intrinsics: Intrinsics,
+    min_px: usize,
+    total: SegCounts,
+    per_scene: Vec<Value>,
+}
+
+impl Condition {
+    fn name(&self) -> String {
+        format!(
+            "{} {}",
+            if self.dressed { "dressed" } else { "plain" },
+            self.resolution
+        )
+    }
+    fn summary_json(&self) -> Value {
+        let t = &self.total;
+        let by_shape: BTreeMap<&str, Value> = t
+            .by_shape
+            .iter()
+            .map(|(k, v)| {
+                (
+                    *k,
+                    json!({"evaluated": v[0], "matched": v[1], "merged": v[2], "split": v[3], "missed": v[4], "partial": v[5], "fragment_false_positives": v[6]}),
+                )
+            })
+            .collect();
+        json!({
+            "evaluated_items": t.evaluated,
+            "ignored_items": t.ignored_items,
+            "predicted_masks": t.predicted,
+            "true_positives": t.tp,
+            "false_positives": t.fp,
+            "ignored_predictions": t.ignored_predictions,
+            "false_positives_one_item": t.fp_kind[0],
+            "false_positives_several_items": t.fp_kind[1],
+            "false_positives_no_item": t.fp_kind[2],
+            "precision": t.precision(),
+            "recall": t.recall(),
+            "mean_iou": t.mean_iou(),
+            "by_shape": by_shape,
         })
-        .collect();
+    }
+}
+
+/// Prints a condition's segmentation tables.
+fn print_segmentation(scenes: u64, c: &Condition, several: bool) {
+    let total = &c.total;
     println!();
-    println!(
-        "segmentation over {} scenes (one frame each; items ≥ {} px, IoU ≥ {}):",
-        a.scenes, MIN_GT_PIXELS, IOU_THRESHOLD
-    );
+    if several {
+        println!(
+            "segmentation, {}, over {} scenes (one frame each; items ≥ {} px, IoU ≥ {}):",
+            c.name(),
+            scenes,
+            c.min_px,
+            IOU_THRESHOLD
+        );
+    } else {
+        println!(
+            "segmentation over {} scenes (one frame each; items ≥ {} px, IoU ≥ {}):",
+            scenes, c.min_px, IOU_THRESHOLD
+        );
+    }
     println!("| metric | value |");
     println!("|---|---|");
     println!("| evaluated items | {} |", total.evaluated);
@@ -523,68 +577,302 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             v[6]
         );
     }
-    println!();
-    println!("best grasp per scene, executed by the simulator:");
-    println!("| model | scenes | successes | success rate | outcomes |");
-    println!("|---|---|---|---|---|");
-    let outcomes = |t: &GraspTally| {
-        t.outcomes
-            .iter()
-            .map(|(k, n)| format!("{k} {n}"))
-            .collect::<Vec<_>>()
-            .join(", ")
+}
+
+/// Runs `fusebot perception-eval`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    if a.scenes == 0 {
+        return Err(BadInput("--scenes must be at least 1".into()).into());
+    }
+    let resolutions = a
+        .resolution
+        .split(',')
+        .map(parse_resolution)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| BadInput(format!("--resolution: {e}")))?;
+    let dressings: &[bool] = match a.dressing {
+        DressingChoice::Plain => &[false],
+        DressingChoice::Dressed => &[true],
+        DressingChoice::Both => &[false, true],
     };
-    if ggcnn.is_some() {
-        println!(
-            "| ggcnn | {} | {} | {:.3} | {} |",
-            tally_ggcnn.attempts,
-            tally_ggcnn.successes,
-            tally_ggcnn.rate(),
-            outcomes(&tally_ggcnn)
-        );
-    } else {
-        println!("| ggcnn | not run (no weights) | | | |");
+    let mut conditions: Vec<Condition> = dressings
+        .iter()
+        .flat_map(|&dressed| {
+            resolutions.iter().map(move |&r| {
+                let k = d4xx_intrinsics(r.width, r.height);
+                Condition {
+                    dressed,
+                    resolution: r,
+                    min_px: min_gt_pixels(&k),
+                    intrinsics: k,
+                    total: SegCounts::default(),
+                    per_scene: Vec::new(),
+                }
+            })
+        })
+        .collect();
+    let several = conditions.len() > 1;
+    // Grasps are measured on the plain 640×480 frames (issue 5) only.
+    let grasp_condition = conditions
+        .iter()
+        .position(|c| !c.dressed && c.intrinsics == Intrinsics::d415_default());
+    let mut outputs = Outputs::new();
+    let ggcnn = match grasp_condition {
+        None => None,
+        Some(_) => match find_weights(a.models.as_deref().map(|m| (m, "--models")))? {
+            Weights::Found(file) => {
+                eprintln!("GG-CNN weights: {}", file.display());
+                outputs.protect(&file);
+                Some(GraspEstimator::ggcnn(&file).map_err(|e| BadInput(e.to_string()))?)
+            }
+            Weights::NotFound(looked) => {
+                eprintln!("no GG-CNN weights found ({looked}): measuring the analytic model only");
+                None
+            }
+        },
+    };
+    let dressed_base = match &a.dressed_scenario {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+            Some(
+                ScenarioSpec::from_toml_str(&text)
+                    .map_err(|e| BadInput(format!("{}: {e}", path.display())))?,
+            )
+        }
+        None => None,
+    };
+    let config = match &a.config {
+        Some(path) => RunConfig::load(path)?,
+        None => RunConfig::default(),
+    };
+    let analytic = GraspEstimator::Analytic(config.perception.analytic.clone());
+    let segmenter = DepthSegmenter::new(config.perception.segment.clone());
+    let (mut tally_ggcnn, mut tally_analytic) = (GraspTally::default(), GraspTally::default());
+    let prefix = |c: &Condition| {
+        if several {
+            format!(
+                "{:>7} {:>9} ",
+                if c.dressed { "dressed" } else { "plain" },
+                c.resolution
+            )
+        } else {
+            String::new()
+        }
+    };
+    if several {
+        print!("{:>7} {:>9} ", "scene", "camera");
     }
     println!(
-        "| analytic | {} | {} | {:.3} | {} |",
-        tally_analytic.attempts,
-        tally_analytic.successes,
-        tally_analytic.rate(),
-        outcomes(&tally_analytic)
+        "{:>6} {:>5} {:>4} {:>4} {:>4} {:>4} {:>4} {:>6} {:>14} {:>14}",
+        "seed", "view", "gt", "ign", "pred", "tp", "fp", "mIoU", "ggcnn", "analytic"
     );
+    for &dressed in dressings {
+        for seed in a.seed..a.seed + a.scenes {
+            let spec = if dressed {
+                match &dressed_base {
+                    Some(base) => dressed_from(base, seed),
+                    None => dressed_spec(seed),
+                }
+            } else {
+                ScenarioSpec {
+                    seed,
+                    ..ScenarioSpec::default()
+                }
+            };
+            let mut sim = Simulator::new(&spec).with_context(|| format!("scene of seed {seed}"))?;
+            let scan = sim.scan().with_context(|| format!("scan of seed {seed}"))?;
+            // The view with the most ground-truth item pixels at 640×480 (first on ties); every
+            // resolution evaluates that view.
+            let mut best_view = (0usize, 0usize, Vec::new());
+            for (i, pose) in scan.plan.camera_poses.iter().enumerate() {
+                let ids = sim.instances(pose);
+                let n = ids.iter().filter(|&&g| g != 0).count();
+                if i == 0 || n > best_view.1 {
+                    best_view = (i, n, ids);
+                }
+            }
+            let (view, _, gt_default) = best_view;
+            let pose = scan.plan.camera_poses[view];
+            let truth = sim.truth();
+            let shapes: HashMap<u16, &'static str> = truth
+                .objects
+                .iter()
+                .map(|o| (o.id, o.shape.kind_name()))
+                .collect();
+            let shape_of = |g: u16| shapes.get(&g).copied().unwrap_or("unknown");
+            let workspace = sim.scan_config().workspace;
+            for (ci, cond) in conditions.iter_mut().enumerate() {
+                if cond.dressed != dressed {
+                    continue;
+                }
+                let (obs, gt) = if cond.intrinsics == Intrinsics::d415_default() {
+                    (scan.observations[view].clone(), gt_default.clone())
+                } else {
+                    // The same view, taken again in this camera mode.
+                    sim.set_intrinsics(cond.intrinsics.clone());
+                    let frame = sim.capture_with_instances(&pose);
+                    sim.set_intrinsics(Intrinsics::d415_default());
+                    frame
+                };
+                let masks = segmenter
+                    .clone()
+                    .with_workspace(workspace)
+                    .segment(&obs)
+                    .with_context(|| format!("segmenting seed {seed} ({})", cond.name()))?;
+                let seg = evaluate_segmentation(&masks, &gt, &shape_of, cond.min_px);
+                cond.total.add(&seg);
+                let (mut g_ggcnn, mut g_analytic) = (None, None);
+                if grasp_condition == Some(ci) {
+                    let run_model = |est: &GraspEstimator| -> anyhow::Result<GraspResult> {
+                        let maps = est.grasp_maps(&obs)?;
+                        best_grasp_outcome(&spec, &obs, &gt, &masks, &maps)
+                    };
+                    if let Some(est) = &ggcnn {
+                        g_ggcnn =
+                            Some(run_model(est).with_context(|| format!("GG-CNN on seed {seed}"))?);
+                    }
+                    g_analytic = Some(
+                        run_model(&analytic)
+                            .with_context(|| format!("analytic grasp on seed {seed}"))?,
+                    );
+                    if let Some(g) = &g_ggcnn {
+                        tally_ggcnn.add(g);
+                    }
+                    if let Some(g) = &g_analytic {
+                        tally_analytic.add(g);
+                    }
+                }
+                println!(
+                    "{}{:>6} {:>5} {:>4} {:>4} {:>4} {:>4} {:>4} {:>6.3} {:>14} {:>14}",
+                    prefix(cond),
+                    seed,
+                    view,
+                    seg.evaluated,
+                    seg.ignored_items,
+                    seg.predicted,
+                    seg.tp,
+                    seg.fp,
+                    seg.mean_iou(),
+                    g_ggcnn.as_ref().map_or("-", |g| g.outcome.as_str()),
+                    g_analytic.as_ref().map_or("-", |g| g.outcome.as_str()),
+                );
+                let mut row = json!({
+                    "seed": seed,
+                    "view": view,
+                    "evaluated_items": seg.evaluated,
+                    "ignored_items": seg.ignored_items,
+                    "predicted_masks": seg.predicted,
+                    "true_positives": seg.tp,
+                    "false_positives": seg.fp,
+                    "ignored_predictions": seg.ignored_predictions,
+                    "precision": seg.precision(),
+                    "recall": seg.recall(),
+                    "mean_iou": seg.mean_iou(),
+                });
+                if dressed {
+                    row["view_tilt_deg"] = json!(spec.dressing.view_tilt_deg);
+                }
+                if grasp_condition == Some(ci) {
+                    row["grasp_ggcnn"] = json!(g_ggcnn.as_ref().map(GraspResult::to_json));
+                    row["grasp_analytic"] = json!(g_analytic.as_ref().map(GraspResult::to_json));
+                }
+                cond.per_scene.push(row);
+            }
+        }
+    }
+    for c in &conditions {
+        print_segmentation(a.scenes, c, several);
+    }
+    if grasp_condition.is_some() {
+        println!();
+        println!("best grasp per scene, executed by the simulator:");
+        println!("| model | scenes | successes | success rate | outcomes |");
+        println!("|---|---|---|---|---|");
+        let outcomes = |t: &GraspTally| {
+            t.outcomes
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        if ggcnn.is_some() {
+            println!(
+                "| ggcnn | {} | {} | {:.3} | {} |",
+                tally_ggcnn.attempts,
+                tally_ggcnn.successes,
+                tally_ggcnn.rate(),
+                outcomes(&tally_ggcnn)
+            );
+        } else {
+            println!("| ggcnn | not run (no weights) | | | |");
+        }
+        println!(
+            "| analytic | {} | {} | {:.3} | {} |",
+            tally_analytic.attempts,
+            tally_analytic.successes,
+            tally_analytic.rate(),
+            outcomes(&tally_analytic)
+        );
+    }
+    if several {
+        println!();
+        println!("segmentation by condition ({} scenes each):", a.scenes);
+        println!(
+            "| scenes | camera | min item px | evaluated | predicted | TP / FP | precision | recall | mean IoU |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|");
+        for c in &conditions {
+            let t = &c.total;
+            println!(
+                "| {} | {} | {} | {} | {} | {} / {} | {:.3} | {:.3} | {:.3} |",
+                if c.dressed { "dressed" } else { "plain" },
+                c.resolution,
+                c.min_px,
+                t.evaluated,
+                t.predicted,
+                t.tp,
+                t.fp,
+                t.precision(),
+                t.recall(),
+                t.mean_iou()
+            );
+        }
+    }
     if let Some(dir) = &a.out {
+        // The top-level `segmentation` and `per_scene` are those of the first condition (the
+        // plain 640×480 frames when evaluated); `conditions` holds every condition.
+        let first = &conditions[grasp_condition.unwrap_or(0)];
         let doc = json!({
             "scenes": a.scenes,
             "first_seed": a.seed,
             "rule": format!(
-                "one frame per scene (the scan view with the most ground-truth item pixels); \
-                 items with >= {MIN_GT_PIXELS} visible pixels are evaluated, smaller visible items \
-                 ignored; greedy one-to-one matching by decreasing IoU among pairs with IoU >= \
-                 {IOU_THRESHOLD}; an unmatched predicted mask is a false positive unless its IoU \
-                 with an ignored item is >= {IOU_THRESHOLD}; precision and recall pooled over \
-                 scenes; mean IoU over matched pairs; grasp = highest-quality pixel inside the \
-                 predicted masks, executed on a rebuilt simulator, success = lifted anything"
+                "one frame per scene (the scan view with the most ground-truth item pixels at \
+                 640x480, taken again at every resolution); items with >= {MIN_GT_PIXELS} visible \
+                 pixels at 640x480 (scaled by fx*fy/615^2 at other resolutions) are evaluated, \
+                 smaller visible items ignored; greedy one-to-one matching by decreasing IoU among \
+                 pairs with IoU >= {IOU_THRESHOLD}; an unmatched predicted mask is a false \
+                 positive unless its IoU with an ignored item is >= {IOU_THRESHOLD}; precision and \
+                 recall pooled over scenes; mean IoU over matched pairs; grasp (plain 640x480 \
+                 only) = highest-quality pixel inside the predicted masks, executed on a rebuilt \
+                 simulator, success = lifted anything"
             ),
-            "segmentation": {
-                "evaluated_items": total.evaluated,
-                "ignored_items": total.ignored_items,
-                "predicted_masks": total.predicted,
-                "true_positives": total.tp,
-                "false_positives": total.fp,
-                "ignored_predictions": total.ignored_predictions,
-                "false_positives_one_item": total.fp_kind[0],
-                "false_positives_several_items": total.fp_kind[1],
-                "false_positives_no_item": total.fp_kind[2],
-                "precision": total.precision(),
-                "recall": total.recall(),
-                "mean_iou": total.mean_iou(),
-                "by_shape": by_shape,
-            },
+            "segment_params": config.perception.segment,
+            "dressed_scenes": "robot base, wall, second table, 0.12 m bin, d4xx sensor, view tilt 5 * (seed mod 14) degrees",
+            "segmentation": first.summary_json(),
             "grasp": {
                 "ggcnn": ggcnn.as_ref().map(|_| tally_ggcnn.to_json("ggcnn")),
-                "analytic": tally_analytic.to_json("analytic"),
+                "analytic": grasp_condition.map(|_| tally_analytic.to_json("analytic")),
             },
-            "per_scene": scenes_json,
+            "per_scene": first.per_scene,
+            "conditions": conditions.iter().map(|c| json!({
+                "dressing": if c.dressed { "dressed" } else { "plain" },
+                "resolution": c.resolution.to_string(),
+                "fx": c.intrinsics.fx,
+                "min_item_pixels": c.min_px,
+                "segmentation": c.summary_json(),
+                "per_scene": c.per_scene,
+            })).collect::<Vec<_>>(),
         });
         let path = dir.join("results.json");
         let text = serde_json::to_string_pretty(&doc)? + "\n";
@@ -593,4 +881,36 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("\nwrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolutions_parse_and_bad_ones_name_the_text() {
+        assert_eq!(
+            parse_resolution("1280x720").unwrap(),
+            Resolution {
+                width: 1280,
+                height: 720
+            }
+        );
+        assert!(parse_resolution("1280").unwrap_err().contains("1280"));
+        assert!(parse_resolution("0x480").unwrap_err().contains("`0`"));
+    }
+
+    #[test]
+    fn the_smallest_evaluated_item_scales_with_the_pixel_footprint() {
+        assert_eq!(min_gt_pixels(&Intrinsics::d415_default()), MIN_GT_PIXELS);
+        assert_eq!(min_gt_pixels(&d4xx_intrinsics(1280, 720)), 900);
+    }
+
+    #[test]
+    fn dressed_tilts_cover_zero_to_65_degrees() {
+        let tilts: Vec<f64> = (0..14).map(dressed_tilt_deg).collect();
+        assert_eq!(tilts[0], 0.0);
+        assert_eq!(tilts[13], 65.0);
+        assert!(dressed_spec(3).validate().is_ok());
+    }
 }
