@@ -14,9 +14,11 @@ venv="$CARGO_TARGET_DIR/py-venv"
 if [ ! -x "$venv/bin/python" ]; then
     "$python" -m venv "$venv"
 fi
-# The dev profile (the workspace's `cargo test` build, so that after it little is compiled
-# again); the command and the package are built alike, so their numbers agree byte for byte.
-cargo build -p fusebot-cli
+# The command is the one the workspace's `cargo test` builds (after `cargo test --workspace`
+# this compiles nothing; `cargo build -p fusebot-cli` would resolve other features and build
+# the simulator again). The package is built in the same dev profile, so their numbers agree
+# byte for byte.
+cargo test --workspace --no-run --quiet
 MATURIN_PEP517_ARGS="--profile dev" \
     "$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python pytest numpy mypy
 FUSEBOT_BIN="$CARGO_TARGET_DIR/debug/fusebot" "$venv/bin/python" -m pytest -q python/tests "$@"

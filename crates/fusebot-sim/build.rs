@@ -48,15 +48,15 @@ fn main() {
         git(&["rev-parse", "--git-common-dir"]),
         git(&["symbolic-ref", "-q", "HEAD"]),
     ) {
+        // Only files that exist: cargo takes a missing one for a changed one and would rebuild
+        // on every run (a fresh clone has its branch in `packed-refs` or in a loose file, and
+        // not always both). A commit rewrites the loose file, `git pack-refs` removes it.
         let common = PathBuf::from(common);
-        println!(
-            "cargo:rerun-if-changed={}",
-            common.join(&head_ref).display()
-        );
-        println!(
-            "cargo:rerun-if-changed={}",
-            common.join("packed-refs").display()
-        );
+        for file in [common.join(&head_ref), common.join("packed-refs")] {
+            if file.exists() {
+                println!("cargo:rerun-if-changed={}", file.display());
+            }
+        }
     }
     println!("cargo:rerun-if-changed=build.rs");
 }
