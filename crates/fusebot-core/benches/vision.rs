@@ -2,7 +2,7 @@
 //! one thread and on all), whole-frame grasp maps. Run: `cargo bench -p fusebot-core --bench
 //! vision`. Results go to `docs/performance.md` with the date and machine.
 
-use fusebot_core::example::{SceneBox, camera_above, render_boxes};
+use fusebot_core::example::{assorted_boxes, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::observation::Observation;
 use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, first_weights};
@@ -21,33 +21,10 @@ fn main() {
 fn frame() -> &'static Observation {
     static FRAME: OnceLock<Observation> = OnceLock::new();
     FRAME.get_or_init(|| {
-        let mut boxes = Vec::new();
-        for i in 0..12 {
-            let (x, y) = (-0.2 + 0.13 * (i % 4) as f64, -0.12 + 0.12 * (i / 4) as f64);
-            let size = [
-                0.04 + 0.01 * (i % 3) as f64,
-                0.05 + 0.015 * (i % 4) as f64,
-                0.02 + 0.015 * (i % 5) as f64,
-            ];
-            boxes.push(SceneBox::on_table(x, y, size, [200, 30, 30]));
-        }
-        // Two touching boxes of different heights.
-        boxes.push(SceneBox::on_table(
-            0.02,
-            0.2,
-            [0.06, 0.06, 0.05],
-            [30, 200, 30],
-        ));
-        boxes.push(SceneBox::on_table(
-            0.08,
-            0.2,
-            [0.06, 0.06, 0.08],
-            [30, 30, 200],
-        ));
         render_boxes(
             &Intrinsics::d415_default(),
             &camera_above([0.0, 0.0, 0.7]),
-            &boxes,
+            &assorted_boxes(),
         )
     })
 }

@@ -157,6 +157,36 @@ pub fn render_boxes(intrinsics: &Intrinsics, pose: &CameraPose, boxes: &[SceneBo
     .render(intrinsics, pose)
 }
 
+/// The benchmarks' frame: twelve boxes of assorted sizes and heights in a 4 × 3 grid around
+/// the origin (13 cm by 12 cm apart, red), and two touching boxes of different heights (green
+/// and blue) beyond them, all resting on the table.
+pub fn assorted_boxes() -> Vec<SceneBox> {
+    let mut boxes: Vec<SceneBox> = (0..12)
+        .map(|i| {
+            let (x, y) = (-0.2 + 0.13 * (i % 4) as f64, -0.12 + 0.12 * (i / 4) as f64);
+            let size = [
+                0.04 + 0.01 * (i % 3) as f64,
+                0.05 + 0.015 * (i % 4) as f64,
+                0.02 + 0.015 * (i % 5) as f64,
+            ];
+            SceneBox::on_table(x, y, size, [200, 30, 30])
+        })
+        .collect();
+    boxes.push(SceneBox::on_table(
+        0.02,
+        0.2,
+        [0.06, 0.06, 0.05],
+        [30, 200, 30],
+    ));
+    boxes.push(SceneBox::on_table(
+        0.08,
+        0.2,
+        [0.06, 0.06, 0.08],
+        [30, 30, 200],
+    ));
+    boxes
+}
+
 /// A camera at `centre_world` (metres) looking straight down, as [`CameraPose::looking_down`].
 pub fn camera_above(centre_world: [f64; 3]) -> CameraPose {
     CameraPose::looking_down(Vector3::from(centre_world))

@@ -36,7 +36,7 @@ pub enum Contender {
 }
 
 /// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
-pub const CONTENDER_NAMES: [&str; 9] = [
+pub const CONTENDER_NAMES: [&str; 10] = [
     POLICY_NAMES[0],
     POLICY_NAMES[1],
     POLICY_NAMES[2],
@@ -45,6 +45,7 @@ pub const CONTENDER_NAMES: [&str; 9] = [
     POLICY_NAMES[5],
     POLICY_NAMES[6],
     POLICY_NAMES[7],
+    POLICY_NAMES[8],
     Oracle::NAME,
 ];
 

@@ -84,12 +84,8 @@ impl Policy for FuseBot {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        if self.target_rule == TargetRule::Uncover
-            && let Some(v) = self.sighting.view(home)
-        {
-            return Ok(v);
-        }
-        super::region_view(self.move_camera, belief, home, intrinsics)
+        let follow = (self.target_rule == TargetRule::Uncover).then_some(&self.sighting);
+        super::sighting_or_region_view(follow, self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {

@@ -38,6 +38,19 @@ pub fn mask_scores(
     dist: &Distribution,
     gamma: f64,
 ) -> Result<Vec<MaskScore>, VisionError> {
+    mask_scores_below(masks, obs, dist, gamma, &|_| 0)
+}
+
+/// [`mask_scores`] with the top `occupied_layers(label)` voxel layers of each mask's columns
+/// left out of its sum (the discount still counts from the top): where an identified item
+/// itself fills the space under its surface, the target cannot be.
+pub fn mask_scores_below(
+    masks: &InstanceMasks,
+    obs: &Observation,
+    dist: &Distribution,
+    gamma: f64,
+    occupied_layers: &dyn Fn(u16) -> usize,
+) -> Result<Vec<MaskScore>, VisionError> {
     let depth = &obs.depth;
     if (masks.width(), masks.height()) != (depth.width(), depth.height()) {
         return Err(VisionError::size(
@@ -86,14 +99,16 @@ pub fn mask_scores(
     Ok(acc
         .into_iter()
         .map(|(label, a)| {
+            let skip = occupied_layers(label);
             let score = match a.top {
                 None => 0.0,
+                Some(top) if skip > top => 0.0,
                 Some(top) => a
                     .columns
                     .iter()
                     .map(|&(ix, iy)| {
                         let base = (ix * ny + iy) * nz;
-                        (0..=top)
+                        (0..=top - skip)
                             .map(|iz| gamma.powi((top - iz) as i32) * p[base + iz] as f64)
                             .sum::<f64>()
                     })
@@ -179,5 +194,30 @@ mod tests {
         let dist = Distribution::from_weights(w).unwrap();
         let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA).unwrap();
         assert_eq!(s[0].score, 0.0);
+    }
+
+    #[test]
+    fn layers_an_item_fills_are_left_out() {
+        let (obs, labels, spec) = scene();
+        let mut w = Grid::filled(spec, 0f32);
+        // Layer 2 is the box's top, layer 0 the bottom.
+        *w.get_mut(VoxelIndex {
+            ix: 8,
+            iy: 8,
+            iz: 2,
+        }) = 0.5;
+        *w.get_mut(VoxelIndex {
+            ix: 8,
+            iy: 8,
+            iz: 0,
+        }) = 0.5;
+        let dist = Distribution::from_weights(w).unwrap();
+        let all = mask_scores(&labels, &obs, &dist, 1.0).unwrap();
+        assert!((all[0].score - 1.0).abs() < 1e-6, "{}", all[0].score);
+        let below =
+            mask_scores_below(&labels, &obs, &dist, 1.0, &|l| if l == 1 { 1 } else { 0 }).unwrap();
+        assert!((below[0].score - 0.5).abs() < 1e-6, "{}", below[0].score);
+        let none = mask_scores_below(&labels, &obs, &dist, 1.0, &|_| 3).unwrap();
+        assert_eq!(none[0].score, 0.0);
     }
 }

@@ -7,6 +7,8 @@
 //!   placements, the mask with the largest sum, no grasp-quality term.
 //! - [`Naive`]: paper §VIII-B.3: the most probable voxel, the best grasp within 5 cm of it.
 //! - [`LargestFirst`] (Mechanical Search, 2019) and [`RandomMask`].
+//! - [`Lookahead`]: beyond the paper, the removal that reveals the most probability per
+//!   expected action, over the masks' stacks and calibrated grasp success ([`plan_removal`]).
 //!
 //! Every policy acts on the target as soon as it is in sight, by one shared [`TargetRule`]
 //! (the end of Algorithm 1's loop): the target's mask is the one holding most target-coloured
@@ -22,6 +24,7 @@ mod decision;
 mod fusebot;
 pub mod grasp_memory;
 mod largest_first;
+mod lookahead;
 mod mask_score;
 mod naive;
 mod perception;
@@ -34,7 +37,11 @@ pub use belief::Belief;
 pub use decision::{Action, Decision, MaskRating, PlannedGrasp};
 pub use fusebot::FuseBot;
 pub use largest_first::LargestFirst;
-pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores};
+pub use lookahead::{
+    DEFAULT_MIN_SUCCESS, Lookahead, RemovalCandidate, RemovalPlan, TAG_MATCH_MARGIN_M,
+    identify_tagged_masks, plan_removal,
+};
+pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores, mask_scores_below};
 pub use naive::{NAIVE_RADIUS_M, Naive};
 pub use perception::{
     COVER_STEP_M, CoverGraph, GraspScoring, MAX_COVERED_FRACTION, MaskGrasp, Perceiver, Perception,
@@ -47,7 +54,7 @@ pub use selection::{
 };
 pub use view::{
     CLUSTER_FRACTION, Region, TargetSighting, most_likely_region, region_view,
-    sees_whole_workspace, view_over_most_likely_region,
+    sees_whole_workspace, sighting_or_region_view, view_over_most_likely_region,
 };
 pub use xray::{XRay, placement_counts};
 
@@ -126,7 +133,7 @@ pub trait Policy: Send {
 }
 
 /// The names [`by_name`] knows.
-pub const POLICY_NAMES: [&str; 8] = [
+pub const POLICY_NAMES: [&str; 9] = [
     "fusebot",
     "fusebot-paper",
     "fusebot-target",
@@ -135,6 +142,7 @@ pub const POLICY_NAMES: [&str; 8] = [
     "naive",
     "largest-first",
     "random",
+    "lookahead",
 ];
 
 /// Settings shared by the policies that use them.
@@ -188,6 +196,11 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
         }),
         "largest-first" => Box::new(LargestFirst),
         "random" => Box::new(RandomMask::new(seed)),
+        "lookahead" => Box::new(Lookahead {
+            gamma: settings.gamma,
+            move_camera: settings.move_camera,
+            ..Lookahead::default()
+        }),
         _ => return None,
     })
 }

@@ -51,10 +51,13 @@ impl Policy for Naive {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        if let Some(v) = self.sighting.view(home) {
-            return Ok(v);
-        }
-        super::region_view(self.move_camera, belief, home, intrinsics)
+        super::sighting_or_region_view(
+            Some(&self.sighting),
+            self.move_camera,
+            belief,
+            home,
+            intrinsics,
+        )
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {

@@ -119,16 +119,19 @@ fn chosen(d: &Decision) -> Option<u16> {
     d.grasp().and_then(|g| g.label)
 }
 
-#[test]
-fn fusebot_goes_to_the_untagged_pile_first() {
-    let s = scene(B);
-    // Tagged items all over the first pile.
-    let tags = vec![
+/// Tagged items all over the first pile (x = −0.2 m).
+fn tags_all_over_the_first_pile() -> Vec<TagEstimate> {
+    vec![
         tag("A1", -0.2, 0.0, 0.06),
         tag("A2", -0.25, 0.05, 0.03),
         tag("A3", -0.15, -0.05, 0.03),
-    ];
-    let b = belief(&s, tags, None);
+    ]
+}
+
+#[test]
+fn fusebot_goes_to_the_untagged_pile_first() {
+    let s = scene(B);
+    let b = belief(&s, tags_all_over_the_first_pile(), None);
     let d = decide(&mut FuseBot::default(), &s, &b);
     assert_eq!(chosen(&d), Some(2), "{d:?}");
     let scores: Vec<f64> = d.masks.iter().map(|m| m.score.unwrap()).collect();
@@ -571,4 +574,39 @@ fn a_failed_grasp_is_not_repeated_until_something_is_lifted() {
     // Something lifted: the pile changed, the failure is forgotten.
     b.record_grasp_outcome(&g, true);
     assert!(perceive(&b).repeats_ruled_out.is_empty());
+}
+
+#[test]
+fn a_tagged_item_in_a_mask_is_recognised_as_that_item() {
+    let s = scene(B);
+    // A1's estimate is 2 cm under box A's top (8.1 cm): on that item. A2's is 10 cm above box
+    // B's top: no item under it is the one it names.
+    let tags = vec![tag("A1", -0.2, 0.0, 0.06), tag("A2", 0.2, 0.0, 0.18)];
+    let b = belief(&s, tags.clone(), None);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let m = masks(&obs);
+    assert_eq!(
+        identify_tagged_masks(&obs, &m, &tags, &b),
+        vec![(1, Epc("A1".into()))]
+    );
+    // The target's own tag names no other item.
+    let b = belief(&s, tags.clone(), Some(Epc("A1".into())));
+    assert!(identify_tagged_masks(&obs, &m, &tags, &b).is_empty());
+    // The planner says which masks it recognised.
+    let b = belief(&s, tags, None);
+    let d = decide(&mut Lookahead::default(), &s, &b);
+    assert!(d.reason.contains("tagged masks 1=A1"), "{}", d.reason);
+    assert!(
+        d.reason.starts_with("lookahead: search under mask"),
+        "{}",
+        d.reason
+    );
+}
+
+#[test]
+fn lookahead_goes_to_the_untagged_pile_first() {
+    let s = scene(B);
+    let b = belief(&s, tags_all_over_the_first_pile(), None);
+    let d = decide(&mut Lookahead::default(), &s, &b);
+    assert_eq!(chosen(&d), Some(2), "{d:?}");
 }

@@ -145,6 +145,21 @@ pub fn region_view(
     Ok(view_over_most_likely_region(dist, home, intrinsics).0)
 }
 
+/// The view of a policy that keeps the camera over where the target was last seen
+/// (`sighting`, when the policy follows one and has a sighting), else [`region_view`].
+pub fn sighting_or_region_view(
+    sighting: Option<&TargetSighting>,
+    move_camera: bool,
+    belief: &super::Belief,
+    home: &CameraPose,
+    intrinsics: &Intrinsics,
+) -> Result<CameraPose, super::PolicyError> {
+    match sighting.and_then(|s| s.view(home)) {
+        Some(v) => Ok(v),
+        None => region_view(move_camera, belief, home, intrinsics),
+    }
+}
+
 /// Where the target was last seen (world x, y, metres): once identified, the search is over
 /// (paper §V: FuseBot "proceeds to grasping the target"), so the camera stays over it instead of
 /// following the distribution, which does not know about the sighting.

@@ -1,0 +1,420 @@
+//! `lookahead`: the removal that reveals the most probability per expected action (issue 15).
+//!
+//! The paper's goal is the fewest expected actions; Algorithm 1 pursues it greedily, by the
+//! probability under each mask (eq. 1) filtered by grasp quality (the τ rule). This planner
+//! weighs the same probabilities against what each removal costs, with what the robot sees:
+//!
+//! - **mass** `m_i`: the probability under mask `i` (eq. 1 on the occupancy distribution, the
+//!   exact expectation of the weighted target hypotheses under its columns). A mask that a
+//!   localized tag names as a catalogued item ([`identify_tagged_masks`]) leaves out the
+//!   voxel layers that item fills under its surface (its shortest side): the target is not
+//!   inside another item.
+//! - **success** `q_i`: the perception's `g_i`, with a calibrated grasp model the probability
+//!   that the mask's grasp lifts its item; attempts repeat until one lifts, so taking mask `i`
+//!   costs `1 / q_i` actions in expectation (at least [`DEFAULT_MIN_SUCCESS`] is assumed).
+//! - **stacks**: the masks blocking `i` (lying on it or under its jaws, from depth), and what
+//!   blocks them, transitively: the stack `B*(i)`.
+//!
+//! For every mask two ways to search under it are priced: take it now (mass `m_i`, cost
+//! `1/q_i`), or clear its stack first and then take it (mass `m_i + Σ_{k ∈ B*(i)} m_k`, cost
+//! `Σ_{k ∈ B*(i)} 1/q_k + 1/q_i'`, where `q_i'`, its success once nothing blocks it, is at least
+//! the best success of a mask that nothing blocks in this frame). The option with the largest
+//! ratio of mass to cost is taken, and its first grasp executed: the mask itself, or the
+//! stack's member that nothing blocks with the best success.
+//!
+//! **Why the ratio.** If the target lies under stack `j` with probability `p_j` and searching
+//! there costs `c_j` actions, the expected number of actions before it is revealed is
+//! `Σ_j p_j C_j`, `C_j` the cumulative cost when stack `j` is searched: the single-machine
+//! weighted-completion-time problem, which Smith's ratio rule (largest `p_j / c_j` first)
+//! solves exactly for independent stacks; with precedence (a blocker before what it blocks),
+//! Sidney's decomposition schedules first the initial set of largest ratio, of which a stack
+//! and its blockers is the candidate here. The plan is made again after every action from the
+//! new frame, so only its first step is executed. Assumptions: the target's place does not
+//! change with a removal, clearing a region reveals a target under it, attempts succeed
+//! independently with probability `q`, and a failed attempt disturbs nothing.
+//!
+//! Once the target is in sight the shared [`TargetRule`] acts, as for every policy; the camera
+//! moves as FuseBot's does.
+
+use super::{
+    Belief, DEFAULT_GAMMA, Decision, Policy, PolicyError, Step, TargetRule, TargetSighting,
+    grasp_mask, grasp_target_in_sight, ratings,
+};
+use crate::catalog::Epc;
+use crate::geometry::{CameraPose, Intrinsics};
+use crate::observation::Observation;
+use crate::rf::TagEstimate;
+use crate::vision::InstanceMasks;
+use std::collections::BTreeSet;
+
+/// The least grasp success the planner assumes of any grasp: the cost of a mask whose grasp
+/// the model gives no chance is then 20 attempts, large but finite (something may still come
+/// off it). A modelling floor, not tuned.
+pub const DEFAULT_MIN_SUCCESS: f64 = 0.05;
+
+/// How far a tag's estimate may lie above the surface seen at its pixel, or below it beyond
+/// the item's longest side, and still name the item there, metres (added to twice the
+/// estimate's standard deviation when it has a covariance).
+pub const TAG_MATCH_MARGIN_M: f64 = 0.02;
+
+/// The planner's view of one visible mask.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RemovalCandidate {
+    /// The mask's label.
+    pub label: u16,
+    /// The probability mass a removal of the mask reveals (≥ 0).
+    pub mass: f64,
+    /// The probability that the mask's grasp lifts its item, in [0, 1].
+    pub success: f64,
+}
+
+/// The planner's choice.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemovalPlan {
+    /// The mask to grasp now.
+    pub grasp: u16,
+    /// The mask whose region the plan searches.
+    pub under: u16,
+    /// The masks the plan removes, in order of removal (ending with `under`); one when `under`
+    /// is taken at once.
+    pub stack: Vec<u16>,
+    /// The probability mass the plan reveals.
+    pub mass: f64,
+    /// Its expected number of actions.
+    pub expected_actions: f64,
+}
+
+impl RemovalPlan {
+    /// Mass revealed per expected action, the plan's index.
+    pub fn index(&self) -> f64 {
+        self.mass / self.expected_actions
+    }
+}
+
+/// The masks blocking `label`, transitively (`label` itself excluded), in breadth-first order
+/// from the nearest; only masks among `present`.
+fn stack_of(label: u16, present: &BTreeSet<u16>, blockers: &dyn Fn(u16) -> Vec<u16>) -> Vec<u16> {
+    let mut seen = BTreeSet::from([label]);
+    let mut order = Vec::new();
+    let mut queue = std::collections::VecDeque::from([label]);
+    while let Some(l) = queue.pop_front() {
+        for b in blockers(l) {
+            if present.contains(&b) && seen.insert(b) {
+                order.push(b);
+                queue.push_back(b);
+            }
+        }
+    }
+    order
+}
+
+/// The removal of largest index (this module's documentation): `blockers(l)` are the masks
+/// blocking mask `l`, nearest first; `min_success` the least success assumed. `None` without
+/// candidates. Ties go to the lower label, then to the shorter plan.
+pub fn plan_removal(
+    candidates: &[RemovalCandidate],
+    blockers: &dyn Fn(u16) -> Vec<u16>,
+    min_success: f64,
+) -> Option<RemovalPlan> {
+    let present: BTreeSet<u16> = candidates.iter().map(|c| c.label).collect();
+    let by_label = |l: u16| candidates.iter().find(|c| c.label == l);
+    let q = |c: &RemovalCandidate| c.success.clamp(min_success.max(1e-6), 1.0);
+    let mass = |c: &RemovalCandidate| c.mass.max(0.0);
+    let free = |l: u16| blockers(l).iter().all(|b| !present.contains(b));
+    // The best success of a grasp that nothing blocks: what a mask's grasp is taken to reach
+    // once its stack is cleared.
+    let free_success = candidates
+        .iter()
+        .filter(|c| free(c.label))
+        .map(q)
+        .fold(0.0, f64::max);
+    let mut best: Option<RemovalPlan> = None;
+    let mut consider = |plan: RemovalPlan| {
+        let better = match &best {
+            None => true,
+            Some(b) => plan.index() > b.index() * (1.0 + 1e-12),
+        };
+        if better {
+            best = Some(plan);
+        }
+    };
+    for c in candidates {
+        consider(RemovalPlan {
+            grasp: c.label,
+            under: c.label,
+            stack: vec![c.label],
+            mass: mass(c),
+            expected_actions: 1.0 / q(c),
+        });
+        let stack = stack_of(c.label, &present, blockers);
+        if stack.is_empty() {
+            continue;
+        }
+        let members: Vec<&RemovalCandidate> = stack.iter().filter_map(|&l| by_label(l)).collect();
+        let cost = members.iter().map(|m| 1.0 / q(m)).sum::<f64>() + 1.0 / q(c).max(free_success);
+        // First the member nothing (still present) blocks, best success first; in a cycle of
+        // blockers, the member with the best success.
+        let most_likely_to_lift = |pool: &mut dyn Iterator<Item = &&RemovalCandidate>| {
+            pool.fold(None::<&RemovalCandidate>, |b, m| match b {
+                Some(b) if q(b) >= q(m) => Some(b),
+                _ => Some(m),
+            })
+            .map(|m| m.label)
+        };
+        let first = most_likely_to_lift(&mut members.iter().filter(|m| free(m.label)))
+            .or_else(|| most_likely_to_lift(&mut members.iter()))
+            .unwrap_or(c.label);
+        let mut order = vec![first];
+        order.extend(stack.iter().rev().copied().filter(|&l| l != first));
+        order.push(c.label);
+        consider(RemovalPlan {
+            grasp: first,
+            under: c.label,
+            stack: order,
+            mass: mass(c) + members.iter().map(|m| mass(m)).sum::<f64>(),
+            expected_actions: cost,
+        });
+    }
+    best
+}
+
+/// The masks of a frame that localized tags name: for each tag estimate of an item in the
+/// catalog (the target's own tag excluded), the mask at the pixel the estimate projects to,
+/// when the surface seen there is no more than [`TAG_MATCH_MARGIN_M`] (plus twice the
+/// estimate's standard deviation) below the tag and no more than the item's longest side plus
+/// that margin above it: a tag on the item's surface, within the item's extent under its top.
+/// Pairs in tag order; a mask named by two tags keeps the first.
+pub fn identify_tagged_masks(
+    obs: &Observation,
+    masks: &InstanceMasks,
+    tags: &[TagEstimate],
+    belief: &Belief,
+) -> Vec<(u16, Epc)> {
+    let target = belief.target().epc.as_ref();
+    let mut out: Vec<(u16, Epc)> = Vec::new();
+    for t in tags {
+        if Some(&t.epc) == target {
+            continue;
+        }
+        let Some(item) = belief.catalog().get(&t.epc) else {
+            continue;
+        };
+        let cam = obs.pose.world_to_camera(&t.position);
+        let Some(px) = obs
+            .intrinsics
+            .project(&cam)
+            .and_then(|(u, v)| obs.intrinsics.pixel_at(u, v))
+        else {
+            continue;
+        };
+        let label = masks.label_at(px.u, px.v);
+        if label == 0 || out.iter().any(|(l, _)| *l == label) {
+            continue;
+        }
+        let Some(surface) = obs.point_world(px.u, px.v) else {
+            continue;
+        };
+        let sd = t.covariance.map_or(0.0, |c| {
+            c.diagonal().iter().fold(0.0f64, |a, &v| a.max(v)).sqrt()
+        });
+        let margin = TAG_MATCH_MARGIN_M + 2.0 * sd;
+        let above = surface.z - t.position.z;
+        if above >= -margin && above <= item.dims.longest() + margin {
+            out.push((label, t.epc.clone()));
+        }
+    }
+    out
+}
+
+/// The planner as a policy (this module's documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lookahead {
+    /// Discount per voxel below a mask's top in its mass, γ (eq. 1; paper: 0.95).
+    pub gamma: f64,
+    /// The least grasp success assumed ([`DEFAULT_MIN_SUCCESS`]).
+    pub min_success: f64,
+    /// Move the camera over the most likely region before each decision when the workspace is
+    /// larger than the view (as FuseBot).
+    pub move_camera: bool,
+    /// What to do once the target is in sight (shared by every policy).
+    pub target_rule: TargetRule,
+    /// Where the target was last seen; with [`TargetRule::Uncover`] the camera stays over it.
+    pub sighting: TargetSighting,
+    /// Look from the overview too when the moved view does not show the target.
+    pub look_from_home: bool,
+}
+
+impl Default for Lookahead {
+    fn default() -> Self {
+        Self {
+            gamma: DEFAULT_GAMMA,
+            min_success: DEFAULT_MIN_SUCCESS,
+            move_camera: true,
+            target_rule: TargetRule::Uncover,
+            sighting: TargetSighting::default(),
+            look_from_home: true,
+        }
+    }
+}
+
+impl Policy for Lookahead {
+    fn name(&self) -> &'static str {
+        "lookahead"
+    }
+
+    fn looks_from_home_for_target(&self) -> bool {
+        self.look_from_home
+    }
+
+    fn view(
+        &mut self,
+        belief: &Belief,
+        home: &CameraPose,
+        intrinsics: &Intrinsics,
+    ) -> Result<CameraPose, PolicyError> {
+        let follow = (self.target_rule == TargetRule::Uncover).then_some(&self.sighting);
+        super::sighting_or_region_view(follow, self.move_camera, belief, home, intrinsics)
+    }
+
+    fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
+        let p = step.perception;
+        self.sighting.update(p);
+        if p.masks.areas().iter().all(|&a| a == 0) {
+            return Ok(Decision::stop("no masks in this frame", Vec::new()));
+        }
+        let named =
+            identify_tagged_masks(step.observation, &p.masks, step.belief.tags(), step.belief);
+        let res = step.belief.workspace().resolution();
+        let occupied = |l: u16| {
+            named
+                .iter()
+                .find(|(m, _)| *m == l)
+                .and_then(|(_, e)| step.belief.catalog().get(e))
+                .map_or(0, |item| (item.dims.shortest() / res).floor() as usize)
+        };
+        let (dist, _) = step.belief.distribution()?;
+        let scores = super::mask_score::mask_scores_below(
+            &p.masks,
+            step.observation,
+            dist,
+            self.gamma,
+            &occupied,
+        )?;
+        let mut by_label = vec![None; p.masks.count()];
+        for s in &scores {
+            by_label[s.label as usize - 1] = Some(s.score);
+        }
+        let rated = ratings(p, &by_label);
+        if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
+            return Ok(d);
+        }
+        let all_ruled_out = p.all_ruled_out(&rated);
+        let candidates: Vec<RemovalCandidate> = rated
+            .iter()
+            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
+            .map(|r| RemovalCandidate {
+                label: r.label,
+                mass: r.score.unwrap_or(0.0),
+                success: r.grasp_quality,
+            })
+            .collect();
+        let blockers = |l: u16| p.blockers_of(l).to_vec();
+        let Some(plan) = plan_removal(&candidates, &blockers, self.min_success) else {
+            return Ok(Decision::stop("no masks in this frame", rated));
+        };
+        let mut reason = format!(
+            "lookahead: search under mask {} (mass {:.3}, {:.2} expected actions, {:.3} per action)",
+            plan.under,
+            plan.mass,
+            plan.expected_actions,
+            plan.index()
+        );
+        if plan.grasp != plan.under {
+            reason.push_str(&format!(": remove mask {} first", plan.grasp));
+        }
+        if !named.is_empty() {
+            let list: Vec<String> = named.iter().map(|(l, e)| format!("{l}={e}")).collect();
+            reason.push_str(&format!("; tagged masks {}", list.join(", ")));
+        }
+        Ok(grasp_mask(step, plan.grasp, reason, rated))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cand(label: u16, mass: f64, success: f64) -> RemovalCandidate {
+        RemovalCandidate {
+            label,
+            mass,
+            success,
+        }
+    }
+
+    #[test]
+    fn a_cheaper_region_beats_a_likelier_one_under_a_hard_stack() {
+        // Mask 1: the likeliest region (0.40), under a tall stack: mask 2 lies on it and mask 3
+        // on mask 2, both hard to grasp. Mask 4: a little less likely (0.30), under one easy
+        // item, nothing on it.
+        let c = [
+            cand(1, 0.40, 0.3),
+            cand(2, 0.02, 0.3),
+            cand(3, 0.01, 0.3),
+            cand(4, 0.30, 0.9),
+        ];
+        let blockers = |l: u16| match l {
+            1 => vec![2],
+            2 => vec![3],
+            _ => vec![],
+        };
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!((plan.grasp, plan.under), (4, 4), "{plan:?}");
+        assert!((plan.expected_actions - 1.0 / 0.9).abs() < 1e-9);
+        // The greedy score would take the likeliest mask (or what lies on it).
+        let greedy = c.iter().max_by(|a, b| a.mass.total_cmp(&b.mass)).unwrap();
+        assert_eq!(greedy.label, 1);
+        // With the stack easy to clear and the other region less likely, the stack is cleared
+        // from the top (mask 1 itself, covered, is hard to grasp as it is).
+        let easy = [
+            cand(1, 0.40, 0.3),
+            cand(2, 0.20, 0.9),
+            cand(3, 0.10, 0.9),
+            cand(4, 0.10, 0.9),
+        ];
+        let plan = plan_removal(&easy, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!(plan.under, 1, "{plan:?}");
+        assert_eq!(
+            plan.grasp, 3,
+            "what nothing blocks comes off first: {plan:?}"
+        );
+        assert_eq!(plan.stack, vec![3, 2, 1]);
+    }
+
+    #[test]
+    fn a_blocked_mask_is_taken_at_once_when_clearing_costs_more_than_it_reveals() {
+        // Mask 1 can be grasped as it is (0.8); what blocks it (mask 2) is hard and empty.
+        let c = [cand(1, 0.5, 0.8), cand(2, 0.0, 0.1)];
+        let blockers = |l: u16| if l == 1 { vec![2] } else { vec![] };
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!((plan.grasp, plan.under, plan.stack.len()), (1, 1, 1));
+    }
+
+    #[test]
+    fn cycles_of_blockers_end_and_zero_success_is_floored() {
+        let c = [cand(1, 0.5, 0.0), cand(2, 0.1, 0.0)];
+        let blockers = |l: u16| if l == 1 { vec![2] } else { vec![1] };
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert!(plan.expected_actions.is_finite() && plan.expected_actions >= 1.0);
+        assert_eq!(plan.under, 1, "{plan:?}");
+        assert!(plan_removal(&[], &blockers, DEFAULT_MIN_SUCCESS).is_none());
+    }
+
+    #[test]
+    fn masks_absent_from_the_frame_do_not_block() {
+        let c = [cand(1, 0.5, 0.9)];
+        let blockers = |_| vec![7];
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!(plan.stack, vec![1]);
+    }
+}
