@@ -63,8 +63,8 @@ pub struct RunArgs {
     /// Run only shard i of n (0-based), e.g. 0/4; merge the shards with `fusebot bench merge`.
     #[arg(long)]
     pub shard: Option<String>,
-    /// Replace each cell's policies, comma-separated (fusebot, xray, naive, largest-first,
-    /// random, oracle).
+    /// Replace each cell's policies, comma-separated (fusebot, fusebot-paper, fusebot-target,
+    /// fusebot-one-view, xray, naive, largest-first, random, lookahead, oracle).
     #[arg(long, value_delimiter = ',')]
     pub policies: Option<Vec<String>>,
     /// The run configuration, and the options that override it: perception, RF kernel, τ

@@ -28,8 +28,8 @@ pub struct Args {
     /// The scene seed (overrides the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// The policy: fusebot, fusebot-paper, fusebot-target, xray, naive, largest-first, random,
-    /// or oracle (ground truth).
+    /// The policy: fusebot, fusebot-paper, fusebot-target, fusebot-one-view, xray, naive,
+    /// largest-first, random, lookahead, or oracle (ground truth).
     #[arg(long, default_value = "fusebot")]
     pub policy: String,
     /// Output directory (log.jsonl, step_NN.png, scenario.toml, config.toml).

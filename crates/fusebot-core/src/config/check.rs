@@ -158,6 +158,13 @@ pub(super) fn check(c: &RunConfig) -> Checked {
     let q = &c.policy;
     real("policy.tau", q.tau, 0.0, true, 1.0)?;
     real("policy.gamma", q.gamma, 0.0, false, 1.0)?;
+    real(
+        "policy.lookahead_min_success",
+        q.lookahead_min_success,
+        0.0,
+        false,
+        1.0,
+    )?;
     real("map.resolution_m", c.map.resolution_m, 0.005, true, 0.2)?;
     let l = &c.localize;
     positive("localize.min_spread_m", l.min_spread_m)?;

@@ -22,6 +22,7 @@
 //! move_camera = true
 //! rf_kernel = "occupancy"        # "occupancy" | "paper"
 //! target_kernel = "paper"        # "paper" | "fit"
+//! lookahead_min_success = 0.05   # policy::Lookahead
 //! [map]
 //! resolution_m = 0.025
 //! [localize]                     # rf::LocalizeParams, with [localize.range] and [localize.phase]
@@ -49,7 +50,7 @@ use crate::gripper::GripperSpec;
 use crate::io::ScanError;
 use crate::io::scan_config::DEFAULT_RESOLUTION;
 use crate::occupancy::{RfKernelModel, TargetKernelModel};
-use crate::policy::{DEFAULT_GAMMA, DEFAULT_TAU, PolicySettings};
+use crate::policy::{DEFAULT_GAMMA, DEFAULT_MIN_SUCCESS, DEFAULT_TAU, PolicySettings};
 use crate::rf::LocalizeParams;
 use crate::vision::detect::TargetColor;
 use crate::vision::grasp::{AnalyticParams, GraspModel};
@@ -162,6 +163,9 @@ pub struct PolicyConfig {
     /// How the target's shape enters the distribution: `"paper"` or `"fit"`. Default
     /// `"paper"`.
     pub target_kernel: TargetKernelModel,
+    /// The least grasp success `lookahead` assumes of any grasp, in (0, 1]. Default 0.05
+    /// ([`crate::policy::DEFAULT_MIN_SUCCESS`]).
+    pub lookahead_min_success: f64,
 }
 
 impl Default for PolicyConfig {
@@ -172,6 +176,7 @@ impl Default for PolicyConfig {
             move_camera: true,
             rf_kernel: RfKernelModel::default(),
             target_kernel: TargetKernelModel::default(),
+            lookahead_min_success: DEFAULT_MIN_SUCCESS,
         }
     }
 }
@@ -183,6 +188,7 @@ impl PolicyConfig {
             tau: self.tau,
             gamma: self.gamma,
             move_camera: self.move_camera,
+            lookahead_min_success: self.lookahead_min_success,
         }
     }
 }

@@ -91,6 +91,11 @@ fn out_of_range_values_name_the_field_and_the_value() {
         ("[policy]\ntau = 1.5\n", "policy.tau", "1.5"),
         ("[policy]\ntau = -0.1\n", "policy.tau", "-0.1"),
         ("[policy]\ngamma = 0\n", "policy.gamma", "0"),
+        (
+            "[policy]\nlookahead_min_success = 0\n",
+            "policy.lookahead_min_success",
+            "0",
+        ),
         ("[policy]\ntau = nan\n", "policy.tau", "NaN"),
         (
             "[map]\nresolution_m = -0.025\n",

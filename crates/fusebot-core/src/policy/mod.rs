@@ -155,6 +155,8 @@ pub struct PolicySettings {
     /// Whether FuseBot's variants and the naive policy move the camera over the most likely
     /// region before deciding (paper §V); `false` keeps them at the overview pose.
     pub move_camera: bool,
+    /// The least grasp success `lookahead` assumes ([`DEFAULT_MIN_SUCCESS`]).
+    pub lookahead_min_success: f64,
 }
 
 impl Default for PolicySettings {
@@ -163,6 +165,7 @@ impl Default for PolicySettings {
             tau: DEFAULT_TAU,
             gamma: DEFAULT_GAMMA,
             move_camera: true,
+            lookahead_min_success: DEFAULT_MIN_SUCCESS,
         }
     }
 }
@@ -198,6 +201,7 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
         "random" => Box::new(RandomMask::new(seed)),
         "lookahead" => Box::new(Lookahead {
             gamma: settings.gamma,
+            min_success: settings.lookahead_min_success,
             move_camera: settings.move_camera,
             ..Lookahead::default()
         }),

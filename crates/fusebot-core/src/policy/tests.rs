@@ -610,3 +610,85 @@ fn lookahead_goes_to_the_untagged_pile_first() {
     let d = decide(&mut Lookahead::default(), &s, &b);
     assert_eq!(chosen(&d), Some(2), "{d:?}");
 }
+
+/// The colour of the plate on top of [`stack_beside_an_easy_box`]'s stack.
+const STACK_TOP: [u8; 3] = [200, 200, 40];
+
+/// A tall stack at x = −0.2 m (a 16 cm plate, 6 cm thick, on a 14 cm block, 8 cm high: the plate
+/// is wider than the gripper opens, and it lies on the block) beside one easy 7 cm box at
+/// x = +0.2 m, 8.1 cm high.
+fn stack_beside_an_easy_box() -> BoxScene {
+    BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.14, 0.14, 0.08], A),
+            SceneBox::from_corners([-0.28, -0.08, 0.08], [-0.12, 0.08, 0.14], STACK_TOP),
+            SceneBox::on_table(0.2, 0.0, [0.07, 0.16, 0.081], B),
+        ],
+        target: None,
+    }
+}
+
+/// [`stack_beside_an_easy_box`] seen from above: its frame and its perception, with the block
+/// as mask 1, the easy box as mask 2 and the plate as mask 3.
+fn stack_frame() -> (Observation, Perception) {
+    let obs = stack_beside_an_easy_box().render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let m = masks_by(&obs, &[&[A], &[B], &[STACK_TOP]]);
+    let p = Perception::from_parts(&obs, m, uniform_maps(&obs), &TargetColor::default()).unwrap();
+    (obs, p)
+}
+
+#[test]
+fn lookahead_searches_beside_a_hard_stack_where_the_greedy_score_goes_under_it() {
+    let s = stack_beside_an_easy_box();
+    let b = belief(&s, Vec::new(), None);
+    let (obs, p) = stack_frame();
+    let m = &p.masks;
+    let (dist, _) = b.distribution().unwrap();
+    let scores = mask_scores(m, &obs, dist, DEFAULT_GAMMA).unwrap();
+    let score = |l: u16| scores.iter().find(|s| s.label == l).unwrap().score;
+    // The greedy score (eq. 1) is highest on the plate: the most hidden volume lies under the
+    // stack. Its grasp is infeasible (too wide), and the block under it is covered.
+    let greedy = (1..=3)
+        .max_by(|&x, &y| score(x).total_cmp(&score(y)))
+        .unwrap();
+    assert_eq!(
+        greedy,
+        3,
+        "eq. 1 scores {:?}",
+        [score(1), score(2), score(3)]
+    );
+    assert!(!p.is_feasible(3) && p.is_feasible(2), "{:?}", p.feasible);
+    assert!(p.blockers_of(1).contains(&3), "{:?}", p.blockers);
+    let step = Step {
+        belief: &b,
+        observation: &obs,
+        perception: &p,
+    };
+    let d = Lookahead::default().decide(&step).unwrap();
+    assert_eq!(chosen(&d), Some(2), "{}", d.reason);
+    assert!(d.reason.contains("search under mask 2"), "{}", d.reason);
+}
+
+#[test]
+fn lookahead_takes_its_settings() {
+    // With every grasp assumed to lift (a floor of 1), expected actions are counts of removals
+    // and the planner goes where the mass is, the plate; by default it goes beside it.
+    let s = stack_beside_an_easy_box();
+    let b = belief(&s, Vec::new(), None);
+    let (obs, p) = stack_frame();
+    let step = Step {
+        belief: &b,
+        observation: &obs,
+        perception: &p,
+    };
+    let mut by_default = by_name_with("lookahead", 0, &PolicySettings::default()).unwrap();
+    assert_eq!(chosen(&by_default.decide(&step).unwrap()), Some(2));
+    let settings = PolicySettings {
+        lookahead_min_success: 1.0,
+        ..PolicySettings::default()
+    };
+    let mut p = by_name_with("lookahead", 0, &settings).unwrap();
+    assert_eq!(p.name(), "lookahead");
+    let d = p.decide(&step).unwrap();
+    assert_eq!(chosen(&d), Some(3), "{}", d.reason);
+}
