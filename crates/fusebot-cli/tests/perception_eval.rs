@@ -155,3 +155,45 @@ fn a_bad_resolution_is_refused_with_exit_2() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--resolution"), "{stderr}");
 }
+
+/// Grasps are planned and executed for `--config`'s `[gripper]`: with jaws that open 4 cm, no
+/// grasp opens wider (the default opens up to 8.5 cm, and seed 0's best grasp does).
+#[test]
+fn perception_eval_grasps_with_the_configurations_gripper() {
+    let openings = |config: Option<&str>| -> Vec<f64> {
+        let dir = fresh_dir("perception-eval-gripper");
+        let mut args = vec!["perception-eval", "--scenes", "1", "--seed", "0"];
+        let cfg = dir.with_extension("toml");
+        if let Some(text) = config {
+            std::fs::write(&cfg, text).unwrap();
+            args.extend(["--config", cfg.to_str().unwrap()]);
+        }
+        args.extend(["--out", dir.to_str().unwrap()]);
+        let out = fusebot(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap())
+                .unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_file(&cfg);
+        doc["per_scene"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|s| s["grasp_analytic"]["opening_m"].as_f64())
+            .collect()
+    };
+    let default = openings(None);
+    assert!(default.iter().any(|&o| o > 0.04), "{default:?}");
+    let narrow = openings(Some(
+        "[gripper]\nmax_opening_m = 0.04\npad_width_m = 0.02\n",
+    ));
+    assert!(
+        !narrow.is_empty() && narrow.iter().all(|&o| o <= 0.04 + 1e-12),
+        "{narrow:?}"
+    );
+}

@@ -25,8 +25,9 @@
 //! - **grasping**: for GG-CNN (weights found as `fusebot grasp-map` finds them) and for the
 //!   analytic fallback, the highest-quality pixel of the frame restricted to pixels of
 //!   predicted masks becomes a grasp (angle θ of GG-CNN's convention → image angle −θ, opening
-//!   = width px · depth / fx, capped at [`MAX_OPENING_M`]) executed on a freshly rebuilt
-//!   simulator of the same spec and seed, so both models face the same pile. Success = the
+//!   = width px · depth / fx, capped at the gripper's opening; the gripper is `--config`'s
+//!   `[gripper]`) executed with that gripper on a freshly rebuilt simulator of the same spec
+//!   and seed, so both models face the same pile. Success = the
 //!   grasp lifted something (a distractor or the target).
 //!
 //! Everything is seeded: the same arguments give the same numbers.
@@ -35,6 +36,7 @@ use super::models::{Weights, find_weights};
 use crate::exit::BadInput;
 use anyhow::Context;
 use fusebot_core::config::RunConfig;
+use fusebot_core::gripper::GripperSpec;
 use fusebot_core::io::Outputs;
 use fusebot_core::vision::{DepthSegmenter, GraspEstimator, GraspMaps, InstanceMasks, Segmenter};
 use fusebot_core::{Intrinsics, Observation};
@@ -320,21 +322,22 @@ fn failure_name(f: &GraspFailure) -> &'static str {
     }
 }
 
-/// The best grasp of `maps` inside the predicted masks, executed on a fresh simulator of
-/// `spec` (which must reproduce the evaluated scene: checked on `gt` from `pose`).
+/// The best grasp of `maps` inside the predicted masks, executed with `gripper` on a fresh
+/// simulator of `spec` (which must reproduce the evaluated scene: checked on `gt` from `pose`).
 fn best_grasp_outcome(
     spec: &ScenarioSpec,
     obs: &Observation,
     gt: &[u16],
     masks: &InstanceMasks,
     maps: &GraspMaps,
+    gripper: &GripperSpec,
 ) -> anyhow::Result<GraspResult> {
     let labels = masks.labels();
     let Some(best) = maps.best_where(|i| labels[i] != 0) else {
         return Ok(GraspResult::failed("no_mask"));
     };
     let z = obs.depth.at(best.u, best.v) as f64;
-    let opening = best.opening_m(z, obs.intrinsics.fx);
+    let opening = best.opening_m(z, obs.intrinsics.fx, gripper);
     let mut r = GraspResult {
         outcome: String::new(),
         success: false,
@@ -346,12 +349,14 @@ fn best_grasp_outcome(
         r.outcome = "invalid_opening".into();
         return Ok(r);
     }
-    let depth_m = fusebot_core::gripper::GripperSpec::default().grasp_depth_m;
-    let Some(grasp) = best.lift(obs, opening, depth_m) else {
+    let Some(grasp) = best.lift(obs, opening, gripper.grasp_depth_m) else {
         r.outcome = "no_depth".into();
         return Ok(r);
     };
-    let mut fresh = Simulator::new(spec).context("rebuilding the scene")?;
+    let mut fresh = Simulator::new(spec)
+        .context("rebuilding the scene")?
+        .with_gripper(gripper.clone())
+        .context("the configuration's [gripper]")?;
     anyhow::ensure!(
         fresh.instances(&obs.pose) == gt,
         "the rebuilt simulator of seed {} differs from the evaluated scene",
@@ -724,7 +729,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 if grasp_condition == Some(ci) {
                     let run_model = |est: &GraspEstimator| -> anyhow::Result<GraspResult> {
                         let maps = est.grasp_maps(&obs)?;
-                        best_grasp_outcome(&spec, &obs, &gt, &masks, &maps)
+                        best_grasp_outcome(&spec, &obs, &gt, &masks, &maps, &config.gripper)
                     };
                     if let Some(est) = &ggcnn {
                         g_ggcnn =

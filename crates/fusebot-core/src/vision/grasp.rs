@@ -68,9 +68,6 @@ pub struct GraspMaps {
     pub model: GraspModel,
 }
 
-/// The widest jaw opening of the default gripper (Robotiq 2F-85), metres.
-pub const MAX_OPENING_M: f64 = crate::gripper::ROBOTIQ_2F85_MAX_OPENING_M;
-
 /// One grasp: where, how good, at which angle and opening.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grasp {
@@ -131,9 +128,9 @@ impl Grasp {
     }
 
     /// The jaw opening in metres for a grasp on a surface `depth_m` metres from a camera with
-    /// focal length `fx` pixels: `width · depth_m / fx`, capped at [`MAX_OPENING_M`].
-    pub fn opening_m(&self, depth_m: f64, fx: f64) -> f64 {
-        (self.width as f64 * depth_m / fx).min(MAX_OPENING_M)
+    /// focal length `fx` pixels: `width · depth_m / fx`, capped at `gripper`'s opening.
+    pub fn opening_m(&self, depth_m: f64, fx: f64, gripper: &GripperSpec) -> f64 {
+        (self.width as f64 * depth_m / fx).min(gripper.max_opening_m)
     }
 }
 
@@ -750,6 +747,27 @@ mod tests {
         let mut q = vec![2.0, -0.3, f32::NAN, 0.9];
         clip_quality(&mut q, &depth);
         assert_eq!(q, vec![1.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn an_opening_is_capped_at_the_grippers() {
+        let g = Grasp {
+            u: 0,
+            v: 0,
+            quality: 1.0,
+            angle: 0.0,
+            width: 100.0,
+        };
+        // 100 px at 0.6 m with fx 600: 0.1 m, wider than either gripper opens.
+        let default = GripperSpec::default();
+        assert_eq!(g.opening_m(0.6, 600.0, &default), default.max_opening_m);
+        let narrow = GripperSpec {
+            max_opening_m: 0.04,
+            pad_width_m: 0.02,
+            ..GripperSpec::default()
+        };
+        assert_eq!(g.opening_m(0.6, 600.0, &narrow), 0.04);
+        assert!((g.opening_m(0.12, 600.0, &narrow) - 0.02).abs() < 1e-12);
     }
 
     #[test]
