@@ -12,23 +12,25 @@
 //! - **success** `q_i`: the perception's `g_i`, with a calibrated grasp model the probability
 //!   that the mask's grasp lifts its item; attempts repeat until one lifts, so taking mask `i`
 //!   costs `1 / q_i` actions in expectation (at least [`DEFAULT_MIN_SUCCESS`] is assumed).
-//! - **stacks**: the masks blocking `i` (lying on it or under its jaws, from depth), and what
-//!   blocks them, transitively: the stack `B*(i)`.
+//! - **blockers**: the masks blocking `i` (lying on it or under its jaws, from depth), nearest
+//!   first.
 //!
 //! For every mask two ways to search under it are priced: take it now (mass `m_i`, cost
-//! `1/q_i`), or clear its stack first and then take it (mass `m_i + Σ_{k ∈ B*(i)} m_k`, cost
-//! `Σ_{k ∈ B*(i)} 1/q_k + 1/q_i'`, where `q_i'`, its success once nothing blocks it, is at least
-//! the best success of a mask that nothing blocks in this frame). The option with the largest
-//! ratio of mass to cost is taken, and its first grasp executed: the mask itself, or the
-//! stack's member that nothing blocks with the best success.
+//! `1/q_i`), or free it first: remove each of its blockers the cheapest way, then take it at
+//! `q_i'`, its success once nothing blocks it (at least the best success of a mask that
+//! nothing blocks in this frame). A blocker's cheapest way is itself either at once or, within
+//! [`PLAN_DEPTH`] levels, after its own blockers: a chain of up to three removals before the
+//! mask. The plan reveals the mass of every mask it removes, at the sum of their expected
+//! attempts. The plan with the largest ratio of mass to cost is taken, and its first grasp
+//! executed (the deepest blocker of the chain first).
 //!
-//! **Why the ratio.** If the target lies under stack `j` with probability `p_j` and searching
+//! **Why the ratio.** If the target lies under place `j` with probability `p_j` and searching
 //! there costs `c_j` actions, the expected number of actions before it is revealed is
-//! `Σ_j p_j C_j`, `C_j` the cumulative cost when stack `j` is searched: the single-machine
+//! `Σ_j p_j C_j`, `C_j` the cumulative cost when place `j` is searched: the single-machine
 //! weighted-completion-time problem, which Smith's ratio rule (largest `p_j / c_j` first)
-//! solves exactly for independent stacks; with precedence (a blocker before what it blocks),
-//! Sidney's decomposition schedules first the initial set of largest ratio, of which a stack
-//! and its blockers is the candidate here. The plan is made again after every action from the
+//! solves exactly for independent places; with precedence (a blocker before what it blocks),
+//! Sidney's decomposition schedules first the initial set of largest ratio, of which a mask
+//! with the blockers its plan removes is the candidate here. The plan is made again after every action from the
 //! new frame, so only its first step is executed. Assumptions: the target's place does not
 //! change with a removal, clearing a region reveals a target under it, attempts succeed
 //! independently with probability `q`, and a failed attempt disturbs nothing.
@@ -45,7 +47,6 @@ use crate::geometry::{CameraPose, Intrinsics};
 use crate::observation::Observation;
 use crate::rf::TagEstimate;
 use crate::vision::InstanceMasks;
-use std::collections::BTreeSet;
 
 /// The least grasp success the planner assumes of any grasp: the cost of a mask whose grasp
 /// the model gives no chance is then 20 attempts, large but finite (something may still come
@@ -91,21 +92,97 @@ impl RemovalPlan {
     }
 }
 
-/// The masks blocking `label`, transitively (`label` itself excluded), in breadth-first order
-/// from the nearest; only masks among `present`.
-fn stack_of(label: u16, present: &BTreeSet<u16>, blockers: &dyn Fn(u16) -> Vec<u16>) -> Vec<u16> {
-    let mut seen = BTreeSet::from([label]);
-    let mut order = Vec::new();
-    let mut queue = std::collections::VecDeque::from([label]);
-    while let Some(l) = queue.pop_front() {
-        for b in blockers(l) {
-            if present.contains(&b) && seen.insert(b) {
-                order.push(b);
-                queue.push_back(b);
+/// How many levels of blockers a plan looks through: a mask's blockers, and theirs (a chain of
+/// up to three removals before the mask itself).
+pub const PLAN_DEPTH: usize = 2;
+
+/// What [`plan_removal`] reads of one frame.
+struct Frame<'a> {
+    candidates: &'a [RemovalCandidate],
+    blockers: &'a dyn Fn(u16) -> Vec<u16>,
+    min_success: f64,
+    /// The best success of a grasp that nothing blocks: what a mask's grasp is taken to reach
+    /// once what blocks it is gone.
+    free_success: f64,
+}
+
+impl Frame<'_> {
+    fn get(&self, label: u16) -> Option<&RemovalCandidate> {
+        self.candidates.iter().find(|c| c.label == label)
+    }
+
+    /// `q_i`, floored.
+    fn success(&self, label: u16) -> f64 {
+        self.get(label)
+            .map_or(0.0, |c| c.success)
+            .clamp(self.min_success.max(1e-6), 1.0)
+    }
+
+    fn mass(&self, label: u16) -> f64 {
+        self.get(label).map_or(0.0, |c| c.mass.max(0.0))
+    }
+
+    /// The masks of the frame blocking `label`, nearest first, leaving out those in `skip`.
+    fn blocking(&self, label: u16, skip: &[u16]) -> Vec<u16> {
+        (self.blockers)(label)
+            .into_iter()
+            .filter(|&b| b != label && self.get(b).is_some() && !skip.contains(&b))
+            .collect()
+    }
+
+    /// Appends to `order` the cheapest way to remove `label` (unless `order` already removes
+    /// it): at once, or, within `depth` levels, what blocks it first (each the cheapest way),
+    /// then the mask at the success of a free grasp. `path` holds the masks being freed, so a
+    /// cycle of blockers ends. Returns the expected attempts and the mass the appended
+    /// removals add.
+    fn cheapest(
+        &self,
+        label: u16,
+        depth: usize,
+        order: &mut Vec<u16>,
+        path: &mut Vec<u16>,
+    ) -> (f64, f64) {
+        if order.contains(&label) {
+            return (0.0, 0.0);
+        }
+        let at_once = 1.0 / self.success(label);
+        let mut skip = order.clone();
+        skip.extend_from_slice(path);
+        let blocking = self.blocking(label, &skip);
+        if depth > 0 && !blocking.is_empty() {
+            let mut trial = order.clone();
+            let (cost, mass) = self.free_first(label, &blocking, depth, &mut trial, path);
+            if cost < at_once {
+                *order = trial;
+                return (cost, mass);
             }
         }
+        order.push(label);
+        (at_once, self.mass(label))
     }
-    order
+
+    /// Appends the removal of `blocking` (each the cheapest way, within `depth − 1` levels),
+    /// then of `label` at the success of a free grasp; returns their expected attempts and mass.
+    fn free_first(
+        &self,
+        label: u16,
+        blocking: &[u16],
+        depth: usize,
+        order: &mut Vec<u16>,
+        path: &mut Vec<u16>,
+    ) -> (f64, f64) {
+        path.push(label);
+        let (mut cost, mut mass) = (0.0, 0.0);
+        for &b in blocking {
+            let (c, m) = self.cheapest(b, depth - 1, order, path);
+            cost += c;
+            mass += m;
+        }
+        path.pop();
+        order.push(label);
+        let freed = self.success(label).max(self.free_success);
+        (cost + 1.0 / freed, mass + self.mass(label))
+    }
 }
 
 /// The removal of largest index (this module's documentation): `blockers(l)` are the masks
@@ -116,17 +193,16 @@ pub fn plan_removal(
     blockers: &dyn Fn(u16) -> Vec<u16>,
     min_success: f64,
 ) -> Option<RemovalPlan> {
-    let present: BTreeSet<u16> = candidates.iter().map(|c| c.label).collect();
-    let by_label = |l: u16| candidates.iter().find(|c| c.label == l);
-    let q = |c: &RemovalCandidate| c.success.clamp(min_success.max(1e-6), 1.0);
-    let mass = |c: &RemovalCandidate| c.mass.max(0.0);
-    let free = |l: u16| blockers(l).iter().all(|b| !present.contains(b));
-    // The best success of a grasp that nothing blocks: what a mask's grasp is taken to reach
-    // once its stack is cleared.
-    let free_success = candidates
+    let mut frame = Frame {
+        candidates,
+        blockers,
+        min_success,
+        free_success: 0.0,
+    };
+    frame.free_success = candidates
         .iter()
-        .filter(|c| free(c.label))
-        .map(q)
+        .filter(|c| frame.blocking(c.label, &[]).is_empty())
+        .map(|c| frame.success(c.label))
         .fold(0.0, f64::max);
     let mut best: Option<RemovalPlan> = None;
     let mut consider = |plan: RemovalPlan| {
@@ -139,39 +215,25 @@ pub fn plan_removal(
         }
     };
     for c in candidates {
+        let l = c.label;
         consider(RemovalPlan {
-            grasp: c.label,
-            under: c.label,
-            stack: vec![c.label],
-            mass: mass(c),
-            expected_actions: 1.0 / q(c),
+            grasp: l,
+            under: l,
+            stack: vec![l],
+            mass: frame.mass(l),
+            expected_actions: 1.0 / frame.success(l),
         });
-        let stack = stack_of(c.label, &present, blockers);
-        if stack.is_empty() {
+        let blocking = frame.blocking(l, &[]);
+        if blocking.is_empty() {
             continue;
         }
-        let members: Vec<&RemovalCandidate> = stack.iter().filter_map(|&l| by_label(l)).collect();
-        let cost = members.iter().map(|m| 1.0 / q(m)).sum::<f64>() + 1.0 / q(c).max(free_success);
-        // First the member nothing (still present) blocks, best success first; in a cycle of
-        // blockers, the member with the best success.
-        let most_likely_to_lift = |pool: &mut dyn Iterator<Item = &&RemovalCandidate>| {
-            pool.fold(None::<&RemovalCandidate>, |b, m| match b {
-                Some(b) if q(b) >= q(m) => Some(b),
-                _ => Some(m),
-            })
-            .map(|m| m.label)
-        };
-        let first = most_likely_to_lift(&mut members.iter().filter(|m| free(m.label)))
-            .or_else(|| most_likely_to_lift(&mut members.iter()))
-            .unwrap_or(c.label);
-        let mut order = vec![first];
-        order.extend(stack.iter().rev().copied().filter(|&l| l != first));
-        order.push(c.label);
+        let mut order = Vec::new();
+        let (cost, mass) = frame.free_first(l, &blocking, PLAN_DEPTH, &mut order, &mut Vec::new());
         consider(RemovalPlan {
-            grasp: first,
-            under: c.label,
+            grasp: order[0],
+            under: l,
             stack: order,
-            mass: mass(c) + members.iter().map(|m| mass(m)).sum::<f64>(),
+            mass,
             expected_actions: cost,
         });
     }
@@ -374,11 +436,11 @@ mod tests {
         // The greedy score would take the likeliest mask (or what lies on it).
         let greedy = c.iter().max_by(|a, b| a.mass.total_cmp(&b.mass)).unwrap();
         assert_eq!(greedy.label, 1);
-        // With the stack easy to clear and the other region less likely, the stack is cleared
-        // from the top (mask 1 itself, covered, is hard to grasp as it is).
+        // With the stack easy to clear from the top and the other region less likely, the
+        // stack is cleared from the top: masks 1 and 2, covered, are hard to grasp as they are.
         let easy = [
             cand(1, 0.40, 0.3),
-            cand(2, 0.20, 0.9),
+            cand(2, 0.20, 0.3),
             cand(3, 0.10, 0.9),
             cand(4, 0.10, 0.9),
         ];
@@ -389,6 +451,45 @@ mod tests {
             "what nothing blocks comes off first: {plan:?}"
         );
         assert_eq!(plan.stack, vec![3, 2, 1]);
+        assert!((plan.expected_actions - 3.0 / 0.9).abs() < 1e-9, "{plan:?}");
+        assert!((plan.mass - 0.7).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_blocker_that_comes_off_as_it_is_is_not_freed_first() {
+        // Mask 1 is under mask 2, which mask 3 blocks but which lifts well anyway: freeing
+        // mask 1 costs mask 2 and mask 1, not mask 3 as well.
+        let c = [
+            cand(1, 0.60, 0.2),
+            cand(2, 0.05, 0.9),
+            cand(3, 0.01, 0.5),
+            cand(4, 0.05, 0.9),
+        ];
+        let blockers = |l: u16| match l {
+            1 => vec![2],
+            2 => vec![3],
+            _ => vec![],
+        };
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!((plan.grasp, plan.under), (2, 1), "{plan:?}");
+        assert_eq!(plan.stack, vec![2, 1]);
+        // Freed, mask 1 lifts like the best free grasp (mask 4's 0.9).
+        assert!((plan.expected_actions - 2.0 / 0.9).abs() < 1e-9, "{plan:?}");
+    }
+
+    #[test]
+    fn chains_deeper_than_the_plan_are_taken_as_they_are() {
+        // 1 ← 2 ← 3 ← 4 ← 5, masks 1–4 hard to grasp, 5 easy: freeing mask 1 looks two
+        // levels up (masks 2 and 3), and mask 3 is taken as it is, though freeing it through
+        // masks 5 and 4 would be cheaper.
+        let q = [0.1, 0.1, 0.2, 0.1, 0.9];
+        let c: Vec<_> = (1..=5u16)
+            .map(|l| cand(l, if l == 1 { 0.9 } else { 0.0 }, q[l as usize - 1]))
+            .collect();
+        let blockers = |l: u16| if l < 5 { vec![l + 1] } else { vec![] };
+        let plan = plan_removal(&c, &blockers, DEFAULT_MIN_SUCCESS).unwrap();
+        assert_eq!(plan.under, 1, "{plan:?}");
+        assert_eq!(plan.stack, vec![3, 2, 1], "{plan:?}");
     }
 
     #[test]
