@@ -2,7 +2,10 @@
 # Every benchmark run behind docs/results.md's "The lookahead planner" (issue 15), in order:
 # lookahead beside fusebot, X-Ray, naive and the oracle on report seeds 0-29 of every suite,
 # the same scenes for every policy; then its one parameter (the grasp-success floor) on
-# calibration seeds 1000-1029.
+# calibration seeds 1000-1029. docs/results.md's runs: out/claim5 (lookahead v1, commit
+# cb046f0: every suite with every policy) and out/claim6 (v2, commit c01bafe: the
+# development seeds, then lookahead alone on each suite, and the floor); with today's code
+# this script makes both at once.
 # Usage: bash scripts/lookahead-experiments.sh [OUT]   (default out/lookahead)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,6 +13,8 @@ OUT=${1:-out/lookahead}
 cargo build --release -p fusebot-cli
 F=./target/release/fusebot
 J="--jobs 2 --quiet"
+# Development seeds 7000-7011 first.
+$F bench table1 --trials 12 --seed 7000 --policies lookahead --out "$OUT/dev" $J
 $F bench table1 --policies fusebot,lookahead,xray,oracle --out "$OUT/main" $J
 $F bench table1 --burial deep --policies fusebot,lookahead,xray --out "$OUT/deep" $J
 $F bench fig6a --policies fusebot,lookahead,xray --out "$OUT/fig6a" $J
