@@ -38,7 +38,7 @@ pub use decision::{Action, Decision, MaskRating, PlannedGrasp};
 pub use fusebot::FuseBot;
 pub use largest_first::LargestFirst;
 pub use lookahead::{
-    DEFAULT_MIN_SUCCESS, Lookahead, RemovalCandidate, RemovalPlan, TAG_MATCH_MARGIN_M,
+    DEFAULT_MIN_SUCCESS, Lookahead, PLAN_DEPTH, RemovalCandidate, RemovalPlan, TAG_MATCH_MARGIN_M,
     identify_tagged_masks, plan_removal,
 };
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores, mask_scores_below};
