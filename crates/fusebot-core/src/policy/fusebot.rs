@@ -2,8 +2,8 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
-    TargetRule, TargetSighting, TauRule, grasp_mask, grasp_target_in_sight, mask_scores, ratings,
-    select_mask_with,
+    TargetRule, TargetSighting, TauRule, grasp_mask, grasp_target_in_sight, mask_scores,
+    ratings_by_score, select_mask_with,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
@@ -96,18 +96,13 @@ impl Policy for FuseBot {
         }
         let (dist, _) = step.belief.distribution()?;
         let scores = mask_scores(&p.masks, step.observation, dist, self.gamma)?;
-        let mut by_label = vec![None; p.masks.count()];
-        for s in &scores {
-            by_label[s.label as usize - 1] = Some(s.score);
-        }
-        let rated = ratings(p, &by_label);
+        let rated = ratings_by_score(p, &scores);
         // With the memory of failed grasps on, a mask whose grasp would repeat one that just
         // lifted nothing is no candidate (unless every mask's is): the τ rule's last branch
         // would otherwise take it again.
-        let all_ruled_out = p.all_ruled_out(&rated);
-        let candidates: Vec<MaskCandidate> = rated
-            .iter()
-            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
+        let candidates: Vec<MaskCandidate> = p
+            .choosable(&rated)
+            .into_iter()
             .map(|r| MaskCandidate {
                 label: r.label,
                 score: r.score.unwrap_or(0.0),

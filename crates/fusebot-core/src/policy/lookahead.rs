@@ -40,12 +40,11 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, Decision, Policy, PolicyError, Step, TargetRule, TargetSighting,
-    grasp_mask, grasp_target_in_sight, ratings,
+    grasp_mask, grasp_target_in_sight, ratings_by_score,
 };
 use crate::catalog::Epc;
 use crate::geometry::{CameraPose, Intrinsics};
 use crate::observation::Observation;
-use crate::rf::TagEstimate;
 use crate::vision::InstanceMasks;
 
 /// The least grasp success the planner assumes of any grasp: the cost of a mask whose grasp
@@ -240,8 +239,8 @@ pub fn plan_removal(
     best
 }
 
-/// The masks of a frame that localized tags name: for each tag estimate of an item in the
-/// catalog (the target's own tag excluded), the mask at the pixel the estimate projects to,
+/// The masks of a frame that localized tags name: for each of `belief`'s tag estimates of an
+/// item in its catalog (the target's own tag excluded), the mask at the pixel the estimate projects to,
 /// when the surface seen there is no more than [`TAG_MATCH_MARGIN_M`] (plus twice the
 /// estimate's standard deviation) below the tag and no more than the item's longest side plus
 /// that margin above it: a tag on the item's surface, within the item's extent under its top.
@@ -249,12 +248,11 @@ pub fn plan_removal(
 pub fn identify_tagged_masks(
     obs: &Observation,
     masks: &InstanceMasks,
-    tags: &[TagEstimate],
     belief: &Belief,
 ) -> Vec<(u16, Epc)> {
     let target = belief.target().epc.as_ref();
     let mut out: Vec<(u16, Epc)> = Vec::new();
-    for t in tags {
+    for t in belief.tags() {
         if Some(&t.epc) == target {
             continue;
         }
@@ -344,8 +342,7 @@ impl Policy for Lookahead {
         if p.masks.areas().iter().all(|&a| a == 0) {
             return Ok(Decision::stop("no masks in this frame", Vec::new()));
         }
-        let named =
-            identify_tagged_masks(step.observation, &p.masks, step.belief.tags(), step.belief);
+        let named = identify_tagged_masks(step.observation, &p.masks, step.belief);
         let res = step.belief.workspace().resolution();
         let occupied = |l: u16| {
             named
@@ -362,18 +359,13 @@ impl Policy for Lookahead {
             self.gamma,
             &occupied,
         )?;
-        let mut by_label = vec![None; p.masks.count()];
-        for s in &scores {
-            by_label[s.label as usize - 1] = Some(s.score);
-        }
-        let rated = ratings(p, &by_label);
+        let rated = ratings_by_score(p, &scores);
         if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
             return Ok(d);
         }
-        let all_ruled_out = p.all_ruled_out(&rated);
-        let candidates: Vec<RemovalCandidate> = rated
-            .iter()
-            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
+        let candidates: Vec<RemovalCandidate> = p
+            .choosable(&rated)
+            .into_iter()
             .map(|r| RemovalCandidate {
                 label: r.label,
                 mass: r.score.unwrap_or(0.0),

@@ -237,6 +237,15 @@ pub fn ratings(perception: &Perception, scores: &[Option<f64>]) -> Vec<MaskRatin
         .collect()
 }
 
+/// Every mask's rating with its eq. 1 score from `scores` (masks `scores` omits are not scored).
+pub fn ratings_by_score(perception: &Perception, scores: &[MaskScore]) -> Vec<MaskRating> {
+    let mut by_label = vec![None; perception.masks.count()];
+    for s in scores {
+        by_label[s.label as usize - 1] = Some(s.score);
+    }
+    ratings(perception, &by_label)
+}
+
 /// How a policy acts once the target is in sight.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum TargetRule {

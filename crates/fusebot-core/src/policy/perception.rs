@@ -279,6 +279,17 @@ impl Perception {
                 .all(|r| self.repeats_ruled_out.contains(&r.label))
     }
 
+    /// The masks of `rated` a policy may choose: those whose grasp does not repeat one that
+    /// just lifted nothing ([`Perception::rule_out_repeats`]), or all of them when every one
+    /// does.
+    pub fn choosable<'a>(&self, rated: &'a [MaskRating]) -> Vec<&'a MaskRating> {
+        let all_ruled_out = self.all_ruled_out(rated);
+        rated
+            .iter()
+            .filter(|r| all_ruled_out || !self.repeats_ruled_out.contains(&r.label))
+            .collect()
+    }
+
     /// The grasp quality `g_i` of mask `label` (0 when it has none).
     pub fn grasp_quality(&self, label: u16) -> f64 {
         self.best_grasp(label).map_or(0.0, |g| g.quality as f64)

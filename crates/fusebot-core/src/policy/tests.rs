@@ -586,12 +586,12 @@ fn a_tagged_item_in_a_mask_is_recognised_as_that_item() {
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let m = masks(&obs);
     assert_eq!(
-        identify_tagged_masks(&obs, &m, &tags, &b),
+        identify_tagged_masks(&obs, &m, &b),
         vec![(1, Epc("A1".into()))]
     );
     // The target's own tag names no other item.
     let b = belief(&s, tags.clone(), Some(Epc("A1".into())));
-    assert!(identify_tagged_masks(&obs, &m, &tags, &b).is_empty());
+    assert!(identify_tagged_masks(&obs, &m, &b).is_empty());
     // The planner says which masks it recognised.
     let b = belief(&s, tags, None);
     let d = decide(&mut Lookahead::default(), &s, &b);

@@ -216,14 +216,13 @@ impl Policy for XRay {
         // The largest sum; ties (e.g. nothing could hide the target) to the larger mask. With
         // the memory of failed grasps on, masks whose grasp would repeat one that just lifted
         // nothing are passed over (unless every mask's is).
-        let all_ruled_out = p.all_ruled_out(&rated);
-        let best = rated
-            .iter()
-            .filter(|r| all_ruled_out || !p.repeats_ruled_out.contains(&r.label))
-            .fold(None::<&super::MaskRating>, |b, r| match b {
-                Some(b) if (b.score, b.pixels) >= (r.score, r.pixels) => Some(b),
-                _ => Some(r),
-            });
+        let best =
+            p.choosable(&rated)
+                .into_iter()
+                .fold(None::<&super::MaskRating>, |b, r| match b {
+                    Some(b) if (b.score, b.pixels) >= (r.score, r.pixels) => Some(b),
+                    _ => Some(r),
+                });
         Ok(match best {
             Some(r) => grasp_mask(step, r.label, "largest occupancy sum", rated),
             None => Decision::stop("no masks in this frame", rated),
