@@ -101,3 +101,10 @@ fn analytic_grasp_maps_640x480_all_threads(b: divan::Bencher) {
     let p = AnalyticParams::default();
     b.bench(|| analytic_grasp_maps(divan::black_box(obs), &p));
 }
+
+#[divan::bench(sample_count = 10)]
+fn analytic_grasp_maps_640x480_one_thread(b: divan::Bencher) {
+    let obs = frame();
+    let p = AnalyticParams::default();
+    b.bench(|| one_thread().install(|| analytic_grasp_maps(divan::black_box(obs), &p)));
+}

@@ -23,7 +23,9 @@ use std::sync::Arc;
 pub struct Perception {
     /// Instance masks (label image, 0 = table or background).
     pub masks: InstanceMasks,
-    /// Grasp maps over the whole frame.
+    /// Grasp maps: over the whole frame, or where the masks need them
+    /// ([`GraspEstimator::grasp_maps_on_masks`]: the values of every mask pixel are the
+    /// whole-frame maps').
     pub grasps: GraspMaps,
     /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
     /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), planned in
@@ -490,17 +492,15 @@ pub fn mask_grasp(
     let mut mask_pixels = 0usize;
     let mut at_border = false;
     let mut area = 0.0;
-    for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
-            if labels[i] == label {
-                mask_pixels += 1;
-                at_border |= u == 0 || v == 0 || u + 1 == w || v + 1 == h;
-                if let Some(p) = world(u, v) {
-                    let d = obs.depth.at(u, v) as f64;
-                    area += (d / k.fx).abs() * (d / k.fy).abs();
-                    pts.push((i, p));
-                }
+    for i in masks.bounds(label)?.indices(w) {
+        if labels[i] == label {
+            let (u, v) = (i % w, i / w);
+            mask_pixels += 1;
+            at_border |= u == 0 || v == 0 || u + 1 == w || v + 1 == h;
+            if let Some(p) = world(u, v) {
+                let d = obs.depth.at(u, v) as f64;
+                area += (d / k.fx).abs() * (d / k.fy).abs();
+                pts.push((i, p));
             }
         }
     }
@@ -579,21 +579,23 @@ pub fn mask_grasp(
                 })
         })
     };
+    // The points' x and y apart: the chord loop below runs over them 5 · GRASP_AXES times.
+    let (xs, ys): (Vec<f64>, Vec<f64>) = pts.iter().map(|(_, p)| (p.x, p.y)).unzip();
     for &(offset, [ox, oy]) in &centres {
         for a in 0..GRASP_AXES {
             let phi = a as f64 * std::f64::consts::PI / GRASP_AXES as f64;
             let (ax, ay) = (phi.cos(), phi.sin());
-            // The chord under the jaws' band through the candidate centre.
-            let (lo, hi) =
-                pts.iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, p)| {
-                        let (dx, dy) = (p.x - ox, p.y - oy);
-                        if (-dx * ay + dy * ax).abs() > jaw_half_width {
-                            return (lo, hi);
-                        }
-                        let s = dx * ax + dy * ay;
-                        (lo.min(s), hi.max(s))
-                    });
+            // The chord under the jaws' band through the candidate centre: the extent along
+            // the axis of the points within the pads' half-width of it. Points outside the
+            // band count as ±∞ (no branch to mispredict; min and max are unchanged by them).
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (&x, &y) in xs.iter().zip(&ys) {
+                let (dx, dy) = (x - ox, y - oy);
+                let inside = (-dx * ay + dy * ax).abs() <= jaw_half_width;
+                let s = dx * ax + dy * ay;
+                lo = lo.min(if inside { s } else { f64::INFINITY });
+                hi = hi.max(if inside { s } else { f64::NEG_INFINITY });
+            }
             if lo > hi {
                 continue;
             }
@@ -756,7 +758,7 @@ impl Perceiver {
     pub fn perceive(&self, obs: &Observation, belief: &Belief) -> Result<Perception, VisionError> {
         let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
         let masks = segmenter.segment(obs)?;
-        let grasps = self.estimator.grasp_maps(obs)?;
+        let grasps = self.estimator.grasp_maps_on_masks(obs, &masks)?;
         let mut p = Perception::from_parts_checked(
             obs,
             masks,

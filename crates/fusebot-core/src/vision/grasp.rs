@@ -492,8 +492,51 @@ pub fn heights(depth: &DepthImage, intrinsics: &Intrinsics, pose: &CameraPose) -
 /// The best angle gives the pixel's quality, angle and opening (pixels). Pixel sizes come
 /// from the depth at the pixel and the focal length `fx`. Quality 0 means no grasp.
 pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspMaps {
+    analytic_maps::<true>(obs, params, None)
+}
+
+/// [`analytic_grasp_maps`] where instance masks need them: every pixel of a mask has the
+/// value the whole-frame maps give it (so [`GraspMaps::best_per_instance`] is the same), and
+/// grid points whose `stride`-square holds no mask pixel are not scored (quality 0 there).
+/// Fails when the masks and the frame differ in size.
+pub fn analytic_grasp_maps_on_masks(
+    obs: &Observation,
+    params: &AnalyticParams,
+    masks: &InstanceMasks,
+) -> Result<GraspMaps, VisionError> {
+    let size = (obs.depth.width(), obs.depth.height());
+    if (masks.width(), masks.height()) != size {
+        return Err(VisionError::size(
+            "instance masks",
+            size,
+            (masks.width(), masks.height()),
+        ));
+    }
+    Ok(analytic_maps::<true>(obs, params, Some(masks)))
+}
+
+/// The analytic maps, scored at every grid point or only at those whose `stride`-square
+/// holds a pixel of `masks` (of the frame's size). With `PRUNE` (always, but in the test
+/// that checks it changes nothing) an angle is dropped once it cannot be a pixel's best.
+fn analytic_maps<const PRUNE: bool>(
+    obs: &Observation,
+    params: &AnalyticParams,
+    masks: Option<&InstanceMasks>,
+) -> GraspMaps {
     let depth = &obs.depth;
     let (w, h) = (depth.width(), depth.height());
+    let stride = params.stride.max(1);
+    // Grid points whose square holds a mask pixel (all of them without masks).
+    let needed: Option<Vec<bool>> = masks.map(|m| {
+        let mut needed = vec![false; w * h];
+        for (i, &l) in m.labels().iter().enumerate() {
+            if l != 0 {
+                let (u, v) = (i % w, i / w);
+                needed[(v - v % stride) * w + (u - u % stride)] = true;
+            }
+        }
+        needed
+    });
     let z = heights(depth, &obs.intrinsics, &obs.pose);
     let fx = obs.intrinsics.fx;
     let jaws = &params.gripper;
@@ -511,13 +554,13 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
         })
         .collect();
     let sample = |u: f64, v: f64| -> Option<f32> {
-        let (ui, vi) = (u.round(), v.round());
-        if ui < 0.0 || vi < 0.0 || ui >= w as f64 || vi >= h as f64 {
+        let (ui, vi) = (round_half_away(u), round_half_away(v));
+        if ui < 0 || vi < 0 || ui >= w as i64 || vi >= h as i64 {
             return None;
         }
         Some(z[vi as usize * w + ui as usize])
     };
-    let stride = params.stride.max(1);
+    let lines = params.pad_lines.max(1);
     let mut quality = vec![0.0f32; w * h];
     let mut angle = vec![0.0f32; w * h];
     let mut width = vec![0.0f32; w * h];
@@ -530,9 +573,17 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
             if !v.is_multiple_of(stride) {
                 return;
             }
+            // The pad lines' starts and whether each lies on the item, reused across pixels.
+            let mut starts: Vec<(f64, f64)> = Vec::with_capacity(lines);
+            // The best angle of the last grid point scored in this row: neighbours on one item
+            // usually share it, so it is tried first and its quality prunes the others.
+            let mut last_best: Option<usize> = None;
             for u in (0..w).step_by(stride) {
                 let h0 = z[v * w + u];
-                if h0.is_nan() || h0 < params.min_height as f32 {
+                if h0.is_nan()
+                    || h0 < params.min_height as f32
+                    || needed.as_ref().is_some_and(|n| !n[v * w + u])
+                {
                     continue;
                 }
                 let px_per_m = fx / depth.at(u, v) as f64;
@@ -548,22 +599,53 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                 let (uf, vf) = (u as f64, v as f64);
                 let pad_px = jaws.pad_width_m * px_per_m;
                 let tol_px = params.face_tolerance * px_per_m;
-                let lines = params.pad_lines.max(1);
-                for &(theta, du, dv) in &axes {
-                    // Parallel lines across the finger pads, offset along the perpendicular.
-                    let starts: Vec<(f64, f64)> = (0..lines)
-                        .map(|j| {
-                            let o = if lines == 1 {
-                                0.0
-                            } else {
-                                (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
-                            };
-                            (uf - o * dv, vf + o * du)
-                        })
-                        .collect();
-                    let on_item = |s: Option<f32>| {
-                        s.is_some_and(|s| !s.is_nan() && s >= h0 - params.edge_drop as f32)
+                let floor = h0 - params.edge_drop as f32;
+                let on_item = |s: Option<f32>| s.is_some_and(|s| !s.is_nan() && s >= floor);
+                // The pixel's best angle so far (`None` while its quality is 0). The result is
+                // the highest quality, ties to the lowest angle index, as if the angles were
+                // tried in order and only a strictly better one replaced the best.
+                let mut best_k: Option<usize> = None;
+                let first = last_best.filter(|_| PRUNE);
+                let order = first
+                    .into_iter()
+                    .chain((0..axes.len()).filter(|&k| Some(k) != first));
+                for k in order {
+                    let (theta, du, dv) = axes[k];
+                    // Could an angle whose quality is at most `b` be the result?
+                    let may_win = |b: f32, best: f32, best_k: Option<usize>| {
+                        b > best || (b == best && best_k.is_some_and(|bk| k < bk))
                     };
+                    let may_win_bounded = |b: f32, best: f32, best_k: Option<usize>| {
+                        !PRUNE || may_win(b, best, best_k)
+                    };
+                    // Parallel lines across the finger pads, offset along the perpendicular.
+                    starts.clear();
+                    let mut contact = 0usize;
+                    // The two outer lines first: the faces bound below then knows the widest
+                    // spread after two walks (nothing else depends on the lines' order).
+                    let line_order = (0..lines).map(|i| match i {
+                        0 => 0,
+                        1 => lines - 1,
+                        i => i - 1,
+                    });
+                    for j in line_order {
+                        let o = if lines == 1 {
+                            0.0
+                        } else {
+                            (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
+                        };
+                        let s = (uf - o * dv, vf + o * du);
+                        contact += usize::from(on_item(sample(s.0, s.1)));
+                        starts.push(s);
+                    }
+                    // Every factor of the quality lies in [0, 1] and a rounded product of such
+                    // factors is at most each of them, so an angle is dropped as soon as a
+                    // factor known so far shows it cannot be the result: the maps are the
+                    // same as without these bounds.
+                    let contact_bound = (contact as f64 / lines as f64).min(flat);
+                    if contact == 0 || !may_win_bounded(contact_bound as f32, q_row[u], best_k) {
+                        continue;
+                    }
                     // Distance from a line's start to where the item ends, along ±axis.
                     let edge = |(su, sv): (f64, f64), sign: f64| -> Option<f64> {
                         let mut t = 1.0;
@@ -575,14 +657,12 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                         }
                         None
                     };
-                    let mut contact = 0usize;
                     let (mut e1, mut e2) = ([f64::MAX, 0.0f64], [f64::MAX, 0.0f64]);
                     let mut too_wide = false;
                     for &(su, sv) in &starts {
                         if !on_item(sample(su, sv)) {
                             continue;
                         }
-                        contact += 1;
                         match (edge((su, sv), 1.0), edge((su, sv), -1.0)) {
                             (Some(a), Some(b)) => {
                                 e1 = [e1[0].min(a), e1[1].max(a)];
@@ -593,8 +673,18 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                                 break;
                             }
                         }
+                        // The spreads only grow with more lines, so the faces factor of the
+                        // lines so far bounds the final one (the slack covers `exp`'s last
+                        // bit).
+                        let faces_so_far =
+                            (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+                        let b = contact_bound.min(faces_so_far * (1.0 + 1e-9));
+                        if !may_win_bounded(b as f32, q_row[u], best_k) {
+                            too_wide = true;
+                            break;
+                        }
                     }
-                    if too_wide || contact == 0 {
+                    if too_wide {
                         continue;
                     }
                     let half = e1[1].max(e2[1]) + margin_px;
@@ -616,16 +706,36 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
                         }
                         ok as f64 / (steps * starts.len()) as f64
                     };
-                    let clearance = clear(1.0).min(clear(-1.0));
                     let centring = 1.0 - 0.5 * (e1[1] - e2[1]).abs() / (e1[1] + e2[1]);
                     let contact = contact as f64 / lines as f64;
                     let faces = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+                    // The same bound, before each side's clearance is sampled.
+                    let bound = centring.min(faces).min(contact).min(flat);
+                    if !may_win_bounded(bound as f32, q_row[u], best_k) {
+                        continue;
+                    }
+                    let one_side = clear(1.0);
+                    if !may_win_bounded(bound.min(one_side) as f32, q_row[u], best_k) {
+                        continue;
+                    }
+                    let clearance = one_side.min(clear(-1.0));
                     let q = (clearance * centring * flat * contact * faces) as f32;
-                    if q > q_row[u] {
+                    // Without the bounds, the angles are tried in order and only a strictly
+                    // better one replaces the best: the rule `may_win` reproduces.
+                    let wins = if PRUNE {
+                        may_win(q, q_row[u], best_k)
+                    } else {
+                        q > q_row[u]
+                    };
+                    if wins {
                         q_row[u] = q;
                         a_row[u] = theta;
                         w_row[u] = (2.0 * half) as f32;
+                        best_k = Some(k);
                     }
+                }
+                if best_k.is_some() {
+                    last_best = best_k;
                 }
             }
         });
@@ -653,6 +763,22 @@ pub fn analytic_grasp_maps(obs: &Observation, params: &AnalyticParams) -> GraspM
         angle,
         width,
         model: GraspModel::Analytic,
+    }
+}
+
+/// `x.round()` (halves away from zero) as an integer, for the pixel coordinates of the edge
+/// walks: the same value as the floating-point `round`, which is a library call on baseline
+/// x86-64, for every `|x| < 2^62` (`x − trunc(x)` is exact there). NaN gives 0.
+#[inline]
+fn round_half_away(x: f64) -> i64 {
+    let i = x as i64;
+    let f = x - i as f64;
+    if f >= 0.5 {
+        i.saturating_add(1)
+    } else if f <= -0.5 {
+        i.saturating_sub(1)
+    } else {
+        i
     }
 }
 
@@ -715,6 +841,27 @@ impl GraspEstimator {
             Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
         }
     }
+
+    /// The grasp maps of one frame where `masks` need them: as [`GraspEstimator::grasp_maps`]
+    /// on every mask pixel. The analytic model scores only the masks
+    /// ([`analytic_grasp_maps_on_masks`]); GG-CNN's maps cover the whole frame.
+    pub fn grasp_maps_on_masks(
+        &self,
+        obs: &Observation,
+        masks: &InstanceMasks,
+    ) -> Result<GraspMaps, VisionError> {
+        match self {
+            Self::Analytic(p) => {
+                let k = &obs.intrinsics;
+                let found = (obs.depth.width(), obs.depth.height());
+                if found != (k.width, k.height) {
+                    return Err(VisionError::size("depth image", (k.width, k.height), found));
+                }
+                analytic_grasp_maps_on_masks(obs, p, masks)
+            }
+            Self::GgCnn(_) => self.grasp_maps(obs),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -738,6 +885,40 @@ mod tests {
             .project(&obs.pose.world_to_camera(&Point3::new(x, y, z)))
             .unwrap();
         (u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn the_integer_rounding_is_f64_round() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+        ];
+        xs.extend([
+            -0.49999999999999994,
+            4503599627370495.5,
+            -4503599627370495.5,
+            1e15 + 0.5,
+        ]);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = (state >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push((x - 0.5) * 2000.0);
+            xs.push(((x - 0.5) * 4000.0).round() / 2.0);
+        }
+        for x in xs {
+            assert_eq!(round_half_away(x), x.round() as i64, "{x}");
+        }
+        assert_eq!(round_half_away(f64::NAN), 0);
     }
 
     #[test]
@@ -957,6 +1138,106 @@ mod tests {
         let on_box = maps.at(cu, cv).quality;
         let table = maps.at(40, 40).quality;
         assert!(on_box > table, "box {on_box} vs table {table}");
+    }
+
+    /// Piles of rotated, stacked boxes with uniform depth noise of `noise` metres (peak to
+    /// peak): edges at every angle, faces that are not square to any axis, jaws blocked by
+    /// neighbours.
+    fn noisy_piles(seed: u64, noise: f64) -> Observation {
+        let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut boxes = Vec::new();
+        for _ in 0..30 {
+            let side = 0.02 + 0.1 * next();
+            let size = [side, 0.02 + 0.1 * next(), 0.01 + 0.08 * next()];
+            // Without noise: square, axis-aligned boxes, whose angles tie.
+            let size = if noise == 0.0 {
+                [side, side, size[2]]
+            } else {
+                size
+            };
+            let mut b = SceneBox::on_table(0.5 * next() - 0.25, 0.4 * next() - 0.2, size, [90; 3]);
+            b.centre.z += 0.06 * next().powi(2);
+            b.yaw = if noise == 0.0 {
+                0.0
+            } else {
+                std::f64::consts::PI * next()
+            };
+            boxes.push(b);
+        }
+        let mut obs = scene(&boxes);
+        for d in obs.depth.as_mut_slice() {
+            if *d > 0.0 {
+                *d += (noise * (next() - 0.5)) as f32;
+            }
+        }
+        obs
+    }
+
+    #[test]
+    fn the_bounds_on_the_analytic_quality_change_no_map() {
+        // Clean frames have exact ties between angles (the lower index must win them); a
+        // square box right under the camera ties its two axes.
+        let square = scene(&[SceneBox::on_table(0.0, 0.0, [0.05, 0.05, 0.04], [90; 3])]);
+        let frames = [(1, 0.004), (2, 0.004), (3, 0.0), (5, 0.0)]
+            .map(|(seed, noise)| (seed, noise, noisy_piles(seed, noise)));
+        for (seed, noise, obs) in frames.into_iter().chain([(0, 0.0, square)]) {
+            for stride in [1, 2] {
+                let p = AnalyticParams {
+                    stride,
+                    ..Default::default()
+                };
+                let pruned = analytic_maps::<true>(&obs, &p, None);
+                let full = analytic_maps::<false>(&obs, &p, None);
+                assert!(pruned.quality.iter().filter(|&&q| q > 0.0).count() > 100);
+                assert_eq!(pruned, full, "seed {seed}, noise {noise}, stride {stride}");
+            }
+        }
+    }
+
+    #[test]
+    fn maps_on_masks_are_the_frames_on_every_mask_pixel() {
+        use crate::vision::{DepthSegmenter, Segmenter};
+        let obs = noisy_piles(4, 0.004);
+        let all = DepthSegmenter::default().segment(&obs).unwrap();
+        assert!(all.count() > 5);
+        // Every other mask: the maps are needed around half of the items.
+        let kept = all.labels().iter().map(|&l| if l % 2 == 1 { l } else { 0 });
+        let masks = InstanceMasks::from_labels(all.width(), all.height(), kept.collect()).unwrap();
+        let p = AnalyticParams::default();
+        let frame = analytic_grasp_maps(&obs, &p);
+        let on_masks = analytic_grasp_maps_on_masks(&obs, &p, &masks).unwrap();
+        let mut outside_scored = 0;
+        for (i, &l) in masks.labels().iter().enumerate() {
+            let same = (frame.quality[i], frame.angle[i], frame.width[i])
+                == (on_masks.quality[i], on_masks.angle[i], on_masks.width[i]);
+            if l != 0 {
+                assert!(same, "pixel {i} of mask {l}");
+            } else if on_masks.quality[i] > 0.0 {
+                outside_scored += 1;
+            }
+        }
+        let outside = frame
+            .quality
+            .iter()
+            .zip(masks.labels())
+            .filter(|(q, l)| **q > 0.0 && **l == 0);
+        let outside = outside.count();
+        assert!(
+            2 * outside_scored < outside,
+            "the region outside the masks is skipped: {outside_scored} of {outside} scored"
+        );
+        assert_eq!(
+            frame.best_per_instance(&masks).unwrap(),
+            on_masks.best_per_instance(&masks).unwrap()
+        );
+        let small = InstanceMasks::empty(4, 4);
+        assert!(analytic_grasp_maps_on_masks(&obs, &p, &small).is_err());
     }
 
     #[test]

@@ -54,7 +54,7 @@ pub use error::VisionError;
 pub use ggcnn::{GgCnn, RawOutput, first_weights, weights_in};
 pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
 pub use segment::{
-    DepthSegmenter, InstanceMasks, MaskSource, SegmentParams, Segmenter, TablePlane,
+    DepthSegmenter, InstanceMasks, MaskSource, PixelRect, SegmentParams, Segmenter, TablePlane,
     read_external_masks, segment_frame,
 };
 pub use target_size::{SightTest, check_target_size};

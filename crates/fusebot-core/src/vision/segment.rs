@@ -55,6 +55,54 @@ pub struct InstanceMasks {
     height: usize,
     labels: Vec<u16>,
     count: usize,
+    /// The bounding rectangle of each instance (element `i` is label `i + 1`).
+    bounds: Vec<PixelRect>,
+}
+
+/// A rectangle of pixels: columns `u0..u1`, rows `v0..v1` (ends excluded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelRect {
+    /// First column.
+    pub u0: usize,
+    /// First row.
+    pub v0: usize,
+    /// One past the last column.
+    pub u1: usize,
+    /// One past the last row.
+    pub v1: usize,
+}
+
+impl PixelRect {
+    /// The row-major indices (`v · width + u`) of the rectangle's pixels in an image `width`
+    /// pixels wide, in row-major order.
+    pub fn indices(self, width: usize) -> impl Iterator<Item = usize> {
+        (self.v0..self.v1).flat_map(move |v| (self.u0..self.u1).map(move |u| v * width + u))
+    }
+}
+
+/// The bounding rectangle of each label 1..=count of a row-major label image.
+fn label_bounds(labels: &[u16], width: usize, count: usize) -> Vec<PixelRect> {
+    let mut b = vec![
+        PixelRect {
+            u0: usize::MAX,
+            v0: usize::MAX,
+            u1: 0,
+            v1: 0,
+        };
+        count
+    ];
+    for (i, &l) in labels.iter().enumerate() {
+        if l == 0 {
+            continue;
+        }
+        let (u, v) = (i % width, i / width);
+        let r = &mut b[l as usize - 1];
+        r.u0 = r.u0.min(u);
+        r.v0 = r.v0.min(v);
+        r.u1 = r.u1.max(u + 1);
+        r.v1 = r.v1.max(v + 1);
+    }
+    b
 }
 
 impl InstanceMasks {
@@ -80,12 +128,14 @@ impl InstanceMasks {
                 map[l] = count as u16;
             }
         }
-        let labels = labels.into_iter().map(|l| map[l as usize]).collect();
+        let labels: Vec<u16> = labels.into_iter().map(|l| map[l as usize]).collect();
+        let bounds = label_bounds(&labels, width, count);
         Ok(Self {
             width,
             height,
             labels,
             count,
+            bounds,
         })
     }
 
@@ -96,7 +146,15 @@ impl InstanceMasks {
             height,
             labels: vec![0; width * height],
             count: 0,
+            bounds: Vec::new(),
         }
+    }
+
+    /// The smallest rectangle holding every pixel of instance `label` (1-based); `None` for
+    /// label 0 or a label above the count.
+    pub fn bounds(&self, label: u16) -> Option<PixelRect> {
+        let i = (label as usize).checked_sub(1)?;
+        self.bounds.get(i).copied()
     }
 
     /// Width, pixels.
@@ -155,8 +213,11 @@ impl InstanceMasks {
 
     /// The row-major pixel indices (`v · width + u`) of instance `label` (1-based).
     pub fn pixels(&self, label: u16) -> Vec<usize> {
-        (0..self.labels.len())
-            .filter(|&i| label > 0 && self.labels[i] == label)
+        let Some(rect) = self.bounds(label) else {
+            return Vec::new();
+        };
+        rect.indices(self.width)
+            .filter(|&i| self.labels[i] == label)
             .collect()
     }
 
@@ -686,12 +747,14 @@ impl DepthSegmenter {
             k,
             p.fragment_border_m,
         );
+        let bounds = label_bounds(&labels, w, count);
         Ok((
             InstanceMasks {
                 width: w,
                 height: h,
                 labels,
                 count,
+                bounds,
             },
             plane,
         ))
@@ -986,6 +1049,33 @@ mod tests {
             .project(&obs.pose.world_to_camera(&centre))
             .unwrap();
         masks.label_at(u.round() as usize, v.round() as usize)
+    }
+
+    #[test]
+    fn each_mask_has_its_bounding_rectangle() {
+        // 4 × 3: label 7 at (1, 0) and (2, 2), label 3 at (0, 1); renumbered 3 → 1, 7 → 2.
+        let labels = vec![0, 7, 0, 0, 3, 0, 0, 0, 0, 0, 7, 0];
+        let m = InstanceMasks::from_labels(4, 3, labels).unwrap();
+        let rect = |u0, v0, u1, v1| Some(PixelRect { u0, v0, u1, v1 });
+        assert_eq!(m.bounds(1), rect(0, 1, 1, 2));
+        assert_eq!(m.bounds(2), rect(1, 0, 3, 3));
+        assert_eq!((m.bounds(0), m.bounds(3)), (None, None));
+        assert_eq!(m.pixels(2), vec![1, 10]);
+        assert_eq!(m.bounds(2).unwrap().indices(4).count(), 6);
+        assert_eq!(InstanceMasks::empty(4, 3).bounds(1), None);
+        // The segmenter's masks carry theirs too.
+        let (k, pose) = camera();
+        let b = SceneBox::on_table(0.05, -0.03, [0.08, 0.06, 0.05], [200, 30, 30]);
+        let obs = render_boxes(&k, &pose, std::slice::from_ref(&b));
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        let l = label_under(&masks, &obs, &b);
+        let r = masks.bounds(l).unwrap();
+        let inside = r
+            .indices(masks.width())
+            .filter(|&i| masks.labels()[i] == l)
+            .count();
+        assert_eq!(inside, masks.areas()[l as usize - 1]);
+        assert!(r.u0 > 0 && r.v0 > 0 && r.u1 < masks.width() && r.v1 < masks.height());
     }
 
     #[test]
