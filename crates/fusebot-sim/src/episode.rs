@@ -115,6 +115,14 @@ impl Chooser<Simulator> for Contender {
             Self::Oracle(_) => false,
         }
     }
+
+    /// The oracle rates its grasps by the maps' quality.
+    fn reads_grasp_maps(&self) -> bool {
+        match self {
+            Self::Policy(p) => Policy::reads_grasp_maps(p.as_ref()),
+            Self::Oracle(_) => true,
+        }
+    }
 }
 
 /// The simulator as the search loop's robot: the square scan, frames from any pose, top-down

@@ -81,13 +81,14 @@ impl Oracle {
                 continue;
             };
             let quality = grasps
-                .best_where(|i| ids[i] == id)
+                .as_ref()
+                .and_then(|m| m.best_where(|i| ids[i] == id))
                 .map_or(0.0, |g| g.quality);
             let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(quality), &sim.gripper) else {
                 continue;
             };
             let (g, clear) = (mg.grasp, mg.clear);
-            let label = labels[g.v * grasps.image_width + g.u];
+            let label = labels[g.v * obs.depth.width() + g.u];
             let planned = PlannedGrasp {
                 label: (label > 0).then_some(label),
                 pixel: g,

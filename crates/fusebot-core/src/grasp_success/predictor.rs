@@ -11,6 +11,12 @@ pub trait SuccessPredictor: Send + Sync + std::fmt::Debug {
 
     /// A short name recorded with every result (e.g. the model file's stem and its hash).
     fn name(&self) -> String;
+
+    /// Whether [`SuccessPredictor::predict`] reads the grasp maps' quality
+    /// ([`GraspFeatures::map_quality`]). The default is yes.
+    fn reads_map_quality(&self) -> bool {
+        true
+    }
 }
 
 impl SuccessPredictor for super::GraspSuccessModel {
@@ -23,5 +29,12 @@ impl SuccessPredictor for super::GraspSuccessModel {
     fn name(&self) -> String {
         let h = crate::fingerprint::fnv1a64(self.to_json_string().as_bytes());
         format!("calibrated-{h:016x}")
+    }
+
+    /// Whether its features include `map_quality` or `has_map_quality`.
+    fn reads_map_quality(&self) -> bool {
+        self.features()
+            .iter()
+            .any(|f| f == "map_quality" || f == "has_map_quality")
     }
 }

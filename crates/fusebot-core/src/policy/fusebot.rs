@@ -74,6 +74,11 @@ impl Policy for FuseBot {
         }
     }
 
+    /// It reads eq. 1 scores and the masks' grasps, never the per-pixel grasp maps.
+    fn reads_grasp_maps(&self) -> bool {
+        false
+    }
+
     fn looks_from_home_for_target(&self) -> bool {
         self.look_from_home
     }

@@ -11,6 +11,11 @@ impl Policy for LargestFirst {
         "largest-first"
     }
 
+    /// It reads mask areas and grasps, never the per-pixel grasp maps.
+    fn reads_grasp_maps(&self) -> bool {
+        false
+    }
+
     fn uses_scan(&self) -> bool {
         false
     }

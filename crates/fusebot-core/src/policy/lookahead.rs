@@ -322,6 +322,11 @@ impl Policy for Lookahead {
         "lookahead"
     }
 
+    /// It reads eq. 1 masses and the masks' grasps, never the per-pixel grasp maps.
+    fn reads_grasp_maps(&self) -> bool {
+        false
+    }
+
     fn looks_from_home_for_target(&self) -> bool {
         self.look_from_home
     }

@@ -77,6 +77,10 @@ pub enum PolicyError {
     /// failed, with its message.
     #[error("{0}")]
     Failed(String),
+    /// The policy reads the grasp maps and the perception was made without them
+    /// ([`Policy::reads_grasp_maps`], [`Perceiver::perceive_for`]).
+    #[error("policy {0} reads the grasp maps, and the perception has none")]
+    NoGraspMaps(&'static str),
 }
 
 /// One decision's inputs: the belief after integrating the latest frame, that frame, and its
@@ -129,6 +133,14 @@ pub trait Policy: Send {
     /// `decide` must not commit to state that only the executed decision may change.
     fn looks_from_home_for_target(&self) -> bool {
         false
+    }
+
+    /// Whether [`Policy::decide`] reads the per-pixel grasp maps ([`Perception::grasps`]).
+    /// When it does not, and the grasp quality `g_i` does not depend on them
+    /// ([`GraspScoring::reads_map_quality`]), a search skips them
+    /// ([`Perceiver::perceive_for`]). The default is yes.
+    fn reads_grasp_maps(&self) -> bool {
+        true
     }
 }
 

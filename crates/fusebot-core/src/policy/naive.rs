@@ -62,6 +62,7 @@ impl Policy for Naive {
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
+        let maps = p.grasps.as_ref().ok_or(PolicyError::NoGraspMaps("naive"))?;
         self.sighting.update(p);
         let rated = ratings(p, &[]);
         if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
@@ -91,14 +92,14 @@ impl Policy for Naive {
                 if nearest.is_none_or(|(_, b)| r < b) {
                     nearest = Some((i, r));
                 }
-                let quality = p.grasps.quality[i];
+                let quality = maps.quality[i];
                 if r <= self.radius_m && within.is_none_or(|(_, b)| quality > b) {
                     within = Some((i, quality));
                 }
             }
         }
         if let Some((i, _)) = within {
-            let g = p.grasps.at(i % w, i / w);
+            let g = maps.at(i % w, i / w);
             let label = labels[i];
             let reason = format!(
                 "best grasp within {:.0} cm of the most probable voxel",

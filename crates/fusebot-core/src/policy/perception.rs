@@ -25,8 +25,9 @@ pub struct Perception {
     pub masks: InstanceMasks,
     /// Grasp maps: over the whole frame, or where the masks need them
     /// ([`GraspEstimator::grasp_maps_on_masks`]: the values of every mask pixel are the
-    /// whole-frame maps').
-    pub grasps: GraspMaps,
+    /// whole-frame maps'); `None` when the perceiver was told no one reads them
+    /// ([`Perceiver::perceive_for`]).
+    pub grasps: Option<GraspMaps>,
     /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
     /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), planned in
     /// the world; its pixel's quality is `g_i` of eq. 2 as the perception's [`GraspScoring`]
@@ -67,6 +68,17 @@ pub enum GraspScoring {
 }
 
 impl GraspScoring {
+    /// Whether `g_i` depends on the grasp maps' quality: always for the raw maps, and for a
+    /// calibrated model that reads it ([`SuccessPredictor::reads_map_quality`]).
+    pub fn reads_map_quality(&self) -> bool {
+        match self {
+            Self::RawMap => true,
+            Self::Calibrated(m) => m.reads_map_quality(),
+        }
+    }
+}
+
+impl GraspScoring {
     /// The name recorded in results: `"raw"` or the model's own name.
     pub fn name(&self) -> String {
         match self {
@@ -101,7 +113,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            grasps,
+            Some(grasps),
             Some(target_color),
             scoring,
             None,
@@ -126,7 +138,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            grasps,
+            Some(grasps),
             Some(target_color),
             scoring,
             Some((dims, workspace)),
@@ -146,7 +158,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            grasps,
+            Some(grasps),
             None,
             &GraspScoring::RawMap,
             None,
@@ -156,18 +168,22 @@ impl Perception {
 
     /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`,
     /// followed by the size check for a target of box `size.0` inside workspace `size.1` when
-    /// `size` is given ([`crate::vision::target_size`]).
+    /// `size` is given ([`crate::vision::target_size`]). Without `grasps` the masks' grasps
+    /// have no map quality.
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
-        grasps: GraspMaps,
+        grasps: Option<GraspMaps>,
         target_color: Option<&TargetColor>,
         scoring: &GraspScoring,
         size: Option<(&BoxDims, &GridSpec)>,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
-        let quality = grasps.best_per_instance(&masks)?;
+        let quality = grasps
+            .as_ref()
+            .map(|g| g.best_per_instance(&masks))
+            .transpose()?;
         let cover = CoverGraph::new(obs, &masks);
         let n = masks.count();
         let mut best = Vec::with_capacity(n);
@@ -176,8 +192,13 @@ impl Perception {
         let mut jaw_blockers = Vec::with_capacity(n);
         let mut centroids = Vec::with_capacity(n);
         for l in 1..=n as u16 {
-            let map_q = quality[l as usize - 1].map(|g| g.quality);
-            let Some(mg) = map_q.and_then(|q| mask_grasp(obs, &masks, l, Some(q), gripper)) else {
+            // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
+            let mg = match &quality {
+                Some(q) => q[l as usize - 1]
+                    .and_then(|g| mask_grasp(obs, &masks, l, Some(g.quality), gripper)),
+                None => mask_grasp(obs, &masks, l, None, gripper),
+            };
+            let Some(mg) = mg else {
                 best.push(None);
                 feasible.push(false);
                 features.push(None);
@@ -588,14 +609,7 @@ pub fn mask_grasp(
             // The chord under the jaws' band through the candidate centre: the extent along
             // the axis of the points within the pads' half-width of it. Points outside the
             // band count as ±∞ (no branch to mispredict; min and max are unchanged by them).
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for (&x, &y) in xs.iter().zip(&ys) {
-                let (dx, dy) = (x - ox, y - oy);
-                let inside = (-dx * ay + dy * ax).abs() <= jaw_half_width;
-                let s = dx * ax + dy * ay;
-                lo = lo.min(if inside { s } else { f64::INFINITY });
-                hi = hi.max(if inside { s } else { f64::NEG_INFINITY });
-            }
+            let (lo, hi) = chord_extent(&xs, &ys, [ox, oy], [ax, ay], jaw_half_width);
             if lo > hi {
                 continue;
             }
@@ -665,7 +679,7 @@ pub fn mask_grasp(
         1.0
     };
     let features = GraspFeatures {
-        map_quality: map_quality.map(|q| (q as f64).clamp(0.0, 2.0)),
+        map_quality: map_quality.map(feature_quality),
         jaw_clearance_m: clearance.clamp(-0.1, 0.1),
         chord_width_m: width,
         width_margin_m: gripper.max_opening_m - width,
@@ -697,6 +711,49 @@ pub fn mask_grasp(
         jaw_blockers,
         centroid_world: [cx, cy],
     })
+}
+
+/// The extent `(lo, hi)` along the unit axis `a` of the points `(xs[i], ys[i])` (world x–y,
+/// metres) lying within `half_width` of the axis's line through `centre`, as offsets from
+/// `centre`; `(∞, −∞)` when none does. Points outside the band count as ±∞, so the loop has no
+/// branch, and four lanes keep their own extent (the minimum and maximum of a set do not
+/// depend on the order they are taken in).
+fn chord_extent(
+    xs: &[f64],
+    ys: &[f64],
+    centre: [f64; 2],
+    a: [f64; 2],
+    half_width: f64,
+) -> (f64, f64) {
+    const LANES: usize = 4;
+    let ([ox, oy], [ax, ay]) = (centre, a);
+    let mut lo = [f64::INFINITY; LANES];
+    let mut hi = [f64::NEG_INFINITY; LANES];
+    let mut take = |lane: usize, x: f64, y: f64| {
+        let (dx, dy) = (x - ox, y - oy);
+        let inside = (-dx * ay + dy * ax).abs() <= half_width;
+        let s = dx * ax + dy * ay;
+        lo[lane] = lo[lane].min(if inside { s } else { f64::INFINITY });
+        hi[lane] = hi[lane].max(if inside { s } else { f64::NEG_INFINITY });
+    };
+    let (xc, yc) = (xs.chunks_exact(LANES), ys.chunks_exact(LANES));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (x, y) in xc.zip(yc) {
+        for lane in 0..LANES {
+            take(lane, x[lane], y[lane]);
+        }
+    }
+    for (lane, (&x, &y)) in xr.iter().zip(yr).enumerate() {
+        take(lane, x, y);
+    }
+    let lo = lo.into_iter().fold(f64::INFINITY, f64::min);
+    let hi = hi.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    (lo, hi)
+}
+
+/// A grasp map's quality as a grasp feature: clamped to [0, 2] (GG-CNN's raw output can pass 1).
+fn feature_quality(q: f32) -> f64 {
+    (q as f64).clamp(0.0, 2.0)
 }
 
 /// The perception pipeline: a depth segmenter, a grasp estimator and the target's colour.
@@ -756,22 +813,70 @@ impl Perceiver {
     /// workspace box, the target only where a target-coloured blob inside it has a size its
     /// box can show (it needs a colour image for the target detection).
     pub fn perceive(&self, obs: &Observation, belief: &Belief) -> Result<Perception, VisionError> {
+        self.perceive_for(obs, belief, true)
+    }
+
+    /// As [`Perceiver::perceive`]; the grasp maps are computed only when `maps_read` (the
+    /// chooser reads them, [`crate::policy::Policy::reads_grasp_maps`]) or when `g_i` depends
+    /// on them ([`GraspScoring::reads_map_quality`]). Without them the masks' features have no
+    /// map quality; [`Perceiver::fill_map_quality`] adds it to the mask a grasp was chosen on.
+    /// Every decision is the same either way.
+    pub fn perceive_for(
+        &self,
+        obs: &Observation,
+        belief: &Belief,
+        maps_read: bool,
+    ) -> Result<Perception, VisionError> {
         let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
         let masks = segmenter.segment(obs)?;
-        let grasps = self.estimator.grasp_maps_on_masks(obs, &masks)?;
-        let mut p = Perception::from_parts_checked(
+        let grasps = if maps_read || self.scoring.reads_map_quality() {
+            Some(self.estimator.grasp_maps_on_masks(obs, &masks)?)
+        } else {
+            None
+        };
+        let mut p = Perception::build(
             obs,
             masks,
             grasps,
-            &self.target_color,
+            Some(&self.target_color),
             &self.scoring,
-            &belief.target().dims,
-            belief.workspace(),
+            Some((&belief.target().dims, belief.workspace())),
             &self.gripper,
         )?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(belief.failed_grasps());
         }
         Ok(p)
+    }
+
+    /// Adds the grasp maps' quality to the features of mask `label` of a perception of `obs`
+    /// made without maps ([`Perceiver::perceive_for`]): the best map quality inside the mask,
+    /// the same value the maps would have given it, computed on that mask alone. Nothing
+    /// changes when the perception has maps or the mask has no features.
+    pub fn fill_map_quality(
+        &self,
+        obs: &Observation,
+        perception: &mut Perception,
+        label: u16,
+    ) -> Result<(), VisionError> {
+        let i = label as usize;
+        if perception.grasps.is_some()
+            || i == 0
+            || perception.features.get(i - 1).is_none_or(|f| f.is_none())
+        {
+            return Ok(());
+        }
+        let m = &perception.masks;
+        let one = m.labels().iter().map(|&l| u16::from(l == label)).collect();
+        let one = InstanceMasks::from_labels(m.width(), m.height(), one)?;
+        let maps = self.estimator.grasp_maps_on_masks(obs, &one)?;
+        let best = maps.best_per_instance(&one)?;
+        if let (Some(g), Some(f)) = (
+            best.first().copied().flatten(),
+            &mut perception.features[i - 1],
+        ) {
+            f.map_quality = Some(feature_quality(g.quality));
+        }
+        Ok(())
     }
 }

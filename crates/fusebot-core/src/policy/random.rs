@@ -25,6 +25,11 @@ impl Policy for RandomMask {
         "random"
     }
 
+    /// It reads the masks' grasps, never the per-pixel grasp maps.
+    fn reads_grasp_maps(&self) -> bool {
+        false
+    }
+
     fn uses_scan(&self) -> bool {
         false
     }

@@ -176,6 +176,11 @@ impl Policy for XRay {
         "xray"
     }
 
+    /// It reads mask shapes and grasps, never the per-pixel grasp maps.
+    fn reads_grasp_maps(&self) -> bool {
+        false
+    }
+
     fn uses_scan(&self) -> bool {
         false
     }

@@ -33,6 +33,11 @@ pub trait Chooser<R: Robot + ?Sized> {
     fn looks_from_home_for_target(&self) -> bool {
         false
     }
+
+    /// Whether its decisions read the per-pixel grasp maps ([`Policy::reads_grasp_maps`]).
+    fn reads_grasp_maps(&self) -> bool {
+        true
+    }
 }
 
 impl<R: Robot + ?Sized> Chooser<R> for Box<dyn Policy> {
@@ -59,5 +64,9 @@ impl<R: Robot + ?Sized> Chooser<R> for Box<dyn Policy> {
 
     fn looks_from_home_for_target(&self) -> bool {
         Policy::looks_from_home_for_target(self.as_ref())
+    }
+
+    fn reads_grasp_maps(&self) -> bool {
+        Policy::reads_grasp_maps(self.as_ref())
     }
 }

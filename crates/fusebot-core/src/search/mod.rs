@@ -172,6 +172,7 @@ where
     let mut empty = 0u32;
     let mut step = 0u32;
     let look_for_target = chooser.looks_from_home_for_target();
+    let maps_read = chooser.reads_grasp_maps();
     let failure = loop {
         if actions >= rules.max_actions {
             break Some(EpisodeFailure::MaxActions);
@@ -189,7 +190,7 @@ where
         let mut moved: Option<Looked> = None;
         let mut looks = 0u32;
         let mut spent = StepTimings::default();
-        let (pose, obs, perception, decision) = loop {
+        let (pose, obs, mut perception, decision) = loop {
             looks += 1;
             let mut timings = StepTimings::default();
             let t = Instant::now();
@@ -199,7 +200,7 @@ where
             belief.integrate(&obs);
             timings.map_ms = ms(t);
             let t = Instant::now();
-            let perception = perceiver.perceive(&obs, &belief)?;
+            let perception = perceiver.perceive_for(&obs, &belief, maps_read)?;
             timings.perceive_ms = ms(t);
             let t = Instant::now();
             let s = Step {
@@ -267,6 +268,10 @@ where
         };
         let mut outcome_lifted = None;
         if let Action::Grasp(g) = &decision.action {
+            // The log keeps the map quality of the mask grasped, with or without maps.
+            if let Some(l) = g.label {
+                perceiver.fill_map_quality(&obs, &mut perception, l)?;
+            }
             let t = Instant::now();
             let report = robot.execute(&g.grasp).map_err(SearchError::Robot)?;
             record.timings.execute_ms = ms(t);

@@ -395,3 +395,159 @@ fn a_recorded_search_decides_as_an_unrecorded_one() {
     }
     assert_eq!(times, logged, "one step each, at the robot's time");
 }
+
+/// A calibrated model that reads no map quality: the chance of a lift falls with the jaws'
+/// clearance lost and the chord's width.
+#[derive(Debug)]
+struct ClearanceModel;
+
+impl crate::grasp_success::SuccessPredictor for ClearanceModel {
+    fn predict(&self, f: &crate::grasp_success::GraspFeatures) -> f64 {
+        let x = 200.0 * f.jaw_clearance_m + 20.0 * f.width_margin_m - 5.0 * f.covered_fraction;
+        1.0 / (1.0 + (-x).exp())
+    }
+
+    fn name(&self) -> String {
+        "clearance-test".into()
+    }
+
+    fn reads_map_quality(&self) -> bool {
+        false
+    }
+}
+
+/// A policy run as a chooser that says it reads the grasp maps, so the search computes them.
+struct ReadsMaps(Box<dyn crate::policy::Policy>);
+
+impl<R: Robot + ?Sized> Chooser<R> for ReadsMaps {
+    fn name(&self) -> &'static str {
+        crate::policy::Policy::name(self.0.as_ref())
+    }
+
+    fn view(
+        &mut self,
+        robot: &R,
+        belief: &Belief,
+        home: &CameraPose,
+    ) -> Result<CameraPose, crate::policy::PolicyError> {
+        Chooser::view(&mut self.0, robot, belief, home)
+    }
+
+    fn decide(
+        &mut self,
+        robot: &R,
+        step: &crate::policy::Step<'_>,
+    ) -> Result<crate::policy::Decision, crate::policy::PolicyError> {
+        assert!(step.perception.grasps.is_some());
+        Chooser::decide(&mut self.0, robot, step)
+    }
+
+    fn uses_scan(&self) -> bool {
+        Chooser::<R>::uses_scan(&self.0)
+    }
+
+    fn looks_from_home_for_target(&self) -> bool {
+        Chooser::<R>::looks_from_home_for_target(&self.0)
+    }
+}
+
+#[test]
+fn a_search_without_grasp_maps_decides_and_logs_as_one_with_them() {
+    use crate::policy::GraspScoring;
+    use std::sync::Arc;
+    let calibrated =
+        || perceiver().with_scoring(GraspScoring::Calibrated(Arc::new(ClearanceModel)));
+    // Eight boxes, the target under the last: several steps, each grasp logged.
+    let scene = || {
+        let mut boxes: Vec<SceneBox> = (0..8)
+            .map(|i| {
+                let h = 0.03 + 0.005 * i as f64;
+                SceneBox::on_table(-0.21 + 0.06 * i as f64, -0.15, [0.05, 0.05, h], BLUE)
+            })
+            .collect();
+        boxes.push(SceneBox::on_table(0.2, 0.15, [0.06, 0.05, 0.03], BLUE));
+        boxes.push(SceneBox::on_table(0.2, 0.15, [0.03, 0.03, 0.02], RED));
+        boxes
+    };
+    for policy in ["fusebot", "xray", "lookahead", "largest-first"] {
+        let run = |chooser: &mut dyn Chooser<BoxRobot>| {
+            let mut robot = BoxRobot::new(scene(), 9, true);
+            let mut log = EpisodeLog::default();
+            let settings = SearchSettings::default();
+            let r = run_search(&mut robot, chooser, &calibrated(), &settings, &mut log);
+            (r.unwrap(), decisions(&log))
+        };
+        let skipped = run(&mut by_name(policy, 0).unwrap());
+        let computed = run(&mut ReadsMaps(by_name(policy, 0).unwrap()));
+        assert_eq!(skipped.1, computed.1, "{policy}");
+        assert!(skipped.0.actions >= 2, "{policy}: {:?}", skipped.0);
+        // Every grasp's features carry the map quality of its mask.
+        let q: Vec<f64> = skipped.1[1..]
+            .iter()
+            .map(|s| s["grasp"]["features"]["map_quality"].as_f64().unwrap())
+            .collect();
+        assert!(q.iter().any(|&q| q > 0.0), "{policy}: {q:?}");
+    }
+}
+
+#[test]
+fn the_perceiver_skips_the_maps_only_when_nothing_reads_them() {
+    use crate::policy::{GraspScoring, Step};
+    use std::sync::Arc;
+    let robot = BoxRobot::new(open_scene(None), 0, true);
+    let obs = robot.scene.render(&robot.k, &camera_above([0.0, 0.0, 0.6]));
+    let ws = GridSpec::from_bounds([-0.3, -0.3, 0.0], [0.3, 0.3, 0.2], 0.02).unwrap();
+    let target = TargetSpec {
+        dims: BoxDims::new([0.06, 0.06, 0.04]).unwrap(),
+        epc: None,
+    };
+    let mut belief = Belief::new(ws, 2.0, Catalog::new(), target);
+    belief.integrate(&obs);
+    let calibrated = perceiver().with_scoring(GraspScoring::Calibrated(Arc::new(ClearanceModel)));
+    let raw = perceiver();
+    let skipped = calibrated.perceive_for(&obs, &belief, false).unwrap();
+    assert!(skipped.grasps.is_none());
+    assert!(
+        skipped
+            .features
+            .iter()
+            .flatten()
+            .all(|f| f.map_quality.is_none())
+    );
+    assert!(
+        calibrated
+            .perceive_for(&obs, &belief, true)
+            .unwrap()
+            .grasps
+            .is_some()
+    );
+    // The raw maps' quality is g_i: never skipped.
+    assert!(
+        raw.perceive_for(&obs, &belief, false)
+            .unwrap()
+            .grasps
+            .is_some()
+    );
+    // Filled in for one mask, the map quality is the one the maps give.
+    let with = calibrated.perceive_for(&obs, &belief, true).unwrap();
+    let mut filled = skipped.clone();
+    calibrated.fill_map_quality(&obs, &mut filled, 1).unwrap();
+    assert_eq!(filled.features[0], with.features[0]);
+    assert!(filled.features[1].unwrap().map_quality.is_none());
+    // A policy that reads the maps says so, and refuses a perception without them.
+    let mut naive = by_name("naive", 0).unwrap();
+    assert!(crate::policy::Policy::reads_grasp_maps(naive.as_ref()));
+    assert!(!crate::policy::Policy::reads_grasp_maps(
+        by_name("fusebot", 0).unwrap().as_ref()
+    ));
+    let step = Step {
+        belief: &belief,
+        observation: &obs,
+        perception: &skipped,
+    };
+    let err = crate::policy::Policy::decide(naive.as_mut(), &step);
+    assert!(matches!(
+        err,
+        Err(crate::policy::PolicyError::NoGraspMaps("naive"))
+    ));
+}
