@@ -72,6 +72,34 @@ impl std::fmt::Debug for Physics {
     }
 }
 
+/// A copy of the world as it stands: bodies, colliders, joints, islands, broad and narrow
+/// phase (with their contact caches); the pipelines are workspaces and start afresh. A copy
+/// steps exactly as the original would (`tests/sim.rs`,
+/// `a_copied_scene_runs_the_same_episode`).
+impl Clone for Physics {
+    fn clone(&self) -> Self {
+        let w = &self.world;
+        let mut world = PhysicsWorld::new();
+        world.gravity = w.gravity;
+        world.integration_parameters = w.integration_parameters;
+        world.islands = w.islands.clone();
+        world.broad_phase = w.broad_phase.clone();
+        world.narrow_phase = w.narrow_phase.clone();
+        world.bodies = w.bodies.clone();
+        world.colliders = w.colliders.clone();
+        world.impulse_joints = w.impulse_joints.clone();
+        world.multibody_joints = w.multibody_joints.clone();
+        world.soft_bodies = w.soft_bodies.clone();
+        world.ccd_solver = w.ccd_solver.clone();
+        Self {
+            world,
+            placing: self.placing,
+            friction: self.friction,
+            density: self.density,
+        }
+    }
+}
+
 /// Where a dropped body starts: world-frame position (metres) and rotation.
 #[derive(Debug, Clone, Copy)]
 pub struct Spawn {

@@ -55,8 +55,9 @@ pub(crate) struct SimObject {
     pub pose_when_removed: Option<Pose3>,
 }
 
-/// A simulated episode's world.
-#[derive(Debug)]
+/// A simulated episode's world. A clone is the same world at the same moment, random streams
+/// included: it runs the same episode as the original would.
+#[derive(Debug, Clone)]
 pub struct Simulator {
     pub(crate) spec: ScenarioSpec,
     pub(crate) physics: Physics,

@@ -202,6 +202,29 @@ fn the_same_seed_gives_the_same_episode() {
     }
 }
 
+#[test]
+fn a_copied_scene_runs_the_same_episode() {
+    // The benchmark copies a built scene for each policy that runs on it.
+    let spec = ScenarioSpec {
+        seed: 21,
+        piles: 1,
+        distractors: 12,
+        tagged: 2,
+        ..Default::default()
+    };
+    let rules = EpisodeRules {
+        max_actions: 3,
+        ..Default::default()
+    };
+    let built = Simulator::new(&spec).unwrap();
+    let (a, log_a) = episode(built.clone(), "fusebot", &rules);
+    let (b, log_b) = episode(Simulator::new(&spec).unwrap(), "fusebot", &rules);
+    assert!(a.actions >= 2, "{a:?}");
+    assert_eq!(replayable(&log_a), replayable(&log_b));
+    let same = |r: &fusebot_sim::EpisodeResult| (r.success, r.actions, r.time_s, r.failure);
+    assert_eq!(same(&a), same(&b));
+}
+
 /// Largest-first with the camera moved over (−0.3, −0.3), away from the target; whether it
 /// asks to look for the target from the overview too is the test's switch.
 struct LooksAway {

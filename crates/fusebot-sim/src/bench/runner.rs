@@ -16,10 +16,14 @@ use super::plots::stage_plots;
 use super::record::{
     PROGRAM_COMMIT, PROGRAM_VERSION, Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl,
 };
+use super::scene_cache::SceneCache;
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
 use crate::FaultSpec;
-use crate::episode::{CONTENDER_NAMES, Contender, EpisodeLog, SearchSettings, run_episode};
+use crate::episode::{
+    CONTENDER_NAMES, Contender, EpisodeError, EpisodeLog, SearchSettings, run_episode,
+    run_episode_in,
+};
 use crate::scenario::Burial;
 use fusebot_core::config::RunConfig;
 use fusebot_core::io::Outputs;
@@ -183,13 +187,27 @@ pub fn run_trial(
     opts: &BenchOptions,
     log_dir: Option<&Path>,
 ) -> Result<TrialRecord, BenchError> {
+    let mut contender = contender_for(trial, opts)?;
+    run_trial_in(trial, &mut contender, perceiver, opts, log_dir, None)
+}
+
+/// The contender `trial` names, with the policies' settings of `opts`.
+fn contender_for(trial: &Trial, opts: &BenchOptions) -> Result<Contender, BenchError> {
     let policy = opts.config.policy.settings();
-    let mut contender = Contender::by_name_with(&trial.policy, trial.scene_seed, &policy)
-        .ok_or_else(|| BenchError::UnknownPolicy {
+    Contender::by_name_with(&trial.policy, trial.scene_seed, &policy).ok_or_else(|| {
+        BenchError::UnknownPolicy {
             name: trial.policy.clone(),
             known: CONTENDER_NAMES.join(", "),
-        })?;
-    run_trial_with(trial, &mut contender, perceiver, opts, log_dir)
+        }
+    })
+}
+
+/// The scenario of `trial` under `opts` (its burial and faults).
+pub fn trial_spec(trial: &Trial, opts: &BenchOptions) -> crate::ScenarioSpec {
+    let mut spec = trial.cell.scenario(trial.scene_seed);
+    spec.burial = opts.burial;
+    spec.faults = opts.faults;
+    spec
 }
 
 /// [`run_trial`] with a contender built by the caller (a policy written outside this
@@ -202,13 +220,29 @@ pub fn run_trial_with(
     opts: &BenchOptions,
     log_dir: Option<&Path>,
 ) -> Result<TrialRecord, BenchError> {
-    let mut spec = trial.cell.scenario(trial.scene_seed);
-    spec.burial = opts.burial;
-    spec.faults = opts.faults;
+    run_trial_in(trial, contender, perceiver, opts, log_dir, None)
+}
+
+/// [`run_trial_with`], taking the scene from `scenes` when the plan shares it.
+fn run_trial_in(
+    trial: &Trial,
+    contender: &mut Contender,
+    perceiver: &Perceiver,
+    opts: &BenchOptions,
+    log_dir: Option<&Path>,
+    scenes: Option<&SceneCache>,
+) -> Result<TrialRecord, BenchError> {
+    let spec = trial_spec(trial, opts);
     let settings = &SearchSettings::from_config(&opts.config);
     let mut log = EpisodeLog::default();
     let started = std::time::Instant::now();
-    let result = run_episode(&spec, contender, perceiver, settings, &mut log);
+    let result = match scenes.and_then(|c| c.take(&spec)) {
+        Some(scene) => scene
+            .with_gripper(perceiver.gripper().clone())
+            .map_err(EpisodeError::Robot)
+            .and_then(|sim| run_episode_in(sim, contender, perceiver, settings, &mut log)),
+        None => run_episode(&spec, contender, perceiver, settings, &mut log),
+    };
     let mut record = TrialRecord {
         suite: trial.cell.suite.to_owned(),
         cell: trial.cell.name.to_owned(),
@@ -374,9 +408,19 @@ pub fn run_bench(
             source: std::io::Error::other(e.to_string()),
         })?;
     let total = todo.len();
+    // The policies of a scene seed share one build of the scene.
+    let specs: Vec<_> = todo.iter().map(|t| trial_spec(t, opts)).collect();
+    let scenes = SceneCache::new(&specs);
     pool.install(|| {
         todo.par_iter().with_max_len(1).try_for_each(|t| {
-            let record = run_trial(t, perceiver, opts, log_dir.as_deref())?;
+            let record = run_trial_in(
+                t,
+                &mut contender_for(t, opts)?,
+                perceiver,
+                opts,
+                log_dir.as_deref(),
+                Some(&scenes),
+            )?;
             let mut n = sink.lock().unwrap_or_else(|e| e.into_inner());
             append_jsonl(&results, &record)?;
             *n += 1;
