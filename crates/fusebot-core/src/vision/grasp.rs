@@ -573,7 +573,7 @@ fn analytic_maps<const PRUNE: bool>(
             if !v.is_multiple_of(stride) {
                 return;
             }
-            // The pad lines' starts and whether each lies on the item, reused across pixels.
+            // The pad lines' starts, a buffer reused across pixels and angles.
             let mut starts: Vec<(f64, f64)> = Vec::with_capacity(lines);
             // The best angle of the last grid point scored in this row: neighbours on one item
             // usually share it, so it is tried first and its quality prunes the others.

@@ -3,20 +3,35 @@
 //! each trial gets a copy. A copy runs the same episode as a fresh build would (the world and
 //! its random streams are copied at the same moment), so records do not change; only the
 //! trials' `compute_s` does (the build is charged to the trial that made it).
+//!
+//! No trial ever waits for another: one that finds its scene still being built builds its own.
+//! (Waiting could deadlock: a build runs rayon jobs, and a rayon thread waiting for its own jobs
+//! may pick up another trial of the same scene.)
 
 use crate::{ScenarioSpec, Simulator};
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Mutex;
 
-/// A built scene and how many planned trials still want it.
+/// Where a shared scene stands.
+#[derive(Debug)]
+enum Slot {
+    /// No trial has asked yet.
+    Empty,
+    /// The first trial is building it.
+    Building,
+    /// Built; `None` when building failed (each trial then builds afresh and records its own
+    /// error).
+    Ready(Option<Box<Simulator>>),
+}
+
+/// A shared scene and how many planned trials still want it.
 #[derive(Debug)]
 struct Entry {
-    /// `None` when building failed: each trial then builds afresh and records its own error.
-    scene: Arc<OnceLock<Option<Simulator>>>,
+    slot: Slot,
     users: usize,
 }
 
-/// The scenes of a plan, each kept until its last trial has taken it.
+/// The scenes of a plan, each kept until its last trial has asked for it.
 #[derive(Debug, Default)]
 pub struct SceneCache {
     entries: Mutex<HashMap<String, Entry>>,
@@ -35,8 +50,8 @@ impl SceneCache {
         for spec in specs {
             entries
                 .entry(key(spec))
-                .or_insert_with(|| Entry {
-                    scene: Arc::default(),
+                .or_insert(Entry {
+                    slot: Slot::Empty,
                     users: 0,
                 })
                 .users += 1;
@@ -47,30 +62,55 @@ impl SceneCache {
         }
     }
 
-    /// A copy of the scene of `spec`, built by the first trial that asks (the others wait for
-    /// it); `None` when the plan did not share this scene or building it failed (the caller
-    /// builds it and meets the error itself).
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, Entry>> {
+        self.entries.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The scene of `spec` for one trial: built by the first trial that asks, copied for the
+    /// others. `None` when the plan does not share this scene, when its build failed, or while
+    /// another trial is still building it: the caller then builds it itself (and meets any
+    /// error itself).
     pub fn take(&self, spec: &ScenarioSpec) -> Option<Simulator> {
         let k = key(spec);
-        let cell = {
-            let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        {
+            let mut entries = self.lock();
             let entry = entries.get_mut(&k)?;
             entry.users -= 1;
-            let cell = Arc::clone(&entry.scene);
-            if entry.users == 0 {
+            match &entry.slot {
+                Slot::Building => return None,
+                Slot::Ready(scene) if entry.users > 0 => return scene.as_deref().cloned(),
+                Slot::Ready(_) => {
+                    let Some(Entry {
+                        slot: Slot::Ready(scene),
+                        ..
+                    }) = entries.remove(&k)
+                    else {
+                        unreachable!("the entry was ready")
+                    };
+                    return scene.map(|s| *s);
+                }
+                Slot::Empty => entry.slot = Slot::Building,
+            }
+        }
+        // Built outside the lock; the others get a copy if any still want it.
+        let built = Simulator::new(spec).ok();
+        let mut entries = self.lock();
+        if let Some(entry) = entries.get_mut(&k) {
+            if entry.users > 0 {
+                entry.slot = Slot::Ready(built.clone().map(Box::new));
+            } else {
                 entries.remove(&k);
             }
-            cell
-        };
-        cell.get_or_init(|| Simulator::new(spec).ok()).clone()
+        }
+        built
     }
 
-    /// How many scenes are waiting for a trial.
+    /// How many scenes are still wanted by a trial.
     pub fn len(&self) -> usize {
-        self.entries.lock().unwrap_or_else(|e| e.into_inner()).len()
+        self.lock().len()
     }
 
-    /// Whether no scene is waiting.
+    /// Whether no scene is wanted any more.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -103,5 +143,15 @@ mod tests {
         assert!(cache.take(&a).is_some());
         assert!(cache.is_empty());
         assert!(cache.take(&a).is_none(), "no trial left: the caller builds");
+    }
+
+    #[test]
+    fn a_trial_never_waits_for_a_scene_being_built() {
+        let a = spec(3);
+        let cache = SceneCache::new([&a, &a, &a]);
+        // As if another trial had started building it.
+        cache.lock().get_mut(&key(&a)).unwrap().slot = Slot::Building;
+        assert!(cache.take(&a).is_none(), "the caller builds its own");
+        assert_eq!(cache.lock()[&key(&a)].users, 2);
     }
 }
