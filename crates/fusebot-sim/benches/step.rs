@@ -143,21 +143,23 @@ fn distribution(b: Bencher, size: &str) {
     .bench_local_refs(|belief| belief.distribution().is_ok());
 }
 
+/// The segmenter the perceiver runs: the default settings, inside the belief's workspace.
+fn segmenter(f: &Fixture) -> DepthSegmenter {
+    DepthSegmenter::new(RunConfig::default().perception.vision().segment)
+        .with_workspace(*f.belief.workspace())
+}
+
 #[divan::bench(args = SIZES, sample_count = 20)]
 fn segment(b: Bencher, size: &str) {
     let f = fixture(size);
-    let seg = DepthSegmenter::new(RunConfig::default().perception.vision().segment)
-        .with_workspace(*f.belief.workspace());
+    let seg = segmenter(f);
     b.bench_local(|| seg.segment(&f.obs).expect("masks"));
 }
 
 #[divan::bench(args = SIZES, sample_count = 10)]
 fn grasp_maps_on_masks(b: Bencher, size: &str) {
     let f = fixture(size);
-    let masks = DepthSegmenter::new(RunConfig::default().perception.vision().segment)
-        .with_workspace(*f.belief.workspace())
-        .segment(&f.obs)
-        .expect("masks");
+    let masks = segmenter(f).segment(&f.obs).expect("masks");
     let params = RunConfig::default().analytic_params();
     b.bench_local(|| analytic_grasp_maps_on_masks(&f.obs, &params, &masks).unwrap());
 }

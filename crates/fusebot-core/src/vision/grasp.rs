@@ -171,14 +171,7 @@ impl GraspMaps {
         &self,
         masks: &InstanceMasks,
     ) -> Result<Vec<Option<Grasp>>, VisionError> {
-        let size = (self.image_width, self.image_height);
-        if (masks.width(), masks.height()) != size {
-            return Err(VisionError::size(
-                "instance masks",
-                size,
-                (masks.width(), masks.height()),
-            ));
-        }
+        masks_fit(masks, (self.image_width, self.image_height))?;
         let mut best: Vec<Option<usize>> = vec![None; masks.count()];
         for (i, &l) in masks.labels().iter().enumerate() {
             if l == 0 {
@@ -504,15 +497,27 @@ pub fn analytic_grasp_maps_on_masks(
     params: &AnalyticParams,
     masks: &InstanceMasks,
 ) -> Result<GraspMaps, VisionError> {
-    let size = (obs.depth.width(), obs.depth.height());
-    if (masks.width(), masks.height()) != size {
-        return Err(VisionError::size(
-            "instance masks",
-            size,
-            (masks.width(), masks.height()),
-        ));
-    }
+    masks_fit(masks, (obs.depth.width(), obs.depth.height()))?;
     Ok(analytic_maps::<true>(obs, params, Some(masks)))
+}
+
+/// Fails unless `masks` are `size` (width, height) pixels.
+fn masks_fit(masks: &InstanceMasks, size: (usize, usize)) -> Result<(), VisionError> {
+    let found = (masks.width(), masks.height());
+    if found != size {
+        return Err(VisionError::size("instance masks", size, found));
+    }
+    Ok(())
+}
+
+/// Fails unless the depth image of `obs` is the size its intrinsics say.
+fn depth_fits_intrinsics(obs: &Observation) -> Result<(), VisionError> {
+    let k = &obs.intrinsics;
+    let found = (obs.depth.width(), obs.depth.height());
+    if found != (k.width, k.height) {
+        return Err(VisionError::size("depth image", (k.width, k.height), found));
+    }
+    Ok(())
 }
 
 /// The analytic maps, scored at every grid point or only at those whose `stride`-square
@@ -831,11 +836,7 @@ impl GraspEstimator {
 
     /// The grasp maps of one frame (checks that the depth image matches the intrinsics).
     pub fn grasp_maps(&self, obs: &Observation) -> Result<GraspMaps, VisionError> {
-        let k = &obs.intrinsics;
-        let found = (obs.depth.width(), obs.depth.height());
-        if found != (k.width, k.height) {
-            return Err(VisionError::size("depth image", (k.width, k.height), found));
-        }
+        depth_fits_intrinsics(obs)?;
         match self {
             Self::GgCnn(net) => ggcnn_grasp_maps(net, &obs.depth),
             Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
@@ -852,11 +853,7 @@ impl GraspEstimator {
     ) -> Result<GraspMaps, VisionError> {
         match self {
             Self::Analytic(p) => {
-                let k = &obs.intrinsics;
-                let found = (obs.depth.width(), obs.depth.height());
-                if found != (k.width, k.height) {
-                    return Err(VisionError::size("depth image", (k.width, k.height), found));
-                }
+                depth_fits_intrinsics(obs)?;
                 analytic_grasp_maps_on_masks(obs, p, masks)
             }
             Self::GgCnn(_) => self.grasp_maps(obs),
