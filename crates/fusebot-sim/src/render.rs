@@ -86,7 +86,35 @@ pub fn rasterize(
     k: &Intrinsics,
     pose: &CameraPose,
 ) -> Raster {
-    rasterize_window(items, table, k, pose, None)
+    let r = rasterize_window(items, table, k, pose, Window::whole(k));
+    Raster {
+        width: k.width,
+        height: k.height,
+        depth: r
+            .inv_z
+            .iter()
+            .map(|&w| if w > 0.0 { 1.0 / w } else { 0.0 })
+            .collect(),
+        id: r.id,
+        shade: r.shade,
+    }
+}
+
+/// How many pixels of `window` show item `id` in the render of [`rasterize`]: the same count
+/// as the full image has there, from a render of the window alone.
+pub fn id_pixels_in_window(
+    items: &[RenderItem<'_>],
+    table: Option<&TablePlane>,
+    k: &Intrinsics,
+    pose: &CameraPose,
+    window: Window,
+    id: u16,
+) -> usize {
+    rasterize_window(items, table, k, pose, window)
+        .id
+        .iter()
+        .filter(|&&i| i == id)
+        .count()
 }
 
 /// A pixel window: columns `u0..=u1`, rows `v0..=v1`.
@@ -102,22 +130,44 @@ pub struct Window {
     pub v1: usize,
 }
 
-/// As [`rasterize`], but only the pixels of `window` are rendered (the rest stay empty); inside
-/// the window the result is identical to the full render's.
-pub fn rasterize_window(
+impl Window {
+    /// The whole image of `k`.
+    pub fn whole(k: &Intrinsics) -> Self {
+        Self {
+            u0: 0,
+            u1: k.width - 1,
+            v0: 0,
+            v1: k.height - 1,
+        }
+    }
+
+    fn width(&self) -> usize {
+        self.u1 + 1 - self.u0
+    }
+
+    fn height(&self) -> usize {
+        self.v1 + 1 - self.v0
+    }
+}
+
+/// The render of a window: per pixel of the window, row-major, `window.width()` wide.
+struct WindowRaster {
+    /// `1 / z` of the nearest surface (camera z, metres); 0 where the ray hits nothing.
+    inv_z: Vec<f32>,
+    id: Vec<u16>,
+    shade: Vec<f32>,
+}
+
+/// Renders the pixels of `win` (inside the image of `k`) only, into buffers of the window's
+/// size. Every pixel gets bit for bit the values the full image has there: a pixel's value
+/// depends on the triangles and the table alone, never on where the window or a band starts.
+fn rasterize_window(
     items: &[RenderItem<'_>],
     table: Option<&TablePlane>,
     k: &Intrinsics,
     pose: &CameraPose,
-    window: Option<Window>,
-) -> Raster {
-    let (width, height) = (k.width, k.height);
-    let win = window.unwrap_or(Window {
-        u0: 0,
-        u1: width - 1,
-        v0: 0,
-        v1: height - 1,
-    });
+    win: Window,
+) -> WindowRaster {
     let t_world_camera = to_glam(pose);
     let t_camera_world = t_world_camera.inverse();
     let (fx, fy, ppx, ppy) = (k.fx as f32, k.fy as f32, k.ppx as f32, k.ppy as f32);
@@ -172,32 +222,33 @@ pub fn rasterize_window(
         }
     }
 
-    let mut inv_z = vec![0.0f32; width * height];
-    let mut id = vec![0u16; width * height];
-    let mut shade = vec![0.0f32; width * height];
+    let (ww, wh) = (win.width(), win.height());
+    let mut inv_z = vec![0.0f32; ww * wh];
+    let mut id = vec![0u16; ww * wh];
+    let mut shade = vec![0.0f32; ww * wh];
     let rot = t_world_camera.rotation;
     let table_shade = AMBIENT + (1.0 - AMBIENT) * light.z.max(0.0);
 
     inv_z
-        .par_chunks_mut(BAND_ROWS * width)
-        .zip(id.par_chunks_mut(BAND_ROWS * width))
-        .zip(shade.par_chunks_mut(BAND_ROWS * width))
+        .par_chunks_mut(BAND_ROWS * ww)
+        .zip(id.par_chunks_mut(BAND_ROWS * ww))
+        .zip(shade.par_chunks_mut(BAND_ROWS * ww))
         .enumerate()
         .for_each(|(band, ((zb, ib), sb))| {
-            let v0 = band * BAND_ROWS;
-            let rows = zb.len() / width;
-            if v0 + rows <= win.v0 || v0 > win.v1 {
-                return;
-            }
+            // The band's first image row, and its image rows.
+            let v0 = win.v0 + band * BAND_ROWS;
+            let rows = zb.len() / ww;
+            let buf = Band {
+                v0,
+                u0: win.u0,
+                stride: ww,
+            };
             // The table plane first: the ray c + t·d (d with camera z = 1) meets z = 0 at t,
             // which is the camera-frame depth itself.
             if let Some(tp) = table {
                 // The world ray direction is affine in u along a row.
                 let du = rot * Vec3::new(1.0 / fx, 0.0, 0.0);
                 for r in 0..rows {
-                    if v0 + r < win.v0 || v0 + r > win.v1 {
-                        continue;
-                    }
                     let v = (v0 + r) as f32;
                     let row0 = rot * Vec3::new(-ppx / fx, (v - ppy) / fy, 1.0);
                     for u in win.u0..=win.u1 {
@@ -212,50 +263,51 @@ pub fn rasterize_window(
                         let x = cam_centre.x + t * d.x;
                         let y = cam_centre.y + t * d.y;
                         if x.abs() <= tp.half_extent_m[0] && y.abs() <= tp.half_extent_m[1] {
-                            let i = r * width + u;
+                            let i = buf.index(r, u);
                             zb[i] = 1.0 / t;
                             sb[i] = table_shade;
                         }
                     }
                 }
             }
-            // Rows of this band inside the window.
-            let lo = v0.max(win.v0);
-            let hi = (v0 + rows - 1).min(win.v1);
+            let (lo, hi) = (v0, v0 + rows - 1);
             for tri in &tris {
                 if tri.vmax < lo as f32 || tri.vmin > hi as f32 {
                     continue;
                 }
-                draw_triangle(tri, zb, ib, sb, width, v0, (lo, hi), (win.u0, win.u1));
+                draw_triangle(tri, zb, ib, sb, &buf, (lo, hi), (win.u0, win.u1));
             }
         });
+    WindowRaster { inv_z, id, shade }
+}
 
-    let depth = inv_z
-        .iter()
-        .map(|&w| if w > 0.0 { 1.0 / w } else { 0.0 })
-        .collect();
-    Raster {
-        width,
-        height,
-        depth,
-        id,
-        shade,
+/// Where a band's buffers sit in the image: its first row `v0`, first column `u0`, and the
+/// buffers' row length.
+struct Band {
+    v0: usize,
+    u0: usize,
+    stride: usize,
+}
+
+impl Band {
+    /// The buffer index of image column `u` in the band's row `r`.
+    fn index(&self, r: usize, u: usize) -> usize {
+        r * self.stride + (u - self.u0)
     }
 }
 
-/// Draws `t` into a band starting at image row `v0`, within image rows `rows.0..=rows.1` and
+/// Draws `t` into a band's buffers (`band`), within image rows `rows.0..=rows.1` and
 /// columns `cols.0..=cols.1`.
-#[allow(clippy::too_many_arguments)]
 fn draw_triangle(
     t: &ScreenTri,
     zb: &mut [f32],
     ib: &mut [u16],
     sb: &mut [f32],
-    width: usize,
-    v0: usize,
+    band: &Band,
     rows: (usize, usize),
     cols: (usize, usize),
 ) {
+    let v0 = band.v0;
     let (u, v) = (t.u, t.v);
     let area = (u[1] - u[0]) * (v[2] - v[0]) - (v[1] - v[0]) * (u[2] - u[0]);
     if area.abs() < 1e-9 {
@@ -293,16 +345,28 @@ fn draw_triangle(
         let mut b0 = edge(1, 2, px, py);
         let mut b1 = edge(2, 0, px, py);
         let mut b2 = edge(0, 1, px, py);
-        let row = r * width;
+        // Each weight moves one way along the row (a rounded sum of a constant step is
+        // monotone), so the pixels inside form one run: the row ends where the run ends, or
+        // where a weight below the threshold can only fall further.
+        let mut entered = false;
         for x in umin..=umax {
-            if x >= cols.0 && b0 >= EPS && b1 >= EPS && b2 >= EPS {
-                let w = b0 * t.w[0] + b1 * t.w[1] + b2 * t.w[2];
-                let i = row + x;
-                if w > zb[i] {
-                    zb[i] = w;
-                    ib[i] = t.id;
-                    sb[i] = t.shade;
+            if b0 >= EPS && b1 >= EPS && b2 >= EPS {
+                entered = true;
+                if x >= cols.0 {
+                    let w = b0 * t.w[0] + b1 * t.w[1] + b2 * t.w[2];
+                    let i = band.index(r, x);
+                    if w > zb[i] {
+                        zb[i] = w;
+                        ib[i] = t.id;
+                        sb[i] = t.shade;
+                    }
                 }
+            } else if entered
+                || (b0 < EPS && du[0] <= 0.0)
+                || (b1 < EPS && du[1] <= 0.0)
+                || (b2 < EPS && du[2] <= 0.0)
+            {
+                break;
             }
             b0 += du[0];
             b1 += du[1];

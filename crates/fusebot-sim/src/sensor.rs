@@ -118,10 +118,25 @@ fn sensor_band(
                 0.0
             };
             for ch in 0..3 {
-                rgb[3 * o + ch] = (base[ch] as f32 * s + n).round().clamp(0.0, 255.0) as u8;
+                rgb[3 * o + ch] = round_to_u8(base[ch] as f32 * s + n);
             }
         }
     }
+}
+
+/// `x.round().clamp(0.0, 255.0) as u8` (halves away from zero, NaN to 0) without the
+/// library's `round`: below 0.5 the result is 0, from 255 on it is 255, and between them
+/// `x − trunc(x)` is exact.
+#[inline]
+fn round_to_u8(x: f32) -> u8 {
+    if x.is_nan() || x < 0.5 {
+        return 0;
+    }
+    if x >= 255.0 {
+        return 255;
+    }
+    let t = x as u32;
+    (t + u32::from(x - t as f32 >= 0.5)) as u8
 }
 
 /// An approximately standard normal value from 32 random bits: the sum of four uniform bytes
@@ -154,6 +169,20 @@ pub fn hsv_to_rgb(hue_deg: f64, s: f64, v: f64) -> [u8; 3] {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn colour_rounding_is_the_librarys() {
+        let mut xs = vec![f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -1e9, 1e9, -0.0];
+        for k in -4..=1100 {
+            let x = k as f32 * 0.25;
+            xs.extend([x, x.next_up(), x.next_down()]);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        xs.extend((0..100_000).map(|_| rng.random_range(-20.0f32..300.0)));
+        for x in xs {
+            assert_eq!(round_to_u8(x), x.round().clamp(0.0, 255.0) as u8, "{x}");
+        }
+    }
 
     fn flat(z: f32, w: usize, h: usize) -> Raster {
         Raster {

@@ -11,7 +11,7 @@ use crate::error::SimError;
 use crate::fault::{FaultInjector, FaultSpec, MAX_FRAME_RETRIES};
 use crate::mesh::MeshLibrary;
 use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
-use crate::render::{Raster, RenderItem, TablePlane, Window, rasterize, rasterize_window};
+use crate::render::{Raster, RenderItem, TablePlane, Window, id_pixels_in_window, rasterize};
 use crate::robot::{MotionClock, ScanPlan};
 use crate::scenario::{Burial, NearestTag, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
@@ -952,11 +952,7 @@ pub(crate) fn target_pixels_among(
         let c = pose.world_to_camera(&Point3::new(w.x as f64, w.y as f64, w.z as f64));
         let Some((u, v)) = k.project(&c) else {
             // Part of the target behind the camera: count on the whole image.
-            return rasterize(items, Some(table), k, pose)
-                .id
-                .iter()
-                .filter(|&&i| i == target.id)
-                .count();
+            return id_pixels_in_window(items, Some(table), k, pose, Window::whole(k), target.id);
         };
         lo = [lo[0].min(u), lo[1].min(v)];
         hi = [hi[0].max(u), hi[1].max(v)];
@@ -974,8 +970,7 @@ pub(crate) fn target_pixels_among(
         v0: v0 as usize,
         v1: v1 as usize,
     };
-    let r = rasterize_window(items, Some(table), k, pose, Some(window));
-    r.id.iter().filter(|&&i| i == target.id).count()
+    id_pixels_in_window(items, Some(table), k, pose, window, target.id)
 }
 
 /// The tray walls and dressing pieces of a scenario as render meshes with `T_world_wall`.
