@@ -14,6 +14,7 @@ use fusebot_core::policy::{
     Belief, Decision, POLICY_NAMES, Perceiver, Policy, PolicyError, PolicySettings, Step,
 };
 use fusebot_core::search::{Chooser, GraspReport, Robot, RobotScan, Workspace, run_search};
+use fusebot_core::vision::GraspEstimator;
 use fusebot_core::{CameraPose, Catalog, Intrinsics, Observation};
 use nalgebra::Vector3;
 
@@ -58,9 +59,22 @@ impl Contender {
     /// A contender by name with the given policy settings.
     pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<Self> {
         if name == Oracle::NAME {
-            return Some(Self::Oracle(Oracle));
+            return Some(Self::Oracle(Oracle::default()));
         }
         fusebot_core::policy::by_name_with(name, seed, settings).map(Self::Policy)
+    }
+
+    /// The same contender; an oracle among them scores its grasps' map quality itself with
+    /// `perceiver`'s analytic model (the value the step's maps would give), so that a search
+    /// with `perceiver` computes no grasp maps for it. Policies, and an oracle beside GG-CNN,
+    /// are returned as they are.
+    pub fn scoring_maps_like(self, perceiver: &Perceiver) -> Self {
+        match (self, perceiver.estimator()) {
+            (Self::Oracle(_), GraspEstimator::Analytic(p)) => {
+                Self::Oracle(Oracle::with_analytic_maps(p.clone()))
+            }
+            (c, _) => c,
+        }
     }
 
     /// Its name.
@@ -116,11 +130,12 @@ impl Chooser<Simulator> for Contender {
         }
     }
 
-    /// The oracle rates its grasps by the maps' quality.
+    /// The oracle logs the maps' quality of its grasps; it reads the maps unless it scores
+    /// them itself ([`Contender::scoring_maps_like`]).
     fn reads_grasp_maps(&self) -> bool {
         match self {
             Self::Policy(p) => Policy::reads_grasp_maps(p.as_ref()),
-            Self::Oracle(_) => true,
+            Self::Oracle(o) => o.reads_grasp_maps(),
         }
     }
 }

@@ -6,24 +6,43 @@
 //! the target's grasp would lift it by the simulator's own geometry, it grasps the target; otherwise one of the items met (or of the items lying on those) whose
 //! grasp is clear, preferring those that cover most of the target.
 //! The grasp is [`mask_grasp`] on that item's true pixels, so the oracle chooses perfectly and
-//! grasps with the same rule as every policy.
+//! grasps with the same rule as every policy. Its grasp's map quality (logged, never used to
+//! choose) is the best of the step's grasp maps over the item's true pixels; an oracle given
+//! the analytic model ([`Oracle::with_analytic_maps`]) scores those pixels itself, so the
+//! search need not compute the frame's maps for it.
 
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
 use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, mask_grasp, ratings};
-use fusebot_core::vision::InstanceMasks;
+use fusebot_core::vision::grasp::analytic_best_quality_where;
+use fusebot_core::vision::{AnalyticParams, InstanceMasks};
 use fusebot_core::{CameraPose, PointWorld};
 use nalgebra::Vector3;
 use rapier3d::glamx::Vec3;
 use std::collections::BTreeMap;
 
 /// The ground-truth oracle (evaluation only).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Oracle;
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Oracle {
+    /// The analytic model of the perception, when the oracle scores its grasp's map quality
+    /// itself; `None`: it reads the step's grasp maps.
+    maps: Option<AnalyticParams>,
+}
 
 impl Oracle {
     /// The policy name used in results.
     pub const NAME: &'static str = "oracle";
+
+    /// An oracle that scores the map quality of its grasp itself with the analytic model
+    /// `params` (the perception's own, so the value is the one the step's maps would give).
+    pub fn with_analytic_maps(params: AnalyticParams) -> Self {
+        Self { maps: Some(params) }
+    }
+
+    /// Whether it reads the step's grasp maps (it does unless it scores its grasp itself).
+    pub fn reads_grasp_maps(&self) -> bool {
+        self.maps.is_none()
+    }
 
     /// The camera above the target's centre at the height of `home`.
     pub fn view(&self, sim: &Simulator, home: &CameraPose) -> CameraPose {
@@ -80,11 +99,8 @@ impl Oracle {
             ) else {
                 continue;
             };
-            let quality = grasps
-                .as_ref()
-                .and_then(|m| m.best_where(|i| ids[i] == id))
-                .map_or(0.0, |g| g.quality);
-            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(quality), &sim.gripper) else {
+            // The quality only goes into the log; it is filled in for the grasp chosen.
+            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(0.0), &sim.gripper) else {
                 continue;
             };
             let (g, clear) = (mg.grasp, mg.clear);
@@ -103,6 +119,19 @@ impl Oracle {
             if best.as_ref().is_none_or(|b| rank > b.0) {
                 best = Some((rank, planned, id));
             }
+        }
+        if let Some((_, g, id)) = &mut best {
+            let truth = |i: usize| ids[i] == *id;
+            let best = match (grasps, &self.maps) {
+                (Some(m), _) => m.best_where(truth).map(|b| b.quality),
+                (None, Some(params)) => {
+                    analytic_best_quality_where(obs, params, &step.perception.masks, truth)
+                        .ok()
+                        .flatten()
+                }
+                (None, None) => None,
+            };
+            g.pixel.quality = best.unwrap_or(0.0);
         }
         match best {
             Some((_, g, id)) => Decision {

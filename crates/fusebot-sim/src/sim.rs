@@ -82,6 +82,9 @@ pub struct Simulator {
     pub(crate) walls: Vec<(LocalMesh, Pose3)>,
     /// The robot's gripper: its jaws and the slip and load limits of its grasps.
     pub(crate) gripper: GripperSpec,
+    /// The square scan already made ([`Simulator::scanned`]): the next [`Simulator::scan`]
+    /// returns it instead of scanning.
+    pub(crate) recorded_scan: Option<Box<ScanResult>>,
 }
 
 /// Why a drawn scene was thrown away (it is re-drawn).
@@ -374,7 +377,18 @@ impl Simulator {
             covers_laid: None,
             walls: wall_meshes(spec),
             gripper: GripperSpec::default(),
+            recorded_scan: None,
         }
+    }
+
+    /// The same world after its square scan, the scan's result kept for the next
+    /// [`Simulator::scan`], which returns it. A copy then starts its episode without rendering
+    /// the scan again and runs exactly as if it had scanned itself (the benchmark's trials of
+    /// one scene share its scan this way).
+    pub fn scanned(mut self) -> Result<Self, SimError> {
+        let scan = self.scan()?;
+        self.recorded_scan = Some(Box::new(scan));
+        Ok(self)
     }
 
     /// The same scene grasped with `gripper` (its jaws, slip and load limits) instead of the
@@ -693,8 +707,12 @@ impl Simulator {
     /// Runs the square scan: frames at every stop and range reads along the antenna's path;
     /// the clock advances by the path at arm speed plus a dwell per stop. Frames lost to the
     /// `dropped_frames` fault are missing from the result; with the `moved_tags` fault, tagged
-    /// items are disturbed after the scan (see [`FaultSpec::moved_tags`]).
+    /// items are disturbed after the scan (see [`FaultSpec::moved_tags`]). After
+    /// [`Simulator::scanned`], the first call returns the scan made there.
     pub fn scan(&mut self) -> Result<ScanResult, SimError> {
+        if let Some(done) = self.recorded_scan.take() {
+            return Ok(*done);
+        }
         let plan = self.scan_plan();
         if let Some(first) = plan.camera_poses.first() {
             self.clock.move_to(first.centre_world());

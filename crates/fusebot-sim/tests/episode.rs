@@ -225,6 +225,48 @@ fn a_copied_scene_runs_the_same_episode() {
     assert_eq!(same(&a), same(&b));
 }
 
+#[test]
+fn a_copy_of_a_scanned_scene_runs_the_same_episode() {
+    // The benchmark shares a scene after its scan; a tag moved by the scan (the `moved_tags`
+    // fault re-settles the pile) must be where a fresh scan would leave it.
+    let spec = ScenarioSpec {
+        seed: 22,
+        piles: 1,
+        distractors: 12,
+        tagged: 3,
+        faults: fusebot_sim::FaultSpec {
+            moved_tags: 1.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let rules = EpisodeRules {
+        max_actions: 3,
+        ..Default::default()
+    };
+    let scanned = Simulator::new(&spec).unwrap().scanned().unwrap();
+    let (a, log_a) = episode(scanned.clone(), "fusebot", &rules);
+    let (b, log_b) = episode(Simulator::new(&spec).unwrap(), "fusebot", &rules);
+    assert!(a.actions >= 2, "{a:?}");
+    assert_eq!(replayable(&log_a), replayable(&log_b));
+    let same = |r: &fusebot_sim::EpisodeResult| (r.success, r.actions, r.time_s, r.failure);
+    assert_eq!(same(&a), same(&b));
+    // The kept scan is returned once; the next scan is a new one.
+    let mut s = scanned;
+    let first = s.scan().unwrap();
+    let fresh = Simulator::new(&spec).unwrap().scan().unwrap();
+    assert_eq!(first.reads, fresh.reads);
+    let depths = |s: &fusebot_sim::ScanResult| -> Vec<Vec<f32>> {
+        s.observations
+            .iter()
+            .map(|o| o.depth.as_slice().to_vec())
+            .collect()
+    };
+    assert_eq!(depths(&first), depths(&fresh));
+    let again = s.scan().unwrap();
+    assert_ne!(again.reads, first.reads);
+}
+
 /// Largest-first with the camera moved over (−0.3, −0.3), away from the target; whether it
 /// asks to look for the target from the overview too is the test's switch.
 struct LooksAway {

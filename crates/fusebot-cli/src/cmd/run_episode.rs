@@ -102,6 +102,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let super::search_args::Configured { config, perceiver } = a.search.effective()?;
     let mut contender = Contender::by_name_with(&a.policy, spec.seed, &config.policy.settings())
+        .map(|c| c.scoring_maps_like(&perceiver))
         .ok_or_else(|| {
             BadInput(format!(
                 "unknown policy `{}` (known: {})",

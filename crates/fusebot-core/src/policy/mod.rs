@@ -20,6 +20,7 @@
 //! simulator's ground truth.
 
 mod belief;
+mod chord;
 mod decision;
 mod fusebot;
 pub mod grasp_memory;

@@ -2,6 +2,7 @@
 //! instance masks (depth segmentation), per-pixel grasp maps (GG-CNN or the analytic model),
 //! the best grasp inside each mask, and the target-colour detection.
 
+use super::chord::ChordPoints;
 use super::grasp_memory::FailedGrasps;
 use super::{Belief, MaskRating, PlannedGrasp};
 use crate::catalog::BoxDims;
@@ -600,8 +601,9 @@ pub fn mask_grasp(
                 })
         })
     };
-    // The points' x and y apart: the chord loop below runs over them 5 · GRASP_AXES times.
+    // The points' x and y, bucketed: the chord loop below asks for 5 · GRASP_AXES chords.
     let (xs, ys): (Vec<f64>, Vec<f64>) = pts.iter().map(|(_, p)| (p.x, p.y)).unzip();
+    let chords = ChordPoints::new(&xs, &ys, jaw_half_width);
     for &(offset, [ox, oy]) in &centres {
         for a in 0..GRASP_AXES {
             let phi = a as f64 * std::f64::consts::PI / GRASP_AXES as f64;
@@ -609,7 +611,7 @@ pub fn mask_grasp(
             // The chord under the jaws' band through the candidate centre: the extent along
             // the axis of the points within the pads' half-width of it. Points outside the
             // band count as ±∞ (no branch to mispredict; min and max are unchanged by them).
-            let (lo, hi) = chord_extent(&xs, &ys, [ox, oy], [ax, ay], jaw_half_width);
+            let (lo, hi) = chords.extent([ox, oy], [ax, ay], jaw_half_width);
             if lo > hi {
                 continue;
             }
@@ -713,44 +715,6 @@ pub fn mask_grasp(
     })
 }
 
-/// The extent `(lo, hi)` along the unit axis `a` of the points `(xs[i], ys[i])` (world x–y,
-/// metres) lying within `half_width` of the axis's line through `centre`, as offsets from
-/// `centre`; `(∞, −∞)` when none does. Points outside the band count as ±∞, so the loop has no
-/// branch, and four lanes keep their own extent (the minimum and maximum of a set do not
-/// depend on the order they are taken in).
-fn chord_extent(
-    xs: &[f64],
-    ys: &[f64],
-    centre: [f64; 2],
-    a: [f64; 2],
-    half_width: f64,
-) -> (f64, f64) {
-    const LANES: usize = 4;
-    let ([ox, oy], [ax, ay]) = (centre, a);
-    let mut lo = [f64::INFINITY; LANES];
-    let mut hi = [f64::NEG_INFINITY; LANES];
-    let mut take = |lane: usize, x: f64, y: f64| {
-        let (dx, dy) = (x - ox, y - oy);
-        let inside = (-dx * ay + dy * ax).abs() <= half_width;
-        let s = dx * ax + dy * ay;
-        lo[lane] = lo[lane].min(if inside { s } else { f64::INFINITY });
-        hi[lane] = hi[lane].max(if inside { s } else { f64::NEG_INFINITY });
-    };
-    let (xc, yc) = (xs.chunks_exact(LANES), ys.chunks_exact(LANES));
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (x, y) in xc.zip(yc) {
-        for lane in 0..LANES {
-            take(lane, x[lane], y[lane]);
-        }
-    }
-    for (lane, (&x, &y)) in xr.iter().zip(yr).enumerate() {
-        take(lane, x, y);
-    }
-    let lo = lo.into_iter().fold(f64::INFINITY, f64::min);
-    let hi = hi.into_iter().fold(f64::NEG_INFINITY, f64::max);
-    (lo, hi)
-}
-
 /// A grasp map's quality as a grasp feature: clamped to [0, 2] (GG-CNN's raw output can pass 1).
 fn feature_quality(q: f32) -> f64 {
     (q as f64).clamp(0.0, 2.0)
@@ -802,6 +766,11 @@ impl Perceiver {
     /// How `g_i` is scored.
     pub fn scoring(&self) -> &GraspScoring {
         &self.scoring
+    }
+
+    /// The grasp-map source.
+    pub fn estimator(&self) -> &GraspEstimator {
+        &self.estimator
     }
 
     /// The grasp model in use.
@@ -866,16 +835,12 @@ impl Perceiver {
         {
             return Ok(());
         }
-        let m = &perception.masks;
-        let one = m.labels().iter().map(|&l| u16::from(l == label)).collect();
-        let one = InstanceMasks::from_labels(m.width(), m.height(), one)?;
-        let maps = self.estimator.grasp_maps_on_masks(obs, &one)?;
-        let best = maps.best_per_instance(&one)?;
-        if let (Some(g), Some(f)) = (
-            best.first().copied().flatten(),
-            &mut perception.features[i - 1],
-        ) {
-            f.map_quality = Some(feature_quality(g.quality));
+        let labels = perception.masks.labels();
+        let best = self
+            .estimator
+            .best_quality_where(obs, &perception.masks, |p| labels[p] == label)?;
+        if let (Some(q), Some(f)) = (best, &mut perception.features[i - 1]) {
+            f.map_quality = Some(feature_quality(q));
         }
         Ok(())
     }

@@ -498,7 +498,83 @@ pub fn analytic_grasp_maps_on_masks(
     masks: &InstanceMasks,
 ) -> Result<GraspMaps, VisionError> {
     masks_fit(masks, (obs.depth.width(), obs.depth.height()))?;
-    Ok(analytic_maps::<true>(obs, params, Some(masks)))
+    let needed = squares_holding(params, masks.width(), masks.height(), |i| {
+        masks.labels()[i] != 0
+    });
+    Ok(analytic_maps::<true>(obs, params, Some(needed)))
+}
+
+/// The quality [`analytic_grasp_maps_on_masks`]'s maps on `masks` hold at their best pixel
+/// where `keep` holds (row-major index): the quality of their [`GraspMaps::best_where`],
+/// without the maps. Only the grid points whose value a kept pixel takes are scored, and an
+/// angle is dropped once it cannot beat the best found so far. `None` when no pixel is kept.
+/// Fails when the masks and the frame differ in size.
+pub fn analytic_best_quality_where(
+    obs: &Observation,
+    params: &AnalyticParams,
+    masks: &InstanceMasks,
+    keep: impl Fn(usize) -> bool,
+) -> Result<Option<f32>, VisionError> {
+    let depth = &obs.depth;
+    let (w, h) = (depth.width(), depth.height());
+    masks_fit(masks, (w, h))?;
+    let stride = params.stride.max(1);
+    let scorer = AnalyticScorer::new(obs, params);
+    let labels = masks.labels();
+    let on_masks = squares_holding(params, w, h, |i| labels[i] != 0);
+    // The grid points whose value some kept pixel takes in the maps: its own, or its square's
+    // when it is not a grid point but could be grasped (see the end of `analytic_maps`).
+    let mut takes = vec![false; w * h];
+    let mut kept = false;
+    for i in (0..w * h).filter(|&i| keep(i)) {
+        kept = true;
+        let (u, v) = (i % w, i / w);
+        let g = (v - v % stride) * w + (u - u % stride);
+        if on_masks[g] && (i == g || scorer.scorable(u, v)) {
+            takes[g] = true;
+        }
+    }
+    if !kept {
+        return Ok(None);
+    }
+    // Every other kept pixel holds 0, the lowest quality.
+    let mut best = 0.0f32;
+    let mut starts = Vec::with_capacity(params.pad_lines.max(1));
+    let mut last_best = None;
+    for g in (0..w * h).filter(|&g| takes[g]) {
+        let (u, v) = (g % w, g / w);
+        if !scorer.scorable(u, v) {
+            continue;
+        }
+        if let Some(b) = scorer.best_at::<true>((u, v), best, last_best, &mut starts) {
+            last_best = Some(b.k);
+            // `clip_quality`, as the maps have it.
+            let q = if DepthImage::is_valid(depth.at(u, v)) && !b.quality.is_nan() {
+                b.quality.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            best = best.max(q);
+        }
+    }
+    Ok(Some(best))
+}
+
+/// Per pixel (row-major, `w` × `h`): whether it is a grid point of `params.stride` whose
+/// square holds a pixel where `holds` is true.
+fn squares_holding(
+    params: &AnalyticParams,
+    w: usize,
+    h: usize,
+    holds: impl Fn(usize) -> bool,
+) -> Vec<bool> {
+    let stride = params.stride.max(1);
+    let mut needed = vec![false; w * h];
+    for i in (0..w * h).filter(|&i| holds(i)) {
+        let (u, v) = (i % w, i / w);
+        needed[(v - v % stride) * w + (u - u % stride)] = true;
+    }
+    needed
 }
 
 /// Fails unless `masks` are `size` (width, height) pixels.
@@ -520,52 +596,245 @@ fn depth_fits_intrinsics(obs: &Observation) -> Result<(), VisionError> {
     Ok(())
 }
 
-/// The analytic maps, scored at every grid point or only at those whose `stride`-square
-/// holds a pixel of `masks` (of the frame's size). With `PRUNE` (always, but in the test
-/// that checks it changes nothing) an angle is dropped once it cannot be a pixel's best.
+/// The analytic model's scoring of single grid points of one frame.
+struct AnalyticScorer<'a> {
+    obs: &'a Observation,
+    params: &'a AnalyticParams,
+    /// World heights per pixel ([`heights`]).
+    z: Vec<f32>,
+    /// Per angle index: the angle in GG-CNN's (−π/2, π/2] and the image-axis steps (du, dv).
+    axes: Vec<(f32, f64, f64)>,
+}
+
+/// The best angle of a grid point: its quality, angle index, angle (radians) and opening
+/// (pixels).
+#[derive(Debug, Clone, Copy)]
+struct PointBest {
+    quality: f32,
+    k: usize,
+    theta: f32,
+    width_px: f32,
+}
+
+impl<'a> AnalyticScorer<'a> {
+    fn new(obs: &'a Observation, params: &'a AnalyticParams) -> Self {
+        let angles = params.angles.max(1);
+        let axes = (0..angles)
+            .map(|k| {
+                let theta = std::f64::consts::PI * k as f64 / angles as f64;
+                // Wrap into GG-CNN's (−π/2, π/2].
+                let wrapped = if theta > std::f64::consts::FRAC_PI_2 {
+                    theta - std::f64::consts::PI
+                } else {
+                    theta
+                };
+                (wrapped as f32, theta.cos(), -theta.sin())
+            })
+            .collect();
+        Self {
+            obs,
+            params,
+            z: heights(&obs.depth, &obs.intrinsics, &obs.pose),
+            axes,
+        }
+    }
+
+    /// Whether grid point `(u, v)` is scored at all: a valid height at least `min_height`.
+    fn scorable(&self, u: usize, v: usize) -> bool {
+        let h0 = self.z[v * self.obs.depth.width() + u];
+        !h0.is_nan() && h0 >= self.params.min_height as f32
+    }
+
+    /// The best angle of grid point `(u, v)` with a quality above `floor` (ties to the lowest
+    /// angle index, as if the angles were tried in order and only a strictly better one
+    /// replaced the best), or `None` when no angle beats `floor`. With `PRUNE`, angle `first`
+    /// is tried first and an angle is dropped as soon as a factor known so far shows it cannot
+    /// win; the result is the same as without. `starts` is a buffer reused across calls.
+    fn best_at<const PRUNE: bool>(
+        &self,
+        (u, v): (usize, usize),
+        floor: f32,
+        first: Option<usize>,
+        starts: &mut Vec<(f64, f64)>,
+    ) -> Option<PointBest> {
+        let (obs, params, z, axes) = (self.obs, self.params, &self.z[..], &self.axes[..]);
+        let depth = &obs.depth;
+        let (w, h) = (depth.width(), depth.height());
+        let fx = obs.intrinsics.fx;
+        let jaws = &params.gripper;
+        let jaw_depth = jaws.jaw_clearance_m();
+        let lines = params.pad_lines.max(1);
+        let sample = |u: f64, v: f64| -> Option<f32> {
+            let (ui, vi) = (round_half_away(u), round_half_away(v));
+            if ui < 0 || vi < 0 || ui >= w as i64 || vi >= h as i64 {
+                return None;
+            }
+            Some(z[vi as usize * w + ui as usize])
+        };
+        let h0 = z[v * w + u];
+        let px_per_m = fx / depth.at(u, v) as f64;
+        let radius = crate::vision::segment::metres_to_pixels(
+            params.flatness_radius,
+            depth.at(u, v),
+            &obs.intrinsics,
+        );
+        let flat = flatness(z, w, h, u, v, radius, params.flatness_sigma);
+        let max_half_px = jaws.max_opening_m / 2.0 * px_per_m;
+        let margin_px = params.margin * px_per_m;
+        let finger_px = (jaws.finger_thickness_m * px_per_m).max(1.0);
+        let (uf, vf) = (u as f64, v as f64);
+        let pad_px = jaws.pad_width_m * px_per_m;
+        let tol_px = params.face_tolerance * px_per_m;
+        let item_floor = h0 - params.edge_drop as f32;
+        let on_item = |s: Option<f32>| s.is_some_and(|s| !s.is_nan() && s >= item_floor);
+        // The best so far: its quality (`floor` until an angle beats it) and the angle.
+        let mut best_q = floor;
+        let mut best: Option<PointBest> = None;
+        let first = first.filter(|_| PRUNE);
+        let order = first
+            .into_iter()
+            .chain((0..axes.len()).filter(|&k| Some(k) != first));
+        for k in order {
+            let (theta, du, dv) = axes[k];
+            let best_k = best.map(|b| b.k);
+            // Could an angle whose quality is at most `b` be the result?
+            let may_win = |b: f32, best: f32, best_k: Option<usize>| {
+                b > best || (b == best && best_k.is_some_and(|bk| k < bk))
+            };
+            let may_win_bounded =
+                |b: f32, best: f32, best_k: Option<usize>| !PRUNE || may_win(b, best, best_k);
+            // Parallel lines across the finger pads, offset along the perpendicular.
+            starts.clear();
+            let mut contact = 0usize;
+            // The two outer lines first: the faces bound below then knows the widest spread
+            // after two walks (nothing else depends on the lines' order).
+            let line_order = (0..lines).map(|i| match i {
+                0 => 0,
+                1 => lines - 1,
+                i => i - 1,
+            });
+            for j in line_order {
+                let o = if lines == 1 {
+                    0.0
+                } else {
+                    (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
+                };
+                let s = (uf - o * dv, vf + o * du);
+                contact += usize::from(on_item(sample(s.0, s.1)));
+                starts.push(s);
+            }
+            // Every factor of the quality lies in [0, 1] and a rounded product of such factors
+            // is at most each of them, so an angle is dropped as soon as a factor known so far
+            // shows it cannot be the result: the maps are the same as without these bounds.
+            let contact_bound = (contact as f64 / lines as f64).min(flat);
+            if contact == 0 || !may_win_bounded(contact_bound as f32, best_q, best_k) {
+                continue;
+            }
+            // Distance from a line's start to where the item ends, along ±axis.
+            let edge = |(su, sv): (f64, f64), sign: f64| -> Option<f64> {
+                let mut t = 1.0;
+                while t + margin_px <= max_half_px {
+                    if !on_item(sample(su + sign * t * du, sv + sign * t * dv)) {
+                        return Some(t);
+                    }
+                    t += 1.0;
+                }
+                None
+            };
+            let (mut e1, mut e2) = ([f64::MAX, 0.0f64], [f64::MAX, 0.0f64]);
+            let mut too_wide = false;
+            for &(su, sv) in starts.iter() {
+                if !on_item(sample(su, sv)) {
+                    continue;
+                }
+                match (edge((su, sv), 1.0), edge((su, sv), -1.0)) {
+                    (Some(a), Some(b)) => {
+                        e1 = [e1[0].min(a), e1[1].max(a)];
+                        e2 = [e2[0].min(b), e2[1].max(b)];
+                    }
+                    _ => {
+                        too_wide = true;
+                        break;
+                    }
+                }
+                // The spreads only grow with more lines, so the faces factor of the lines so
+                // far bounds the final one (the slack covers `exp`'s last bit).
+                let faces_so_far = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+                let b = contact_bound.min(faces_so_far * (1.0 + 1e-9));
+                if !may_win_bounded(b as f32, best_q, best_k) {
+                    too_wide = true;
+                    break;
+                }
+            }
+            if too_wide {
+                continue;
+            }
+            let half = e1[1].max(e2[1]) + margin_px;
+            if half > max_half_px {
+                continue;
+            }
+            let clear = |sign: f64| -> f64 {
+                let steps = finger_px.ceil() as usize + 1;
+                let mut ok = 0usize;
+                for &(su, sv) in starts.iter() {
+                    for j in 0..steps {
+                        let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
+                        match sample(su + sign * t * du, sv + sign * t * dv) {
+                            None => ok += 1,
+                            Some(s) if s.is_nan() || s <= h0 - jaw_depth as f32 => ok += 1,
+                            Some(_) => {}
+                        }
+                    }
+                }
+                ok as f64 / (steps * starts.len()) as f64
+            };
+            let centring = 1.0 - 0.5 * (e1[1] - e2[1]).abs() / (e1[1] + e2[1]);
+            let contact = contact as f64 / lines as f64;
+            let faces = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
+            // The same bound, before each side's clearance is sampled.
+            let bound = centring.min(faces).min(contact).min(flat);
+            if !may_win_bounded(bound as f32, best_q, best_k) {
+                continue;
+            }
+            let one_side = clear(1.0);
+            if !may_win_bounded(bound.min(one_side) as f32, best_q, best_k) {
+                continue;
+            }
+            let clearance = one_side.min(clear(-1.0));
+            let q = (clearance * centring * flat * contact * faces) as f32;
+            // Without the bounds, the angles are tried in order and only a strictly better one
+            // replaces the best: the rule `may_win` reproduces.
+            let wins = if PRUNE {
+                may_win(q, best_q, best_k)
+            } else {
+                q > best_q
+            };
+            if wins {
+                best_q = q;
+                best = Some(PointBest {
+                    quality: q,
+                    k,
+                    theta,
+                    width_px: (2.0 * half) as f32,
+                });
+            }
+        }
+        best
+    }
+}
+
+/// The analytic maps, scored at every grid point or only at those `needed` says (per pixel of
+/// the frame, row-major; [`squares_holding`]). With `PRUNE` (always, but in the test that
+/// checks it changes nothing) an angle is dropped once it cannot be a pixel's best.
 fn analytic_maps<const PRUNE: bool>(
     obs: &Observation,
     params: &AnalyticParams,
-    masks: Option<&InstanceMasks>,
+    needed: Option<Vec<bool>>,
 ) -> GraspMaps {
     let depth = &obs.depth;
     let (w, h) = (depth.width(), depth.height());
     let stride = params.stride.max(1);
-    // Grid points whose square holds a mask pixel (all of them without masks).
-    let needed: Option<Vec<bool>> = masks.map(|m| {
-        let mut needed = vec![false; w * h];
-        for (i, &l) in m.labels().iter().enumerate() {
-            if l != 0 {
-                let (u, v) = (i % w, i / w);
-                needed[(v - v % stride) * w + (u - u % stride)] = true;
-            }
-        }
-        needed
-    });
-    let z = heights(depth, &obs.intrinsics, &obs.pose);
-    let fx = obs.intrinsics.fx;
-    let jaws = &params.gripper;
-    let jaw_depth = jaws.jaw_clearance_m();
-    let axes: Vec<(f32, f64, f64)> = (0..params.angles.max(1))
-        .map(|k| {
-            let theta = std::f64::consts::PI * k as f64 / params.angles.max(1) as f64;
-            // Wrap into GG-CNN's (−π/2, π/2].
-            let wrapped = if theta > std::f64::consts::FRAC_PI_2 {
-                theta - std::f64::consts::PI
-            } else {
-                theta
-            };
-            (wrapped as f32, theta.cos(), -theta.sin())
-        })
-        .collect();
-    let sample = |u: f64, v: f64| -> Option<f32> {
-        let (ui, vi) = (round_half_away(u), round_half_away(v));
-        if ui < 0 || vi < 0 || ui >= w as i64 || vi >= h as i64 {
-            return None;
-        }
-        Some(z[vi as usize * w + ui as usize])
-    };
-    let lines = params.pad_lines.max(1);
+    let scorer = AnalyticScorer::new(obs, params);
     let mut quality = vec![0.0f32; w * h];
     let mut angle = vec![0.0f32; w * h];
     let mut width = vec![0.0f32; w * h];
@@ -579,171 +848,23 @@ fn analytic_maps<const PRUNE: bool>(
                 return;
             }
             // The pad lines' starts, a buffer reused across pixels and angles.
-            let mut starts: Vec<(f64, f64)> = Vec::with_capacity(lines);
+            let mut starts: Vec<(f64, f64)> = Vec::with_capacity(params.pad_lines.max(1));
             // The best angle of the last grid point scored in this row: neighbours on one item
             // usually share it, so it is tried first and its quality prunes the others.
             let mut last_best: Option<usize> = None;
             for u in (0..w).step_by(stride) {
-                let h0 = z[v * w + u];
-                if h0.is_nan()
-                    || h0 < params.min_height as f32
-                    || needed.as_ref().is_some_and(|n| !n[v * w + u])
-                {
+                if !scorer.scorable(u, v) || needed.as_ref().is_some_and(|n| !n[v * w + u]) {
                     continue;
                 }
-                let px_per_m = fx / depth.at(u, v) as f64;
-                let radius = crate::vision::segment::metres_to_pixels(
-                    params.flatness_radius,
-                    depth.at(u, v),
-                    &obs.intrinsics,
-                );
-                let flat = flatness(&z, w, h, u, v, radius, params.flatness_sigma);
-                let max_half_px = jaws.max_opening_m / 2.0 * px_per_m;
-                let margin_px = params.margin * px_per_m;
-                let finger_px = (jaws.finger_thickness_m * px_per_m).max(1.0);
-                let (uf, vf) = (u as f64, v as f64);
-                let pad_px = jaws.pad_width_m * px_per_m;
-                let tol_px = params.face_tolerance * px_per_m;
-                let floor = h0 - params.edge_drop as f32;
-                let on_item = |s: Option<f32>| s.is_some_and(|s| !s.is_nan() && s >= floor);
-                // The pixel's best angle so far (`None` while its quality is 0). The result is
-                // the highest quality, ties to the lowest angle index, as if the angles were
-                // tried in order and only a strictly better one replaced the best.
-                let mut best_k: Option<usize> = None;
-                let first = last_best.filter(|_| PRUNE);
-                let order = first
-                    .into_iter()
-                    .chain((0..axes.len()).filter(|&k| Some(k) != first));
-                for k in order {
-                    let (theta, du, dv) = axes[k];
-                    // Could an angle whose quality is at most `b` be the result?
-                    let may_win = |b: f32, best: f32, best_k: Option<usize>| {
-                        b > best || (b == best && best_k.is_some_and(|bk| k < bk))
-                    };
-                    let may_win_bounded = |b: f32, best: f32, best_k: Option<usize>| {
-                        !PRUNE || may_win(b, best, best_k)
-                    };
-                    // Parallel lines across the finger pads, offset along the perpendicular.
-                    starts.clear();
-                    let mut contact = 0usize;
-                    // The two outer lines first: the faces bound below then knows the widest
-                    // spread after two walks (nothing else depends on the lines' order).
-                    let line_order = (0..lines).map(|i| match i {
-                        0 => 0,
-                        1 => lines - 1,
-                        i => i - 1,
-                    });
-                    for j in line_order {
-                        let o = if lines == 1 {
-                            0.0
-                        } else {
-                            (j as f64 / (lines - 1) as f64 - 0.5) * pad_px
-                        };
-                        let s = (uf - o * dv, vf + o * du);
-                        contact += usize::from(on_item(sample(s.0, s.1)));
-                        starts.push(s);
-                    }
-                    // Every factor of the quality lies in [0, 1] and a rounded product of such
-                    // factors is at most each of them, so an angle is dropped as soon as a
-                    // factor known so far shows it cannot be the result: the maps are the
-                    // same as without these bounds.
-                    let contact_bound = (contact as f64 / lines as f64).min(flat);
-                    if contact == 0 || !may_win_bounded(contact_bound as f32, q_row[u], best_k) {
-                        continue;
-                    }
-                    // Distance from a line's start to where the item ends, along ±axis.
-                    let edge = |(su, sv): (f64, f64), sign: f64| -> Option<f64> {
-                        let mut t = 1.0;
-                        while t + margin_px <= max_half_px {
-                            if !on_item(sample(su + sign * t * du, sv + sign * t * dv)) {
-                                return Some(t);
-                            }
-                            t += 1.0;
-                        }
-                        None
-                    };
-                    let (mut e1, mut e2) = ([f64::MAX, 0.0f64], [f64::MAX, 0.0f64]);
-                    let mut too_wide = false;
-                    for &(su, sv) in &starts {
-                        if !on_item(sample(su, sv)) {
-                            continue;
-                        }
-                        match (edge((su, sv), 1.0), edge((su, sv), -1.0)) {
-                            (Some(a), Some(b)) => {
-                                e1 = [e1[0].min(a), e1[1].max(a)];
-                                e2 = [e2[0].min(b), e2[1].max(b)];
-                            }
-                            _ => {
-                                too_wide = true;
-                                break;
-                            }
-                        }
-                        // The spreads only grow with more lines, so the faces factor of the
-                        // lines so far bounds the final one (the slack covers `exp`'s last
-                        // bit).
-                        let faces_so_far =
-                            (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
-                        let b = contact_bound.min(faces_so_far * (1.0 + 1e-9));
-                        if !may_win_bounded(b as f32, q_row[u], best_k) {
-                            too_wide = true;
-                            break;
-                        }
-                    }
-                    if too_wide {
-                        continue;
-                    }
-                    let half = e1[1].max(e2[1]) + margin_px;
-                    if half > max_half_px {
-                        continue;
-                    }
-                    let clear = |sign: f64| -> f64 {
-                        let steps = finger_px.ceil() as usize + 1;
-                        let mut ok = 0usize;
-                        for &(su, sv) in &starts {
-                            for j in 0..steps {
-                                let t = half + finger_px * j as f64 / (steps - 1).max(1) as f64;
-                                match sample(su + sign * t * du, sv + sign * t * dv) {
-                                    None => ok += 1,
-                                    Some(s) if s.is_nan() || s <= h0 - jaw_depth as f32 => ok += 1,
-                                    Some(_) => {}
-                                }
-                            }
-                        }
-                        ok as f64 / (steps * starts.len()) as f64
-                    };
-                    let centring = 1.0 - 0.5 * (e1[1] - e2[1]).abs() / (e1[1] + e2[1]);
-                    let contact = contact as f64 / lines as f64;
-                    let faces = (-((e1[1] - e1[0]) + (e2[1] - e2[0])) / (2.0 * tol_px)).exp();
-                    // The same bound, before each side's clearance is sampled.
-                    let bound = centring.min(faces).min(contact).min(flat);
-                    if !may_win_bounded(bound as f32, q_row[u], best_k) {
-                        continue;
-                    }
-                    let one_side = clear(1.0);
-                    if !may_win_bounded(bound.min(one_side) as f32, q_row[u], best_k) {
-                        continue;
-                    }
-                    let clearance = one_side.min(clear(-1.0));
-                    let q = (clearance * centring * flat * contact * faces) as f32;
-                    // Without the bounds, the angles are tried in order and only a strictly
-                    // better one replaces the best: the rule `may_win` reproduces.
-                    let wins = if PRUNE {
-                        may_win(q, q_row[u], best_k)
-                    } else {
-                        q > q_row[u]
-                    };
-                    if wins {
-                        q_row[u] = q;
-                        a_row[u] = theta;
-                        w_row[u] = (2.0 * half) as f32;
-                        best_k = Some(k);
-                    }
-                }
-                if best_k.is_some() {
-                    last_best = best_k;
+                if let Some(b) = scorer.best_at::<PRUNE>((u, v), 0.0, last_best, &mut starts) {
+                    q_row[u] = b.quality;
+                    a_row[u] = b.theta;
+                    w_row[u] = b.width_px;
+                    last_best = Some(b.k);
                 }
             }
         });
+    let z = &scorer.z;
     // A product of factors in [0, 1]; clipped all the same, as GG-CNN's is.
     clip_quality(&mut quality, depth);
     // Pixels between grid points take their grid point's grasp, when they could be grasped.
@@ -857,6 +978,24 @@ impl GraspEstimator {
                 analytic_grasp_maps_on_masks(obs, p, masks)
             }
             Self::GgCnn(_) => self.grasp_maps(obs),
+        }
+    }
+
+    /// The quality the maps of [`GraspEstimator::grasp_maps_on_masks`] hold at their best
+    /// pixel where `keep` holds (row-major index), `None` when no pixel is kept. The analytic
+    /// model finds it without the maps ([`analytic_best_quality_where`]).
+    pub fn best_quality_where(
+        &self,
+        obs: &Observation,
+        masks: &InstanceMasks,
+        keep: impl Fn(usize) -> bool,
+    ) -> Result<Option<f32>, VisionError> {
+        match self {
+            Self::Analytic(p) => {
+                depth_fits_intrinsics(obs)?;
+                analytic_best_quality_where(obs, p, masks, keep)
+            }
+            Self::GgCnn(_) => Ok(self.grasp_maps(obs)?.best_where(keep).map(|g| g.quality)),
         }
     }
 }
@@ -1235,6 +1374,50 @@ mod tests {
         );
         let small = InstanceMasks::empty(4, 4);
         assert!(analytic_grasp_maps_on_masks(&obs, &p, &small).is_err());
+    }
+
+    #[test]
+    fn the_best_quality_on_a_mask_is_the_maps_best() {
+        use crate::vision::{DepthSegmenter, Segmenter};
+        let mut compared = 0;
+        for (seed, noise) in [(4, 0.004), (6, 0.004), (3, 0.0)] {
+            let obs = noisy_piles(seed, noise);
+            let masks = DepthSegmenter::default().segment(&obs).unwrap();
+            for stride in [1, 2, 3] {
+                let p = AnalyticParams {
+                    stride,
+                    ..Default::default()
+                };
+                let maps = analytic_grasp_maps_on_masks(&obs, &p, &masks).unwrap();
+                let labels = masks.labels();
+                for label in 1..=masks.count() as u16 {
+                    let keep = |i: usize| labels[i] == label;
+                    let from_maps = maps.best_where(keep).map(|g| g.quality);
+                    let direct = analytic_best_quality_where(&obs, &p, &masks, keep).unwrap();
+                    assert_eq!(
+                        direct, from_maps,
+                        "seed {seed}, stride {stride}, mask {label}"
+                    );
+                    compared += usize::from(from_maps.is_some_and(|q| q > 0.0));
+                }
+            }
+            // A mask that keeps nothing has no best; one that keeps every pixel, the frame's.
+            let p = AnalyticParams::default();
+            assert_eq!(
+                analytic_best_quality_where(&obs, &p, &masks, |_| false).unwrap(),
+                None
+            );
+            let maps = analytic_grasp_maps_on_masks(&obs, &p, &masks).unwrap();
+            assert_eq!(
+                analytic_best_quality_where(&obs, &p, &masks, |_| true).unwrap(),
+                maps.best_where(|_| true).map(|g| g.quality)
+            );
+        }
+        assert!(compared > 20, "only {compared} masks with a grasp");
+        let obs = noisy_piles(4, 0.004);
+        let small = InstanceMasks::empty(4, 4);
+        let p = AnalyticParams::default();
+        assert!(analytic_best_quality_where(&obs, &p, &small, |_| true).is_err());
     }
 
     #[test]

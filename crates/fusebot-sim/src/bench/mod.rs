@@ -10,7 +10,7 @@
 //! - [`plots`]: the Fig. 6-style bar charts and the cumulative success curves as PNG images.
 //! - [`suite`]: the suites and their cells (which scenes, which policies).
 //! - [`runner`]: running a plan in parallel, resumable and sharded, and merging shards.
-//! - [`scene_cache`]: one build of a scene for all the policies that run on it.
+//! - [`shared_scene`]: one build (and scan) of a scene for all the policies that run on it.
 //! - [`lock`]: [`lock::OutLock`], one run at a time per output directory (`OUT/.lock`).
 //! - [`error`]: [`error::BenchError`], what reading or writing those files can fail with.
 
@@ -19,7 +19,7 @@ pub mod lock;
 pub mod plots;
 pub mod record;
 pub mod runner;
-pub mod scene_cache;
+pub mod shared_scene;
 pub mod stats;
 pub mod suite;
 pub mod summary;

@@ -16,7 +16,7 @@ use super::plots::stage_plots;
 use super::record::{
     PROGRAM_COMMIT, PROGRAM_VERSION, Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl,
 };
-use super::scene_cache::SceneCache;
+use super::shared_scene::SharedScene;
 use super::suite::{Cell, SUITES, suite_cells};
 use super::summary::summary_markdown;
 use crate::FaultSpec;
@@ -187,19 +187,24 @@ pub fn run_trial(
     opts: &BenchOptions,
     log_dir: Option<&Path>,
 ) -> Result<TrialRecord, BenchError> {
-    let mut contender = contender_for(trial, opts)?;
+    let mut contender = contender_for(trial, opts, perceiver)?;
     run_trial_in(trial, &mut contender, perceiver, opts, log_dir, None)
 }
 
-/// The contender `trial` names, with the policies' settings of `opts`.
-fn contender_for(trial: &Trial, opts: &BenchOptions) -> Result<Contender, BenchError> {
+/// The contender `trial` names, with the policies' settings of `opts`, for a search with
+/// `perceiver` ([`Contender::scoring_maps_like`]).
+fn contender_for(
+    trial: &Trial,
+    opts: &BenchOptions,
+    perceiver: &Perceiver,
+) -> Result<Contender, BenchError> {
     let policy = opts.config.policy.settings();
-    Contender::by_name_with(&trial.policy, trial.scene_seed, &policy).ok_or_else(|| {
-        BenchError::UnknownPolicy {
+    Contender::by_name_with(&trial.policy, trial.scene_seed, &policy)
+        .map(|c| c.scoring_maps_like(perceiver))
+        .ok_or_else(|| BenchError::UnknownPolicy {
             name: trial.policy.clone(),
             known: CONTENDER_NAMES.join(", "),
-        }
-    })
+        })
 }
 
 /// The scenario of `trial` under `opts` (its burial and faults).
@@ -223,20 +228,20 @@ pub fn run_trial_with(
     run_trial_in(trial, contender, perceiver, opts, log_dir, None)
 }
 
-/// [`run_trial_with`], taking the scene from `scenes` when the plan shares it.
+/// [`run_trial_with`], taking the scene from `scene` when the plan shares it.
 fn run_trial_in(
     trial: &Trial,
     contender: &mut Contender,
     perceiver: &Perceiver,
     opts: &BenchOptions,
     log_dir: Option<&Path>,
-    scenes: Option<&SceneCache>,
+    scene: Option<&mut SharedScene>,
 ) -> Result<TrialRecord, BenchError> {
     let spec = trial_spec(trial, opts);
     let settings = &SearchSettings::from_config(&opts.config);
     let mut log = EpisodeLog::default();
     let started = std::time::Instant::now();
-    let result = match scenes.and_then(|c| c.take(&spec)) {
+    let result = match scene.and_then(SharedScene::take) {
         Some(scene) => scene
             .with_gripper(perceiver.gripper().clone())
             .map_err(EpisodeError::Robot)
@@ -287,6 +292,22 @@ fn run_trial_in(
         write_file(&path, "the episode log", log.text().as_bytes())?;
     }
     Ok(record)
+}
+
+/// `trials` grouped by scene (the same scenario), in the order each scene first appears.
+fn by_scene<'a>(trials: &[&'a Trial], opts: &BenchOptions) -> Vec<Vec<&'a Trial>> {
+    let mut groups: Vec<Vec<&'a Trial>> = Vec::new();
+    // A scene's identity: its whole scenario, serialized.
+    let mut index: std::collections::HashMap<String, usize> = Default::default();
+    for &t in trials {
+        let key = serde_json::to_string(&trial_spec(t, opts)).expect("a scenario serializes");
+        let i = *index.entry(key).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[i].push(t);
+    }
+    groups
 }
 
 /// Sorts records as the plan orders them: suite, cell, scene seed, policy.
@@ -408,23 +429,25 @@ pub fn run_bench(
             source: std::io::Error::other(e.to_string()),
         })?;
     let total = todo.len();
-    // The policies of a scene seed share one build of the scene.
-    let specs: Vec<_> = todo.iter().map(|t| trial_spec(t, opts)).collect();
-    let scenes = SceneCache::new(&specs);
+    // The policies of a scene seed run one after another on one build of the scene.
+    let groups = by_scene(&todo, opts);
     pool.install(|| {
-        todo.par_iter().with_max_len(1).try_for_each(|t| {
-            let record = run_trial_in(
-                t,
-                &mut contender_for(t, opts)?,
-                perceiver,
-                opts,
-                log_dir.as_deref(),
-                Some(&scenes),
-            )?;
-            let mut n = sink.lock().unwrap_or_else(|e| e.into_inner());
-            append_jsonl(&results, &record)?;
-            *n += 1;
-            progress(&record, *n, total);
+        groups.par_iter().with_max_len(1).try_for_each(|group| {
+            let mut scene = SharedScene::new(trial_spec(group[0], opts), group.len());
+            for t in group {
+                let record = run_trial_in(
+                    t,
+                    &mut contender_for(t, opts, perceiver)?,
+                    perceiver,
+                    opts,
+                    log_dir.as_deref(),
+                    Some(&mut scene),
+                )?;
+                let mut n = sink.lock().unwrap_or_else(|e| e.into_inner());
+                append_jsonl(&results, &record)?;
+                *n += 1;
+                progress(&record, *n, total);
+            }
             Ok::<(), BenchError>(())
         })
     })?;
