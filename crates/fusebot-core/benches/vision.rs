@@ -1,11 +1,14 @@
 //! Perception speed: depth segmentation of a 640×480 frame, GG-CNN on one 300×300 window (on
-//! one thread and on all), whole-frame grasp maps. Run: `cargo bench -p fusebot-core --bench
-//! vision`. Results go to `docs/performance.md` with the date and machine.
+//! one thread and on all), GG-CNN fully convolutional over a whole 640×480 and 1280×720 frame
+//! (the network alone, on one thread: what `scripts/bench-vs-onnxruntime.sh` sets beside
+//! onnxruntime), whole-frame grasp maps. Run: `cargo bench -p fusebot-core --bench vision`.
+//! Results go to `docs/performance.md` with the date and machine.
 
 use fusebot_core::example::{assorted_boxes, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::observation::Observation;
-use fusebot_core::vision::ggcnn::{GgCnn, WINDOW, first_weights};
+use fusebot_core::vision::ggcnn::{GgCnn, SIDE_MULTIPLE, WINDOW, first_weights};
+use fusebot_core::vision::ggcnn_region::ggcnn_grasp_maps_full;
 use fusebot_core::vision::grasp::{
     AnalyticParams, analytic_grasp_maps, ggcnn_grasp_maps, inpaint, normalize_window,
 };
@@ -86,6 +89,34 @@ fn ggcnn_window_all_threads(b: divan::Bencher) {
     let Some(net) = network() else { return };
     let x = normalize_window(&inpaint(&frame().depth), 170, 90);
     b.bench(|| net.forward(divan::black_box(&x)).unwrap());
+}
+
+/// The network alone over a whole `size` frame, fully convolutionally: the sides rounded up to
+/// the 12-px grid as the pass does (640 → 648, 1280 → 1284), the input the example frame's
+/// normalized depth repeated (the cost does not depend on the values).
+#[divan::bench(args = ["640x480", "1280x720"], sample_count = 10)]
+fn ggcnn_full_frame_one_thread(b: divan::Bencher, size: &str) {
+    let Some(net) = network() else { return };
+    let (w, h): (usize, usize) = match size {
+        "640x480" => (640, 480),
+        _ => (1280, 720),
+    };
+    let (w, h) = (
+        w.div_ceil(SIDE_MULTIPLE) * SIDE_MULTIPLE,
+        h.div_ceil(SIDE_MULTIPLE) * SIDE_MULTIPLE,
+    );
+    let x = normalize_window(&inpaint(&frame().depth), 170, 90);
+    let input: Vec<f32> = (0..w * h)
+        .map(|i| x[(i / w % WINDOW) * WINDOW + i % w % WINDOW])
+        .collect();
+    b.bench(|| one_thread().install(|| net.forward_image(divan::black_box(&input), w, h).unwrap()));
+}
+
+#[divan::bench(sample_count = 10)]
+fn ggcnn_grasp_maps_full_640x480_all_threads(b: divan::Bencher) {
+    let Some(net) = network() else { return };
+    let obs = frame();
+    b.bench(|| ggcnn_grasp_maps_full(net, divan::black_box(&obs.depth)).unwrap());
 }
 
 #[divan::bench(sample_count = 10)]

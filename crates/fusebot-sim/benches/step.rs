@@ -1,9 +1,10 @@
 //! One perceive-decide step of a search, as the main job runs it (issue 17): a scene of 3 piles
 //! × 25 items from the simulator, its square scan already in the belief (frames and localized
 //! tags), then one frame from the overview pose: integrate it, the occupancy distribution, the
-//! depth segmentation, the analytic grasp maps on the masks, the whole perception (the default
-//! run configuration: the shipped grasp-success model, which reads no map quality, so the maps
-//! are skipped), FuseBot's decision, and the whole step. At 640×480 and 1280×720.
+//! depth segmentation, the analytic grasp maps on the masks, GG-CNN's maps on the masks (with
+//! the weights of `shared/models`), the whole perception (the default run configuration: the
+//! shipped grasp-success model, which reads no map quality, so the maps are skipped),
+//! FuseBot's decision, and the whole step. At 640×480 and 1280×720.
 //!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench -p fusebot-sim --bench step` (one thread), and without
 //! the variable (all threads). Results: docs/performance.md.
@@ -162,6 +163,26 @@ fn grasp_maps_on_masks(b: Bencher, size: &str) {
     let masks = segmenter(f).segment(&f.obs).expect("masks");
     let params = RunConfig::default().analytic_params();
     b.bench_local(|| analytic_grasp_maps_on_masks(&f.obs, &params, &masks).unwrap());
+}
+
+/// GG-CNN's maps where the step's masks need them: one fully convolutional pass over their
+/// rectangle (`vision::ggcnn_region`), what raw GG-CNN scoring computes in a step. Skipped
+/// (loudly) without the weights in `shared/models` beside the repository or `$FUSEBOT_MODELS`.
+#[divan::bench(args = SIZES, sample_count = 10)]
+fn ggcnn_grasp_maps_on_masks(b: Bencher, size: &str) {
+    let env = std::env::var_os("FUSEBOT_MODELS").map(std::path::PathBuf::from);
+    let beside = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).ancestors();
+    let places = env
+        .into_iter()
+        .chain(beside.map(|a| a.join("shared/models")));
+    let Some(weights) = fusebot_core::vision::first_weights(places) else {
+        eprintln!("SKIPPED: GG-CNN weights not found; ggcnn_grasp_maps_on_masks does nothing");
+        return;
+    };
+    let estimator = GraspEstimator::ggcnn(&weights).expect("weights");
+    let f = fixture(size);
+    let masks = segmenter(f).segment(&f.obs).expect("masks");
+    b.bench_local(|| estimator.grasp_maps_on_masks(&f.obs, &masks).unwrap());
 }
 
 #[divan::bench(args = SIZES, sample_count = 20)]

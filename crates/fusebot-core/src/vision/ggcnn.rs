@@ -22,8 +22,11 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The network's input and output side, pixels.
+/// The network's input and output side as trained (Cornell), pixels.
 pub const WINDOW: usize = 300;
+/// The sides of an input to the fully convolutional pass ([`GgCnn::forward_image`]) are
+/// multiples of this, pixels: the product of the three convolution strides (3 · 2 · 2).
+pub const SIDE_MULTIPLE: usize = 12;
 /// The file name of the weights inside a models directory.
 pub const WEIGHTS_FILE: &str = "ggcnn_cornell.safetensors";
 
@@ -32,7 +35,8 @@ const MR: usize = 4;
 /// Columns of the micro-kernel (output pixels); column buffers are padded to a multiple.
 const NR: usize = 16;
 
-/// The raw network outputs for one 300×300 window, row-major `(v, u)`, before any
+/// The raw network outputs for one input (a 300×300 window, or the image of
+/// [`GgCnn::forward_image`]), row-major `(v, u)` of the input's size, before any
 /// post-processing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawOutput {
@@ -575,20 +579,50 @@ impl GgCnn {
                 (input.len(), 1),
             ));
         }
+        self.forward_image(input, WINDOW, WINDOW)
+    }
+
+    /// Runs the network fully convolutionally on a normalized `width × height` image
+    /// (row-major `(v, u)`), giving maps of the same size: the network has no dense layer, so
+    /// any size whose sides are positive multiples of [`SIDE_MULTIPLE`] pixels maps pixel for
+    /// pixel (the strides 3, 2, 2 divide it, and the transposed layers give it back). A
+    /// 300×300 input is [`GgCnn::forward`]. Fails on another size.
+    pub fn forward_image(
+        &self,
+        input: &[f32],
+        width: usize,
+        height: usize,
+    ) -> Result<RawOutput, VisionError> {
+        let side_ok = |n: usize| n > 0 && n.is_multiple_of(SIDE_MULTIPLE);
+        if !side_ok(width) || !side_ok(height) {
+            let want = |n: usize| n.div_ceil(SIDE_MULTIPLE).max(1) * SIDE_MULTIPLE;
+            return Err(VisionError::size(
+                "GG-CNN input (sides multiples of 12 px)",
+                (want(width), want(height)),
+                (width, height),
+            ));
+        }
+        if input.len() != width * height {
+            return Err(VisionError::size(
+                "GG-CNN input",
+                (width, height),
+                (input.len(), 1),
+            ));
+        }
         let mut x = Features {
-            height: WINDOW,
+            height,
             channels: 1,
-            width: WINDOW,
+            width,
             data: input.to_vec(),
         };
         for layer in &self.layers {
             x = layer.forward(&x);
         }
         let y = self.heads.forward(&x);
-        debug_assert_eq!((y.height, y.width), (WINDOW, WINDOW));
+        debug_assert_eq!((y.height, y.width), (height, width));
         let plane = |c: usize| -> Vec<f32> {
-            (0..WINDOW)
-                .flat_map(|v| (0..WINDOW).map(move |u| (v, u)))
+            (0..height)
+                .flat_map(|v| (0..width).map(move |u| (v, u)))
                 .map(|(v, u)| y.at(v, c, u))
                 .collect()
         };
@@ -819,5 +853,36 @@ pub(crate) mod tests {
         };
         let err = net.forward(&[0.0; 100]).unwrap_err().to_string();
         assert!(err.contains("300×300"), "{err}");
+        let err = net
+            .forward_image(&[0.0; 100], 10, 10)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("12×12") && err.contains("10×10"), "{err}");
+        let err = net
+            .forward_image(&[0.0; 100], 12, 12)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("12×12") && err.contains("100×1"), "{err}");
+    }
+
+    #[test]
+    fn the_network_maps_any_12_px_multiple_pixel_for_pixel() {
+        let Some((net, _)) = reference_model() else {
+            return;
+        };
+        let (w, h) = (36, 24);
+        let input: Vec<f32> = pseudo_random(w * h, 7).iter().map(|x| 0.2 * x).collect();
+        let out = net.forward_image(&input, w, h).unwrap();
+        assert!(
+            [&out.pos, &out.cos, &out.sin, &out.width]
+                .iter()
+                .all(|m| m.len() == w * h)
+        );
+        // A 300×300 image is `forward`.
+        let x = pseudo_random(WINDOW * WINDOW, 3);
+        assert_eq!(
+            net.forward(&x).unwrap(),
+            net.forward_image(&x, WINDOW, WINDOW).unwrap()
+        );
     }
 }

@@ -1,10 +1,12 @@
 //! Per-pixel top-down grasp maps for a whole frame: quality, angle and gripper opening.
 //!
 //! Two models produce the same [`GraspMaps`]:
-//! - [`GraspModel::GgCnn`]: the network of [`crate::vision::ggcnn`] run on overlapping
-//!   300×300 windows with GG-CNN's own pre-processing (holes in-painted, minus the window mean,
-//!   clipped to ±1) and post-processing (angle = atan2(sin, cos)/2, width × 150 px, Gaussian
-//!   blur σ = 2 px on quality and angle, σ = 1 px on width).
+//! - [`GraspModel::GgCnn`]: the network of [`crate::vision::ggcnn`] with GG-CNN's own
+//!   pre-processing (holes in-painted, minus the mean depth, clipped to ±1) and
+//!   post-processing (angle = atan2(sin, cos)/2, width × 150 px, Gaussian blur σ = 2 px on
+//!   quality and angle, σ = 1 px on width). [`GraspEstimator`] runs it fully convolutionally
+//!   over the frame, or over the rectangle the masks need ([`super::ggcnn_region`]);
+//!   [`ggcnn_grasp_maps`] runs it as trained, on overlapping 300×300 windows.
 //! - [`GraspModel::Analytic`]: a fallback that needs no weights, scoring a parallel-jaw grasp
 //!   from depth alone (both fingers clear, item narrower than the opening, flat contact).
 //!
@@ -14,6 +16,7 @@
 
 use super::error::VisionError;
 use super::ggcnn::{GgCnn, WINDOW};
+use super::ggcnn_region::{ggcnn_grasp_maps_full, ggcnn_grasp_maps_on_masks};
 use super::segment::InstanceMasks;
 use crate::geometry::{CameraPose, Intrinsics};
 use crate::gripper::GripperSpec;
@@ -236,6 +239,11 @@ pub fn inpaint(depth: &DepthImage) -> DepthImage {
 /// depth image (metres): the window minus its mean, clipped to [−1, 1]. Pixels of the window
 /// outside the image repeat the nearest edge pixel.
 pub fn normalize_window(depth: &DepthImage, u0: isize, v0: isize) -> Vec<f32> {
+    normalize_window_by(depth, u0, v0, None)
+}
+
+/// [`normalize_window`] minus `mean` instead of the window's own mean when one is given.
+fn normalize_window_by(depth: &DepthImage, u0: isize, v0: isize, mean: Option<f32>) -> Vec<f32> {
     let (w, h) = (depth.width() as isize, depth.height() as isize);
     let mut x: Vec<f32> = (0..WINDOW as isize)
         .flat_map(|dv| (0..WINDOW as isize).map(move |du| (du, dv)))
@@ -245,7 +253,8 @@ pub fn normalize_window(depth: &DepthImage, u0: isize, v0: isize) -> Vec<f32> {
             depth.at(u, v)
         })
         .collect();
-    let mean = (x.iter().map(|&d| d as f64).sum::<f64>() / x.len() as f64) as f32;
+    let mean =
+        mean.unwrap_or_else(|| (x.iter().map(|&d| d as f64).sum::<f64>() / x.len() as f64) as f32);
     for d in &mut x {
         *d = (*d - mean).clamp(-1.0, 1.0);
     }
@@ -307,6 +316,17 @@ pub fn gaussian_blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
 /// so every pixel is dominated by the windows in which it sits most centrally, then
 /// post-processed as GG-CNN does. Quality is set to 0 where the frame has no reading.
 pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, VisionError> {
+    ggcnn_grasp_maps_windowed_by(net, depth, None)
+}
+
+/// [`ggcnn_grasp_maps`] with every window minus `mean` (metres) instead of its own mean when
+/// one is given: what separates the windows' normalization from their other differences to the
+/// fully convolutional pass ([`super::ggcnn_region`]).
+pub fn ggcnn_grasp_maps_windowed_by(
+    net: &GgCnn,
+    depth: &DepthImage,
+    mean: Option<f32>,
+) -> Result<GraspMaps, VisionError> {
     let (w, h) = (depth.width(), depth.height());
     let filled = inpaint(depth);
     let mut acc = [
@@ -319,7 +339,7 @@ pub fn ggcnn_grasp_maps(net: &GgCnn, depth: &DepthImage) -> Result<GraspMaps, Vi
     let tent = |i: usize| (i.min(WINDOW - 1 - i) + 1) as f32;
     for &v0 in &window_origins(h) {
         for &u0 in &window_origins(w) {
-            let out = net.forward(&normalize_window(&filled, u0, v0))?;
+            let out = net.forward(&normalize_window_by(&filled, u0, v0, mean))?;
             let maps = [&out.pos, &out.cos, &out.sin, &out.width];
             for dv in 0..WINDOW {
                 let v = v0 as usize + dv;
@@ -959,25 +979,24 @@ impl GraspEstimator {
     pub fn grasp_maps(&self, obs: &Observation) -> Result<GraspMaps, VisionError> {
         depth_fits_intrinsics(obs)?;
         match self {
-            Self::GgCnn(net) => ggcnn_grasp_maps(net, &obs.depth),
+            Self::GgCnn(net) => ggcnn_grasp_maps_full(net, &obs.depth),
             Self::Analytic(p) => Ok(analytic_grasp_maps(obs, p)),
         }
     }
 
     /// The grasp maps of one frame where `masks` need them: as [`GraspEstimator::grasp_maps`]
     /// on every mask pixel. The analytic model scores only the masks
-    /// ([`analytic_grasp_maps_on_masks`]); GG-CNN's maps cover the whole frame.
+    /// ([`analytic_grasp_maps_on_masks`]); GG-CNN runs once over the rectangle around them
+    /// ([`ggcnn_grasp_maps_on_masks`]).
     pub fn grasp_maps_on_masks(
         &self,
         obs: &Observation,
         masks: &InstanceMasks,
     ) -> Result<GraspMaps, VisionError> {
+        depth_fits_intrinsics(obs)?;
         match self {
-            Self::Analytic(p) => {
-                depth_fits_intrinsics(obs)?;
-                analytic_grasp_maps_on_masks(obs, p, masks)
-            }
-            Self::GgCnn(_) => self.grasp_maps(obs),
+            Self::Analytic(p) => analytic_grasp_maps_on_masks(obs, p, masks),
+            Self::GgCnn(net) => ggcnn_grasp_maps_on_masks(net, &obs.depth, masks),
         }
     }
 
@@ -995,13 +1014,16 @@ impl GraspEstimator {
                 depth_fits_intrinsics(obs)?;
                 analytic_best_quality_where(obs, p, masks, keep)
             }
-            Self::GgCnn(_) => Ok(self.grasp_maps(obs)?.best_where(keep).map(|g| g.quality)),
+            Self::GgCnn(_) => Ok(self
+                .grasp_maps_on_masks(obs, masks)?
+                .best_where(keep)
+                .map(|g| g.quality)),
         }
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::example::{SceneBox, render_boxes};
     use crate::geometry::{CameraPose, Intrinsics};
@@ -1279,7 +1301,7 @@ mod tests {
     /// Piles of rotated, stacked boxes with uniform depth noise of `noise` metres (peak to
     /// peak): edges at every angle, faces that are not square to any axis, jaws blocked by
     /// neighbours.
-    fn noisy_piles(seed: u64, noise: f64) -> Observation {
+    pub(crate) fn noisy_piles(seed: u64, noise: f64) -> Observation {
         let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
         let mut next = move || {
             state ^= state << 13;

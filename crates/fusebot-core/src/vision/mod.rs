@@ -4,7 +4,8 @@
 //!   an external `frames/NNN.masks.png`; [`hole_fill`]: the small holes of a stereo depth
 //!   frame filled from the surface around them, before segmenting.
 //! - [`grasp`]: per-pixel top-down grasp quality, angle and opening for a whole frame, from
-//!   GG-CNN ([`ggcnn`]) or, without weights, from an analytic model; [`GraspModel`] says which.
+//!   GG-CNN ([`ggcnn`], run fully convolutionally over the pixels a step needs by
+//!   [`ggcnn_region`]) or, without weights, from an analytic model; [`GraspModel`] says which.
 //! - [`detect`]: the "target in sight" test by HSV colour thresholds, and [`target_size`]:
 //!   the size check that keeps only blobs the target's box can show, inside the workspace.
 //!
@@ -42,6 +43,7 @@ pub mod config;
 pub mod detect;
 pub mod error;
 pub mod ggcnn;
+pub mod ggcnn_region;
 pub mod grasp;
 pub mod hole_fill;
 pub mod npz;
