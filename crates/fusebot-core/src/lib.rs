@@ -40,6 +40,7 @@ pub mod search;
 pub mod top_down_grasp;
 pub mod vision;
 pub mod viz;
+pub mod world_points;
 
 pub use catalog::{BoxDims, Catalog, CatalogItem, Epc};
 pub use geometry::{CameraPose, Intrinsics, Pixel, PointWorld};

@@ -13,9 +13,10 @@
 
 use crate::physics::STATIC_USER_DATA;
 use crate::sim::Simulator;
-use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, mask_grasp, ratings};
+use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, mask_grasp_on, ratings};
 use fusebot_core::vision::grasp::analytic_best_quality_where;
 use fusebot_core::vision::{AnalyticParams, InstanceMasks};
+use fusebot_core::world_points::WorldPoints;
 use fusebot_core::{CameraPose, PointWorld};
 use nalgebra::Vector3;
 use rapier3d::glamx::Vec3;
@@ -90,6 +91,7 @@ impl Oracle {
         // (takes its item, takes the target, clear in depth, footprint lines met): larger wins.
         type Rank = (bool, bool, bool, usize);
         let mut best: Option<(Rank, PlannedGrasp, u16)> = None;
+        let points = WorldPoints::of(obs);
         for (index, hits) in candidates {
             let id = sim.objects[index].id;
             let Ok(truth_masks) = InstanceMasks::from_labels(
@@ -100,7 +102,8 @@ impl Oracle {
                 continue;
             };
             // The quality only goes into the log; it is filled in for the grasp chosen.
-            let Some(mg) = mask_grasp(obs, &truth_masks, 1, Some(0.0), &sim.gripper) else {
+            let Some(mg) = mask_grasp_on(obs, &points, &truth_masks, 1, Some(0.0), &sim.gripper)
+            else {
                 continue;
             };
             let (g, clear) = (mg.grasp, mg.clear);

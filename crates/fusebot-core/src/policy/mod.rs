@@ -46,7 +46,7 @@ pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores, mask_scores_below};
 pub use naive::{NAIVE_RADIUS_M, Naive};
 pub use perception::{
     COVER_STEP_M, CoverGraph, GraspScoring, MAX_COVERED_FRACTION, MaskGrasp, Perceiver, Perception,
-    covered_fractions, mask_grasp,
+    covered_fractions, mask_grasp, mask_grasp_on,
 };
 pub use random::RandomMask;
 pub use selection::{

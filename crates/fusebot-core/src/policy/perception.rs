@@ -17,6 +17,7 @@ use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
     VisionSettings, check_target_size, detect_target,
 };
+use crate::world_points::WorldPoints;
 use std::sync::Arc;
 
 /// The perception of one frame. Vectors indexed by mask are label − 1.
@@ -185,7 +186,8 @@ impl Perception {
             .as_ref()
             .map(|g| g.best_per_instance(&masks))
             .transpose()?;
-        let cover = CoverGraph::new(obs, &masks);
+        let points = WorldPoints::of(obs);
+        let cover = CoverGraph::with_points(obs, &points, &masks);
         let n = masks.count();
         let mut best = Vec::with_capacity(n);
         let mut feasible = Vec::with_capacity(n);
@@ -196,8 +198,8 @@ impl Perception {
             // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
             let mg = match &quality {
                 Some(q) => q[l as usize - 1]
-                    .and_then(|g| mask_grasp(obs, &masks, l, Some(g.quality), gripper)),
-                None => mask_grasp(obs, &masks, l, None, gripper),
+                    .and_then(|g| mask_grasp_on(obs, &points, &masks, l, Some(g.quality), gripper)),
+                None => mask_grasp_on(obs, &points, &masks, l, None, gripper),
             };
             let Some(mg) = mg else {
                 best.push(None);
@@ -385,11 +387,15 @@ pub struct CoverGraph {
 impl CoverGraph {
     /// The cover relations of `masks` on the frame `obs`.
     pub fn new(obs: &Observation, masks: &InstanceMasks) -> Self {
+        Self::with_points(obs, &WorldPoints::of(obs), masks)
+    }
+
+    /// [`CoverGraph::new`] on the frame `obs` whose world points ([`WorldPoints::of`]) are
+    /// already computed.
+    pub fn with_points(obs: &Observation, points: &WorldPoints, masks: &InstanceMasks) -> Self {
         let (w, h) = (masks.width(), masks.height());
         let labels = masks.labels();
-        let z: Vec<f64> = (0..w * h)
-            .map(|i| obs.point_world(i % w, i / w).map_or(f64::NAN, |p| p.z))
-            .collect();
+        let z: Vec<f64> = (0..w * h).map(|i| points.z(i)).collect();
         let n = masks.count() + 1;
         let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
         let mut by: Vec<std::collections::BTreeMap<u16, usize>> = vec![Default::default(); n];
@@ -504,12 +510,32 @@ pub fn mask_grasp(
     map_quality: Option<f32>,
     gripper: &GripperSpec,
 ) -> Option<MaskGrasp> {
+    mask_grasp_on(
+        obs,
+        &WorldPoints::of(obs),
+        masks,
+        label,
+        map_quality,
+        gripper,
+    )
+}
+
+/// [`mask_grasp`] on the frame `obs` whose world points ([`WorldPoints::of`]) are already
+/// computed: the same grasp, each pixel deprojected once for all the frame's masks.
+pub fn mask_grasp_on(
+    obs: &Observation,
+    points: &WorldPoints,
+    masks: &InstanceMasks,
+    label: u16,
+    map_quality: Option<f32>,
+    gripper: &GripperSpec,
+) -> Option<MaskGrasp> {
     let jaw_depth = gripper.jaw_clearance_m();
     let jaw_half_width = gripper.pad_half_width_m();
     let (w, h) = (masks.width(), masks.height());
     let labels = masks.labels();
     let k = &obs.intrinsics;
-    let world = |u: usize, v: usize| obs.point_world(u, v);
+    let world = |u: usize, v: usize| points.at(u, v);
     let mut pts: Vec<(usize, crate::geometry::PointWorld)> = Vec::new();
     let mut mask_pixels = 0usize;
     let mut at_border = false;
