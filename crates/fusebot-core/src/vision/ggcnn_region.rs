@@ -135,7 +135,7 @@ pub fn ggcnn_grasp_maps_on_masks(
 }
 
 /// The pixels of `region` (row-major), columns and rows past the frame repeating its last
-/// ones. Fails unless the sides are positive multiples of 12 px starting inside the frame.
+/// ones. Fails unless its corners lie on the 12-px grid, inside the whole frame's pass.
 fn region_input(filled: &DepthImage, region: PixelRect) -> Result<Vec<f32>, VisionError> {
     let (w, h) = (filled.width(), filled.height());
     let (rw, rh) = (
