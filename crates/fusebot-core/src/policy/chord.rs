@@ -5,7 +5,8 @@
 //! The points are bucketed once into square cells; a chord reads only the cells its band can
 //! reach (a cell whose centre is within the half-width plus the cell's half-diagonal of the
 //! line) and tests their points exactly as a scan of every point would, so the extent is the
-//! same.
+//! same. It reads the two cells farthest along the axis first, then skips every cell whose
+//! points all lie between the extent found so far (they cannot move its ends).
 
 /// A mask's points (world x–y, metres), bucketed for chord queries.
 #[derive(Debug)]
@@ -17,6 +18,9 @@ pub(crate) struct ChordPoints {
     cells: Vec<([f64; 2], std::ops::Range<usize>)>,
     /// A bound on how far a cell's point lies from the cell's centre, metres.
     reach: f64,
+    /// Scratch for [`ChordPoints::extent`]: the cells a band reaches, with their centres'
+    /// offsets along the axis.
+    in_band: std::cell::RefCell<Vec<(usize, f64)>>,
 }
 
 /// At most this many cells along a side (larger masks get larger cells).
@@ -42,6 +46,7 @@ impl ChordPoints {
                 ys: ys.to_vec(),
                 cells: vec![([0.0, 0.0], 0..xs.len())],
                 reach: f64::INFINITY,
+                in_band: Default::default(),
             };
         }
         let nx = ((x1 - x0) / cell) as usize + 1;
@@ -83,6 +88,7 @@ impl ChordPoints {
             cells,
             // The half-diagonal, with room for the rounding of the cell index and centre.
             reach: cell * std::f64::consts::FRAC_1_SQRT_2 * (1.0 + 1e-6) + 1e-9,
+            in_band: Default::default(),
         }
     }
 
@@ -92,18 +98,40 @@ impl ChordPoints {
     pub(crate) fn extent(&self, centre: [f64; 2], a: [f64; 2], half_width: f64) -> (f64, f64) {
         let ([ox, oy], [ax, ay]) = (centre, a);
         let band = half_width + self.reach;
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for ([qx, qy], range) in &self.cells {
-            if (-(qx - ox) * ay + (qy - oy) * ax).abs() > band {
-                continue;
+        let mut in_band = self.in_band.borrow_mut();
+        in_band.clear();
+        for (c, ([qx, qy], _)) in self.cells.iter().enumerate() {
+            if (-(qx - ox) * ay + (qy - oy) * ax).abs() <= band {
+                in_band.push((c, (qx - ox) * ax + (qy - oy) * ay));
             }
-            let (l, h) = chord_extent(
+        }
+        let cell = |c: usize| {
+            let range = self.cells[c].1.clone();
+            chord_extent(
                 &self.xs[range.clone()],
-                &self.ys[range.clone()],
+                &self.ys[range],
                 centre,
                 a,
                 half_width,
-            );
+            )
+        };
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // The cells farthest along the axis either way first: they usually hold the ends.
+        let first = in_band.iter().min_by(|x, y| x.1.total_cmp(&y.1));
+        let last = in_band.iter().max_by(|x, y| x.1.total_cmp(&y.1));
+        let ends = [first.map(|e| e.0), last.map(|e| e.0)];
+        for c in ends.into_iter().flatten() {
+            let (l, h) = cell(c);
+            lo = lo.min(l);
+            hi = hi.max(h);
+        }
+        for &(c, along) in in_band.iter() {
+            // Every point of the cell lies within `reach` of its centre, so inside [lo, hi]:
+            // it cannot move either end (nor can the end cells, read again).
+            if (along - self.reach >= lo && along + self.reach <= hi) || ends.contains(&Some(c)) {
+                continue;
+            }
+            let (l, h) = cell(c);
             lo = lo.min(l);
             hi = hi.max(h);
         }
