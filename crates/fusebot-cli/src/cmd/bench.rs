@@ -52,7 +52,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
     /// Scenes per suite cell.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 50)]
     pub trials: usize,
     /// The first scene seed (scenes are S, S+1, ...).
     #[arg(long, default_value_t = 0)]
