@@ -32,7 +32,7 @@
 
 use super::error::VisionError;
 use super::ggcnn::{GgCnn, SIDE_MULTIPLE};
-use super::grasp::{GraspMaps, GraspModel, clip_quality, gaussian_blur, inpaint};
+use super::grasp::{GraspMaps, GraspModel, clip_quality, ggcnn_post_process, inpaint, masks_fit};
 use super::segment::{InstanceMasks, PixelRect};
 use crate::image::DepthImage;
 
@@ -121,13 +121,7 @@ pub fn ggcnn_grasp_maps_on_masks(
     masks: &InstanceMasks,
 ) -> Result<GraspMaps, VisionError> {
     let (w, h) = (depth.width(), depth.height());
-    if (masks.width(), masks.height()) != (w, h) {
-        return Err(VisionError::size(
-            "instance masks",
-            (w, h),
-            (masks.width(), masks.height()),
-        ));
-    }
+    masks_fit(masks, (w, h))?;
     match masks_bounds(masks).and_then(|b| pass_region(b, w, h)) {
         Some(region) => ggcnn_grasp_maps_in(net, depth, region),
         None => Ok(zero_maps(w, h)),
@@ -197,18 +191,7 @@ fn maps_from_pass(
     let (w, h) = (depth.width(), depth.height());
     let (rw, rh) = (region.u1 - region.u0, region.v1 - region.v0);
     let out = net.forward_image(input, rw, rh)?;
-    let angle: Vec<f32> = out
-        .sin
-        .iter()
-        .zip(&out.cos)
-        .map(|(s, c)| s.atan2(*c) / 2.0)
-        .collect();
-    let width: Vec<f32> = out.width.iter().map(|x| x * 150.0).collect();
-    let region_maps = [
-        gaussian_blur(&out.pos, rw, rh, 2.0),
-        gaussian_blur(&angle, rw, rh, 2.0),
-        gaussian_blur(&width, rw, rh, 1.0),
-    ];
+    let region_maps = ggcnn_post_process(&out, rw, rh);
     let mut maps = zero_maps(w, h);
     let frame_maps = [&mut maps.quality, &mut maps.angle, &mut maps.width];
     for (dst, src) in frame_maps.into_iter().zip(&region_maps) {

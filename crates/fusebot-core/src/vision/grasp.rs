@@ -15,7 +15,7 @@
 //! unit vector `(cos θ, −sin θ)` in `(u, v)` pixel coordinates. Widths are in pixels.
 
 use super::error::VisionError;
-use super::ggcnn::{GgCnn, WINDOW};
+use super::ggcnn::{GgCnn, RawOutput, WINDOW};
 use super::ggcnn_region::{ggcnn_grasp_maps_full, ggcnn_grasp_maps_on_masks};
 use super::segment::InstanceMasks;
 use crate::geometry::{CameraPose, Intrinsics};
@@ -367,22 +367,41 @@ pub fn ggcnn_grasp_maps_windowed_by(
             .map(|(x, s)| x / s)
             .collect::<Vec<f32>>()
     });
-    let angle: Vec<f32> = sin
-        .iter()
-        .zip(&cos)
-        .map(|(s, c)| s.atan2(*c) / 2.0)
-        .collect();
-    let width: Vec<f32> = width.iter().map(|x| x * 150.0).collect();
-    let mut quality = gaussian_blur(&pos, w, h, 2.0);
+    let blended = RawOutput {
+        pos,
+        cos,
+        sin,
+        width,
+    };
+    let [mut quality, angle, width] = ggcnn_post_process(&blended, w, h);
     clip_quality(&mut quality, depth);
     Ok(GraspMaps {
         image_width: w,
         image_height: h,
         quality,
-        angle: gaussian_blur(&angle, w, h, 2.0),
-        width: gaussian_blur(&width, w, h, 1.0),
+        angle,
+        width,
         model: GraspModel::GgCnn,
     })
+}
+
+/// GG-CNN's post-processing of its raw outputs over a `w × h` image (row-major), as
+/// `[quality, angle, width]`: quality = `pos` blurred with σ = 2 px, angle = atan2(sin, cos)/2
+/// blurred with σ = 2 px, width = `width` × 150 px blurred with σ = 1 px. The quality is not
+/// clipped yet ([`clip_quality`]).
+pub(crate) fn ggcnn_post_process(raw: &RawOutput, w: usize, h: usize) -> [Vec<f32>; 3] {
+    let angle: Vec<f32> = raw
+        .sin
+        .iter()
+        .zip(&raw.cos)
+        .map(|(s, c)| s.atan2(*c) / 2.0)
+        .collect();
+    let width: Vec<f32> = raw.width.iter().map(|x| x * 150.0).collect();
+    [
+        gaussian_blur(&raw.pos, w, h, 2.0),
+        gaussian_blur(&angle, w, h, 2.0),
+        gaussian_blur(&width, w, h, 1.0),
+    ]
 }
 
 /// Makes a quality map a quality in `[0, 1]`: clipped to `[0, 1]` (GG-CNN's `pos` output is a
@@ -598,7 +617,7 @@ fn squares_holding(
 }
 
 /// Fails unless `masks` are `size` (width, height) pixels.
-fn masks_fit(masks: &InstanceMasks, size: (usize, usize)) -> Result<(), VisionError> {
+pub(crate) fn masks_fit(masks: &InstanceMasks, size: (usize, usize)) -> Result<(), VisionError> {
     let found = (masks.width(), masks.height());
     if found != size {
         return Err(VisionError::size("instance masks", size, found));
