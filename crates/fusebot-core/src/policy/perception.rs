@@ -395,7 +395,7 @@ impl CoverGraph {
     pub fn with_points(obs: &Observation, points: &WorldPoints, masks: &InstanceMasks) -> Self {
         let (w, h) = (masks.width(), masks.height());
         let labels = masks.labels();
-        let z: Vec<f64> = (0..w * h).map(|i| points.z(i)).collect();
+        let z = |i: usize| points.z(i);
         let n = masks.count() + 1;
         let (mut edge, mut covered) = (vec![0usize; n], vec![0usize; n]);
         let mut by: Vec<std::collections::BTreeMap<u16, usize>> = vec![Default::default(); n];
@@ -403,7 +403,7 @@ impl CoverGraph {
             for u in 0..w {
                 let i = v * w + u;
                 let l = labels[i];
-                if l == 0 || z[i].is_nan() {
+                if l == 0 || z(i).is_nan() {
                     continue;
                 }
                 let mut on_edge = false;
@@ -420,7 +420,7 @@ impl CoverGraph {
                             continue;
                         }
                         on_edge = true;
-                        if labels[j] != 0 && z[j] > z[i] + COVER_STEP_M && over.is_none() {
+                        if labels[j] != 0 && z(j) > z(i) + COVER_STEP_M && over.is_none() {
                             over = Some(labels[j]);
                         }
                         break;
