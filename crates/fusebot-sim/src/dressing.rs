@@ -162,9 +162,8 @@ impl DressingSpec {
     pub fn pieces(&self, spec: &ScenarioSpec) -> Vec<Piece> {
         let (lo, hi) = (spec.scan.workspace_min_m, spec.scan.workspace_max_m);
         let table = spec.table.half_extent_m;
-        let at = |x: f64, y: f64, z: f64| {
-            Pose3::from_translation(Vec3::new(x as f32, y as f32, z as f32))
-        };
+        let at =
+            |x: f64, y: f64, z: f64| Pose3::from_translation(crate::convert::to_vec3([x, y, z]));
         let cuboid = |hx: f64, hy: f64, hz: f64| ItemShape::Box {
             half_m: [hx, hy, hz],
         };

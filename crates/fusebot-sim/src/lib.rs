@@ -54,6 +54,7 @@
 
 pub mod bench;
 mod burial;
+pub mod convert;
 pub mod d4xx;
 pub mod dressing;
 pub mod episode;

@@ -195,10 +195,7 @@ fn normalise(path: &Path, pts: Vec<[f64; 3]>) -> Result<Vec<[f64; 3]>, SimError>
             "the mesh is flat (its convex hull has no volume)",
         ));
     }
-    Ok(hull
-        .iter()
-        .map(|v| [v.x as f64, v.y as f64, v.z as f64])
-        .collect())
+    Ok(hull.iter().map(|v| crate::convert::to_array(*v)).collect())
 }
 
 #[cfg(test)]

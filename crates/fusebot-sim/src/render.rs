@@ -11,7 +11,7 @@
 
 use crate::shapes::LocalMesh;
 use fusebot_core::{CameraPose, Intrinsics};
-use rapier3d::glamx::{Pose3, Quat, Vec3};
+use rapier3d::glamx::{Pose3, Vec3};
 use rayon::prelude::*;
 
 /// Triangles with a vertex nearer than this to the camera (camera z, metres) are not drawn.
@@ -66,16 +66,6 @@ struct ScreenTri {
     vmax: f32,
     id: u16,
     shade: f32,
-}
-
-fn to_glam(pose: &CameraPose) -> Pose3 {
-    let iso = pose.isometry();
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    Pose3::from_parts(
-        Vec3::new(t.x as f32, t.y as f32, t.z as f32),
-        Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32).normalize(),
-    )
 }
 
 /// Renders depth, instance ids and shading of `items` above `table` seen from `pose`
@@ -168,7 +158,7 @@ fn rasterize_window(
     pose: &CameraPose,
     win: Window,
 ) -> WindowRaster {
-    let t_world_camera = to_glam(pose);
+    let t_world_camera = crate::convert::to_pose3(pose);
     let t_camera_world = t_world_camera.inverse();
     let (fx, fy, ppx, ppy) = (k.fx as f32, k.fy as f32, k.ppx as f32, k.ppy as f32);
     let light = Vec3::from_array(LIGHT).normalize();

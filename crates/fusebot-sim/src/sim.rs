@@ -5,6 +5,7 @@
 //! [`Simulator::execute`](crate::grasp); the ground truth only through [`Simulator::truth`] and
 //! [`Simulator::instances`], for evaluation and oracle code.
 
+use crate::convert;
 use crate::d4xx::apply_d4xx;
 use crate::dressing::SensorModel;
 use crate::error::SimError;
@@ -174,11 +175,7 @@ impl Simulator {
         // The target rests on its largest face.
         let rotation = yaw * resting_rotation(&target_shape);
         let mesh = target_shape.local_mesh();
-        let lowest = mesh
-            .vertices
-            .iter()
-            .map(|v| (rotation * Vec3::from_array(*v)).z)
-            .fold(0.0, f32::min);
+        let lowest = lowest_z(&mesh, rotation);
         let mut c0 = centres[0];
         if spec.burial == Burial::Paper {
             // Somewhere in its pile, not always at the pile's centre.
@@ -319,10 +316,7 @@ impl Simulator {
             to_tag.insert(0, 0);
         }
         for i in to_tag {
-            let p = objects[i].mesh.random_surface_point(&mut rng);
-            let epc = Epc(format!("E280{:020X}", rng.random::<u128>() >> 48));
-            let offsets = reader.draw_phase_offsets(&mut rng);
-            objects[i].tag = Some((epc, p, offsets));
+            objects[i].tag = Some(draw_tag(&objects[i].mesh, &reader, &mut rng));
         }
 
         let mut sim = Self::assemble(spec, physics, objects, reader, attempt + 1, settle_steps);
@@ -432,7 +426,7 @@ impl Simulator {
                 it.shape.clone(),
                 it.shape.local_mesh(),
                 Spawn {
-                    position: Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
+                    position: convert::to_vec3(p),
                     rotation: Quat::from_rotation_z(it.yaw_rad as f32),
                 },
                 color,
@@ -449,9 +443,7 @@ impl Simulator {
         let reader = ReaderModel::default();
         for (o, it) in objects.iter_mut().zip(items) {
             if it.tagged {
-                let p = o.mesh.random_surface_point(&mut rng);
-                let epc = Epc(format!("E280{:020X}", rng.random::<u128>() >> 48));
-                o.tag = Some((epc, p, reader.draw_phase_offsets(&mut rng)));
+                o.tag = Some(draw_tag(&o.mesh, &reader, &mut rng));
             }
         }
         Ok(Self::assemble(spec, physics, objects, reader, 1, steps))
@@ -623,27 +615,28 @@ impl Simulator {
         (obs, raster.id)
     }
 
+    /// The world-frame position (metres) of `o`'s tag where the item lies now; `None` when
+    /// it carries none.
+    fn tag_position(&self, o: &SimObject) -> Option<PointWorld> {
+        let (_, local, _) = o.tag.as_ref()?;
+        let p = self
+            .physics
+            .pose(o.body)
+            .transform_point(convert::to_vec3(*local));
+        Some(convert::to_point(p))
+    }
+
     /// World-frame positions (metres) of the tags of items still in the scene, by object id.
     fn tag_positions(&self) -> Vec<(&Epc, PointWorld, &[f64])> {
         self.objects
             .iter()
             .filter(|o| o.present)
             .filter_map(|o| {
-                let (epc, local, offsets) = o.tag.as_ref()?;
+                let (epc, _, offsets) = o.tag.as_ref()?;
                 if !self.faults.reads_tag(epc) {
                     return None;
                 }
-                let pose = self.physics.pose(o.body);
-                let p = pose.transform_point(Vec3::new(
-                    local[0] as f32,
-                    local[1] as f32,
-                    local[2] as f32,
-                ));
-                Some((
-                    epc,
-                    Point3::new(p.x as f64, p.y as f64, p.z as f64),
-                    offsets.as_slice(),
-                ))
+                Some((epc, self.tag_position(o)?, offsets.as_slice()))
             })
             .collect()
     }
@@ -887,15 +880,7 @@ impl Simulator {
         self.objects
             .iter()
             .filter(|o| o.present)
-            .map(|o| {
-                let (_, local, _) = o.tag.as_ref()?;
-                let p = self.physics.pose(o.body).transform_point(Vec3::new(
-                    local[0] as f32,
-                    local[1] as f32,
-                    local[2] as f32,
-                ));
-                Some([p.x as f64, p.y as f64, p.z as f64])
-            })
+            .map(|o| self.tag_position(o).map(|p| [p.x, p.y, p.z]))
             .collect()
     }
 
@@ -967,7 +952,7 @@ pub(crate) fn target_pixels_among(
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for v in &target.mesh.vertices {
         let w = body.transform_point(Vec3::from_array(*v));
-        let c = pose.world_to_camera(&Point3::new(w.x as f64, w.y as f64, w.z as f64));
+        let c = pose.world_to_camera(&convert::to_point(w));
         let Some((u, v)) = k.project(&c) else {
             // Part of the target behind the camera: count on the whole image.
             return id_pixels_in_window(items, Some(table), k, pose, Window::whole(k), target.id);
@@ -997,7 +982,7 @@ fn wall_meshes(spec: &ScenarioSpec) -> Vec<(LocalMesh, Pose3)> {
         .into_iter()
         .map(|(c, half)| {
             let shape = ItemShape::Box {
-                half_m: [half.x as f64, half.y as f64, half.z as f64],
+                half_m: convert::to_array(half),
             };
             (shape.local_mesh(), Pose3::from_translation(c))
         })
@@ -1090,6 +1075,27 @@ pub(crate) fn add_object(
     Ok(())
 }
 
+/// The lowest z of `mesh`'s vertices under `rotation`, relative to its origin (metres; at
+/// most 0).
+fn lowest_z(mesh: &LocalMesh, rotation: Quat) -> f32 {
+    mesh.vertices
+        .iter()
+        .map(|v| (rotation * Vec3::from_array(*v)).z)
+        .fold(0.0, f32::min)
+}
+
+/// A tag for an item of `mesh`: a point on its surface (body frame, metres), a random EPC and
+/// the reader's phase offsets for it, drawn from `rng` in that order.
+fn draw_tag(
+    mesh: &LocalMesh,
+    reader: &ReaderModel,
+    rng: &mut ChaCha8Rng,
+) -> (Epc, [f64; 3], Vec<f64>) {
+    let p = mesh.random_surface_point(rng);
+    let epc = Epc(format!("E280{:020X}", rng.random::<u128>() >> 48));
+    (epc, p, reader.draw_phase_offsets(rng))
+}
+
 /// Drops one item at `xy` (world frame, metres) with `rotation`, its lowest point 1 cm above
 /// whatever lies under its drop point ([`spawn_floor`]), in a random distractor colour, into
 /// `pile`; then steps the scene for the spec's steps between drops. Draws the colour from
@@ -1107,12 +1113,7 @@ pub(crate) fn drop_item(
 ) -> Result<(), SimError> {
     let mesh = shape.local_mesh();
     let top = spawn_floor(physics, objects, xy, bounding_radius(&mesh));
-    // The item's lowest point under this rotation, relative to its origin.
-    let lowest = mesh
-        .vertices
-        .iter()
-        .map(|v| (rotation * Vec3::from_array(*v)).z)
-        .fold(0.0, f32::min);
+    let lowest = lowest_z(&mesh, rotation);
     let color = hsv_to_rgb(
         rng.random_range(45.0..315.0),
         rng.random_range(0.35..0.85),

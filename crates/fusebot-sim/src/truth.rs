@@ -20,11 +20,9 @@ pub struct PoseTruth {
 impl PoseTruth {
     /// Converts rapier's single-precision pose.
     pub fn from_glam(p: &Pose3) -> Self {
-        let t = p.translation;
-        let q = p.rotation;
         Self {
-            translation: [t.x as f64, t.y as f64, t.z as f64],
-            rotation_xyzw: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
+            translation: crate::convert::to_array(p.translation),
+            rotation_xyzw: crate::convert::quat_to_array(p.rotation),
         }
     }
 }

@@ -222,6 +222,22 @@ impl GridSpec {
         self.min[2] + (iz as f64 + 0.5) * self.resolution < 0.0
     }
 
+    /// The voxel column `[ix, iy]` under or over world point `p` and `p`'s layer clamped into
+    /// the grid (a point above the grid counts as the top layer, one below it as layer 0);
+    /// `None` when `p` lies outside the grid's x–y extent.
+    pub fn column_and_clamped_layer(&self, p: &PointWorld) -> Option<([usize; 2], usize)> {
+        let mut column = [0usize; 2];
+        for (a, c) in column.iter_mut().enumerate() {
+            let f = (p[a] - self.min[a]) / self.resolution;
+            if !(f >= 0.0 && f < self.shape[a] as f64) {
+                return None;
+            }
+            *c = f as usize;
+        }
+        let fz = ((p[2] - self.min[2]) / self.resolution).floor();
+        Some((column, fz.clamp(0.0, (self.shape[2] - 1) as f64) as usize))
+    }
+
     /// The voxel containing a world point, or `None` outside the grid.
     pub fn voxel_at(&self, p: &PointWorld) -> Option<VoxelIndex> {
         let mut idx = [0usize; 3];
@@ -373,5 +389,30 @@ mod tests {
             })
         );
         assert_eq!(g.voxel_at(&Point3::new(0.31, 0.15, 0.05)), None);
+    }
+
+    #[test]
+    fn a_columns_layer_is_clamped_into_the_grid_and_its_extent_is_not() {
+        let g = GridSpec::from_bounds([0.0, 0.0, 0.0], [0.3, 0.2, 0.1], 0.1).unwrap();
+        let at = |x, y, z| g.column_and_clamped_layer(&Point3::new(x, y, z));
+        assert_eq!(at(0.25, 0.15, 0.05), Some(([2, 1], 0)));
+        assert_eq!(
+            at(0.25, 0.15, 0.55),
+            Some(([2, 1], 0)),
+            "one layer: the top is 0"
+        );
+        assert_eq!(at(0.25, 0.15, -0.3), Some(([2, 1], 0)));
+        assert_eq!(at(0.31, 0.15, 0.05), None);
+        assert_eq!(at(0.05, -0.01, 0.05), None);
+        assert_eq!(at(f64::NAN, 0.1, 0.05), None);
+        let tall = GridSpec::from_bounds([0.0, 0.0, 0.0], [0.3, 0.2, 0.3], 0.1).unwrap();
+        let top = tall.column_and_clamped_layer(&Point3::new(0.05, 0.05, 0.9));
+        assert_eq!(top, Some(([0, 0], 2)));
+        let mid = tall.column_and_clamped_layer(&Point3::new(0.05, 0.05, 0.15));
+        assert_eq!(
+            mid,
+            tall.voxel_at(&Point3::new(0.05, 0.05, 0.15))
+                .map(|v| ([v.ix, v.iy], v.iz))
+        );
     }
 }

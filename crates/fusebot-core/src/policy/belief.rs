@@ -11,8 +11,8 @@ use crate::io::TargetSpec;
 use crate::map::{IntegrationStats, VisibilityMap};
 use crate::observation::Observation;
 use crate::occupancy::{
-    Distribution, DistributionModels, DistributionReport, RfKernelModel, TargetKernelModel,
-    compute_distribution_with,
+    Distribution, DistributionError, DistributionModels, DistributionReport, RfKernelModel,
+    TargetKernelModel, compute_distribution_with,
 };
 use crate::rf::TagEstimate;
 use std::cell::OnceCell;
@@ -27,7 +27,7 @@ pub struct Belief {
     target: TargetSpec,
     frames: usize,
     models: DistributionModels,
-    distribution: OnceCell<Result<(Distribution, DistributionReport), String>>,
+    distribution: OnceCell<Result<(Distribution, DistributionReport), DistributionError>>,
     failed_grasps: FailedGrasps,
     avoid_repeated_grasps: bool,
 }
@@ -189,9 +189,8 @@ impl Belief {
                         }
                         compute_distribution_with(&c, &[], &self.catalog, &self.target, self.models)
                     })
-                    .map_err(|e| e.to_string())
             })
             .as_ref()
-            .map_err(|e| PolicyError::Distribution(e.clone()))
+            .map_err(|e| PolicyError::Distribution(Box::new(e.clone())))
     }
 }

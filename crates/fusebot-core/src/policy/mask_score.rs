@@ -62,7 +62,7 @@ pub fn mask_scores_below(
     let labels = masks.labels();
     let grid = dist.grid();
     let spec = *grid.spec();
-    let [nx, ny, nz] = spec.shape();
+    let [_, ny, nz] = spec.shape();
     struct Acc {
         pixels: usize,
         columns: std::collections::BTreeSet<(usize, usize)>,
@@ -84,14 +84,11 @@ pub fn mask_scores_below(
             let Some(p) = obs.point_world(u, v) else {
                 continue;
             };
-            let f = |axis: usize| ((p[axis] - spec.min()[axis]) / spec.resolution()).floor();
-            let (fx, fy, fz) = (f(0), f(1), f(2));
-            if fx < 0.0 || fy < 0.0 || fx >= nx as f64 || fy >= ny as f64 {
-                continue;
-            }
-            a.columns.insert((fx as usize, fy as usize));
             // A surface above the grid counts as the grid's top layer; below it, as layer 0.
-            let layer = fz.clamp(0.0, (nz - 1) as f64) as usize;
+            let Some(([ix, iy], layer)) = spec.column_and_clamped_layer(&p) else {
+                continue;
+            };
+            a.columns.insert((ix, iy));
             a.top = Some(a.top.map_or(layer, |t: usize| t.max(layer)));
         }
     }

@@ -62,15 +62,16 @@ pub use xray::{XRay, placement_counts};
 use crate::catalog::BoxDims;
 use crate::geometry::{CameraPose, Intrinsics};
 use crate::observation::Observation;
+use crate::occupancy::DistributionError;
 use crate::vision::VisionError;
 
 /// Why a policy could not decide.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PolicyError {
-    /// The occupancy distribution could not be computed.
+    /// The occupancy distribution could not be computed (boxed: the error is large, and rare).
     #[error("occupancy distribution: {0}")]
-    Distribution(String),
+    Distribution(Box<DistributionError>),
     /// The perception inputs disagree (sizes, missing colour).
     #[error(transparent)]
     Vision(#[from] VisionError),
