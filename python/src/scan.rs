@@ -385,7 +385,7 @@ pub fn plan<'py>(
         .map_err(fusebot_error)?;
     let estimator = configured_estimator(&mut config, true)?;
     let plan = py
-        .detach(|| prepared.decide(&estimator, &config))
+        .detach(|| prepared.decide(estimator, &config))
         .map_err(fusebot_error)?;
     let warnings = py.import("warnings")?;
     for w in &plan.warnings {

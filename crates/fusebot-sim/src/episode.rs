@@ -151,6 +151,7 @@ impl Robot for Simulator {
             observations: s.observations,
             reads: s.reads,
             frames_dropped: s.frames_dropped,
+            tags: None,
         })
     }
 

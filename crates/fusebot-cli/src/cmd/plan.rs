@@ -57,7 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let decision_what = "the decision (--out)";
     outputs.check(&a.out, decision_what)?;
     let index = frame.index;
-    let plan = frame.decide(&estimator, &config).map_err(plan_error)?;
+    let plan = frame.decide(estimator, &config).map_err(plan_error)?;
     for w in &plan.warnings {
         eprintln!("fusebot: warning: {w}");
     }

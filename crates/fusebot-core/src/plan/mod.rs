@@ -5,10 +5,14 @@
 //!
 //! Two steps, so that a caller can check its outputs between them before the costly part:
 //! [`PlanFrame::prepare`] (the target, the frame, its observation and masks) and
-//! [`PlanFrame::decide`] (grasp maps, perception, tags, the distribution and the decision).
+//! [`PlanFrame::decide`], which runs one step of the search loop a robot runs
+//! ([`crate::search::plan_step`]: map, tags, perception, the distribution and the decision) on
+//! the scan's replay ([`ScanReplay`]), with FuseBot's camera kept on the frame.
 
+mod replay;
 mod scan_map;
 
+pub use replay::{ReplayError, ScanReplay};
 pub use scan_map::{MappedScan, ScanTags, TagSource, TagsError, map_scan, scan_tags};
 
 use crate::config::RunConfig;
@@ -16,13 +20,16 @@ use crate::io::{FrameFiles, Scan, ScanError, TargetSpec};
 use crate::observation::Observation;
 use crate::occupancy::DistributionMode;
 use crate::policy::{
-    Belief, Decision, FuseBot, GraspScoring, Perception, PlannedGrasp, Policy, Step, mask_scores,
+    Belief, Decision, FuseBot, Perceiver, Perception, PlannedGrasp, Policy, PolicyError,
+    mask_scores,
 };
+use crate::search::{PlannedStep, SearchError, SearchSettings, plan_step};
 use crate::vision::grasp::GraspEstimator;
 use crate::vision::{
     DepthSegmenter, InstanceMasks, MaskSource, VisionError, VisionSettings, segment_frame,
 };
 use serde_json::{Value, json};
+use std::path::PathBuf;
 
 /// `decision.json`'s `target_detection` for a frame without a colour image (else `"on"`).
 pub const TARGET_DETECTION_NO_COLOUR: &str = "off: no colour image";
@@ -40,25 +47,40 @@ pub enum PlanError {
     /// Perception: sizes that disagree, a model file.
     #[error(transparent)]
     Vision(#[from] VisionError),
-    /// A request the scan cannot answer (a frame it does not have) or a decision that failed,
-    /// with the scan's path.
-    #[error("{0}")]
-    Input(String),
+    /// The scan has no frame of the number asked for.
+    #[error("{}: no frame {index:03} (the scan has frames {})", scan.display(), list_frames(have))]
+    NoFrame {
+        /// The scan directory.
+        scan: PathBuf,
+        /// The frame asked for.
+        index: u32,
+        /// The frames the scan has.
+        have: Vec<u32>,
+    },
+    /// The replay asked for what a recording cannot give (another pose, a grasp).
+    #[error(transparent)]
+    Replay(ReplayError),
+    /// The decision (or its occupancy distribution) failed on the scan.
+    #[error("{}: {source}", scan.display())]
+    Policy {
+        /// The scan directory.
+        scan: PathBuf,
+        /// What failed.
+        source: PolicyError,
+    },
+}
+
+fn list_frames(have: &[u32]) -> String {
+    let names: Vec<String> = have.iter().map(|i| format!("{i:03}")).collect();
+    names.join(", ")
 }
 
 /// The frame `index` of `scan`, or an error listing the frames it has.
 pub fn find_frame(scan: &Scan, index: u32) -> Result<&FrameFiles, PlanError> {
-    scan.frame(index).ok_or_else(|| {
-        let have: Vec<String> = scan
-            .frames
-            .iter()
-            .map(|f| format!("{:03}", f.index))
-            .collect();
-        PlanError::Input(format!(
-            "{}: no frame {index:03} (the scan has frames {})",
-            scan.root.display(),
-            have.join(", ")
-        ))
+    scan.frame(index).ok_or_else(|| PlanError::NoFrame {
+        scan: scan.root.clone(),
+        index,
+        have: scan.frames.iter().map(|f| f.index).collect(),
     })
 }
 
@@ -152,25 +174,30 @@ impl PlanFrame {
     }
 
     /// Plans with `estimator`'s grasp maps under `config`, the effective configuration (its
-    /// hash goes into the document). `g_i` is scored by the raw map quality.
-    pub fn decide(self, estimator: &GraspEstimator, config: &RunConfig) -> Result<Plan, PlanError> {
+    /// hash goes into the document): one step of the search loop
+    /// ([`crate::search::plan_step`]) on the scan's replay ([`ScanReplay`]), with FuseBot's
+    /// selection and its camera kept on the frame. `g_i` is scored by the raw map quality.
+    pub fn decide(self, estimator: GraspEstimator, config: &RunConfig) -> Result<Plan, PlanError> {
         let Self {
             mapped,
             target,
             index,
-            observation: obs,
+            observation,
             settings,
             masks,
             mask_source,
         } = self;
-        let scan = &mapped.scan;
-        let root = scan.root.display().to_string();
-        let failed = |e: &dyn std::fmt::Display| PlanError::Input(format!("{root}: {e}"));
+        let MappedScan { scan, .. } = mapped;
+        let scan_root = scan.root.clone();
+        let root = scan_root.display().to_string();
+        let failed = |source: PolicyError| PlanError::Policy {
+            scan: scan_root.clone(),
+            source,
+        };
         let mut warnings = Vec::new();
-        let maps = estimator.grasp_maps(&obs)?;
-        let model = maps.model;
+        let model = estimator.model();
         // A depth-only frame plans with target detection off: the target is never in sight.
-        let target_detection = if obs.color.is_some() {
+        let target_detection = if observation.color.is_some() {
             "on"
         } else {
             warnings.push(format!(
@@ -179,52 +206,44 @@ impl PlanFrame {
             ));
             TARGET_DETECTION_NO_COLOUR
         };
-        let perception = if obs.color.is_some() {
-            Perception::from_parts_checked(
-                &obs,
-                masks,
-                maps,
-                &settings.target,
-                &GraspScoring::RawMap,
-                &target.dims,
-                &scan.config.workspace,
-                &config.gripper,
-            )
-        } else {
-            Perception::from_parts_without_target(&obs, masks, maps, &config.gripper)
-        }?;
-        let tags = scan_tags(scan, false, &config.localize)?;
-        for u in &tags.unlocalized {
-            warnings.push(format!("tag {} not localized: {}", u.epc, u.reason));
-        }
-        let catalog = scan.read_catalog()?;
+        let segmentation = match mask_source {
+            MaskSource::External(_) => "external",
+            MaskSource::Segmenter => "depth",
+        };
+        // External masks are the robot's own segmentation; else the loop segments the frame
+        // itself, as `prepare` did.
+        let external = matches!(mask_source, MaskSource::External(_)).then_some(masks);
         let q = config.policy;
-        let max_range = scan.config.max_range;
-        let (tag_source, segmentation) = (
-            tags.source,
-            match mask_source {
-                MaskSource::External(_) => "external",
-                MaskSource::Segmenter => "depth",
-            },
-        );
-        let mut belief = Belief::from_map(mapped.map, max_range, catalog, target)
-            .with_rf_kernel(q.rf_kernel)
-            .with_target_kernel(q.target_kernel);
-        belief.set_tags(tags.tags);
-        let mut policy = FuseBot {
+        let perceiver = Perceiver::new(settings, estimator).with_gripper(config.gripper.clone());
+        let mut search = SearchSettings::from_config(config);
+        search.resolution_m = scan.config.workspace.resolution();
+        let mut chooser: Box<dyn Policy> = Box::new(FuseBot {
             gamma: q.gamma,
             tau: q.tau,
             move_camera: false,
             ..FuseBot::default()
-        };
-        let decision = policy
-            .decide(&Step {
-                belief: &belief,
-                observation: &obs,
-                perception: &perception,
-            })
-            .map_err(|e| failed(&e))?;
-        let (dist, report) = belief.distribution().map_err(|e| failed(&e))?;
+        });
+        let mut replay = ScanReplay::new(scan, index, observation, external, target)?;
+        let step =
+            plan_step(&mut replay, &mut chooser, &perceiver, &search).map_err(|e| match e {
+                SearchError::Robot(ReplayError::Scan(e)) => PlanError::Scan(e),
+                SearchError::Robot(ReplayError::Tags(e)) => PlanError::Tags(e),
+                SearchError::Robot(e) => PlanError::Replay(e),
+                SearchError::Perception(e) => PlanError::Vision(e),
+                SearchError::Policy { source, .. } => failed(source),
+            })?;
+        for u in &step.unlocalized {
+            warnings.push(format!("tag {} not localized: {}", u.epc, u.reason));
+        }
+        let tag_source = replay.tag_source();
+        let PlannedStep {
+            belief,
+            observation: obs,
+            perception,
+            decision,
+            ..
+        } = step;
+        let (dist, report) = belief.distribution().map_err(failed)?;
         let chosen = decision.grasp();
         let chosen_json = chosen.map(|g| {
             let r = decision.masks.iter().find(|r| Some(r.label) == g.label);

@@ -822,20 +822,45 @@ impl Perceiver {
         belief: &Belief,
         maps_read: bool,
     ) -> Result<Perception, VisionError> {
-        let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
-        let masks = segmenter.segment(obs)?;
+        self.perceive_with(obs, belief, maps_read, None)
+    }
+
+    /// As [`Perceiver::perceive_for`], on `masks` when they are given (a robot's own
+    /// segmentation, [`crate::search::Robot::instance_masks`]) instead of segmenting `obs`.
+    /// A frame without a colour image is perceived with target detection off: the target is
+    /// never in sight.
+    pub fn perceive_with(
+        &self,
+        obs: &Observation,
+        belief: &Belief,
+        maps_read: bool,
+        masks: Option<InstanceMasks>,
+    ) -> Result<Perception, VisionError> {
+        let masks = match masks {
+            Some(m) => m,
+            None => {
+                let segmenter = self.segmenter.clone().with_workspace(*belief.workspace());
+                segmenter.segment(obs)?
+            }
+        };
         let grasps = if maps_read || self.scoring.reads_map_quality() {
             Some(self.estimator.grasp_maps_on_masks(obs, &masks)?)
         } else {
             None
         };
+        let detection = obs.color.is_some().then(|| {
+            (
+                &self.target_color,
+                (&belief.target().dims, belief.workspace()),
+            )
+        });
         let mut p = Perception::build(
             obs,
             masks,
             grasps,
-            Some(&self.target_color),
+            detection.map(|d| d.0),
             &self.scoring,
-            Some((&belief.target().dims, belief.workspace())),
+            detection.map(|d| d.1),
             &self.gripper,
         )?;
         if belief.avoids_repeated_grasps() {

@@ -39,6 +39,7 @@ pub use log::{
 pub use robot::{GraspReport, Lifted, Robot, RobotScan, Workspace};
 pub use settings::SearchSettings;
 
+use crate::io::{TargetSpec, UnlocalizedTag};
 use crate::policy::{Action, Belief, Decision, Perceiver, Perception, PolicyError, Step};
 use crate::rf::localize_all;
 use crate::vision::VisionError;
@@ -83,23 +84,32 @@ fn missing_fraction(obs: &Observation) -> f64 {
     missing as f64 / d.len().max(1) as f64
 }
 
-/// Runs one search of `chooser` on `robot`, reporting the header and every step to `observer`.
-/// The same robot state, chooser and perceiver give the same decisions and the same result
-/// (apart from compute timings).
-pub fn run_search<R, C>(
+/// The search after its scan: the belief holding the scan's frames and tags, the overview
+/// pose, and what the result reports.
+struct Started {
+    belief: Belief,
+    home: CameraPose,
+    scan_time_s: f64,
+    scene_seed: u64,
+    target: TargetSpec,
+    n_tags: usize,
+    n_localized: usize,
+    unlocalized: Vec<UnlocalizedTag>,
+}
+
+/// Scans, builds the belief from the scan's frames, localizes the tags (or takes the robot's
+/// own estimates, [`RobotScan::tags`]) and reports the header to `observer`.
+fn start<R, C>(
     robot: &mut R,
-    chooser: &mut C,
+    chooser: &C,
     perceiver: &Perceiver,
     settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
-) -> Result<EpisodeResult, SearchError<R::Error>>
+) -> Result<Started, SearchError<R::Error>>
 where
     R: Robot + ?Sized,
     C: Chooser<R> + ?Sized,
 {
-    let rules = &settings.rules;
-    let started = Instant::now();
-    let name = chooser.name();
     let scan = robot.scan().map_err(SearchError::Robot)?;
     let scan_time_s = robot.elapsed_s();
     let workspace = robot
@@ -116,11 +126,17 @@ where
     )
     .with_rf_kernel(settings.rf_kernel)
     .with_target_kernel(settings.target_kernel)
-    .with_repeat_avoidance(rules.avoid_repeated_grasps);
+    .with_repeat_avoidance(settings.rules.avoid_repeated_grasps);
     for obs in &scan.observations {
         belief.integrate(obs);
     }
-    let tags = localize_all(&scan.reads, &workspace.grid, &settings.localize).estimates();
+    let (tags, unlocalized) = match scan.tags {
+        Some(tags) => (tags, Vec::new()),
+        None => {
+            let doc = localize_all(&scan.reads, &workspace.grid, &settings.localize);
+            (doc.estimates(), doc.unlocalized)
+        }
+    };
     let n_localized = tags.len();
     // What the robot can tell it could not use: catalog tags it never heard, and tags it
     // heard but could not localize.
@@ -139,7 +155,7 @@ where
     let scene_seed = robot.scene_seed();
     observer.header(&EpisodeHeader {
         kind: "episode",
-        policy: name,
+        policy: chooser.name(),
         scene_seed,
         grasp_model: perceiver.grasp_model().name(),
         grasp_scoring: perceiver.scoring().name(),
@@ -163,16 +179,179 @@ where
         home: LoggedPose::from(&home),
     });
     belief.set_tags(tags);
+    Ok(Started {
+        belief,
+        home,
+        scan_time_s,
+        scene_seed,
+        target,
+        n_tags,
+        n_localized,
+        unlocalized,
+    })
+}
 
+/// What one step's looks made: how many looks, the time they took, and the look acted on.
+struct StepLooks {
+    looks: u32,
+    spent: StepTimings,
+    acted_on: Looked,
+}
+
+/// One step's looking and deciding: the chooser's view, a frame from it, the map updated,
+/// perception and the decision. A chooser that finds nothing to grasp from a moved view gets
+/// one more look from the overview pose, and so does one that asks to look for the target from
+/// there (`Policy::looks_from_home_for_target`): it acts on the overview's frame when that
+/// shows the target and gives a grasp, else on the moved view's.
+fn look_and_decide<R, C>(
+    robot: &mut R,
+    chooser: &mut C,
+    perceiver: &Perceiver,
+    belief: &mut Belief,
+    home: &CameraPose,
+) -> Result<StepLooks, SearchError<R::Error>>
+where
+    R: Robot + ?Sized,
+    C: Chooser<R> + ?Sized,
+{
+    let name = chooser.name();
     let policy_error = |source| SearchError::Policy {
         policy: name,
         source,
     };
+    let look_for_target = chooser.looks_from_home_for_target();
+    let maps_read = chooser.reads_grasp_maps();
+    let mut pose = chooser.view(robot, belief, home).map_err(policy_error)?;
+    let mut moved: Option<Looked> = None;
+    let mut looks = 0u32;
+    let mut spent = StepTimings::default();
+    loop {
+        looks += 1;
+        let mut timings = StepTimings::default();
+        let t = Instant::now();
+        let obs = robot.observe(&pose).map_err(SearchError::Robot)?;
+        timings.observe_ms = ms(t);
+        let t = Instant::now();
+        belief.integrate(&obs);
+        timings.map_ms = ms(t);
+        let t = Instant::now();
+        let masks = robot.instance_masks(&obs).map_err(SearchError::Robot)?;
+        let perception = perceiver.perceive_with(&obs, belief, maps_read, masks)?;
+        timings.perceive_ms = ms(t);
+        let t = Instant::now();
+        let s = Step {
+            belief,
+            observation: &obs,
+            perception: &perception,
+        };
+        let decision = chooser.decide(robot, &s).map_err(policy_error)?;
+        timings.decide_ms = ms(t);
+        spent = spent.plus(timings);
+        if pose != *home {
+            let has_grasp = decision.grasp().is_some();
+            if !has_grasp || (look_for_target && !perception.detection.in_sight) {
+                if has_grasp {
+                    moved = Some((pose, obs, perception, decision));
+                }
+                pose = *home;
+                continue;
+            }
+        }
+        // The overview's frame wins over the moved view's only when it shows the target and
+        // gives a grasp.
+        let overview_acts = perception.detection.in_sight && decision.grasp().is_some();
+        let acted_on = match moved.take() {
+            Some(first) if !overview_acts => first,
+            _ => (pose, obs, perception, decision),
+        };
+        return Ok(StepLooks {
+            looks,
+            spent,
+            acted_on,
+        });
+    }
+}
+
+/// The first step of a search up to its decision, nothing executed: what a planner on a
+/// recorded scan runs ([`crate::plan`]).
+#[derive(Debug)]
+pub struct PlannedStep {
+    /// The belief after the scan and the step's frames (map, tags, catalog, target).
+    pub belief: Belief,
+    /// The pose of the frame acted on, `T_world_camera`.
+    pub view: CameraPose,
+    /// The frame acted on.
+    pub observation: Observation,
+    /// What perception made of it.
+    pub perception: Perception,
+    /// The decision on it; its grasp is not executed.
+    pub decision: Decision,
+    /// The tags heard but not localized, with why.
+    pub unlocalized: Vec<UnlocalizedTag>,
+}
+
+/// Runs the scan and the first step of a search of `chooser` on `robot` up to the decision,
+/// and executes nothing: the scan, map, perception and decision of [`run_search`]'s first
+/// step. A robot that cannot move or grasp (a replay of a recorded scan) can run it.
+pub fn plan_step<R, C>(
+    robot: &mut R,
+    chooser: &mut C,
+    perceiver: &Perceiver,
+    settings: &SearchSettings,
+) -> Result<PlannedStep, SearchError<R::Error>>
+where
+    R: Robot + ?Sized,
+    C: Chooser<R> + ?Sized,
+{
+    let Started {
+        mut belief,
+        home,
+        unlocalized,
+        ..
+    } = start(robot, chooser, perceiver, settings, &mut ())?;
+    let StepLooks { acted_on, .. } =
+        look_and_decide(robot, chooser, perceiver, &mut belief, &home)?;
+    let (view, observation, perception, decision) = acted_on;
+    Ok(PlannedStep {
+        belief,
+        view,
+        observation,
+        perception,
+        decision,
+        unlocalized,
+    })
+}
+
+/// Runs one search of `chooser` on `robot`, reporting the header and every step to `observer`.
+/// The same robot state, chooser and perceiver give the same decisions and the same result
+/// (apart from compute timings).
+pub fn run_search<R, C>(
+    robot: &mut R,
+    chooser: &mut C,
+    perceiver: &Perceiver,
+    settings: &SearchSettings,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<EpisodeResult, SearchError<R::Error>>
+where
+    R: Robot + ?Sized,
+    C: Chooser<R> + ?Sized,
+{
+    let rules = &settings.rules;
+    let started = Instant::now();
+    let name = chooser.name();
+    let Started {
+        mut belief,
+        home,
+        scan_time_s,
+        scene_seed,
+        target,
+        n_tags,
+        n_localized,
+        ..
+    } = start(robot, chooser, perceiver, settings, observer)?;
     let mut actions = 0u32;
     let mut empty = 0u32;
     let mut step = 0u32;
-    let look_for_target = chooser.looks_from_home_for_target();
-    let maps_read = chooser.reads_grasp_maps();
     let failure = loop {
         if actions >= rules.max_actions {
             break Some(EpisodeFailure::MaxActions);
@@ -182,55 +361,11 @@ where
         }
         step += 1;
         let dropped_before = robot.frames_dropped();
-        let mut pose = chooser.view(robot, &belief, &home).map_err(policy_error)?;
-        // Look, perceive, decide; a chooser that finds nothing to grasp from a moved view gets
-        // one more look from the overview pose, and so does one that asks to look for the
-        // target from there (`Policy::looks_from_home_for_target`): it acts on the overview's
-        // frame when that shows the target and gives a grasp, else on the moved view's.
-        let mut moved: Option<Looked> = None;
-        let mut looks = 0u32;
-        let mut spent = StepTimings::default();
-        let (pose, obs, mut perception, decision) = loop {
-            looks += 1;
-            let mut timings = StepTimings::default();
-            let t = Instant::now();
-            let obs = robot.observe(&pose).map_err(SearchError::Robot)?;
-            timings.observe_ms = ms(t);
-            let t = Instant::now();
-            belief.integrate(&obs);
-            timings.map_ms = ms(t);
-            let t = Instant::now();
-            let perception = perceiver.perceive_for(&obs, &belief, maps_read)?;
-            timings.perceive_ms = ms(t);
-            let t = Instant::now();
-            let s = Step {
-                belief: &belief,
-                observation: &obs,
-                perception: &perception,
-            };
-            let decision = chooser.decide(robot, &s).map_err(policy_error)?;
-            timings.decide_ms = ms(t);
-            spent = spent.plus(timings);
-            if pose != home {
-                let has_grasp = decision.grasp().is_some();
-                if !has_grasp || (look_for_target && !perception.detection.in_sight) {
-                    if has_grasp {
-                        moved = Some((pose, obs, perception, decision));
-                    }
-                    pose = home;
-                    continue;
-                }
-            }
-            // The overview's frame wins over the moved view's only when it shows the target
-            // and gives a grasp.
-            let overview_acts = perception.detection.in_sight && decision.grasp().is_some();
-            if let Some(first) = moved.take()
-                && !overview_acts
-            {
-                break first;
-            }
-            break (pose, obs, perception, decision);
-        };
+        let StepLooks {
+            looks,
+            spent,
+            acted_on: (pose, obs, mut perception, decision),
+        } = look_and_decide(robot, chooser, perceiver, &mut belief, &home)?;
         let mut record = StepRecord {
             kind: "step",
             step,

@@ -1,4 +1,5 @@
-//! What the search loop asks of a robot: [`Robot`], implemented by the simulator and by a
+//! What the search loop asks of a robot: [`Robot`], implemented by the simulator, by the replay
+//! of a recorded scan ([`crate::plan::ScanReplay`]) and by a
 //! real arm's integration.
 
 use crate::catalog::{Catalog, Epc};
@@ -6,8 +7,9 @@ use crate::geometry::{CameraPose, Intrinsics};
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
 use crate::observation::Observation;
-use crate::rf::RfidRead;
+use crate::rf::{RfidRead, TagEstimate};
 use crate::top_down_grasp::TopDownGrasp;
+use crate::vision::InstanceMasks;
 use serde::Serialize;
 
 /// The square scan of paper §IV-A as the robot delivers it.
@@ -19,6 +21,10 @@ pub struct RobotScan {
     pub reads: Vec<RfidRead>,
     /// Frames of the scan that never arrived.
     pub frames_dropped: usize,
+    /// Tag estimates the robot made itself (world frame, metres; a recorded scan's
+    /// `tags.json`). When present the search takes them as they are and localizes nothing;
+    /// `None` has the search localize the tags from `reads`.
+    pub tags: Option<Vec<TagEstimate>>,
 }
 
 /// The map's box: the workspace gridded at the search's resolution, and the camera's range.
@@ -79,6 +85,13 @@ pub trait Robot {
 
     /// Moves the wrist camera to `pose` and takes one frame there.
     fn observe(&mut self, pose: &CameraPose) -> Result<Observation, Self::Error>;
+
+    /// Instance masks of `obs` (the frame [`Robot::observe`] just gave) made by a segmenter of
+    /// the robot's own: a recorded scan's `frames/NNN.masks.png`, a learned segmenter. The
+    /// default, `None`, has the perceiver segment the frame from depth.
+    fn instance_masks(&mut self, _obs: &Observation) -> Result<Option<InstanceMasks>, Self::Error> {
+        Ok(None)
+    }
 
     /// Executes a top-down grasp (straight down over `grasp.centre_world`, the jaws opened to
     /// `grasp.opening_m` along `grasp.closing_axis_world()`, closing `grasp.depth_m` below the

@@ -11,8 +11,8 @@ use crate::io::TargetSpec;
 use crate::policy::by_name;
 use crate::rf::{Measurement, RfidRead};
 use crate::top_down_grasp::TopDownGrasp;
-use crate::vision::VisionSettings;
 use crate::vision::grasp::{AnalyticParams, GraspEstimator};
+use crate::vision::{InstanceMasks, VisionSettings};
 use nalgebra::Point3;
 
 const BLUE: [u8; 3] = [40, 90, 200];
@@ -81,6 +81,7 @@ impl Robot for BoxRobot {
             observations: vec![self.scene.render(&self.k, &camera_above([0.0, 0.0, 0.6]))],
             reads,
             frames_dropped: 0,
+            tags: None,
         })
     }
 
@@ -550,4 +551,111 @@ fn the_perceiver_skips_the_maps_only_when_nothing_reads_them() {
         err,
         Err(crate::policy::PolicyError::NoGraspMaps("naive"))
     ));
+}
+
+/// The tagged-box scene: the red target under a tagged blue box.
+fn covered_scene() -> Vec<SceneBox> {
+    let mut blue = SceneBox::from_corners([-0.035, -0.06, 0.04], [0.035, 0.06, 0.1], BLUE);
+    blue.tag = Some((Epc("E200".into()), Point3::new(0.0, 0.0, 0.1)));
+    vec![SceneBox::on_table(0.0, 0.0, [0.06, 0.06, 0.04], RED), blue]
+}
+
+/// `policy`'s planned first step on `robot` under the default settings.
+fn planned<R: Robot>(robot: &mut R, policy: &str) -> PlannedStep {
+    let mut chooser = by_name(policy, 0).unwrap();
+    plan_step(
+        robot,
+        &mut chooser,
+        &perceiver(),
+        &SearchSettings::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_planned_step_is_the_searchs_first_step_and_grasps_nothing() {
+    for policy in ["fusebot", "xray", "naive"] {
+        let (_, log) = search(&mut BoxRobot::new(covered_scene(), 0, true), policy);
+        let first = &lines(&log)[1];
+        let mut robot = BoxRobot::new(covered_scene(), 0, true);
+        let step = planned(&mut robot, policy);
+        assert_eq!(robot.grasps, 0, "{policy}: nothing executed");
+        assert_eq!(first["reason"], step.decision.reason, "{policy}");
+        let g = step.decision.grasp().expect("a grasp");
+        let p = g.grasp.centre_world;
+        assert_eq!(
+            first["grasp"]["position"],
+            serde_json::json!([p.x, p.y, p.z])
+        );
+        assert_eq!(first["grasp"]["label"], serde_json::json!(g.label));
+        assert_eq!(
+            first["masks_found"],
+            serde_json::json!(step.perception.masks.count())
+        );
+        assert_eq!(step.belief.tags().len(), 1, "{policy}: the scan's tag");
+        assert!(step.unlocalized.is_empty());
+    }
+}
+
+/// A robot that segments its own frames (one mask: the whole blue box) and localizes its own
+/// tags.
+struct OwnPerception(BoxRobot, Vec<crate::rf::TagEstimate>);
+
+impl Robot for OwnPerception {
+    type Error = ArmError;
+    fn scan(&mut self) -> Result<RobotScan, ArmError> {
+        let mut s = self.0.scan()?;
+        s.reads.clear();
+        s.tags = Some(self.1.clone());
+        Ok(s)
+    }
+    fn observe(&mut self, pose: &CameraPose) -> Result<Observation, ArmError> {
+        self.0.observe(pose)
+    }
+    fn instance_masks(&mut self, obs: &Observation) -> Result<Option<InstanceMasks>, ArmError> {
+        let (w, h) = (obs.depth.width(), obs.depth.height());
+        let labels = (0..w * h)
+            .map(|i| u16::from(obs.depth.as_slice()[i] < 0.55))
+            .collect();
+        Ok(Some(InstanceMasks::from_labels(w, h, labels).unwrap()))
+    }
+    fn execute(&mut self, grasp: &TopDownGrasp) -> Result<GraspReport, ArmError> {
+        self.0.execute(grasp)
+    }
+    fn catalog(&self) -> Catalog {
+        self.0.catalog()
+    }
+    fn target(&self) -> TargetSpec {
+        self.0.target()
+    }
+    fn workspace(&self, resolution_m: f64) -> Result<Workspace, ArmError> {
+        self.0.workspace(resolution_m)
+    }
+    fn intrinsics(&self) -> &Intrinsics {
+        self.0.intrinsics()
+    }
+    fn home(&self) -> CameraPose {
+        self.0.home()
+    }
+    fn elapsed_s(&self) -> f64 {
+        self.0.elapsed_s()
+    }
+}
+
+#[test]
+fn a_robots_own_masks_and_tag_estimates_are_used_as_they_are() {
+    let estimate = crate::rf::TagEstimate {
+        epc: Epc("E200".into()),
+        position: Point3::new(0.01, -0.02, 0.09),
+        covariance: None,
+    };
+    let mut robot = OwnPerception(
+        BoxRobot::new(covered_scene(), 0, true),
+        vec![estimate.clone()],
+    );
+    let step = planned(&mut robot, "fusebot");
+    assert_eq!(step.belief.tags(), std::slice::from_ref(&estimate));
+    assert_eq!(step.perception.masks.count(), 1, "the robot's one mask");
+    let own = robot.instance_masks(&step.observation).unwrap().unwrap();
+    assert_eq!(step.perception.masks.labels(), own.labels());
 }
