@@ -73,7 +73,7 @@ fn episode_overhead(b: Bencher) {
             ..Default::default()
         })
         .unwrap();
-        let scan = sim.scan().unwrap();
+        let scan = sim.square_scan().unwrap();
         let mut obs = scan.observations[0].clone();
         for k in 0..15 {
             let (u, v) = (200 + 17 * k, 150 + 11 * k);

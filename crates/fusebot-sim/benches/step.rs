@@ -60,7 +60,7 @@ fn build(size: &str) -> Fixture {
         .and_then(|s| s.with_gripper(config.gripper.clone()))
         .expect("scene");
     sim.set_intrinsics(d4xx_intrinsics(w, h));
-    let scan = sim.scan().expect("scan");
+    let scan = sim.square_scan().expect("scan");
     let ws = sim
         .scan_config_at(settings.resolution_m)
         .expect("workspace");

@@ -146,7 +146,7 @@ impl Robot for Simulator {
     type Error = SimError;
 
     fn scan(&mut self) -> Result<RobotScan, SimError> {
-        let s = Simulator::scan(self)?;
+        let s = Simulator::square_scan(self)?;
         Ok(RobotScan {
             observations: s.observations,
             reads: s.reads,

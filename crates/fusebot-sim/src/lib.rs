@@ -7,7 +7,7 @@
 //! Frames and units (DESIGN.md §3): metres, radians, seconds; world frame right-handed, z up,
 //! table top at z = 0, gravity −z; camera frame OpenCV; poses `T_world_camera`.
 //!
-//! A policy sees only what a robot would: [`Simulator::observe`] / [`Simulator::scan`]
+//! A policy sees only what a robot would: [`Simulator::observe`] / [`Simulator::square_scan`]
 //! (images with poses and RFID reads), [`Simulator::catalog`], [`Simulator::target_spec`], and
 //! the [`GraspOutcome`] of [`Simulator::execute`]. The ground truth is behind
 //! [`Simulator::truth`] and [`Simulator::instances`].
@@ -29,7 +29,7 @@
 //! use fusebot_sim::{Lifted, ScenarioSpec, Simulator};
 //! let spec = ScenarioSpec { distractors: 12, tagged: 2, ..Default::default() };
 //! let mut sim = Simulator::new(&spec).unwrap();
-//! let scan = sim.scan().unwrap(); // 8 frames from the square scan, RFID reads along it
+//! let scan = sim.square_scan().unwrap(); // 8 frames from the square scan, RFID reads along it
 //! assert_eq!(scan.observations.len(), 8);
 //! assert_eq!(sim.catalog().len(), 2);
 //! // The target is hidden from every scan view (the scenario's default).

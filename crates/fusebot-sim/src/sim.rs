@@ -1,6 +1,6 @@
 //! The simulator: a settled pile scene and the robot's sensors over it.
 //!
-//! What a policy may see goes through [`Simulator::observe`], [`Simulator::scan`],
+//! What a policy may see goes through [`Simulator::observe`], [`Simulator::square_scan`],
 //! [`Simulator::rfid_reads`], [`Simulator::catalog`], [`Simulator::target_spec`] and
 //! [`Simulator::execute`](crate::grasp); the ground truth only through [`Simulator::truth`] and
 //! [`Simulator::instances`], for evaluation and oracle code.
@@ -83,7 +83,7 @@ pub struct Simulator {
     pub(crate) walls: Vec<(LocalMesh, Pose3)>,
     /// The robot's gripper: its jaws and the slip and load limits of its grasps.
     pub(crate) gripper: GripperSpec,
-    /// The square scan already made ([`Simulator::scanned`]): the next [`Simulator::scan`]
+    /// The square scan already made ([`Simulator::scanned`]): the next [`Simulator::square_scan`]
     /// returns it instead of scanning.
     pub(crate) recorded_scan: Option<Box<ScanResult>>,
 }
@@ -376,11 +376,11 @@ impl Simulator {
     }
 
     /// The same world after its square scan, the scan's result kept for the next
-    /// [`Simulator::scan`], which returns it. A copy then starts its episode without rendering
+    /// [`Simulator::square_scan`], which returns it. A copy then starts its episode without rendering
     /// the scan again and runs exactly as if it had scanned itself (the benchmark's trials of
     /// one scene share its scan this way).
     pub fn scanned(mut self) -> Result<Self, SimError> {
-        let scan = self.scan()?;
+        let scan = self.square_scan()?;
         self.recorded_scan = Some(Box::new(scan));
         Ok(self)
     }
@@ -702,7 +702,7 @@ impl Simulator {
     /// `dropped_frames` fault are missing from the result; with the `moved_tags` fault, tagged
     /// items are disturbed after the scan (see [`FaultSpec::moved_tags`]). After
     /// [`Simulator::scanned`], the first call returns the scan made there.
-    pub fn scan(&mut self) -> Result<ScanResult, SimError> {
+    pub fn square_scan(&mut self) -> Result<ScanResult, SimError> {
         if let Some(done) = self.recorded_scan.take() {
             return Ok(*done);
         }
@@ -1023,7 +1023,7 @@ pub struct ArrangedItem {
     pub tagged: bool,
 }
 
-/// What [`Simulator::scan`] returns.
+/// What [`Simulator::square_scan`] returns.
 #[derive(Debug, Clone)]
 pub struct ScanResult {
     /// One frame per camera stop.

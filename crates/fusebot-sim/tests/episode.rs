@@ -253,8 +253,8 @@ fn a_copy_of_a_scanned_scene_runs_the_same_episode() {
     assert_eq!(same(&a), same(&b));
     // The kept scan is returned once; the next scan is a new one.
     let mut s = scanned;
-    let first = s.scan().unwrap();
-    let fresh = Simulator::new(&spec).unwrap().scan().unwrap();
+    let first = s.square_scan().unwrap();
+    let fresh = Simulator::new(&spec).unwrap().square_scan().unwrap();
     assert_eq!(first.reads, fresh.reads);
     let depths = |s: &fusebot_sim::ScanResult| -> Vec<Vec<f32>> {
         s.observations
@@ -263,7 +263,7 @@ fn a_copy_of_a_scanned_scene_runs_the_same_episode() {
             .collect()
     };
     assert_eq!(depths(&first), depths(&fresh));
-    let again = s.scan().unwrap();
+    let again = s.square_scan().unwrap();
     assert_ne!(again.reads, first.reads);
 }
 

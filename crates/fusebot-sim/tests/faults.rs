@@ -36,11 +36,11 @@ fn silenced_tags_give_no_reads_in_the_scan() {
         ..FaultSpec::default()
     }))
     .unwrap();
-    let scan = sim.scan().unwrap();
+    let scan = sim.square_scan().unwrap();
     assert_eq!(sim.catalog().len(), 3, "the catalog still knows the items");
     assert!(scan.reads.is_empty());
     let mut clean = Simulator::new(&spec_with(FaultSpec::default())).unwrap();
-    assert!(!clean.scan().unwrap().reads.is_empty());
+    assert!(!clean.square_scan().unwrap().reads.is_empty());
 }
 
 /// One narrow box alone at the origin, with `faults`.
@@ -107,7 +107,7 @@ fn lost_frames_are_missing_from_the_scan_and_retaken_in_a_step() {
         ..FaultSpec::default()
     };
     let mut sim = Simulator::new(&spec_with(faults)).unwrap();
-    let scan = sim.scan().unwrap();
+    let scan = sim.square_scan().unwrap();
     assert_eq!(
         scan.observations.len() + scan.frames_dropped,
         scan.plan.camera_poses.len()
@@ -161,7 +161,7 @@ fn disturbed_tagged_items_move_after_the_scan() {
     }))
     .unwrap();
     let before = moved.truth();
-    moved.scan().unwrap();
+    moved.square_scan().unwrap();
     let after = moved.truth();
     let shift = |epc| {
         let p = |t: &fusebot_sim::Truth| {
@@ -181,6 +181,6 @@ fn disturbed_tagged_items_move_after_the_scan() {
     // Without the fault the scan moves nothing.
     let mut clean = Simulator::new(&spec_with(FaultSpec::default())).unwrap();
     let t0 = clean.truth();
-    clean.scan().unwrap();
+    clean.square_scan().unwrap();
     assert_eq!(t0.to_json(), clean.truth().to_json());
 }

@@ -300,7 +300,7 @@ fn rfid_ranges_follow_the_true_tag_positions() {
     assert_eq!(truth.tags.len(), 5);
     assert_eq!(sim.catalog().len(), 5);
     assert!(sim.target_spec().epc.is_some());
-    let scan = sim.scan().unwrap();
+    let scan = sim.square_scan().unwrap();
     assert_eq!(scan.observations.len(), scan.plan.camera_poses.len());
     assert!(sim.elapsed_s() > 0.0);
     let mut errs = Vec::new();
@@ -403,7 +403,7 @@ fn scan_time_follows_the_motion_model() {
     let spec = small_spec(9);
     let mut sim = Simulator::new(&spec).unwrap();
     let t0 = sim.elapsed_s();
-    let scan = sim.scan().unwrap();
+    let scan = sim.square_scan().unwrap();
     let t = &spec.timing;
     // From home (above the origin) to the first corner, the square, and a dwell per stop.
     let first = scan.plan.camera_poses[0].centre_world();

@@ -684,7 +684,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 }
             };
             let mut sim = Simulator::new(&spec).with_context(|| format!("scene of seed {seed}"))?;
-            let scan = sim.scan().with_context(|| format!("scan of seed {seed}"))?;
+            let scan = sim
+                .square_scan()
+                .with_context(|| format!("scan of seed {seed}"))?;
             // The view with the most ground-truth item pixels at 640×480 (first on ties); every
             // resolution evaluates that view.
             let mut best_view = (0usize, 0usize, Vec::new());

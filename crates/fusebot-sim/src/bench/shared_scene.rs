@@ -67,12 +67,12 @@ mod tests {
         let a = spec(1);
         let mut shared = SharedScene::new(a.clone(), 3);
         let mut fresh = Simulator::new(&a).unwrap();
-        let fresh_scan = fresh.scan().unwrap();
+        let fresh_scan = fresh.square_scan().unwrap();
         for _ in 0..3 {
             let mut s = shared.take().expect("built");
             assert_eq!(s.truth(), fresh.truth());
             assert_eq!(s.elapsed_s(), fresh.elapsed_s());
-            assert_eq!(s.scan().unwrap().reads, fresh_scan.reads);
+            assert_eq!(s.square_scan().unwrap().reads, fresh_scan.reads);
         }
         assert!(shared.take().is_none(), "no user left: the caller builds");
     }
