@@ -147,7 +147,7 @@ fn observation_dict<'py>(
     d.set_item("labels", to_numpy(py, &[h, w], p.masks.labels().to_vec()))?;
     let dist = b.distribution().ok().map(|(dist, _)| dist);
     let scores = match dist {
-        Some(dist) => mask_scores(&p.masks, obs, dist, gamma).ok(),
+        Some(dist) => mask_scores(&p.masks, &p.points, dist, gamma).ok(),
         None => None,
     };
     let masks = PyList::empty(py);

@@ -251,7 +251,7 @@ impl PlanFrame {
                    "grasp_quality": r.map(|r| r.grasp_quality), "grasp": grasp_json(g)})
         });
         // Eq. 1's geometry of each mask (its voxel columns and top layer), for the record.
-        let geometry = mask_scores(&perception.masks, &obs, dist, q.gamma)?;
+        let geometry = mask_scores(&perception.masks, &perception.points, dist, q.gamma)?;
         let masks_json: Vec<Value> = decision
             .masks
             .iter()

@@ -100,7 +100,7 @@ impl Policy for FuseBot {
             return Ok(Decision::stop("no masks in this frame", Vec::new()));
         }
         let (dist, _) = step.belief.distribution()?;
-        let scores = mask_scores(&p.masks, step.observation, dist, self.gamma)?;
+        let scores = mask_scores(&p.masks, &p.points, dist, self.gamma)?;
         let rated = ratings_by_score(p, &scores);
         // With the memory of failed grasps on, a mask whose grasp would repeat one that just
         // lifted nothing is no candidate (unless every mask's is): the τ rule's last branch

@@ -357,13 +357,8 @@ impl Policy for Lookahead {
                 .map_or(0, |item| (item.dims.shortest() / res).floor() as usize)
         };
         let (dist, _) = step.belief.distribution()?;
-        let scores = super::mask_score::mask_scores_below(
-            &p.masks,
-            step.observation,
-            dist,
-            self.gamma,
-            &occupied,
-        )?;
+        let scores =
+            super::mask_score::mask_scores_below(&p.masks, &p.points, dist, self.gamma, &occupied)?;
         let rated = ratings_by_score(p, &scores);
         if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
             return Ok(d);

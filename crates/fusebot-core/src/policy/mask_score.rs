@@ -6,9 +6,9 @@
 //! the object as seen). Each column under the mask counts once; the sum over z runs from the
 //! bottom of the grid up to `z_mi`, discounted by `γ` per voxel below the top.
 
-use crate::observation::Observation;
 use crate::occupancy::Distribution;
 use crate::vision::{InstanceMasks, VisionError};
+use crate::world_points::WorldPoints;
 use std::collections::BTreeMap;
 
 /// The paper's discount per voxel below the mask's top (§V, footnote 4).
@@ -30,15 +30,16 @@ pub struct MaskScore {
     pub pixels: usize,
 }
 
-/// Scores every mask of `masks` (taken on `obs`'s frame) against the distribution. Returns the
-/// masks in increasing label order; labels without any pixel are omitted.
+/// Scores every mask of `masks` (taken on the frame whose world points are `points`,
+/// [`WorldPoints::of`]) against the distribution. Returns the masks in increasing label order;
+/// labels without any pixel are omitted.
 pub fn mask_scores(
     masks: &InstanceMasks,
-    obs: &Observation,
+    points: &WorldPoints,
     dist: &Distribution,
     gamma: f64,
 ) -> Result<Vec<MaskScore>, VisionError> {
-    mask_scores_below(masks, obs, dist, gamma, &|_| 0)
+    mask_scores_below(masks, points, dist, gamma, &|_| 0)
 }
 
 /// [`mask_scores`] with the top `occupied_layers(label)` voxel layers of each mask's columns
@@ -46,16 +47,16 @@ pub fn mask_scores(
 /// itself fills the space under its surface, the target cannot be.
 pub fn mask_scores_below(
     masks: &InstanceMasks,
-    obs: &Observation,
+    points: &WorldPoints,
     dist: &Distribution,
     gamma: f64,
     occupied_layers: &dyn Fn(u16) -> usize,
 ) -> Result<Vec<MaskScore>, VisionError> {
-    let depth = &obs.depth;
-    if (masks.width(), masks.height()) != (depth.width(), depth.height()) {
+    let (width, height) = points.size();
+    if (masks.width(), masks.height()) != (width, height) {
         return Err(VisionError::size(
             "instance masks",
-            (depth.width(), depth.height()),
+            (width, height),
             (masks.width(), masks.height()),
         ));
     }
@@ -69,9 +70,9 @@ pub fn mask_scores_below(
         top: Option<usize>,
     }
     let mut acc: BTreeMap<u16, Acc> = BTreeMap::new();
-    for v in 0..depth.height() {
-        for u in 0..depth.width() {
-            let label = labels[v * depth.width() + u];
+    for v in 0..height {
+        for u in 0..width {
+            let label = labels[v * width + u];
             if label == 0 {
                 continue;
             }
@@ -81,7 +82,7 @@ pub fn mask_scores_below(
                 top: None,
             });
             a.pixels += 1;
-            let Some(p) = obs.point_world(u, v) else {
+            let Some(p) = points.at(u, v) else {
                 continue;
             };
             // A surface above the grid counts as the grid's top layer; below it, as layer 0.
@@ -127,7 +128,7 @@ mod tests {
     use super::*;
     use crate::example::{BoxScene, SceneBox};
     use crate::grid::{Grid, GridSpec, VoxelIndex};
-    use crate::{CameraPose, Intrinsics};
+    use crate::{CameraPose, Intrinsics, Observation};
     use nalgebra::Vector3;
 
     /// A 10 cm box seen from 1 m; every pixel on the box is label 1, on the table label 2.
@@ -166,7 +167,7 @@ mod tests {
             iz: 0,
         }) = 1.0;
         let dist = Distribution::from_weights(w).unwrap();
-        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA).unwrap();
+        let s = mask_scores(&labels, &WorldPoints::of(&obs), &dist, DEFAULT_GAMMA).unwrap();
         assert_eq!(s.len(), 2);
         let boxed = &s[0];
         assert_eq!(boxed.top_layer, Some(2));
@@ -189,7 +190,7 @@ mod tests {
             iz: 5,
         }) = 1.0;
         let dist = Distribution::from_weights(w).unwrap();
-        let s = mask_scores(&labels, &obs, &dist, DEFAULT_GAMMA).unwrap();
+        let s = mask_scores(&labels, &WorldPoints::of(&obs), &dist, DEFAULT_GAMMA).unwrap();
         assert_eq!(s[0].score, 0.0);
     }
 
@@ -209,12 +210,14 @@ mod tests {
             iz: 0,
         }) = 0.5;
         let dist = Distribution::from_weights(w).unwrap();
-        let all = mask_scores(&labels, &obs, &dist, 1.0).unwrap();
+        let all = mask_scores(&labels, &WorldPoints::of(&obs), &dist, 1.0).unwrap();
         assert!((all[0].score - 1.0).abs() < 1e-6, "{}", all[0].score);
-        let below =
-            mask_scores_below(&labels, &obs, &dist, 1.0, &|l| if l == 1 { 1 } else { 0 }).unwrap();
+        let below = mask_scores_below(&labels, &WorldPoints::of(&obs), &dist, 1.0, &|l| {
+            if l == 1 { 1 } else { 0 }
+        })
+        .unwrap();
         assert!((below[0].score - 0.5).abs() < 1e-6, "{}", below[0].score);
-        let none = mask_scores_below(&labels, &obs, &dist, 1.0, &|_| 3).unwrap();
+        let none = mask_scores_below(&labels, &WorldPoints::of(&obs), &dist, 1.0, &|_| 3).unwrap();
         assert_eq!(none[0].score, 0.0);
     }
 }

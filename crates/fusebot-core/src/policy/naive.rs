@@ -85,7 +85,7 @@ impl Policy for Naive {
                 if labels[i] == 0 {
                     continue;
                 }
-                let Some(q) = obs.point_world(u, v) else {
+                let Some(q) = p.points.at(u, v) else {
                     continue;
                 };
                 let r = (q.x - peak.x).hypot(q.y - peak.y);

@@ -56,6 +56,9 @@ pub struct Perception {
     pub repeats_ruled_out: Vec<u16>,
     /// The gripper the mask grasps were planned for.
     pub gripper: GripperSpec,
+    /// The frame's world points, computed once: the cover graph, the mask grasps and the
+    /// policies' per-pixel reads (eq. 1's columns, X-Ray's heights) share them.
+    pub points: Arc<WorldPoints>,
 }
 
 /// How the perception turns a mask's grasp into `g_i`, the grasp quality the policies weigh.
@@ -273,6 +276,7 @@ impl Perception {
             target_pixels,
             repeats_ruled_out: Vec::new(),
             gripper: gripper.clone(),
+            points: Arc::new(points),
         })
     }
 

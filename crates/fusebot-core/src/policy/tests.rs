@@ -192,7 +192,13 @@ fn xray_counts_placements_only_under_surfaces_tall_enough_to_hide_the_target() {
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let spec = GridSpec::from_bounds([-0.4, -0.2, 0.0], [0.4, 0.2, 0.2], 0.025).unwrap();
     let dims = BoxDims::new([0.06, 0.06, 0.04]).unwrap();
-    let m = placement_counts(&obs, &spec, &dims, 0.01, 8);
+    let m = placement_counts(
+        &crate::world_points::WorldPoints::of(&obs),
+        &spec,
+        &dims,
+        0.01,
+        8,
+    );
     let at = |x, y| m.counts[m.cell(x, y).unwrap()];
     assert!(at(-0.2, 0.0) > 0);
     assert_eq!(at(0.2, 0.0), 0);
@@ -644,7 +650,13 @@ fn lookahead_searches_beside_a_hard_stack_where_the_greedy_score_goes_under_it()
     let (obs, p) = stack_frame();
     let m = &p.masks;
     let (dist, _) = b.distribution().unwrap();
-    let scores = mask_scores(m, &obs, dist, DEFAULT_GAMMA).unwrap();
+    let scores = mask_scores(
+        m,
+        &crate::world_points::WorldPoints::of(&obs),
+        dist,
+        DEFAULT_GAMMA,
+    )
+    .unwrap();
     let score = |l: u16| scores.iter().find(|s| s.label == l).unwrap().score;
     // The greedy score (eq. 1) is highest on the plate: the most hidden volume lies under the
     // stack. Its grasp is infeasible (too wide), and the block under it is covered.

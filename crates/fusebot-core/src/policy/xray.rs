@@ -11,7 +11,7 @@
 use super::{Decision, Policy, PolicyError, Step, grasp_mask, grasp_target_in_sight, ratings};
 use crate::catalog::BoxDims;
 use crate::grid::GridSpec;
-use crate::observation::Observation;
+use crate::world_points::WorldPoints;
 use std::collections::BTreeSet;
 
 /// The X-Ray baseline's settings.
@@ -58,15 +58,15 @@ impl PlacementMap {
     }
 }
 
-/// The observed surface height (world z, metres) per cell from one frame; cells without a
-/// reading take the highest reading within two cells, else stay unknown (NaN).
-fn height_map(obs: &Observation, min_xy: [f64; 2], cell: f64, shape: [usize; 2]) -> Vec<f64> {
+/// The observed surface height (world z, metres) per cell from one frame's world points;
+/// cells without a reading take the highest reading within two cells, else stay unknown (NaN).
+fn height_map(points: &WorldPoints, min_xy: [f64; 2], cell: f64, shape: [usize; 2]) -> Vec<f64> {
     let [nx, ny] = shape;
     let mut h = vec![f64::NAN; nx * ny];
-    let (w, ht) = (obs.depth.width(), obs.depth.height());
+    let (w, ht) = points.size();
     for v in 0..ht {
         for u in 0..w {
-            let Some(p) = obs.point_world(u, v) else {
+            let Some(p) = points.at(u, v) else {
                 continue;
             };
             let fx = ((p.x - min_xy[0]) / cell).floor();
@@ -121,9 +121,10 @@ fn footprint(long: f64, short: f64, angle: f64, cell: f64) -> Vec<(i64, i64)> {
     out
 }
 
-/// X-Ray's occupancy of `obs` for a target of `dims` over `workspace`'s x–y extent.
+/// X-Ray's occupancy of the frame whose world points are `points` ([`WorldPoints::of`]) for
+/// a target of `dims` over `workspace`'s x–y extent.
 pub fn placement_counts(
-    obs: &Observation,
+    points: &WorldPoints,
     workspace: &GridSpec,
     dims: &BoxDims,
     cell_m: f64,
@@ -136,7 +137,7 @@ pub fn placement_counts(
         (((max[1] - min[1]) / cell).ceil() as usize).max(1),
     ];
     let [nx, ny] = shape;
-    let h = height_map(obs, [min[0], min[1]], cell, shape);
+    let h = height_map(points, [min[0], min[1]], cell, shape);
     let mut sides = dims.sides();
     sides.sort_by(|a, b| b.total_cmp(a));
     let [long, short, tall] = sides;
@@ -187,9 +188,8 @@ impl Policy for XRay {
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
-        let obs = step.observation;
         let map = placement_counts(
-            obs,
+            &p.points,
             step.belief.workspace(),
             &step.belief.target().dims,
             self.cell_m,
@@ -198,12 +198,12 @@ impl Policy for XRay {
         // Each mask sums the occupancy of the distinct cells its pixels stand on.
         let mut cells: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); p.masks.count()];
         let labels = p.masks.labels();
-        let w = obs.depth.width();
+        let (w, _) = p.points.size();
         for (i, &l) in labels.iter().enumerate() {
             if l == 0 {
                 continue;
             }
-            let Some(q) = obs.point_world(i % w, i / w) else {
+            let Some(q) = p.points.at(i % w, i / w) else {
                 continue;
             };
             if let Some(c) = map.cell(q.x, q.y) {
