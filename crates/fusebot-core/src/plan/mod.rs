@@ -176,7 +176,9 @@ impl PlanFrame {
     /// Plans with `estimator`'s grasp maps under `config`, the effective configuration (its
     /// hash goes into the document): one step of the search loop
     /// ([`crate::search::plan_step`]) on the scan's replay ([`ScanReplay`]), with FuseBot's
-    /// selection and its camera kept on the frame. `g_i` is scored by the raw map quality.
+    /// selection and its camera kept on the frame. `g_i` is scored by the raw map quality. The
+    /// loop builds its own map from the scan's frames, the planned one last; `prepare`'s map
+    /// (every frame in the scan's order) is not used.
     pub fn decide(self, estimator: GraspEstimator, config: &RunConfig) -> Result<Plan, PlanError> {
         let Self {
             mapped,
