@@ -221,7 +221,7 @@ fn ggcnn_command_reproduces_the_reference_vector() {
         return;
     };
     let reference = weights.with_file_name("ggcnn_reference.npz");
-    let arrays = fusebot_core::vision::npz::read_npz(&reference).unwrap();
+    let arrays = fusebot_core::io::npz::read_npz(&reference).unwrap();
     let get = |name: &str| {
         arrays
             .iter()

@@ -14,6 +14,7 @@ pub mod grid_file;
 pub mod intrinsics;
 pub mod limits;
 pub mod npy;
+pub mod npz;
 pub mod output;
 pub mod png_image;
 pub mod pose;
@@ -23,6 +24,7 @@ pub mod scan;
 pub mod scan_config;
 pub mod tags;
 pub mod torch;
+pub mod vision_table;
 
 pub use error::ScanError;
 pub use output::{OutputError, Outputs};

@@ -818,7 +818,7 @@ pub(crate) mod tests {
         let Some((net, reference)) = reference_model() else {
             return;
         };
-        let arrays = crate::vision::npz::read_npz(&reference).unwrap();
+        let arrays = crate::io::npz::read_npz(&reference).unwrap();
         let get = |name: &str| {
             let (_, a) = arrays.iter().find(|(n, _)| n == name).unwrap();
             assert_eq!(a.shape.iter().product::<usize>(), WINDOW * WINDOW, "{name}");

@@ -39,18 +39,16 @@
 //! assert!(per_mask.iter().filter(|&&n| n > 0).count() == 1);
 //! ```
 
-pub mod config;
 pub mod detect;
 pub mod error;
 pub mod ggcnn;
 pub mod ggcnn_region;
 pub mod grasp;
 pub mod hole_fill;
-pub mod npz;
 pub mod segment;
+pub mod settings;
 pub mod target_size;
 
-pub use config::VisionSettings;
 pub use detect::{TargetColor, TargetDetection, detect_target};
 pub use error::VisionError;
 pub use ggcnn::{GgCnn, RawOutput, first_weights, weights_in};
@@ -59,4 +57,5 @@ pub use segment::{
     DepthSegmenter, InstanceMasks, MaskSource, PixelRect, SegmentParams, Segmenter, TablePlane,
     read_external_masks, segment_frame,
 };
+pub use settings::VisionSettings;
 pub use target_size::{SightTest, check_target_size};

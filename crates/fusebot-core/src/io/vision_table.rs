@@ -1,4 +1,5 @@
-//! Perception settings from the `[vision]` table of `scan.toml`; every key is optional.
+//! The `[vision]` table of `scan.toml`: perception settings ([`VisionSettings`]) read over
+//! defaults or a run configuration's; every key is optional.
 //!
 //! ```toml
 //! [vision]
@@ -14,21 +15,11 @@
 //! segment_min_area_m2 = 1.2e-4        # square metres (pixel footprints at their depth)
 //! ```
 
-use super::detect::TargetColor;
-use super::segment::SegmentParams;
 use crate::io::Scan;
 use crate::io::ScanError;
 use crate::io::fields::Doc;
+use crate::vision::VisionSettings;
 use std::path::Path;
-
-/// The perception settings of a scan.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct VisionSettings {
-    /// Target colour thresholds.
-    pub target: TargetColor,
-    /// Depth segmentation settings.
-    pub segment: SegmentParams,
-}
 
 impl VisionSettings {
     /// The settings of a scan (defaults when `scan.toml` has no `[vision]` table).
