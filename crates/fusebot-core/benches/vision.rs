@@ -7,7 +7,8 @@
 use fusebot_core::example::{assorted_boxes, camera_above, render_boxes};
 use fusebot_core::geometry::Intrinsics;
 use fusebot_core::observation::Observation;
-use fusebot_core::vision::ggcnn::{GgCnn, SIDE_MULTIPLE, WINDOW, first_weights};
+use fusebot_core::vision::first_weights;
+use fusebot_core::vision::ggcnn::{GgCnn, SIDE_MULTIPLE, WINDOW};
 use fusebot_core::vision::ggcnn_region::ggcnn_grasp_maps_full;
 use fusebot_core::vision::grasp::{
     AnalyticParams, analytic_grasp_maps, ggcnn_grasp_maps, inpaint, normalize_window,

@@ -209,7 +209,7 @@ mod tests {
         let m = Manifest::load(None).unwrap();
         let e = m.get("ggcnn-cornell").unwrap();
         assert_eq!(e.format, SourceFormat::Torch);
-        assert_eq!(e.file, fusebot_core::vision::ggcnn::WEIGHTS_FILE);
+        assert_eq!(e.file, fusebot_core::vision::weights::WEIGHTS_FILE);
         assert_eq!(
             e.sha256.as_deref(),
             Some("e0a7e7e55b7d05f4089c9dcc6f9e3aa44ef7cec7427b208317c052057d8c6858")

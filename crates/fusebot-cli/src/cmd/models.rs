@@ -11,7 +11,7 @@
 //! message about missing weights names the command that fetches them ([`FETCH_COMMAND`]).
 
 use crate::exit::BadInput;
-use fusebot_core::vision::ggcnn::{WEIGHTS_FILE, first_weights, weights_in};
+use fusebot_core::vision::weights::{WEIGHTS_FILE, first_weights, weights_in};
 use std::path::{Path, PathBuf};
 
 /// The environment variable naming the models directory (or the weights file itself).

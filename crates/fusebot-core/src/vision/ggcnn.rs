@@ -13,10 +13,11 @@
 //! transposed convolution of stride `s` is split into its `s × s` output phases: the output
 //! pixels of one phase all receive the same kernel taps, so each phase is a dense product with
 //! no multiplications by inserted zeros. Output rows run in parallel with rayon; every row is
-//! computed the same way whatever the thread count, so results do not depend on it. On x86-64
-//! the product uses AVX2 + FMA when the processor has them (detected at run time).
+//! computed the same way whatever the thread count, so results do not depend on it. The product
+//! is [`super::gemm`] (AVX2 + FMA on x86-64 processors that have them).
 
 use super::error::VisionError;
+use super::gemm::{MR, NR, gemm, pack_rows};
 use crate::io::safetensors;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -27,13 +28,6 @@ pub const WINDOW: usize = 300;
 /// The sides of an input to the fully convolutional pass ([`GgCnn::forward_image`]) are
 /// multiples of this, pixels: the product of the three convolution strides (3 · 2 · 2).
 pub const SIDE_MULTIPLE: usize = 12;
-/// The file name of the weights inside a models directory.
-pub const WEIGHTS_FILE: &str = "ggcnn_cornell.safetensors";
-
-/// Rows of the matrix-product micro-kernel (output channels).
-const MR: usize = 4;
-/// Columns of the micro-kernel (output pixels); column buffers are padded to a multiple.
-const NR: usize = 16;
 
 /// The raw network outputs for one input (a 300×300 window, or the image of
 /// [`GgCnn::forward_image`]), row-major `(v, u)` of the input's size, before any
@@ -388,87 +382,6 @@ impl Layer {
     }
 }
 
-/// A row-major `[m × k]` matrix packed by blocks of `MR` rows, interleaved along k:
-/// `packed[block][kk][r]`, the order in which [`gemm`] reads it.
-fn pack_rows(a: &[f32], m: usize, k: usize) -> Vec<f32> {
-    assert!(m.is_multiple_of(MR) && a.len() == m * k);
-    let mut packed = vec![0.0f32; m * k];
-    for (block, dst) in packed.chunks_exact_mut(MR * k).enumerate() {
-        for (kk, d) in dst.chunks_exact_mut(MR).enumerate() {
-            for (r, x) in d.iter_mut().enumerate() {
-                *x = a[(block * MR + r) * k + kk];
-            }
-        }
-    }
-    packed
-}
-
-/// `c[m × np] = a[m × k] · b[k × np]`: `a` packed by [`pack_rows`], `b` and `c` row-major;
-/// `m % MR == 0`, `np % NR == 0`; `panel` is scratch space.
-fn gemm(a: &[f32], m: usize, k: usize, b: &[f32], np: usize, c: &mut [f32], panel: &mut Vec<f32>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-        // SAFETY: the processor supports both features, checked just above.
-        unsafe { gemm_avx2_fma(a, m, k, b, np, c, panel) };
-        return;
-    }
-    gemm_body::<false>(a, m, k, b, np, c, panel);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn gemm_avx2_fma(
-    a: &[f32],
-    m: usize,
-    k: usize,
-    b: &[f32],
-    np: usize,
-    c: &mut [f32],
-    panel: &mut Vec<f32>,
-) {
-    gemm_body::<true>(a, m, k, b, np, c, panel);
-}
-
-#[inline(always)]
-fn gemm_body<const FMA: bool>(
-    packed_a: &[f32],
-    m: usize,
-    k: usize,
-    b: &[f32],
-    np: usize,
-    c: &mut [f32],
-    panel: &mut Vec<f32>,
-) {
-    assert!(m.is_multiple_of(MR) && np.is_multiple_of(NR));
-    assert!(packed_a.len() == m * k && b.len() >= k * np && c.len() >= m * np);
-    panel.resize(k * NR, 0.0);
-    // One NR-column panel of B at a time, packed contiguously so it stays in L1 while every
-    // row block of A runs over it.
-    for c0 in (0..np).step_by(NR) {
-        for (kk, d) in panel.chunks_exact_mut(NR).enumerate() {
-            d.copy_from_slice(&b[kk * np + c0..kk * np + c0 + NR]);
-        }
-        for (block, pa) in packed_a.chunks_exact(MR * k).enumerate() {
-            let mut acc = [[0.0f32; NR]; MR];
-            for (av, bv) in pa.chunks_exact(MR).zip(panel.chunks_exact(NR)) {
-                for r in 0..MR {
-                    for j in 0..NR {
-                        acc[r][j] = if FMA {
-                            av[r].mul_add(bv[j], acc[r][j])
-                        } else {
-                            acc[r][j] + av[r] * bv[j]
-                        };
-                    }
-                }
-            }
-            for (r, acc_row) in acc.iter().enumerate() {
-                let row = (block * MR + r) * np + c0;
-                c[row..row + NR].copy_from_slice(acc_row);
-            }
-        }
-    }
-}
-
 /// The GG-CNN network with its weights loaded.
 pub struct GgCnn {
     layers: Vec<Layer>,
@@ -635,28 +548,11 @@ impl GgCnn {
     }
 }
 
-/// The weights file of `dir_or_file`: [`WEIGHTS_FILE`] inside it when it is a directory, else
-/// the path itself. Nothing is searched; the file may not exist.
-pub fn weights_in(dir_or_file: &Path) -> PathBuf {
-    if dir_or_file.is_dir() {
-        dir_or_file.join(WEIGHTS_FILE)
-    } else {
-        dir_or_file.to_owned()
-    }
-}
-
-/// The weights file of the first of `places` (models directories or weights files, in the
-/// caller's order of preference) that holds one ([`weights_in`]); `None` if none does.
-pub fn first_weights(places: impl IntoIterator<Item = PathBuf>) -> Option<PathBuf> {
-    places
-        .into_iter()
-        .map(|p| weights_in(&p))
-        .find(|f| f.is_file())
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::vision::gemm::tests::pseudo_random;
+    use crate::vision::weights::first_weights;
 
     /// A direct (textbook) transposed convolution, the definition the phase split must match.
     fn naive_transposed(layer: &Layer, weight: &[f32], input: &Features) -> Vec<f32> {
@@ -703,36 +599,6 @@ pub(crate) mod tests {
             }
         }
         out
-    }
-
-    fn pseudo_random(n: usize, seed: u32) -> Vec<f32> {
-        let mut state = seed;
-        (0..n)
-            .map(|_| {
-                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect()
-    }
-
-    #[test]
-    fn packed_gemm_matches_the_definition() {
-        let (m, k, np) = (8, 37, 32);
-        let a = pseudo_random(m * k, 1);
-        let b = pseudo_random(k * np, 2);
-        let mut c = vec![0.0; m * np];
-        let mut panel = vec![1.0; 3];
-        gemm(&pack_rows(&a, m, k), m, k, &b, np, &mut c, &mut panel);
-        for r in 0..m {
-            for j in 0..np {
-                let want: f32 = (0..k).map(|kk| a[r * k + kk] * b[kk * np + j]).sum();
-                assert!(
-                    (c[r * np + j] - want).abs() < 1e-5,
-                    "({r}, {j}): {} vs {want}",
-                    c[r * np + j]
-                );
-            }
-        }
     }
 
     #[test]

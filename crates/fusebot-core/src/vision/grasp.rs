@@ -976,10 +976,10 @@ pub enum GraspEstimator {
 
 impl GraspEstimator {
     /// GG-CNN with the weights of `models`: a models directory holding
-    /// [`super::ggcnn::WEIGHTS_FILE`], or the weights file itself. A place without weights is
+    /// [`super::weights::WEIGHTS_FILE`], or the weights file itself. A place without weights is
     /// an error naming it; nothing else is searched.
     pub fn ggcnn(models: &Path) -> Result<Self, VisionError> {
-        let file = super::ggcnn::weights_in(models);
+        let file = super::weights::weights_in(models);
         if !file.is_file() {
             return Err(VisionError::model(file, "no GG-CNN weights here"));
         }

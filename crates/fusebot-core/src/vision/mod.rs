@@ -4,8 +4,9 @@
 //!   an external `frames/NNN.masks.png`; [`hole_fill`]: the small holes of a stereo depth
 //!   frame filled from the surface around them, before segmenting.
 //! - [`grasp`]: per-pixel top-down grasp quality, angle and opening for a whole frame, from
-//!   GG-CNN ([`ggcnn`], run fully convolutionally over the pixels a step needs by
-//!   [`ggcnn_region`]) or, without weights, from an analytic model; [`GraspModel`] says which.
+//!   GG-CNN ([`ggcnn`], its matrix product in `gemm`, run fully convolutionally over the pixels
+//!   a step needs by [`ggcnn_region`], its file found in a caller's places by [`weights`]) or,
+//!   without weights, from an analytic model; [`GraspModel`] says which.
 //! - [`detect`]: the "target in sight" test by HSV colour thresholds, and [`target_size`]:
 //!   the size check that keeps only blobs the target's box can show, inside the workspace.
 //!
@@ -41,6 +42,7 @@
 
 pub mod detect;
 pub mod error;
+mod gemm;
 pub mod ggcnn;
 pub mod ggcnn_region;
 pub mod grasp;
@@ -48,10 +50,11 @@ pub mod hole_fill;
 pub mod segment;
 pub mod settings;
 pub mod target_size;
+pub mod weights;
 
 pub use detect::{TargetColor, TargetDetection, detect_target};
 pub use error::VisionError;
-pub use ggcnn::{GgCnn, RawOutput, first_weights, weights_in};
+pub use ggcnn::{GgCnn, RawOutput};
 pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
 pub use segment::{
     DepthSegmenter, InstanceMasks, MaskSource, PixelRect, SegmentParams, Segmenter, TablePlane,
@@ -59,3 +62,4 @@ pub use segment::{
 };
 pub use settings::VisionSettings;
 pub use target_size::{SightTest, check_target_size};
+pub use weights::{first_weights, weights_in};
