@@ -13,6 +13,7 @@ pub mod frame_check;
 pub mod grid_file;
 pub mod intrinsics;
 pub mod limits;
+pub mod masks_png;
 pub mod npy;
 pub mod npz;
 pub mod output;
