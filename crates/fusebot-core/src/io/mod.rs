@@ -13,7 +13,9 @@ pub mod frame_check;
 pub mod grid_file;
 pub mod intrinsics;
 pub mod limits;
+pub mod masks_png;
 pub mod npy;
+pub mod npz;
 pub mod output;
 pub mod png_image;
 pub mod pose;
@@ -23,6 +25,7 @@ pub mod scan;
 pub mod scan_config;
 pub mod tags;
 pub mod torch;
+pub mod vision_table;
 
 pub use error::ScanError;
 pub use output::{OutputError, Outputs};
