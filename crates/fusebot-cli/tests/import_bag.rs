@@ -5,7 +5,7 @@ mod common;
 use common::{fresh_dir, fusebot};
 
 use fusebot_core::io::Scan;
-use fusebot_core::io::bag::example::{ExampleRecording, example_recording};
+use fusebot_core::io::bag::example::{ExampleRecording, example_recording, scan_files};
 use fusebot_core::io::bag::writer::BagCompression;
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -231,5 +231,63 @@ fn bad_bags_and_arguments_exit_2_naming_what_is_at_fault() {
     expect_2(&o, &["an input of this command"]);
     assert_eq!(std::fs::read_to_string(&tpl).unwrap(), TEMPLATE);
     assert!(!dir.join("scan/frames").exists());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A bag `ros2 bag record --max-bag-size` split into two files (tf in the first, the images
+/// split between them) imports as the one file it was split from; a listed file that is gone
+/// is named.
+#[test]
+fn a_split_rosbag2_directory_is_read_whole() {
+    use fusebot_core::io::bag::writer::rosbag2_metadata_yaml;
+    let rec = example_recording();
+    let dir = bag_dir("split", &rec, BagCompression::Zstd);
+    let o = import(&dir, &dir.join("run.mcap"), &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::rename(dir.join("scan"), dir.join("whole")).unwrap();
+    let bag = dir.join("run");
+    std::fs::create_dir(&bag).unwrap();
+    // Split after the second depth frame: every transform is logged before it but one.
+    let third = rec
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/camera/camera/depth/image_rect_raw")
+        .nth(2)
+        .unwrap()
+        .log_time_ns;
+    let parts = rec
+        .to_split_mcap(BagCompression::Lz4, 2, |m| {
+            usize::from(m.log_time_ns >= third)
+        })
+        .unwrap();
+    for (k, bytes) in parts.iter().enumerate() {
+        std::fs::write(bag.join(format!("run_{k}.mcap")), bytes).unwrap();
+    }
+    std::fs::write(
+        bag.join("metadata.yaml"),
+        rosbag2_metadata_yaml(&["run_0.mcap", "run_1.mcap"]),
+    )
+    .unwrap();
+    let o = import(&dir, &bag, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("4 frames (of 4 depth messages in 2 files), 3 with colour, 3 RFID reads"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(Scan::open(dir.join("scan")).unwrap().frames.len(), 4);
+    assert_eq!(
+        scan_files(&dir.join("scan")).unwrap(),
+        scan_files(&dir.join("whole")).unwrap()
+    );
+    // The second file gone: exit 2, naming it and the metadata that lists it.
+    std::fs::remove_file(bag.join("run_1.mcap")).unwrap();
+    let o = import(&dir, &bag, &["--force"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("run_1.mcap") && text(&o).contains("metadata.yaml"),
+        "{}",
+        text(&o)
+    );
     std::fs::remove_dir_all(dir).ok();
 }

@@ -9,13 +9,14 @@ use fusebot_core::io::bag::import::{
     DEFAULT_CAMERA_INFO_TOPIC, DEFAULT_COLOR_MAX_OFFSET_S, DEFAULT_COLOR_TOPIC,
     DEFAULT_DEPTH_TOPIC, DEFAULT_RFID_TOPIC,
 };
-use fusebot_core::io::bag::{ImportOptions, ScanTemplate, stage_import};
-use std::path::{Path, PathBuf};
+use fusebot_core::io::bag::{BagFiles, ImportOptions, ScanTemplate, stage_import};
+use std::path::PathBuf;
 
 /// Arguments of `fusebot import-bag`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The bag: an MCAP file, or a rosbag2 directory holding exactly one.
+    /// The bag: an MCAP file, or a rosbag2 directory (every file its metadata.yaml lists, in
+    /// that order; without one, every *.mcap file in name order), read as one recording.
     pub bag: PathBuf,
     /// Output scan directory (created if missing; must be empty or absent unless --force).
     #[arg(long)]
@@ -60,40 +61,6 @@ pub struct Args {
     pub force: bool,
 }
 
-/// The MCAP file of `bag`: itself, or the one `.mcap` file of a rosbag2 directory.
-fn bag_file(bag: &Path) -> Result<PathBuf, BadInput> {
-    if !bag.is_dir() {
-        return Ok(bag.to_owned());
-    }
-    let entries = std::fs::read_dir(bag).map_err(|e| {
-        BadInput(format!(
-            "{}: cannot read the bag directory: {e}",
-            bag.display()
-        ))
-    })?;
-    let mut mcaps: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    mcaps.sort();
-    match mcaps.len() {
-        1 => Ok(mcaps.remove(0)),
-        0 => Err(BadInput(format!(
-            "{}: a bag directory with no .mcap file (only rosbag2's MCAP storage is read; convert a .db3 bag with `ros2 bag convert`)",
-            bag.display()
-        ))),
-        n => Err(BadInput(format!(
-            "{}: {n} .mcap files ({}); import one of them",
-            bag.display(),
-            mcaps
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))),
-    }
-}
-
 /// Runs `fusebot import-bag`.
 pub fn run(a: Args) -> anyhow::Result<()> {
     if !(a.color_max_offset.is_finite() && a.color_max_offset >= 0.0) {
@@ -103,7 +70,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ))
         .into());
     }
-    let bag = bag_file(&a.bag)?;
+    let bag = BagFiles::locate(&a.bag)?;
     refuse_non_empty(&a.out, a.force)?;
     let template = a.scan_toml.as_deref().map(ScanTemplate::read).transpose()?;
     let options = ImportOptions {
@@ -115,17 +82,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         color_max_offset_s: a.color_max_offset,
         every: a.every as usize,
     };
-    let mut outputs = Outputs::protecting(std::iter::once(&bag).chain(a.scan_toml.as_ref()));
+    let mut outputs = Outputs::protecting(bag.inputs().chain(a.scan_toml.as_deref()));
     let report = stage_import(&mut outputs, &bag, template.as_ref(), &a.out, &options)?;
     commit_scan(outputs, &a.out)?;
     for w in &report.warnings {
         eprintln!("fusebot: warning: {w}");
     }
     println!(
-        "wrote {}: {} frames (of {} depth messages), {} with colour, {} RFID reads; poses of `{}` in `{}` from {} to {}",
+        "wrote {}: {} frames (of {} depth messages{}), {} with colour, {} RFID reads; poses of `{}` in `{}` from {} to {}",
         a.out.display(),
         report.frames,
         report.depth_messages,
+        match bag.files.len() {
+            1 => String::new(),
+            n => format!(" in {n} files"),
+        },
         report.color_frames,
         report.rfid_reads,
         report.camera_frame,

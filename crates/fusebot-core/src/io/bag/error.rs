@@ -85,8 +85,8 @@ impl From<CdrError> for FieldError {
 }
 
 /// Why a bag could not be imported (its parts boxed: errors are rare and large). Every
-/// variant but `Scan` names the bag; `Scan` is a
-/// problem of the `scan.toml` template or of an output file. The `fusebot` command exits 2
+/// variant but `Scan` names the bag, or the file of a split bag at fault; `Scan` is a
+/// problem of the `scan.toml` template, of a split bag's `metadata.yaml` or of an output file. The `fusebot` command exits 2
 /// for all of them.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -99,6 +99,18 @@ pub enum BagError {
         /// The operating system's reason.
         #[source]
         source: std::io::Error,
+    },
+    /// A file that a split bag's `metadata.yaml` lists is missing or not a regular file.
+    #[error("{path}: cannot read this file of the bag, listed in {metadata} (relative_file_paths[{index}]): {reason}", path = .path.display(), metadata = .metadata.display())]
+    ListedFile {
+        /// The file looked for.
+        path: PathBuf,
+        /// The `metadata.yaml` that lists it.
+        metadata: PathBuf,
+        /// Its place in `relative_file_paths`, from 0.
+        index: usize,
+        /// Why it cannot be read.
+        reason: String,
     },
     /// The bag is not a readable MCAP file (bad magic, a corrupt record or chunk, a chunk
     /// compression other than zstd and lz4).

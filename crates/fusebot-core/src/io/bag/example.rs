@@ -16,6 +16,7 @@ use super::messages::{
 use super::writer::{BagCompression, BagWriter};
 use crate::geometry::Intrinsics;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::path::Path;
 
 /// One message of a recording.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,13 +129,49 @@ impl ExampleRecording {
 
     /// Writes the messages, in their current order, as an MCAP bag.
     pub fn to_mcap(&self, compression: BagCompression) -> Result<Vec<u8>, mcap::McapError> {
-        // Small chunks, so that the bag has several and messages cross chunk boundaries.
-        let mut w = BagWriter::new(compression, 4096)?;
-        for m in &self.messages {
-            w.raw(&m.topic, m.schema, m.log_time_ns, &m.data)?;
-        }
-        w.finish()
+        Ok(self
+            .to_split_mcap(compression, 1, |_| 0)?
+            .pop()
+            .unwrap_or_default())
     }
+
+    /// Writes the messages, in their current order, as the `files` MCAP files of a split bag:
+    /// each message into the file `file_of` gives it (below `files`; a larger number is taken
+    /// as the last file). Every file has its own schemas and channels, as rosbag2 writes them.
+    pub fn to_split_mcap(
+        &self,
+        compression: BagCompression,
+        files: usize,
+        file_of: impl Fn(&RecordedMessage) -> usize,
+    ) -> Result<Vec<Vec<u8>>, mcap::McapError> {
+        // Small chunks, so that the bag has several and messages cross chunk boundaries.
+        let mut writers = (0..files.max(1))
+            .map(|_| BagWriter::new(compression, 4096))
+            .collect::<Result<Vec<_>, _>>()?;
+        let last = writers.len() - 1;
+        for m in &self.messages {
+            writers[file_of(m).min(last)].raw(&m.topic, m.schema, m.log_time_ns, &m.data)?;
+        }
+        writers.into_iter().map(BagWriter::finish).collect()
+    }
+}
+
+/// Every file of the scan directory `root` and of its `frames/`, by path relative to `root`
+/// (`frames/000.depth.png`), with its bytes, in name order: for checking that two imports
+/// gave the same scan, byte for byte.
+pub fn scan_files(root: &Path) -> std::io::Result<Vec<(String, Vec<u8>)>> {
+    let mut out = Vec::new();
+    for dir in [root.to_owned(), root.join("frames")] {
+        for e in std::fs::read_dir(&dir)? {
+            let p = e?.path();
+            if p.is_file() {
+                let rel = p.strip_prefix(root).unwrap_or(&p).display().to_string();
+                out.push((rel, std::fs::read(&p)?));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 fn yaw_q(yaw: f64) -> UnitQuaternion<f64> {

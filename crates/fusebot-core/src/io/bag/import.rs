@@ -1,11 +1,16 @@
 //! A ROS 2 bag to a scan directory (`fusebot import-bag`).
 //!
 //! The bag is read twice, message by message, so memory holds one image at a time (plus the
-//! transforms, camera infos and RFID reads, which are small):
+//! transforms, camera infos and RFID reads, which are small). A split bag's files
+//! ([`BagFiles`]) are read one after another as one sequence of messages, and everything whose
+//! order matters is ordered by time, so neither the order of the messages in a file nor where
+//! the bag was split changes the scan:
 //!
 //! 1. every message of the topics read is decoded and checked (encodings, sizes, the tf tree);
-//!    depth frames are ordered by their header stamp (then log time, then file order, so an
-//!    unsorted bag gives the same scan), each frame's camera pose `T_world_camera` is looked up
+//!    depth frames are ordered by their header stamp (then log time, then place in the
+//!    sequence, so an unsorted bag gives the same scan), transforms and RFID reads by log time
+//!    (then place), the camera info is the earliest logged; each frame's camera pose
+//!    `T_world_camera` is looked up
 //!    in the tf tree at its stamp, and each frame is given the colour image nearest in stamp
 //!    (within [`ImportOptions::color_max_offset_s`]);
 //! 2. the depth and colour pixels of the frames kept are converted and staged into the output
@@ -21,6 +26,7 @@
 //! body frame such as `camera_link`, x forward and z up, would give wrong poses).
 
 use super::error::{BagError, FieldError};
+use super::files::BagFiles;
 use super::images::{self, IMPORTED_DEPTH_SCALE};
 use super::messages::{CameraInfo, Image, Stamp, TfMessage, schema, string_data};
 use super::rfid::reads_of_message;
@@ -114,8 +120,10 @@ pub struct ImportReport {
 /// One image message's metadata, from the first pass.
 #[derive(Debug, Clone)]
 struct ImageMeta {
-    /// Index in file order.
+    /// Index in the bag's sequence of messages (its files one after another).
     index: usize,
+    /// Which of the bag's files holds it.
+    file: usize,
     log_time: Stamp,
     stamp: Stamp,
     frame_id: String,
@@ -124,9 +132,10 @@ struct ImageMeta {
 }
 
 impl ImageMeta {
-    fn of(index: usize, log_time: Stamp, image: &Image<'_>) -> Self {
+    fn of(at: MessageAt, log_time: Stamp, image: &Image<'_>) -> Self {
         Self {
-            index,
+            index: at.index,
+            file: at.file,
             log_time,
             stamp: image.header.stamp,
             frame_id: image.header.frame_id.clone(),
@@ -141,11 +150,12 @@ impl ImageMeta {
 struct Gathered {
     depth: Vec<ImageMeta>,
     color: Vec<ImageMeta>,
-    /// The first camera info seen, its log time.
-    info: Option<(Stamp, CameraInfo)>,
-    /// (log time, file index, static, message).
-    tf: Vec<(Stamp, usize, bool, TfMessage)>,
-    /// (log time, file index, reads).
+    /// The earliest logged camera info (the first of those logged at once), its log time
+    /// and place.
+    info: Option<(Stamp, MessageAt, CameraInfo)>,
+    /// (log time, where, static, message).
+    tf: Vec<(Stamp, MessageAt, bool, TfMessage)>,
+    /// (log time, index, reads).
     rfid: Vec<(Stamp, usize, Vec<RfidRead>)>,
     /// Every topic: (schema name, messages).
     topics: BTreeMap<String, (String, usize)>,
@@ -156,21 +166,30 @@ struct Gathered {
 struct Frame {
     depth: ImageMeta,
     pose: CameraPose,
-    /// File index of its colour image.
+    /// Sequence index of its colour image.
     color: Option<usize>,
 }
 
-/// Reads `bag`, stages the scan directory `root` into `out` (see the module documentation)
-/// and reports what it holds. Nothing is renamed into place: the caller commits `out`.
+/// Where a message is: its index in the bag's sequence of messages and the file holding it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct MessageAt {
+    index: usize,
+    file: usize,
+}
+
+/// Reads the files of `files` (see [`BagFiles::locate`]), stages the scan directory `root`
+/// into `out` (see the module documentation) and reports what it holds. Nothing is renamed
+/// into place: the caller commits `out`, which should protect the bag's files.
 pub fn stage_import(
     out: &mut Outputs,
-    bag: &Path,
+    files: &BagFiles,
     template: Option<&ScanTemplate>,
     root: &Path,
     options: &ImportOptions,
 ) -> Result<ImportReport, BagError> {
     let mut warnings = Vec::new();
-    let g = gather(bag, options)?;
+    let bag = files.path.as_path();
+    let g = gather(files, options)?;
     let missing = |topic: &str, what: &str| BagError::MissingTopic {
         path: bag.to_owned(),
         topic: topic.to_owned(),
@@ -183,17 +202,18 @@ pub fn stage_import(
             "depth images, sensor_msgs/msg/Image",
         ));
     }
-    let Some((info_log_time, info)) = &g.info else {
+    let Some((info_log_time, info_place, info)) = &g.info else {
         return Err(missing(
             &options.camera_info_topic,
             "the depth camera's sensor_msgs/msg/CameraInfo",
         ));
     };
+    let info_file = files.file(info_place.file);
     let info_error =
-        |error| BagError::message(bag, &options.camera_info_topic, *info_log_time, error);
+        |error| BagError::message(info_file, &options.camera_info_topic, *info_log_time, error);
     let intrinsics = intrinsics_of(info, &mut warnings).map_err(info_error)?;
 
-    let tf = transform_buffer(bag, g.tf)?;
+    let tf = transform_buffer(files, g.tf)?;
     if tf.is_empty() {
         return Err(missing(
             TF_TOPIC,
@@ -204,7 +224,7 @@ pub fn stage_import(
     let depth_messages = depth.len();
     depth.sort_by_key(|d| (d.stamp, d.log_time, d.index));
     let depth: Vec<ImageMeta> = depth.into_iter().step_by(options.every.max(1)).collect();
-    check_sizes(bag, options, &depth, &intrinsics)?;
+    check_sizes(files, options, &depth, &intrinsics)?;
     let camera_frame = depth[0].frame_id.clone();
     let world_frame = match &options.world_frame {
         Some(w) => w.clone(),
@@ -215,7 +235,7 @@ pub fn stage_import(
     warnings.extend(optical_frame_warnings(&depth));
     let mut color = g.color;
     color.sort_by_key(|c| (c.stamp, c.log_time, c.index));
-    let frames = posed_frames(bag, options, &tf, &world_frame, depth, &color)?;
+    let frames = posed_frames(files, options, &tf, &world_frame, depth, &color)?;
     let color_frames = frames.iter().filter(|f| f.color.is_some()).count();
     if let Some(topic) = &options.color_topic
         && !color.is_empty()
@@ -256,7 +276,7 @@ pub fn stage_import(
         ));
     }
 
-    write_frames(out, bag, root, options, &frames)?;
+    write_frames(out, files, root, options, &frames)?;
     let what = "a scan file";
     out.put(
         &root.join("scan.toml"),
@@ -290,17 +310,18 @@ pub fn stage_import(
     })
 }
 
-/// Reads `bag` into the scan directory `root` ([`stage_import`]) and commits it: every file
-/// appears at once, or none. `root`'s other files are left as they are.
+/// Reads `bag` (an MCAP file, or a rosbag2 directory of one or more: [`BagFiles::locate`])
+/// into the scan directory `root` ([`stage_import`]) and commits it: every file appears at
+/// once, or none. `root`'s other files are left as they are.
 pub fn import_bag(
     bag: &Path,
     template: Option<&ScanTemplate>,
     root: &Path,
     options: &ImportOptions,
 ) -> Result<ImportReport, BagError> {
-    let mut out =
-        Outputs::protecting(std::iter::once(bag).chain(template.map(|t| t.path.as_path())));
-    let report = stage_import(&mut out, bag, template, root, options)?;
+    let files = BagFiles::locate(bag)?;
+    let mut out = Outputs::protecting(files.inputs().chain(template.map(|t| t.path.as_path())));
+    let report = stage_import(&mut out, &files, template, root, options)?;
     out.commit()?;
     Ok(report)
 }
@@ -312,7 +333,7 @@ fn millimetres(p: [f64; 3]) -> String {
 
 /// Refuses depth frames whose size is not the camera info's.
 fn check_sizes(
-    bag: &Path,
+    files: &BagFiles,
     options: &ImportOptions,
     depth: &[ImageMeta],
     intrinsics: &Intrinsics,
@@ -326,7 +347,7 @@ fn check_sizes(
             continue;
         };
         return Err(BagError::message(
-            bag,
+            files.file(d.file),
             &options.depth_topic,
             d.log_time,
             FieldError::new(
@@ -361,7 +382,7 @@ fn optical_frame_warnings(depth: &[ImageMeta]) -> Vec<String> {
 /// The frames to write, numbered in `depth`'s order: each with its camera pose in
 /// `world_frame` at its stamp and the colour image nearest in stamp (`color` sorted by stamp).
 fn posed_frames(
-    bag: &Path,
+    files: &BagFiles,
     options: &ImportOptions,
     tf: &TransformBuffer,
     world_frame: &str,
@@ -373,9 +394,9 @@ fn posed_frames(
     for (n, d) in depth.into_iter().enumerate() {
         let pose = tf
             .lookup(world_frame, &d.frame_id, d.stamp)
-            .map_err(|source| pose_error(bag, options, &d, n, Some(world_frame), source))?;
+            .map_err(|source| pose_error(&files.path, options, &d, n, Some(world_frame), source))?;
         let color = nearest(color, d.stamp, max_offset)
-            .map(|c| check_registered(bag, options, c, &d).map(|()| c.index))
+            .map(|c| check_registered(files, options, c, &d).map(|()| c.index))
             .transpose()?;
         frames.push(Frame {
             depth: d,
@@ -445,7 +466,7 @@ fn nearest(color: &[ImageMeta], stamp: Stamp, max_offset: i64) -> Option<&ImageM
 /// Refuses a colour image that is not registered to its depth frame: another optical frame,
 /// or another size.
 fn check_registered(
-    bag: &Path,
+    files: &BagFiles,
     options: &ImportOptions,
     c: &ImageMeta,
     d: &ImageMeta,
@@ -472,7 +493,7 @@ fn check_registered(
     match error {
         None => Ok(()),
         Some(error) => Err(BagError::message(
-            bag,
+            files.file(c.file),
             options.color_topic.as_deref().unwrap_or_default(),
             c.log_time,
             error,
@@ -492,35 +513,41 @@ fn topic_list(topics: &BTreeMap<String, (String, usize)>) -> String {
         .join(", ")
 }
 
-/// Calls `each(index, message)` on every message of the bag in file order.
+/// Calls `each(at, message)` on every message of the bag: its files one after another (in
+/// [`BagFiles::files`]' order), each in file order; `at.index` counts across files.
 fn for_each_message(
-    bag: &Path,
-    mut each: impl FnMut(usize, &mcap::Message<'_>) -> Result<(), BagError>,
+    files: &BagFiles,
+    mut each: impl FnMut(MessageAt, &mcap::Message<'_>) -> Result<(), BagError>,
 ) -> Result<(), BagError> {
-    let io = |source| BagError::Io {
-        path: bag.to_owned(),
-        source,
-    };
-    let meta = std::fs::metadata(bag).map_err(io)?;
-    if !meta.is_file() {
-        return Err(BagError::Scan(crate::io::ScanError::field(
-            bag,
-            "file type",
-            crate::io::error::file_kind(&meta),
-            "the bag must be a regular MCAP file",
-        )));
-    }
-    let file = std::fs::File::open(bag).map_err(io)?;
-    let options = mcap::sans_io::LinearReaderOptions::default()
-        .with_record_length_limit(MAX_BAG_RECORD_BYTES as usize)
-        .with_prevalidate_chunk_crcs(true);
-    let reader = mcap::io::MessageReader::new_with_options(std::io::BufReader::new(file), options);
-    for (index, message) in reader.enumerate() {
-        let message = message.map_err(|source| BagError::Mcap {
-            path: bag.to_owned(),
-            source: Box::new(source),
-        })?;
-        each(index, &message)?;
+    let mut index = 0;
+    for (file, path) in files.files.iter().enumerate() {
+        let io = |source| BagError::Io {
+            path: path.to_owned(),
+            source,
+        };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(BagError::Scan(crate::io::ScanError::field(
+                path,
+                "file type",
+                crate::io::error::file_kind(&meta),
+                "the bag must be a regular MCAP file",
+            )));
+        }
+        let reader = std::fs::File::open(path).map_err(io)?;
+        let options = mcap::sans_io::LinearReaderOptions::default()
+            .with_record_length_limit(MAX_BAG_RECORD_BYTES as usize)
+            .with_prevalidate_chunk_crcs(true);
+        let reader =
+            mcap::io::MessageReader::new_with_options(std::io::BufReader::new(reader), options);
+        for message in reader {
+            let message = message.map_err(|source| BagError::Mcap {
+                path: path.to_owned(),
+                source: Box::new(source),
+            })?;
+            each(MessageAt { index, file }, &message)?;
+            index += 1;
+        }
     }
     Ok(())
 }
@@ -553,11 +580,12 @@ fn check_channel(bag: &Path, channel: &mcap::Channel<'_>, expected: &str) -> Res
 }
 
 /// The first pass: decodes and checks every message of the topics read.
-fn gather(bag: &Path, options: &ImportOptions) -> Result<Gathered, BagError> {
+fn gather(files: &BagFiles, options: &ImportOptions) -> Result<Gathered, BagError> {
     let mut g = Gathered::default();
     let color_topic = options.color_topic.as_deref();
     let rfid_topic = options.rfid_topic.as_deref();
-    for_each_message(bag, |index, m| {
+    for_each_message(files, |place, m| {
+        let bag = files.file(place.file);
         let topic = m.channel.topic.as_str();
         let entry = g.topics.entry(topic.to_owned()).or_insert_with(|| {
             let schema = m
@@ -575,34 +603,37 @@ fn gather(bag: &Path, options: &ImportOptions) -> Result<Gathered, BagError> {
             check_channel(bag, &m.channel, schema::IMAGE)?;
             let image = Image::from_cdr(data).map_err(|e| at(e.into()))?;
             images::check_depth(&image).map_err(at)?;
-            g.depth.push(ImageMeta::of(index, log_time, &image));
+            g.depth.push(ImageMeta::of(place, log_time, &image));
         } else if Some(topic) == color_topic {
             check_channel(bag, &m.channel, schema::IMAGE)?;
             let image = Image::from_cdr(data).map_err(|e| at(e.into()))?;
             images::check_color(&image).map_err(at)?;
-            g.color.push(ImageMeta::of(index, log_time, &image));
+            g.color.push(ImageMeta::of(place, log_time, &image));
         } else if topic == options.camera_info_topic {
             check_channel(bag, &m.channel, schema::CAMERA_INFO)?;
             let info = CameraInfo::from_cdr(data).map_err(|e| at(e.into()))?;
             match &g.info {
-                None => g.info = Some((log_time, info)),
-                Some((first_time, first)) => {
+                None => g.info = Some((log_time, place, info)),
+                Some((first_time, _, first)) => {
                     same_camera(first, &info).map_err(|mut e| {
                         e.reason =
                             format!("{} (the camera info at log time {first_time})", e.reason);
                         at(e)
                     })?;
+                    if log_time < *first_time {
+                        g.info = Some((log_time, place, info));
+                    }
                 }
             }
         } else if topic == TF_TOPIC || topic == TF_STATIC_TOPIC {
             check_channel(bag, &m.channel, schema::TF_MESSAGE)?;
             let tf = TfMessage::from_cdr(data).map_err(|e| at(e.into()))?;
-            g.tf.push((log_time, index, topic == TF_STATIC_TOPIC, tf));
+            g.tf.push((log_time, place, topic == TF_STATIC_TOPIC, tf));
         } else if Some(topic) == rfid_topic {
             check_channel(bag, &m.channel, schema::STRING)?;
             let text = string_data(data).map_err(|e| at(e.into()))?;
             let reads = reads_of_message(text, log_time).map_err(at)?;
-            g.rfid.push((log_time, index, reads));
+            g.rfid.push((log_time, place.index, reads));
         }
         Ok(())
     })?;
@@ -720,16 +751,16 @@ fn intrinsics_of(info: &CameraInfo, warnings: &mut Vec<String>) -> Result<Intrin
 /// The tf tree of the bag: its transforms inserted in log-time order (file order among equal
 /// times), so a later sample at an equal stamp wins whatever the bag's order.
 fn transform_buffer(
-    bag: &Path,
-    mut messages: Vec<(Stamp, usize, bool, TfMessage)>,
+    files: &BagFiles,
+    mut messages: Vec<(Stamp, MessageAt, bool, TfMessage)>,
 ) -> Result<TransformBuffer, BagError> {
-    messages.sort_by_key(|(log_time, index, ..)| (*log_time, *index));
+    messages.sort_by_key(|(log_time, at, ..)| (*log_time, at.index));
     let mut tf = TransformBuffer::new();
-    for (log_time, _, is_static, message) in &messages {
+    for (log_time, at, is_static, message) in &messages {
         for (i, t) in message.transforms.iter().enumerate() {
             tf.insert(t, *is_static)
                 .map_err(|source| BagError::Transform {
-                    path: bag.to_owned(),
+                    path: files.file(at.file).to_owned(),
                     topic: if *is_static {
                         TF_STATIC_TOPIC
                     } else {
@@ -748,7 +779,7 @@ fn transform_buffer(
 /// The second pass: converts and stages each frame's depth and colour image and its pose.
 fn write_frames(
     out: &mut Outputs,
-    bag: &Path,
+    files: &BagFiles,
     root: &Path,
     options: &ImportOptions,
     frames: &[Frame],
@@ -766,11 +797,14 @@ fn write_frames(
     }
     let what = "a scan file";
     let mut written = 0;
-    let changed = |index| BagError::Changed {
-        path: bag.to_owned(),
+    let changed = |path: &Path, index| BagError::Changed {
+        path: path.to_owned(),
         index,
     };
-    for_each_message(bag, |index, m| {
+    for_each_message(files, |place, m| {
+        let index = place.index;
+        let bag = files.file(place.file);
+        let changed = |index| changed(bag, index);
         let depth = depth_of.get(&index);
         let color = color_of.get(&index);
         if depth.is_none() && color.is_none() {
@@ -803,7 +837,7 @@ fn write_frames(
         Ok(())
     })?;
     if written != frames.len() {
-        return Err(changed(frames.len()));
+        return Err(changed(&files.path, frames.len()));
     }
     for (n, f) in frames.iter().enumerate() {
         let path = frame_path(root, n, "pose.json");

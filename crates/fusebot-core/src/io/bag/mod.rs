@@ -7,6 +7,7 @@
 //! - [`images`]: depth (`16UC1`, `mono16`, `32FC1`) and colour (`rgb8`, `bgr8`) pixels;
 //! - [`tf`]: the transform buffer, camera poses `T_world_camera` at any stamp;
 //! - [`rfid`]: RFID reads as CSV lines on a `String` topic;
+//! - [`files`]: the MCAP files of a bag (one file, or a split rosbag2 directory);
 //! - [`template`]: the `scan.toml` a bag cannot give (workspace, target);
 //! - [`import`]: the two passes over the bag that stage the scan directory;
 //! - [`writer`]: writing bags (for tests and tools), and [`example`], a small recording.
@@ -25,6 +26,7 @@
 pub mod cdr;
 pub mod error;
 pub mod example;
+pub mod files;
 pub mod images;
 pub mod import;
 pub mod messages;
@@ -34,6 +36,7 @@ pub mod tf;
 pub mod writer;
 
 pub use error::{BagError, FieldError};
+pub use files::BagFiles;
 pub use import::{ImportOptions, ImportReport, import_bag, stage_import};
 pub use messages::Stamp;
 pub use template::ScanTemplate;

@@ -51,20 +51,17 @@ fn import_err(name: &str, rec: &ExampleRecording) -> String {
     e
 }
 
+/// `rec` imported from one uncompressed file: the scan directory and its files.
+fn reference_scan(name: &str, rec: &ExampleRecording) -> (PathBuf, Vec<(String, Vec<u8>)>) {
+    let (root, r) = import(name, rec, BagCompression::None, &ImportOptions::default());
+    r.unwrap();
+    let files = files(&root);
+    (root, files)
+}
+
 /// Every file of a scan directory, by path relative to it, with its bytes.
 fn files(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for dir in [root.to_owned(), root.join("frames")] {
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_file() {
-                let rel = p.strip_prefix(root).unwrap().display().to_string();
-                out.push((rel, std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
+    super::example::scan_files(root).unwrap()
 }
 
 #[test]
@@ -155,14 +152,7 @@ fn a_good_bag_becomes_a_scan_with_interpolated_poses_depth_colour_and_reads() {
 #[test]
 fn an_unsorted_bag_and_compressed_bags_give_the_same_scan() {
     let rec = example_recording();
-    let (sorted, r) = import(
-        "sorted",
-        &rec,
-        BagCompression::None,
-        &ImportOptions::default(),
-    );
-    r.unwrap();
-    let want = files(&sorted);
+    let (sorted, want) = reference_scan("sorted", &rec);
     let mut shuffled = rec.clone();
     shuffled.messages.reverse();
     shuffled.messages.swap(1, 7);
@@ -394,4 +384,166 @@ fn a_corrupt_bag_or_a_bad_rfid_line_is_an_error_not_a_panic() {
             && e.contains("\"high\""),
         "{e}"
     );
+}
+
+/// Which file of a split bag a message goes to.
+type FileOf<'a> = dyn Fn(&RecordedMessage) -> usize + 'a;
+
+/// The example's first `/tf` stamp, nanoseconds.
+const EXAMPLE_T0_NS: i64 = super::example::EXAMPLE_T0.0;
+
+/// Writes `rec` as a split bag `DIR/run/run_K.mcap` (K below `files`, each message in
+/// `file_of`'s file), with a `metadata.yaml` listing them in `listed` order when given.
+fn split_bag(
+    name: &str,
+    rec: &ExampleRecording,
+    files: usize,
+    file_of: impl Fn(&RecordedMessage) -> usize,
+    listed: Option<&[usize]>,
+) -> PathBuf {
+    let dir = temp_dir(name);
+    let bag = dir.join("run");
+    std::fs::create_dir(&bag).unwrap();
+    let parts = rec
+        .to_split_mcap(BagCompression::Zstd, files, file_of)
+        .unwrap();
+    for (k, bytes) in parts.iter().enumerate() {
+        std::fs::write(bag.join(format!("run_{k}.mcap")), bytes).unwrap();
+    }
+    if let Some(order) = listed {
+        let names: Vec<String> = order.iter().map(|k| format!("run_{k}.mcap")).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        std::fs::write(
+            bag.join("metadata.yaml"),
+            super::writer::rosbag2_metadata_yaml(&names),
+        )
+        .unwrap();
+    }
+    bag
+}
+
+fn import_dir(bag: &Path) -> Result<super::ImportReport, BagError> {
+    let template = ScanTemplate::parse(&bag.join("template.toml"), TEMPLATE).unwrap();
+    import_bag(
+        bag,
+        Some(&template),
+        &bag.parent().unwrap().join("scan"),
+        &ImportOptions::default(),
+    )
+}
+
+#[test]
+fn a_split_bag_reads_as_the_one_file_it_was_split_from() {
+    let rec = example_recording();
+    let (one, want) = reference_scan("unsplit", &rec);
+    // As `ros2 bag record --max-bag-size` splits: by log time, here between the second and
+    // third depth frames (so the first two frames interpolate between a /tf sample in the
+    // first file and one in the second).
+    let mid = (EXAMPLE_T0_NS + 1_000_000_000) as u64;
+    let by_time = |m: &RecordedMessage| usize::from(m.log_time_ns > mid);
+    // Every transform in the second file, every image (and the rest) in the first.
+    let tf_apart = |m: &RecordedMessage| usize::from(m.topic.starts_with("/tf"));
+    // Without metadata.yaml: name order; with one, its order, whichever it is.
+    let cases: [(&str, &FileOf<'_>, Option<&[usize]>); 4] = [
+        ("split-listed", &by_time, Some(&[0, 1])),
+        ("split-unlisted", &by_time, None),
+        ("tf-apart", &tf_apart, Some(&[0, 1])),
+        ("tf-apart-listed-first", &tf_apart, Some(&[1, 0])),
+    ];
+    for (name, file_of, listed) in cases {
+        let bag = split_bag(name, &rec, 2, file_of, listed);
+        let report = import_dir(&bag).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((report.frames, report.rfid_reads), (4, 3), "{name}");
+        let root = bag.parent().unwrap().join("scan");
+        assert_eq!(files(&root), want, "{name}");
+        std::fs::remove_dir_all(bag.parent().unwrap()).ok();
+    }
+    // The split really is in the middle of the image stream, and the files hold what the
+    // cases say.
+    let parts = rec.to_split_mcap(BagCompression::None, 2, by_time).unwrap();
+    let depth_in = |bytes: &[u8]| {
+        mcap::MessageStream::new(bytes)
+            .unwrap()
+            .filter(|m| m.as_ref().unwrap().channel.topic == DEPTH)
+            .count()
+    };
+    assert_eq!((depth_in(&parts[0]), depth_in(&parts[1])), (2, 2));
+    std::fs::remove_dir_all(one.parent().unwrap()).ok();
+}
+
+#[test]
+fn a_file_a_split_bag_lists_that_is_missing_or_corrupt_is_named() {
+    let rec = example_recording();
+    let by_half = |m: &RecordedMessage| usize::from(m.log_time_ns > (EXAMPLE_T0_NS as u64));
+    // metadata.yaml lists a third file that is not there.
+    let bag = split_bag("missing", &rec, 2, by_half, Some(&[0, 1]));
+    std::fs::write(
+        bag.join("metadata.yaml"),
+        super::writer::rosbag2_metadata_yaml(&["run_0.mcap", "run_1.mcap", "run_2.mcap"]),
+    )
+    .unwrap();
+    let e = import_dir(&bag).unwrap_err();
+    assert!(matches!(e, BagError::ListedFile { index: 2, .. }), "{e:?}");
+    let e = e.to_string();
+    assert!(
+        e.contains("run/run_2.mcap")
+            && e.contains("metadata.yaml")
+            && e.contains("relative_file_paths[2]"),
+        "{e}"
+    );
+    assert!(!bag.parent().unwrap().join("scan").exists());
+    // The second file cut short: the error names it, not the first.
+    let bytes = std::fs::read(bag.join("run_1.mcap")).unwrap();
+    std::fs::write(bag.join("run_1.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(
+        bag.join("metadata.yaml"),
+        super::writer::rosbag2_metadata_yaml(&["run_0.mcap", "run_1.mcap"]),
+    )
+    .unwrap();
+    let e = import_dir(&bag).unwrap_err().to_string();
+    assert!(
+        e.contains("run/run_1.mcap") && e.contains("not a readable MCAP file"),
+        "{e}"
+    );
+    // A bad message in the second file names that file.
+    std::fs::write(bag.join("run_1.mcap"), &bytes).unwrap();
+    let mut bad = rec.clone();
+    bad.edit_images(DEPTH, |i| {
+        if i.header.stamp.0 > EXAMPLE_T0_NS {
+            i.encoding = "8UC3".into()
+        }
+    })
+    .unwrap();
+    for (k, part) in bad
+        .to_split_mcap(BagCompression::Zstd, 2, by_half)
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        std::fs::write(bag.join(format!("run_{k}.mcap")), part).unwrap();
+    }
+    let e = import_dir(&bag).unwrap_err().to_string();
+    assert!(
+        e.contains("run/run_1.mcap") && e.contains("field `encoding` = \"8UC3\""),
+        "{e}"
+    );
+    // A directory without MCAP files, or with only a sqlite3 bag's metadata.
+    let empty = bag.parent().unwrap().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let e = import_dir(&empty).unwrap_err().to_string();
+    assert!(
+        e.contains("empty") && e.contains("*.mcap") && e.contains("ros2 bag convert"),
+        "{e}"
+    );
+    std::fs::write(
+        empty.join("metadata.yaml"),
+        "rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n  relative_file_paths:\n    - empty_0.db3\n",
+    )
+    .unwrap();
+    let e = import_dir(&empty).unwrap_err().to_string();
+    assert!(
+        e.contains("metadata.yaml") && e.contains("\"sqlite3\""),
+        "{e}"
+    );
+    std::fs::remove_dir_all(bag.parent().unwrap()).ok();
 }

@@ -1,6 +1,7 @@
 //! Writing ROS 2 bags (MCAP, as rosbag2 writes them: profile `ros2`, schemas `ros2msg`,
 //! messages `cdr`), for tests and tools that need a recording without a robot. Messages are
-//! written in the order given, so an unsorted bag is one written out of log-time order.
+//! written in the order given, so an unsorted bag is one written out of log-time order; a split
+//! bag is several of them with a [`rosbag2_metadata_yaml`].
 
 use super::messages::{CameraInfo, Image, TfMessage, schema, string_to_cdr};
 use std::collections::{BTreeMap, HashMap};
@@ -133,4 +134,21 @@ impl BagWriter {
         self.writer.finish()?;
         Ok(self.writer.into_inner().into_inner())
     }
+}
+
+/// The `metadata.yaml` of a rosbag2 bag of MCAP `files` (names relative to the bag
+/// directory), with the keys `fusebot import-bag` reads ([`super::files`]) in the layout
+/// `ros2 bag record` writes: for building split bags in tests and tools.
+pub fn rosbag2_metadata_yaml(files: &[&str]) -> String {
+    let mut text = String::from(
+        "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n",
+    );
+    for f in files {
+        text.push_str(&format!("    - {f}\n"));
+    }
+    text.push_str("  files:\n");
+    for f in files {
+        text.push_str(&format!("    - path: {f}\n"));
+    }
+    text
 }
