@@ -333,7 +333,8 @@ pub fn run_config(
 
 /// The grasp-map estimator of `config`, which is made effective as `fusebot` makes it: the
 /// analytic model when asked for or when `needs_quality` is false, else GG-CNN with its
-/// weights (`perception.weights`, else `$FUSEBOT_MODELS`) found and recorded.
+/// weights (`perception.weights`, else `$FUSEBOT_MODELS`, else the per-user models directory)
+/// found and recorded.
 pub fn configured_estimator(
     config: &mut RunConfig,
     needs_quality: bool,
@@ -354,7 +355,8 @@ pub fn configured_estimator(
 /// returns the document `decision.json` holds (docs/formats.md, "decision.json"), as a dict.
 /// `frame`: the frame to plan on (default: the last); `config`: a run configuration file;
 /// `analytic`: the analytic grasp maps instead of GG-CNN; `models`: the GG-CNN models
-/// directory or file (default: `$FUSEBOT_MODELS`); `tau`, `gamma`: as `--tau`, `--gamma`.
+/// directory or file (default: `$FUSEBOT_MODELS`, else the per-user models directory that
+/// `fusebot models fetch ggcnn-cornell` fills); `tau`, `gamma`: as `--tau`, `--gamma`.
 /// Warnings (a frame without colour, tags not localized) are issued as Python warnings. The
 /// GIL is released while it plans.
 #[pyfunction]

@@ -198,7 +198,7 @@ fn raised_or(raised: &RaisedSlot, err: PyErr) -> PyErr {
 /// `policy`: a built-in policy's name (`"fusebot"`, `"xray"`, …, `"oracle"`) or a
 /// `fusebot.Policy` whose `choose(observation)` decides. Settings as `fusebot run`'s:
 /// `config` (a run configuration file), `analytic` (analytic grasp maps), `models` (GG-CNN
-/// weights, default `$FUSEBOT_MODELS`). Returns `{"result": ..., "log": [...]}`: the step log
+/// weights, default `$FUSEBOT_MODELS`, else the per-user models directory). Returns `{"result": ..., "log": [...]}`: the step log
 /// `fusebot run` writes to `log.jsonl` (header, one record per step, the result), parsed. A
 /// Python policy's exception is raised again here. The GIL is released while the simulator
 /// runs (and taken back for each `choose`).

@@ -6,7 +6,9 @@ use crate::errors::{bad, fusebot_error};
 use crate::rf::workspace_from;
 use fusebot_core::Observation;
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator, GraspMaps};
-use fusebot_core::vision::{DepthSegmenter, SegmentParams, Segmenter, weights_in};
+use fusebot_core::vision::{
+    DepthSegmenter, SegmentParams, Segmenter, first_weights, user_models_dir, weights_in,
+};
 use numpy::ndarray::IxDyn;
 use numpy::{PyArray, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
@@ -17,8 +19,8 @@ use std::path::PathBuf;
 /// the `fusebot` command.
 pub const MODELS_ENV: &str = "FUSEBOT_MODELS";
 
-/// The grasp-map estimator: `"analytic"` (no weights), or `"ggcnn"` with the weights in
-/// `models` (a models directory or the file), else in `$FUSEBOT_MODELS`.
+/// The grasp-map estimator: `"analytic"` (no weights), or `"ggcnn"` with the weights of
+/// [`ggcnn_weights`].
 pub fn estimator(model: &str, models: Option<PathBuf>) -> PyResult<GraspEstimator> {
     match model {
         "analytic" => Ok(GraspEstimator::Analytic(AnalyticParams::default())),
@@ -29,7 +31,9 @@ pub fn estimator(model: &str, models: Option<PathBuf>) -> PyResult<GraspEstimato
     }
 }
 
-/// The GG-CNN weights file: `models` (a directory or the file), else `$FUSEBOT_MODELS`.
+/// The GG-CNN weights file: `models` (a directory or the file), else `$FUSEBOT_MODELS`, else
+/// the per-user models directory that `fusebot models fetch ggcnn-cornell` fills. A place
+/// named that holds no weights is an error, as for the command.
 pub fn ggcnn_weights(models: Option<PathBuf>) -> PyResult<PathBuf> {
     let place = models.or_else(|| {
         std::env::var_os(MODELS_ENV)
@@ -37,9 +41,17 @@ pub fn ggcnn_weights(models: Option<PathBuf>) -> PyResult<PathBuf> {
             .map(PathBuf::from)
     });
     let Some(place) = place else {
+        let user = user_models_dir();
+        if let Some(file) = first_weights(user.clone()) {
+            return Ok(file);
+        }
         return Err(bad(format!(
-            "GG-CNN weights: none given: pass models=DIR, set ${MODELS_ENV}, or use the \
-             analytic grasp model (`fusebot models fetch ggcnn-cornell` fetches the weights)"
+            "GG-CNN weights: none given and none in {}: run `fusebot models fetch ggcnn-cornell`, \
+             pass models=DIR, set ${MODELS_ENV}, or use the analytic grasp model",
+            user.map_or_else(
+                || "the per-user models directory (this platform has none)".to_owned(),
+                |u| u.display().to_string()
+            )
         )));
     };
     let file = weights_in(&place);
@@ -104,7 +116,8 @@ pub fn segment<'py>(
 /// Grasp maps of one frame: `{"quality", "angle", "width"}` float32 `(h, w)` (quality in
 /// [0, 1]; closing-axis angle in radians, the image's `(cos θ, −sin θ)` in `(u, v)`; opening
 /// in pixels) and `"model"`. `model`: `"analytic"` (top-down heights, no weights; the default)
-/// or `"ggcnn"` (weights from `models`, else `$FUSEBOT_MODELS`). `color` (uint8 `(h, w, 3)`)
+/// or `"ggcnn"` (weights from `models`, else `$FUSEBOT_MODELS`, else the per-user models directory
+/// that `fusebot models fetch ggcnn-cornell` fills). `color` (uint8 `(h, w, 3)`)
 /// is optional. The GIL is released while the maps are computed.
 #[pyfunction]
 #[pyo3(signature = (depth, K, T, color = None, model = "analytic", models = None))]

@@ -68,3 +68,24 @@ def test_bad_reads_name_the_column(tmp_path):
         fusebot.localize(reads, ([-0.4, -0.4, 0.0], [0.4, 0.4, 0.3], 0.025))
     with pytest.raises(fusebot.FusebotError, match="antenna_z"):
         fusebot.localize({k: v for k, v in reads.items() if k != "antenna_z"}, ([-0.4, -0.4, 0.0], [0.4, 0.4, 0.3], 0.025))
+
+
+def test_without_weights_ggcnn_looks_in_the_per_user_models_directory(monkeypatch, tmp_path):
+    """After `fusebot models fetch ggcnn-cornell` (which fills the per-user models directory)
+    the package finds the weights with nothing named; before it, the error says what to run."""
+    monkeypatch.delenv("FUSEBOT_MODELS", raising=False)
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    user = tmp_path / "data" / "fusebot" / "models"
+    depth = np.full((24, 32), 0.5, dtype=np.float32)
+    K = np.array([[30.0, 0, 16], [0, 30.0, 12], [0, 0, 1]])
+    T = np.eye(4)
+    with pytest.raises(fusebot.FusebotError) as e:
+        fusebot.grasp_maps(depth, K, T, model="ggcnn")
+    assert "fusebot models fetch ggcnn-cornell" in str(e.value), e.value
+    assert str(user) in str(e.value), e.value
+    # A file where fetch puts the weights is the one read (this one is not safetensors).
+    user.mkdir(parents=True)
+    (user / "ggcnn_cornell.safetensors").write_bytes(b"not weights")
+    with pytest.raises(fusebot.FusebotError) as e:
+        fusebot.grasp_maps(depth, K, T, model="ggcnn")
+    assert str(user / "ggcnn_cornell.safetensors") in str(e.value), e.value

@@ -11,6 +11,7 @@
 //! message about missing weights names the command that fetches them ([`FETCH_COMMAND`]).
 
 use crate::exit::BadInput;
+pub use fusebot_core::vision::ggcnn::user_models_dir;
 use fusebot_core::vision::ggcnn::{WEIGHTS_FILE, first_weights, weights_in};
 use std::path::{Path, PathBuf};
 
@@ -19,13 +20,6 @@ pub const MODELS_ENV: &str = "FUSEBOT_MODELS";
 
 /// The command that downloads the GG-CNN weights into the per-user models directory.
 pub const FETCH_COMMAND: &str = "fusebot models fetch ggcnn-cornell";
-
-/// The per-user models directory: `fusebot/models` in the platform's per-user data directory
-/// (`$XDG_DATA_HOME`, else `~/.local/share`, on Linux; `~/Library/Application Support` on
-/// macOS; `%APPDATA%` on Windows). `None` when the platform has none (no home directory).
-pub fn user_models_dir() -> Option<PathBuf> {
-    dirs::data_dir().map(|d| d.join("fusebot").join("models"))
-}
 
 /// The outcome of the search.
 #[derive(Debug, Clone, PartialEq)]

@@ -645,6 +645,15 @@ pub fn weights_in(dir_or_file: &Path) -> PathBuf {
     }
 }
 
+/// The per-user models directory, where `fusebot models fetch` puts the weights and where the
+/// command and the Python package look after a place named explicitly and `$FUSEBOT_MODELS`:
+/// `fusebot/models` in the platform's per-user data directory (`$XDG_DATA_HOME`, else
+/// `~/.local/share`, on Linux; `~/Library/Application Support` on macOS; `%APPDATA%` on
+/// Windows). `None` when the platform has none (no home directory).
+pub fn user_models_dir() -> Option<PathBuf> {
+    dirs::data_dir().map(|d| d.join("fusebot").join("models"))
+}
+
 /// The weights file of the first of `places` (models directories or weights files, in the
 /// caller's order of preference) that holds one ([`weights_in`]); `None` if none does.
 pub fn first_weights(places: impl IntoIterator<Item = PathBuf>) -> Option<PathBuf> {

@@ -53,7 +53,7 @@ pub mod target_size;
 pub use config::VisionSettings;
 pub use detect::{TargetColor, TargetDetection, detect_target};
 pub use error::VisionError;
-pub use ggcnn::{GgCnn, RawOutput, first_weights, weights_in};
+pub use ggcnn::{GgCnn, RawOutput, first_weights, user_models_dir, weights_in};
 pub use grasp::{AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel};
 pub use segment::{
     DepthSegmenter, InstanceMasks, MaskSource, PixelRect, SegmentParams, Segmenter, TablePlane,
