@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Runs every fuzz target in fuzz/ for SECONDS seconds each (default 600), one after another,
-# starting from the committed seeds in fuzz/corpus/<target>/. What libFuzzer finds goes to a
+# Runs every fuzz target in fuzz/ (every [[bin]] of fuzz/Cargo.toml, as `cargo fuzz list` gives
+# them: the scan-directory readers, torch_checkpoint and ros2_messages) for SECONDS seconds
+# each (default 600), one after another, starting from the committed seeds in
+# fuzz/corpus/<target>/. What libFuzzer finds goes to a
 # scratch corpus (FUZZ_WORK, default fuzz/target/work/<target>), so the seeds stay as
 # committed; a crash stops the script with its input in fuzz/artifacts/<target>/.
 #

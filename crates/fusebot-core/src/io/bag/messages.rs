@@ -342,6 +342,96 @@ mod tests {
         assert_eq!(string_data(&string_to_cdr("a,b\nc")).unwrap(), "a,b\nc");
     }
 
+    /// The seeds of the `ros2_messages` fuzz target (`fuzz/corpus/ros2_messages/`): valid
+    /// messages of every type read, by file name.
+    fn fuzz_seeds() -> Vec<(String, Vec<u8>)> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fuzz/corpus/ros2_messages");
+        let mut seeds: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+            .map(|e| {
+                let p = e.unwrap().path();
+                let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                (name, std::fs::read(&p).unwrap())
+            })
+            .collect();
+        seeds.sort();
+        seeds
+    }
+
+    /// Runs every decoder on `bytes`; whether each decoded.
+    fn decode_all(bytes: &[u8]) -> [bool; 4] {
+        [
+            Image::from_cdr(bytes).is_ok(),
+            CameraInfo::from_cdr(bytes).is_ok(),
+            TfMessage::from_cdr(bytes).is_ok(),
+            string_data(bytes).is_ok(),
+        ]
+    }
+
+    #[test]
+    fn the_fuzz_seeds_are_valid_messages_of_every_type() {
+        let seeds = fuzz_seeds();
+        for (prefix, decoder) in [("image", 0), ("camera_info", 1), ("tf", 2), ("string", 3)] {
+            let of_type: Vec<_> = seeds.iter().filter(|(n, _)| n.contains(prefix)).collect();
+            assert!(of_type.len() >= 2, "fewer than two {prefix} seeds");
+            for (name, bytes) in of_type {
+                assert!(decode_all(bytes)[decoder], "{name} does not decode");
+            }
+        }
+    }
+
+    #[test]
+    fn every_truncation_of_a_message_is_an_error_of_its_decoder() {
+        for (name, bytes) in fuzz_seeds() {
+            let decoder = ["image", "camera_info", "tf", "string"]
+                .iter()
+                .position(|p| name.contains(p))
+                .unwrap();
+            for n in 0..bytes.len() {
+                // A camera info's binning and region of interest are not read, and trailing
+                // bytes of any message are ignored, so only cuts before the last field count.
+                if decoder == 1 && n >= bytes.len() - 25 {
+                    continue;
+                }
+                assert!(
+                    !decode_all(&bytes[..n])[decoder],
+                    "{name} cut to {n} of {} bytes decodes",
+                    bytes.len()
+                );
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn random_bytes_decode_to_a_message_or_an_error(
+            bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..512),
+            header in 0usize..3,
+        ) {
+            // With a valid CDR header half the time, so the decoders get past it.
+            let mut bytes = bytes;
+            if header > 0 && bytes.len() >= 4 {
+                bytes[..4].copy_from_slice(if header == 1 { &[0, 1, 0, 0] } else { &[0, 0, 0, 0] });
+            }
+            let _ = decode_all(&bytes);
+        }
+
+        #[test]
+        fn corrupted_seeds_decode_to_a_message_or_an_error(
+            seed in 0usize..64,
+            flips in proptest::collection::vec((0usize..4096, proptest::num::u8::ANY), 1..8),
+        ) {
+            let seeds = fuzz_seeds();
+            let mut bytes = seeds[seed % seeds.len()].1.clone();
+            for (at, v) in flips {
+                let n = bytes.len();
+                bytes[at % n] = v;
+            }
+            let _ = decode_all(&bytes);
+        }
+    }
+
     #[test]
     fn a_tf_message_with_a_huge_count_is_refused_before_allocating() {
         let mut w = CdrWriter::new();
