@@ -22,10 +22,16 @@ dims_m = [0.1, 0.06, 0.05]
 """
 
 
-def readme_example() -> str:
+def readme_examples() -> list:
+    """The ```python blocks of the README's Python section, in order."""
     text = (REPO / "README.md").read_text()
     section = text[text.index("## Python\n") :]
-    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    section = section[: section.index("\n## ", 1)]
+    return re.findall(r"```python\n(.*?)```", section, re.S)
+
+
+def readme_example() -> str:
+    return readme_examples()[0]
 
 
 def test_the_readme_example_goes_from_a_bag_to_a_plan(cli, tmp_path):
@@ -54,3 +60,31 @@ def test_the_readme_example_goes_from_a_bag_to_a_plan(cli, tmp_path):
     else:
         want = f"no grasp: {d['reason']}"
     assert p.stdout.splitlines()[-1] == want, p.stdout
+
+
+def test_the_readme_frames_and_policy_examples_run_on_a_simulated_scan(tmp_path, monkeypatch):
+    """The README's other two Python blocks, as written: frames of one's own (here a simulated
+    scan's depth, K and pose, the only names the block leaves to the reader) and a policy
+    written in Python, run by the simulator."""
+    frames, policy = readme_examples()[1:3]
+    monkeypatch.chdir(tmp_path)
+    from fusebot import sim
+
+    simulated = sim.Scenario("default", seed=1).render(tmp_path / "given")
+    names = {
+        "fusebot": fusebot,
+        "np": __import__("numpy"),
+        "depth": simulated.depth(0),
+        "K": simulated.K,
+        "T_world_camera": simulated.pose(0),
+    }
+    exec(compile(frames, "README.md (frames)", "exec"), names)
+    assert names["vis"].frames == 1 and (tmp_path / "vis.npy").is_file()
+    assert names["labels"].dtype.name == "uint16"
+    assert set(names["maps"]) >= {"quality", "angle", "width"}
+    out = __import__("io").StringIO()
+    monkeypatch.setattr(sys, "stdout", out)
+    exec(compile(policy, "README.md (policy)", "exec"), {"fusebot": fusebot})
+    monkeypatch.undo()
+    assert out.getvalue().split()[0] in ("True", "False"), out.getvalue()
+    assert (tmp_path / "SIMSCAN" / "scan.toml").is_file()
