@@ -62,4 +62,4 @@ pub use segment::{
 };
 pub use settings::VisionSettings;
 pub use target_size::{SightTest, check_target_size};
-pub use weights::{first_weights, weights_in};
+pub use weights::{first_weights, user_models_dir, weights_in};
