@@ -5,17 +5,18 @@
 use crate::errors::{bad, fusebot_error};
 use crate::policy::{PythonPolicy, RaisedSlot};
 use crate::scan::{Scan, configured_estimator, json_lines, run_config};
+use fusebot_bench::contender::{CONTENDER_NAMES, Contender};
+use fusebot_bench::runner::{BenchOptions, Trial, run_trial_with};
+use fusebot_bench::suite::{resolve_scenario, suite_cells};
 use fusebot_core::config::{GraspScoringKind, RunConfig};
 use fusebot_core::grasp_success::GraspSuccessModel;
 use fusebot_core::io::{self, Outputs};
 use fusebot_core::policy::{GraspScoring, Perceiver};
-use fusebot_sim::bench::runner::{BenchOptions, Trial, run_trial_with};
-use fusebot_sim::bench::suite::{resolve_scenario, suite_cells};
 use fusebot_sim::episode::EpisodeLog;
 use fusebot_sim::output::{RfidKind, stage_scan_dir};
 use fusebot_sim::{
-    Burial, CONTENDER_NAMES, Contender, FaultSpec, ScenarioSpec, SearchSettings, SimError,
-    Simulator, run_episode as sim_run_episode,
+    Burial, FaultSpec, ScenarioSpec, SearchSettings, SimError, Simulator,
+    run_episode as sim_run_episode,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -1,20 +1,16 @@
 //! One closed-loop search in the simulator: the core's search loop
 //! ([`fusebot_core::search::run_search`], paper Algorithm 1) on a [`Simulator`], which
-//! implements [`Robot`], with a [`Contender`]: a robot-side policy or the ground-truth
-//! [`Oracle`] (a lower bound, labelled as such everywhere; the only contender that reads the
-//! simulator's truth).
+//! implements [`Robot`], with any [`Chooser`] of the simulator: a robot-side policy (every
+//! `Box<dyn Policy>` is one), or a chooser that also reads the simulator's ground truth, such
+//! as the benchmark's oracle (`fusebot_bench::oracle`, a lower bound).
 
 use crate::error::SimError;
-use crate::oracle::Oracle;
 use crate::scenario::ScenarioSpec;
 use crate::sim::Simulator;
 use fusebot_core::TopDownGrasp;
 use fusebot_core::io::TargetSpec;
-use fusebot_core::policy::{
-    Belief, Decision, POLICY_NAMES, Perceiver, Policy, PolicyError, PolicySettings, Step,
-};
+use fusebot_core::policy::Perceiver;
 use fusebot_core::search::{Chooser, GraspReport, Robot, RobotScan, Workspace, run_search};
-use fusebot_core::vision::GraspEstimator;
 use fusebot_core::{CameraPose, Catalog, Intrinsics, Observation};
 use nalgebra::Vector3;
 
@@ -27,118 +23,6 @@ pub use fusebot_core::search::{
 
 /// An error while running an episode in the simulator.
 pub type EpisodeError = fusebot_core::search::SearchError<SimError>;
-
-/// Who chooses the grasps: a policy, or the ground-truth oracle (a lower bound).
-pub enum Contender {
-    /// A robot-side policy.
-    Policy(Box<dyn Policy>),
-    /// The oracle; reads the simulator's ground truth.
-    Oracle(Oracle),
-}
-
-/// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
-pub const CONTENDER_NAMES: [&str; 10] = [
-    POLICY_NAMES[0],
-    POLICY_NAMES[1],
-    POLICY_NAMES[2],
-    POLICY_NAMES[3],
-    POLICY_NAMES[4],
-    POLICY_NAMES[5],
-    POLICY_NAMES[6],
-    POLICY_NAMES[7],
-    POLICY_NAMES[8],
-    Oracle::NAME,
-];
-
-impl Contender {
-    /// A contender by name (see [`CONTENDER_NAMES`]); `seed` drives the random policy.
-    pub fn by_name(name: &str, seed: u64) -> Option<Self> {
-        Self::by_name_with(name, seed, &PolicySettings::default())
-    }
-
-    /// A contender by name with the given policy settings.
-    pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<Self> {
-        if name == Oracle::NAME {
-            return Some(Self::Oracle(Oracle::default()));
-        }
-        fusebot_core::policy::by_name_with(name, seed, settings).map(Self::Policy)
-    }
-
-    /// The same contender; an oracle among them scores its grasps' map quality itself with
-    /// `perceiver`'s analytic model (the value the step's maps would give), so that a search
-    /// with `perceiver` computes no grasp maps for it. Policies, and an oracle beside GG-CNN,
-    /// are returned as they are.
-    pub fn scoring_maps_like(self, perceiver: &Perceiver) -> Self {
-        match (self, perceiver.estimator()) {
-            (Self::Oracle(_), GraspEstimator::Analytic(p)) => {
-                Self::Oracle(Oracle::with_analytic_maps(p.clone()))
-            }
-            (c, _) => c,
-        }
-    }
-
-    /// Its name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Policy(p) => Policy::name(p.as_ref()),
-            Self::Oracle(_) => Oracle::NAME,
-        }
-    }
-}
-
-impl std::fmt::Debug for Contender {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl Chooser<Simulator> for Contender {
-    fn name(&self) -> &'static str {
-        Contender::name(self)
-    }
-
-    fn view(
-        &mut self,
-        sim: &Simulator,
-        belief: &Belief,
-        home: &CameraPose,
-    ) -> Result<CameraPose, PolicyError> {
-        match self {
-            Self::Policy(p) => Chooser::<Simulator>::view(p, sim, belief, home),
-            Self::Oracle(o) => Ok(o.view(sim, home)),
-        }
-    }
-
-    fn decide(&mut self, sim: &Simulator, step: &Step<'_>) -> Result<Decision, PolicyError> {
-        match self {
-            Self::Policy(p) => Chooser::<Simulator>::decide(p, sim, step),
-            Self::Oracle(o) => Ok(o.decide(sim, step)),
-        }
-    }
-
-    fn uses_scan(&self) -> bool {
-        match self {
-            Self::Policy(p) => Policy::uses_scan(p.as_ref()),
-            Self::Oracle(_) => true,
-        }
-    }
-
-    fn looks_from_home_for_target(&self) -> bool {
-        match self {
-            Self::Policy(p) => Policy::looks_from_home_for_target(p.as_ref()),
-            Self::Oracle(_) => false,
-        }
-    }
-
-    /// The oracle logs the maps' quality of its grasps; it reads the maps unless it scores
-    /// them itself ([`Contender::scoring_maps_like`]).
-    fn reads_grasp_maps(&self) -> bool {
-        match self {
-            Self::Policy(p) => Policy::reads_grasp_maps(p.as_ref()),
-            Self::Oracle(o) => o.reads_grasp_maps(),
-        }
-    }
-}
 
 /// The simulator as the search loop's robot: the square scan, frames from any pose, top-down
 /// grasps decided by its geometry and physics.
@@ -213,13 +97,13 @@ pub fn home_pose(spec: &ScenarioSpec) -> CameraPose {
     CameraPose::looking_down(Vector3::new(0.0, 0.0, spec.scan.height_m))
 }
 
-/// Runs one episode of `contender` on the scene of `spec` (its seed). The simulator executes
+/// Runs one episode of `chooser` on the scene of `spec` (its seed). The simulator executes
 /// the grasps with the gripper the perceiver plans for ([`Perceiver::gripper`]): one gripper,
-/// as on a real robot. The same spec, contender and perceiver give the same decisions and the
+/// as on a real robot. The same spec, chooser and perceiver give the same decisions and the
 /// same result (apart from compute timings).
-pub fn run_episode(
+pub fn run_episode<C: Chooser<Simulator> + ?Sized>(
     spec: &ScenarioSpec,
-    contender: &mut Contender,
+    chooser: &mut C,
     perceiver: &Perceiver,
     settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
@@ -227,18 +111,18 @@ pub fn run_episode(
     let sim = Simulator::new(spec)
         .and_then(|s| s.with_gripper(perceiver.gripper().clone()))
         .map_err(EpisodeError::Robot)?;
-    run_episode_in(sim, contender, perceiver, settings, observer)
+    run_episode_in(sim, chooser, perceiver, settings, observer)
 }
 
 /// Runs one episode in a scene already built (e.g. [`Simulator::arranged`]).
-pub fn run_episode_in(
+pub fn run_episode_in<C: Chooser<Simulator> + ?Sized>(
     mut sim: Simulator,
-    contender: &mut Contender,
+    chooser: &mut C,
     perceiver: &Perceiver,
     settings: &SearchSettings,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<EpisodeResult, EpisodeError> {
-    run_search(&mut sim, contender, perceiver, settings, observer)
+    run_search(&mut sim, chooser, perceiver, settings, observer)
 }
 
 /// The simulator's reason for an empty grasp, as a short name.

@@ -28,7 +28,7 @@ use rand::Rng;
 use rapier3d::glamx::Vec3;
 
 /// What the jaws hold when a grasp would lift an item (slip aside): ground truth, for the
-/// simulator's physics and the oracle.
+/// simulator's physics and [`Simulator::would_hold`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Hold {
     /// The object index the grasp takes.
@@ -227,9 +227,15 @@ impl Simulator {
         Ok(outcome)
     }
 
+    /// The id of the item `grasp` would hold by the simulator's geometry alone (slip aside), or
+    /// why it would lift nothing: [`Simulator::execute`]'s checks without executing anything.
+    /// Ground truth: the oracle plans with it; a policy must not see it.
+    pub fn would_hold(&self, grasp: &TopDownGrasp) -> Result<u16, GraspFailure> {
+        self.check(grasp).map(|hold| self.objects[hold.index].id)
+    }
+
     /// What a grasp would meet, by the simulator's geometry alone: what it would hold, or why it
-    /// cannot lift anything (slip aside). Changes nothing; the oracle uses it to plan (ground
-    /// truth).
+    /// cannot lift anything (slip aside). Changes nothing.
     pub(crate) fn check(&self, grasp: &TopDownGrasp) -> Result<Hold, GraspFailure> {
         let (cx, cy) = (grasp.centre_world.x, grasp.centre_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {

@@ -2,7 +2,9 @@
 //!
 //! The simulator FuseBot's benchmark runs on: piles of rigid items on a table (rapier3d), a
 //! D415-like RGB-D camera and an RFID reader on the wrist, a top-down parallel-jaw gripper whose
-//! grasps succeed or fail by geometry, and a motion-time model.
+//! grasps succeed or fail by geometry, and a motion-time model. Only the world: the
+//! benchmark's suites, runner, records and reports and the ground-truth oracle are
+//! `fusebot-bench`'s.
 //!
 //! Frames and units (DESIGN.md §3): metres, radians, seconds; world frame right-handed, z up,
 //! table top at z = 0, gravity −z; camera frame OpenCV; poses `T_world_camera`.
@@ -10,7 +12,9 @@
 //! A policy sees only what a robot would: [`Simulator::observe`] / [`Simulator::scan`]
 //! (images with poses and RFID reads), [`Simulator::catalog`], [`Simulator::target_spec`], and
 //! the [`GraspOutcome`] of [`Simulator::execute`]. The ground truth is behind
-//! [`Simulator::truth`] and [`Simulator::instances`].
+//! [`Simulator::truth`], [`Simulator::instances`] and the truth queries an oracle plans with
+//! ([`Simulator::would_hold`], [`Simulator::first_item_below`],
+//! [`Simulator::item_vertices_world`], [`Simulator::target_id`]).
 //!
 //! How a scene is drawn ([`Simulator::new`]): pile centres at least `table.pile_spacing_m`
 //! apart; the target first, resting on its largest face at (`deep`) or near (`paper`) the
@@ -52,7 +56,6 @@
 // `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod bench;
 mod burial;
 pub mod d4xx;
 pub mod dressing;
@@ -61,7 +64,6 @@ pub mod error;
 pub mod fault;
 pub mod grasp;
 pub mod mesh;
-pub mod oracle;
 pub mod output;
 pub mod physics;
 pub mod render;
@@ -74,14 +76,13 @@ pub mod truth;
 
 pub use dressing::{DressingSpec, SensorModel};
 pub use episode::{
-    CONTENDER_NAMES, Contender, EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult,
-    EpisodeRules, SearchSettings, StepRecord, StepView, run_episode, run_episode_in,
+    EpisodeError, EpisodeFailure, EpisodeObserver, EpisodeResult, EpisodeRules, SearchSettings,
+    StepRecord, StepView, run_episode, run_episode_in,
 };
 pub use error::SimError;
 pub use fault::{FaultSpec, FaultSpecError};
 pub use fusebot_core::TopDownGrasp;
 pub use grasp::{GraspFailure, GraspOutcome, Lifted};
-pub use oracle::Oracle;
 pub use robot::{MotionClock, ScanPlan};
 pub use scenario::{Burial, NearestTag, ScenarioSpec, ShapeKind};
 pub use shapes::ItemShape;

@@ -838,6 +838,36 @@ impl Simulator {
         self.objects[self.target].present
     }
 
+    /// The target's id (the value of its pixels in [`Simulator::instances`]; always 1).
+    /// Ground truth: for evaluation and oracle code only.
+    pub fn target_id(&self) -> u16 {
+        self.objects[self.target].id
+    }
+
+    /// The surface vertices of item `id` in the world frame at its body's pose now, metres, in
+    /// the physics' single precision; `None` for an id no item has. Ground truth: for
+    /// evaluation and oracle code only.
+    pub fn item_vertices_world(&self, id: u16) -> Option<Vec<[f32; 3]>> {
+        let o = self.objects.iter().find(|o| o.id == id)?;
+        let pose = self.physics.pose(o.body);
+        Some(
+            o.mesh
+                .vertices_in(&pose)
+                .into_iter()
+                .map(|v| v.to_array())
+                .collect(),
+        )
+    }
+
+    /// The id of the item a vertical line at world `(x, y)` (metres) meets first coming down
+    /// from above the scene; `None` when it meets only the table, a wall, or nothing. Ground
+    /// truth: for evaluation and oracle code only.
+    pub fn first_item_below(&self, x: f64, y: f64) -> Option<u16> {
+        self.first_below(x, y)
+            .filter(|(u, _)| *u != STATIC_USER_DATA)
+            .map(|(u, _)| self.objects[u as usize].id)
+    }
+
     /// The ground truth: object poses, which is the target, true tag positions. For evaluation
     /// and oracle code only; a policy must not see it.
     pub fn truth(&self) -> Truth {

@@ -1,13 +1,14 @@
-//! Closed-loop episodes on small fixed scenes: what every sensible policy does, the stopping
-//! rules, and determinism.
+//! Closed-loop episodes on small fixed scenes: the stopping rules, determinism, and the looks
+//! a policy asks for. (What every contender, the oracle among them, does on them is
+//! `fusebot-bench`'s `tests/contenders.rs`.)
 
-use fusebot_core::policy::{FuseBot, Perceiver};
+use fusebot_core::policy::{FuseBot, Perceiver, Policy};
 use fusebot_core::vision::VisionSettings;
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
 use fusebot_sim::episode::EpisodeLog;
 use fusebot_sim::{
-    ArrangedItem, CONTENDER_NAMES, Contender, EpisodeFailure, EpisodeRules, ItemShape,
-    ScenarioSpec, SearchSettings, Simulator, run_episode, run_episode_in,
+    ArrangedItem, EpisodeFailure, EpisodeRules, ItemShape, ScenarioSpec, SearchSettings, Simulator,
+    run_episode, run_episode_in,
 };
 
 fn perceiver() -> Perceiver {
@@ -45,7 +46,7 @@ fn episode(
     policy: &str,
     rules: &EpisodeRules,
 ) -> (fusebot_sim::EpisodeResult, EpisodeLog) {
-    let mut c = Contender::by_name(policy, 5).unwrap();
+    let mut c = fusebot_core::policy::by_name(policy, 5).unwrap();
     let mut log = EpisodeLog::default();
     let settings = SearchSettings {
         rules: *rules,
@@ -54,23 +55,6 @@ fn episode(
     let r = run_episode_in(sim, &mut c, &perceiver(), &settings, &mut log).unwrap();
     log.finish(&r);
     (r, log)
-}
-
-#[test]
-fn a_target_under_one_box_takes_every_policy_two_actions() {
-    let spec = ScenarioSpec {
-        tagged: 0,
-        ..Default::default()
-    };
-    for name in CONTENDER_NAMES {
-        let (r, log) = episode(target_under_one_box(&spec), name, &EpisodeRules::default());
-        assert!(r.success, "{name}: {r:?}\n{}", log.text());
-        assert_eq!(r.actions, 2, "{name}: {}", log.text());
-        assert!(r.time_s > r.scan_time_s);
-        // Vision-only policies are not charged the square scan (paper Table II).
-        let vision_only = matches!(name, "xray" | "largest-first" | "random");
-        assert_eq!(r.scan_time_s == 0.0, vision_only, "{name}: {r:?}");
-    }
 }
 
 #[test]
@@ -91,10 +75,10 @@ fn fusebot_digs_in_the_untagged_pile_first() {
     // Both boxes are equally graspable; the analytic model rates them near τ = 0.8, one just
     // above and one just below, so τ is lowered here to test the scores alone (the τ rule has
     // its own tests in fusebot-core).
-    let mut c = Contender::Policy(Box::new(FuseBot {
+    let mut c: Box<dyn Policy> = Box::new(FuseBot {
         tau: 0.5,
         ..FuseBot::default()
-    }));
+    });
     let mut log = EpisodeLog::default();
     let r = run_episode_in(
         sim,
@@ -181,7 +165,7 @@ fn the_same_seed_gives_the_same_episode() {
         ..Default::default()
     };
     let run = |policy: &str| {
-        let mut c = Contender::by_name(policy, spec.seed).unwrap();
+        let mut c = fusebot_core::policy::by_name(policy, spec.seed).unwrap();
         let mut log = EpisodeLog::default();
         let rules = EpisodeRules {
             max_actions: 3,
@@ -273,7 +257,7 @@ struct LooksAway {
     look_from_home: bool,
 }
 
-impl fusebot_core::policy::Policy for LooksAway {
+impl Policy for LooksAway {
     fn name(&self) -> &'static str {
         "looks-away"
     }
@@ -310,7 +294,7 @@ fn looks_away(
     Vec<serde_json::Value>,
     EpisodeLog,
 ) {
-    let mut c = Contender::Policy(Box::new(LooksAway { look_from_home }));
+    let mut c: Box<dyn Policy> = Box::new(LooksAway { look_from_home });
     let mut log = EpisodeLog::default();
     let r = run_episode_in(
         sim,

@@ -5,10 +5,10 @@
 
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
+use fusebot_bench::error::BenchError;
+use fusebot_bench::lock::OutLock;
+use fusebot_bench::runner::{BenchOptions, Shard, merge, run_bench};
 use fusebot_sim::FaultSpec;
-use fusebot_sim::bench::error::BenchError;
-use fusebot_sim::bench::lock::OutLock;
-use fusebot_sim::bench::runner::{BenchOptions, Shard, merge, run_bench};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -163,7 +163,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .expect("a valid template")
         .progress_chars("=> "),
     );
-    let progress = |rec: &fusebot_sim::bench::record::TrialRecord, done: usize, total: usize| {
+    let progress = |rec: &fusebot_bench::record::TrialRecord, done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(format!(

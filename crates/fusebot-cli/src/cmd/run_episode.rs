@@ -9,15 +9,14 @@
 use super::recording::RecordingArgs;
 use super::search_args::SearchArgs;
 use crate::exit::BadInput;
+use fusebot_bench::contender::{CONTENDER_NAMES, Contender};
+use fusebot_bench::runner::{CONFIG_FILE, config_file_text};
 use fusebot_core::io::Outputs;
 use fusebot_core::io::png_image::stage_rgb_png;
 use fusebot_core::viz::step_picture;
 use fusebot_sim::SearchSettings;
-use fusebot_sim::bench::runner::{CONFIG_FILE, config_file_text};
 use fusebot_sim::episode::{Both, EpisodeLog};
-use fusebot_sim::{
-    CONTENDER_NAMES, Contender, EpisodeObserver, FaultSpec, ScenarioSpec, StepView, run_episode,
-};
+use fusebot_sim::{EpisodeObserver, FaultSpec, ScenarioSpec, StepView, run_episode};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `fusebot run`.
@@ -53,7 +52,7 @@ pub struct Args {
 
 /// The scenario named by `name` (a file, `SUITE/CELL` or `default`) with `seed` applied.
 pub fn resolve_scenario(name: &str, seed: Option<u64>) -> anyhow::Result<ScenarioSpec> {
-    fusebot_sim::bench::suite::resolve_scenario(name, seed).map_err(|e| BadInput(e.0).into())
+    fusebot_bench::suite::resolve_scenario(name, seed).map_err(|e| BadInput(e.0).into())
 }
 
 /// Draws each step into `out`, the run's outputs (renamed into place when the run ends).

@@ -16,10 +16,10 @@ use fusebot_core::io::Outputs;
 use fusebot_core::io::png_image::rgb_png_bytes;
 use fusebot_core::viz::Canvas;
 
-use super::error::BenchError;
-use super::record::TrialRecord;
-use super::stats::Quantiles;
-use super::summary::first_appearance;
+use crate::error::BenchError;
+use crate::record::TrialRecord;
+use crate::stats::Quantiles;
+use crate::summary::first_appearance;
 
 /// Width of every plot, pixels.
 pub const PLOT_WIDTH: usize = 640;

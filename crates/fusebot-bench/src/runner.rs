@@ -3,32 +3,30 @@
 //!
 //! Output directory:
 //! - `results.jsonl`: one [`TrialRecord`] per line.
-//! - `summary.md`: [`super::summary::summary_markdown`] of every record in the file, then the
+//! - `summary.md`: [`crate::summary::summary_markdown`] of every record in the file, then the
 //!   effective run configuration.
 //! - `config.toml`: the effective run configuration ([`fusebot_core::config::RunConfig`]),
 //!   whose hash every record carries; `--config` reads it back.
-//! - `<suite>_actions.png`, `<suite>_cdf.png`: [`super::plots`].
+//! - `<suite>_actions.png`, `<suite>_cdf.png`: [`crate::plots`].
 //! - `logs/<suite>/<cell>/<seed>_<policy>.jsonl`: each episode's step log (unless disabled).
-//! - `.lock`: [`super::lock::OutLock`], held by the caller while a run lasts.
+//! - `.lock`: [`crate::lock::OutLock`], held by the caller while a run lasts.
 
-use super::error::BenchError;
-use super::plots::stage_plots;
-use super::record::{
+use crate::contender::{CONTENDER_NAMES, Contender};
+use crate::error::BenchError;
+use crate::plots::stage_plots;
+use crate::record::{
     PROGRAM_COMMIT, PROGRAM_VERSION, Provenance, TrialKey, TrialRecord, append_jsonl, read_jsonl,
 };
-use super::shared_scene::SharedScene;
-use super::suite::{Cell, SUITES, suite_cells};
-use super::summary::summary_markdown;
-use crate::FaultSpec;
-use crate::episode::{
-    CONTENDER_NAMES, Contender, EpisodeError, EpisodeLog, SearchSettings, run_episode,
-    run_episode_in,
-};
-use crate::scenario::Burial;
+use crate::shared_scene::SharedScene;
+use crate::suite::{Cell, SUITES, suite_cells};
+use crate::summary::summary_markdown;
 use fusebot_core::config::RunConfig;
 use fusebot_core::io::Outputs;
 use fusebot_core::io::output::write_file;
 use fusebot_core::policy::Perceiver;
+use fusebot_sim::FaultSpec;
+use fusebot_sim::episode::{EpisodeError, EpisodeLog, SearchSettings, run_episode, run_episode_in};
+use fusebot_sim::scenario::Burial;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -208,7 +206,7 @@ fn contender_for(
 }
 
 /// The scenario of `trial` under `opts` (its burial and faults).
-pub fn trial_spec(trial: &Trial, opts: &BenchOptions) -> crate::ScenarioSpec {
+pub fn trial_spec(trial: &Trial, opts: &BenchOptions) -> fusebot_sim::ScenarioSpec {
     let mut spec = trial.cell.scenario(trial.scene_seed);
     spec.burial = opts.burial;
     spec.faults = opts.faults;
@@ -379,7 +377,7 @@ pub fn config_file_text(config: &RunConfig) -> String {
 /// `opts.jobs` at a time and are appended as they finish; `progress(record, done, total)` is
 /// called after each. Then the summary and plots of every record in the file are written.
 /// Two runs on one directory would both append the same trials: callers hold the directory's
-/// [`super::lock::OutLock`] for the run (`fusebot bench` does).
+/// [`crate::lock::OutLock`] for the run (`fusebot bench` does).
 pub fn run_bench(
     opts: &BenchOptions,
     perceiver: &Perceiver,

@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::collections::hash_map::Entry;
 use std::fmt::{self, Write};
 
-use super::record::TrialRecord;
-use super::stats::{Quantiles, median, paired_bootstrap_ci, success_rate};
+use crate::record::TrialRecord;
+use crate::stats::{Quantiles, median, paired_bootstrap_ci, success_rate};
 
 /// Resamples of the bootstrap interval of each paired difference.
 pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
@@ -93,7 +93,7 @@ fn write_summary(out: &mut String, records: &[TrialRecord]) -> fmt::Result {
             .collect::<Vec<_>>()
             .join(", ")
     )?;
-    let mut provenances: Vec<&super::record::Provenance> = Vec::new();
+    let mut provenances: Vec<&crate::record::Provenance> = Vec::new();
     for r in records {
         if !provenances.contains(&&r.provenance) {
             provenances.push(&r.provenance);

@@ -11,15 +11,13 @@
 //! the analytic model ([`Oracle::with_analytic_maps`]) scores those pixels itself, so the
 //! search need not compute the frame's maps for it.
 
-use crate::physics::STATIC_USER_DATA;
-use crate::sim::Simulator;
 use fusebot_core::policy::{Action, Decision, PlannedGrasp, Step, mask_grasp_on, ratings};
 use fusebot_core::vision::grasp::analytic_best_quality_where;
 use fusebot_core::vision::{AnalyticParams, InstanceMasks};
 use fusebot_core::world_points::WorldPoints;
 use fusebot_core::{CameraPose, PointWorld};
+use fusebot_sim::Simulator;
 use nalgebra::Vector3;
-use rapier3d::glamx::Vec3;
 use std::collections::BTreeMap;
 
 /// The ground-truth oracle (evaluation only).
@@ -62,26 +60,27 @@ impl Oracle {
         }
         let obs = step.observation;
         let ids = sim.instances(&obs.pose);
-        let target_id = sim.objects[sim.target].id;
-        let over_target = first_hits_over(sim, sim.target);
-        // The target once nothing lies over any part of it; until then, what covers it.
-        let mut candidates: Vec<(usize, usize)> = over_target
+        let target_id = sim.target_id();
+        let over_target = first_hits_over(sim, target_id);
+        // The target once nothing lies over any part of it; until then, what covers it. Items
+        // by truth id.
+        let mut candidates: Vec<(u16, usize)> = over_target
             .iter()
-            .filter(|(i, _)| **i != sim.target)
+            .filter(|(i, _)| **i != target_id)
             .map(|(&i, &n)| (i, n))
             .collect();
         let bare = candidates.is_empty();
         // The target itself whenever it shows: taken first once the simulator's geometry says
         // its grasp would lift it (see below), even if something still touches its footprint.
-        candidates.push((sim.target, if bare { usize::MAX } else { 0 }));
+        candidates.push((target_id, if bare { usize::MAX } else { 0 }));
         // What lies on the covering items comes next (it may be what buries them).
-        let level1: Vec<usize> = candidates.iter().map(|c| c.0).collect();
+        let level1: Vec<u16> = candidates.iter().map(|c| c.0).collect();
         for i in level1 {
-            if i == sim.target {
+            if i == target_id {
                 continue;
             }
             for j in first_hits_over(sim, i).into_keys() {
-                if j != sim.target && !candidates.iter().any(|c| c.0 == j) {
+                if j != target_id && !candidates.iter().any(|c| c.0 == j) {
                     candidates.push((j, 0));
                 }
             }
@@ -92,8 +91,7 @@ impl Oracle {
         type Rank = (bool, bool, bool, usize);
         let mut best: Option<(Rank, PlannedGrasp, u16)> = None;
         let points = WorldPoints::of(obs);
-        for (index, hits) in candidates {
-            let id = sim.objects[index].id;
+        for (id, hits) in candidates {
             let Ok(truth_masks) = InstanceMasks::from_labels(
                 obs.depth.width(),
                 obs.depth.height(),
@@ -102,7 +100,7 @@ impl Oracle {
                 continue;
             };
             // The quality only goes into the log; it is filled in for the grasp chosen.
-            let Some(mg) = mask_grasp_on(obs, &points, &truth_masks, 1, Some(0.0), &sim.gripper)
+            let Some(mg) = mask_grasp_on(obs, &points, &truth_masks, 1, Some(0.0), sim.gripper())
             else {
                 continue;
             };
@@ -115,10 +113,8 @@ impl Oracle {
             };
             // A well-planned grasp: the simulator's own geometry says it takes this item (slip
             // aside); ground truth, as everywhere in the oracle.
-            let takes_it = sim
-                .check(&planned.grasp)
-                .is_ok_and(|hold| hold.index == index);
-            let rank = (takes_it, takes_it && index == sim.target, clear, hits);
+            let takes_it = sim.would_hold(&planned.grasp) == Ok(id);
+            let rank = (takes_it, takes_it && id == target_id, clear, hits);
             if best.as_ref().is_none_or(|b| rank > b.0) {
                 best = Some((rank, planned, id));
             }
@@ -151,39 +147,39 @@ impl Oracle {
     }
 }
 
-/// Sample points over an object's footprint (world frame): its centroid and the points 40 %
-/// and 80 % of the way to each vertex.
-fn footprint_points(sim: &Simulator, index: usize) -> Vec<PointWorld> {
-    let t = &sim.objects[index];
-    let pose = sim.physics.pose(t.body);
-    let pts = t.mesh.vertices_in(&pose);
+/// Sample points over item `id`'s footprint (world frame, metres): its centroid and the points
+/// 40 % and 80 % of the way to each vertex, computed in the physics' single precision.
+fn footprint_points(sim: &Simulator, id: u16) -> Vec<PointWorld> {
+    let pts = sim.item_vertices_world(id).unwrap_or_default();
     let n = pts.len().max(1) as f32;
-    let c = pts.iter().fold(Vec3::ZERO, |a, p| a + *p) / n;
-    let mut out = vec![PointWorld::new(c.x as f64, c.y as f64, c.z as f64)];
+    let sum = pts
+        .iter()
+        .fold([0.0f32; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
+    let c = sum.map(|s| s / n);
+    let world = |q: [f32; 3]| PointWorld::new(q[0] as f64, q[1] as f64, q[2] as f64);
+    let mut out = vec![world(c)];
     for f in [0.4f32, 0.8] {
         for p in &pts {
-            let q = c + (*p - c) * f;
-            out.push(PointWorld::new(q.x as f64, q.y as f64, q.z as f64));
+            out.push(world([0, 1, 2].map(|k| c[k] + (p[k] - c[k]) * f)));
         }
     }
     out
 }
 
-/// How often each object is met first by vertical lines through `index`'s footprint (the
-/// object itself where it is exposed).
-fn first_hits_over(sim: &Simulator, index: usize) -> BTreeMap<usize, usize> {
+/// How often each item (by truth id) is met first by vertical lines through item `id`'s
+/// footprint (the item itself where it is exposed).
+fn first_hits_over(sim: &Simulator, id: u16) -> BTreeMap<u16, usize> {
     let mut hits = BTreeMap::new();
-    for p in footprint_points(sim, index) {
-        if let Some((u, _)) = sim.first_below(p.x, p.y)
-            && u != STATIC_USER_DATA
-        {
-            *hits.entry(u as usize).or_default() += 1;
+    for p in footprint_points(sim, id) {
+        if let Some(hit) = sim.first_item_below(p.x, p.y) {
+            *hits.entry(hit).or_default() += 1;
         }
     }
     hits
 }
 
+/// The target's footprint centroid (world x, y, metres).
 fn target_centre_xy(sim: &Simulator) -> [f64; 2] {
-    let c = footprint_points(sim, sim.target)[0];
+    let c = footprint_points(sim, sim.target_id())[0];
     [c.x, c.y]
 }

@@ -7,7 +7,7 @@
 //! behind, and the next run takes over a lock whose PID no longer runs (Linux: no
 //! `/proc/PID`), reporting the stale holder ([`OutLock::taken_over`]).
 
-use super::error::BenchError;
+use crate::error::BenchError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};

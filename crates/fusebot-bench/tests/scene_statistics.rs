@@ -2,14 +2,14 @@
 //! truth only (no policy under test). Run by hand:
 //!
 //! ```sh
-//! FUSEBOT_SEEDS=1000..1030 cargo test --release -p fusebot-sim --test scene_statistics -- --ignored --nocapture
+//! FUSEBOT_SEEDS=1000..1030 cargo test --release -p fusebot-bench --test scene_statistics -- --ignored --nocapture
 //! ```
 //!
 //! One line per scene: seed, draws, covers laid over the target, items whose top lies over the
 //! target's footprint.
 
+use fusebot_bench::suite::suite_cells;
 use fusebot_sim::Simulator;
-use fusebot_sim::bench::suite::suite_cells;
 
 #[test]
 #[ignore = "a calibration tool: prints statistics of many scenes"]

@@ -14,8 +14,8 @@
 //! | `fig6b` | `tags_0`, `tags_1-2`, `tags_3-5`, `tags_6-9` | 3 piles, 24 distractors (25 items) | fusebot, xray |
 //! | `fig6c` | `touching`, `same_pile`, `other_piles` (nearest tagged item) | 3 piles, 25 distractors, 3 tagged items | fusebot, xray |
 
-use super::error::BenchError;
-use crate::scenario::{NearestTag, ScenarioSpec};
+use crate::error::BenchError;
+use fusebot_sim::scenario::{NearestTag, ScenarioSpec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

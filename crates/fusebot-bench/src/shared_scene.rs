@@ -8,7 +8,7 @@
 //! The trials of one scene run one after another in one worker, so none ever waits for a
 //! build another is making.
 
-use crate::{ScenarioSpec, Simulator};
+use fusebot_sim::{ScenarioSpec, Simulator};
 
 /// A scene shared by `users` trials.
 #[derive(Debug)]

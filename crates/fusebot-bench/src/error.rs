@@ -71,13 +71,13 @@ pub enum BenchError {
         /// What made the others.
         requested: String,
     },
-    /// The output directory is locked by another run ([`super::lock::OutLock`]).
+    /// The output directory is locked by another run ([`crate::lock::OutLock`]).
     #[error("{path}: the output directory is in use by another `fusebot bench` run ({holder}): wait for it to finish or use another --out; if no run is using it, remove the lock file", path = .path.display(), holder = .holder.map_or_else(|| "holder unknown: the lock file names no pid".to_owned(), |h| h.to_string()))]
     Locked {
         /// The lock file.
         path: PathBuf,
         /// Who holds it, as the file says (`None` if it cannot be read).
-        holder: Option<super::lock::LockHolder>,
+        holder: Option<crate::lock::LockHolder>,
     },
     /// A shard that is not `i/n` with `i < n`.
     #[error("shard `{value}`: {reason}")]

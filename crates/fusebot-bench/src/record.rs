@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::error::BenchError;
+use crate::error::BenchError;
 
 /// What one episode of one policy on one scene produced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -72,7 +72,7 @@ pub struct Provenance {
     pub tau: String,
     /// How the target is hidden (`"paper"` or `"deep"`).
     pub burial: String,
-    /// The faults injected ([`crate::FaultSpec::name`]: `"none"`, or e.g.
+    /// The faults injected (fusebot-sim's `FaultSpec::name`: `"none"`, or e.g.
     /// `"tag_dropout=0.3"`); empty in records written before it was recorded.
     pub faults: String,
     /// The effective run configuration's hash
@@ -88,7 +88,8 @@ pub struct Provenance {
     pub commit: String,
 }
 
-/// The version of the program that writes records, `fusebot-sim`'s package version.
+/// The version of the program that writes records, `fusebot-bench`'s package version (the
+/// workspace's).
 pub const PROGRAM_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The commit the program was built from (see [`Provenance::commit`]).
