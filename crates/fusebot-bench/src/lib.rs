@@ -1,8 +1,9 @@
 //! # fusebot-bench
 //!
 //! FuseBot's benchmark: the suites of the paper's Tables I–III and Fig. 6 run in the simulator
-//! (`fusebot-sim`), one record per trial, the statistics and reports over the records, and the
-//! ground-truth oracle that bounds the tables from below.
+//! (`fusebot-sim`), one record per trial, the statistics and reports over the records, the
+//! ground-truth oracle that bounds the tables from below, and the measurement of the
+//! perception stack against the simulator's truth (`fusebot perception-eval`).
 //!
 //! The analysis part needs no physics: with `default-features = false` (no `sim` feature)
 //! only it builds, and `fusebot-sim` and rapier3d are not compiled.
@@ -24,6 +25,8 @@
 //! - `shared_scene`: one build (and scan) of a scene for all the policies that run on it.
 //! - `contender`: `Contender`, a policy or the oracle, the simulator's chooser in a trial.
 //! - `oracle`: `Oracle`, the ground-truth lower bound (not a robot policy).
+//! - `perception_eval`: segmentation (IoU matching) and best-grasp outcomes on simulated
+//!   scenes against ground truth.
 //!
 //! Summarising records needs only this crate's analysis part:
 //!
@@ -64,6 +67,8 @@ pub mod summary;
 pub mod contender;
 #[cfg(feature = "sim")]
 pub mod oracle;
+#[cfg(feature = "sim")]
+pub mod perception_eval;
 #[cfg(feature = "sim")]
 pub mod runner;
 #[cfg(feature = "sim")]

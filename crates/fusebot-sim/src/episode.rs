@@ -125,14 +125,39 @@ pub fn run_episode_in<C: Chooser<Simulator> + ?Sized>(
     run_search(&mut sim, chooser, perceiver, settings, observer)
 }
 
-/// The simulator's reason for an empty grasp, as a short name.
+/// The simulator's reason for an empty grasp as the step logs write it (`grasp_failure`):
+/// [`GraspFailure::name`], with the width (metres) of `too_wide` and the load ratio of
+/// `buried` in brackets.
 pub fn failure_name(f: GraspFailure) -> String {
     match f {
-        GraspFailure::NothingThere => "nothing_there".into(),
-        GraspFailure::TooWide { width_m } => format!("too_wide ({width_m:.3} m)"),
-        GraspFailure::OffCentre => "off_centre".into(),
-        GraspFailure::JawBlocked => "jaw_blocked".into(),
-        GraspFailure::Buried { load_ratio } => format!("buried (load ratio {load_ratio:.2})"),
-        GraspFailure::Slipped => "slipped".into(),
+        GraspFailure::TooWide { width_m } => format!("{} ({width_m:.3} m)", f.name()),
+        GraspFailure::Buried { load_ratio } => format!("{} (load ratio {load_ratio:.2})", f.name()),
+        _ => f.name().to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logged_failure_names_begin_with_the_short_name_and_carry_the_measurement() {
+        let named = |f: GraspFailure| (failure_name(f), f.name());
+        assert_eq!(
+            named(GraspFailure::TooWide { width_m: 0.09249 }),
+            ("too_wide (0.092 m)".to_owned(), "too_wide")
+        );
+        assert_eq!(
+            named(GraspFailure::Buried { load_ratio: 2.5 }),
+            ("buried (load ratio 2.50)".to_owned(), "buried")
+        );
+        for (f, name) in [
+            (GraspFailure::NothingThere, "nothing_there"),
+            (GraspFailure::OffCentre, "off_centre"),
+            (GraspFailure::JawBlocked, "jaw_blocked"),
+            (GraspFailure::Slipped, "slipped"),
+        ] {
+            assert_eq!(named(f), (name.to_owned(), name));
+        }
     }
 }

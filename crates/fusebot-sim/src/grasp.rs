@@ -85,6 +85,23 @@ pub enum GraspFailure {
     Slipped,
 }
 
+impl GraspFailure {
+    /// The failure's short name, without its measurement: `nothing_there`, `too_wide`,
+    /// `off_centre`, `jaw_blocked`, `buried` or `slipped`. The step logs' `grasp_failure`
+    /// begins with it ([`crate::episode::failure_name`] adds the width or load ratio), and
+    /// `fusebot perception-eval` counts its outcomes by it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::NothingThere => "nothing_there",
+            Self::TooWide { .. } => "too_wide",
+            Self::OffCentre => "off_centre",
+            Self::JawBlocked => "jaw_blocked",
+            Self::Buried { .. } => "buried",
+            Self::Slipped => "slipped",
+        }
+    }
+}
+
 /// The result of [`Simulator::execute`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspOutcome {

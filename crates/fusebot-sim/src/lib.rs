@@ -3,8 +3,8 @@
 //! The simulator FuseBot's benchmark runs on: piles of rigid items on a table (rapier3d), a
 //! D415-like RGB-D camera and an RFID reader on the wrist, a top-down parallel-jaw gripper whose
 //! grasps succeed or fail by geometry, and a motion-time model. Only the world: the
-//! benchmark's suites, runner, records and reports and the ground-truth oracle are
-//! `fusebot-bench`'s.
+//! benchmark's suites, runner, records and reports, the ground-truth oracle and perception
+//! evaluation are `fusebot-bench`'s.
 //!
 //! Frames and units (DESIGN.md §3): metres, radians, seconds; world frame right-handed, z up,
 //! table top at z = 0, gravity −z; camera frame OpenCV; poses `T_world_camera`.
