@@ -28,7 +28,7 @@ use rand::Rng;
 use rapier3d::glamx::Vec3;
 
 /// What the jaws hold when a grasp would lift an item (slip aside): ground truth, for the
-/// simulator's physics and the oracle.
+/// simulator's physics and [`Simulator::would_hold`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Hold {
     /// The object index the grasp takes.
@@ -83,6 +83,23 @@ pub enum GraspFailure {
     },
     /// The item slipped out of the jaws.
     Slipped,
+}
+
+impl GraspFailure {
+    /// The failure's short name, without its measurement: `nothing_there`, `too_wide`,
+    /// `off_centre`, `jaw_blocked`, `buried` or `slipped`. The step logs' `grasp_failure`
+    /// begins with it ([`crate::episode::failure_name`] adds the width or load ratio), and
+    /// `fusebot perception-eval` counts its outcomes by it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::NothingThere => "nothing_there",
+            Self::TooWide { .. } => "too_wide",
+            Self::OffCentre => "off_centre",
+            Self::JawBlocked => "jaw_blocked",
+            Self::Buried { .. } => "buried",
+            Self::Slipped => "slipped",
+        }
+    }
 }
 
 /// The result of [`Simulator::execute`].
@@ -227,9 +244,15 @@ impl Simulator {
         Ok(outcome)
     }
 
+    /// The id of the item `grasp` would hold by the simulator's geometry alone (slip aside), or
+    /// why it would lift nothing: [`Simulator::execute`]'s checks without executing anything.
+    /// Ground truth: the oracle plans with it; a policy must not see it.
+    pub fn would_hold(&self, grasp: &TopDownGrasp) -> Result<u16, GraspFailure> {
+        self.check(grasp).map(|hold| self.objects[hold.index].id)
+    }
+
     /// What a grasp would meet, by the simulator's geometry alone: what it would hold, or why it
-    /// cannot lift anything (slip aside). Changes nothing; the oracle uses it to plan (ground
-    /// truth).
+    /// cannot lift anything (slip aside). Changes nothing.
     pub(crate) fn check(&self, grasp: &TopDownGrasp) -> Result<Hold, GraspFailure> {
         let (cx, cy) = (grasp.centre_world.x, grasp.centre_world.y);
         let Some((hit, _)) = self.first_below(cx, cy) else {
