@@ -381,8 +381,8 @@ pub fn plan<'py>(
     let mut config = run_config(config, analytic, models, tau, gamma)?;
     let prepared = py
         .detach(|| {
-            let m = map_scan(&root, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
-            PlanFrame::prepare(m, frame, &config)
+            let scan = fusebot_core::io::Scan::open(&root)?;
+            PlanFrame::prepare(scan, frame, &config)
         })
         .map_err(fusebot_error)?;
     let estimator = configured_estimator(&mut config, true)?;

@@ -5,7 +5,7 @@ use fusebot_core::TopDownGrasp;
 use fusebot_core::config::RunConfig;
 use fusebot_core::example::{camera_above, example_scan};
 use fusebot_core::io::{Scan, ScanContents, write_scan};
-use fusebot_core::plan::{PlanFrame, ReplayError, ScanReplay, TagSource, map_scan};
+use fusebot_core::plan::{PlanFrame, ReplayError, ScanReplay, TagSource};
 use fusebot_core::rf::localize_all;
 use fusebot_core::search::Robot;
 use fusebot_core::vision::grasp::{AnalyticParams, GraspEstimator};
@@ -84,8 +84,7 @@ fn the_replay_scans_every_other_frame_and_looks_only_from_the_planned_one() {
 fn a_plan_on_the_replay_names_where_its_tags_came_from() {
     let root = scan_with_tags_json("plan");
     let config = RunConfig::default();
-    let mapped = map_scan(&root, fusebot_core::occupancy::BYTES_PER_VOXEL).unwrap();
-    let frame = PlanFrame::prepare(mapped, None, &config).unwrap();
+    let frame = PlanFrame::prepare(Scan::open(&root).unwrap(), None, &config).unwrap();
     let estimator = GraspEstimator::Analytic(AnalyticParams::default());
     let plan = frame.decide(estimator, &config).unwrap();
     assert_eq!(plan.document["distribution"]["tag_source"], "tags.json");

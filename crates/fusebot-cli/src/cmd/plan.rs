@@ -3,12 +3,11 @@
 //! decision as a one-step Foxglove recording (at time 0).
 
 use super::recording::RecordingArgs;
-use super::scan_map::map_scan;
 use super::search_args::ConfigArgs;
 use super::segment::plan_error;
 use crate::exit::BadInput;
-use fusebot_core::io::Outputs;
 use fusebot_core::io::foxglove::{GraspOutcome, StepScene};
+use fusebot_core::io::{Outputs, Scan};
 use fusebot_core::plan::PlanFrame;
 use std::path::PathBuf;
 
@@ -43,11 +42,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
         config.policy.gamma = gamma;
     }
-    let m = map_scan(&a.scan, fusebot_core::occupancy::BYTES_PER_VOXEL)?;
-    let frame = PlanFrame::prepare(m, a.frame, &config).map_err(plan_error)?;
+    let scan = Scan::open(&a.scan)?;
+    let frame = PlanFrame::prepare(scan, a.frame, &config).map_err(plan_error)?;
     // `plan` scores g_i by the raw map quality: the maps' quality is always read.
     let estimator = a.config.estimator(&mut config, true)?;
-    let mut outputs = Outputs::protecting(frame.mapped.scan.files());
+    let mut outputs = Outputs::protecting(frame.scan.files());
     for input in a.config.input_files(&config) {
         outputs.protect(&input);
     }

@@ -17,8 +17,9 @@ pub use scan_map::{MappedScan, ScanTags, TagSource, TagsError, map_scan, scan_ta
 
 use crate::config::RunConfig;
 use crate::io::{FrameFiles, Scan, ScanError, TargetSpec};
+use crate::map::VisibilityMap;
 use crate::observation::Observation;
-use crate::occupancy::DistributionMode;
+use crate::occupancy::{BYTES_PER_VOXEL, DistributionMode};
 use crate::policy::{
     Belief, Decision, FuseBot, Perceiver, Perception, PlannedGrasp, Policy, PolicyError,
     mask_scores,
@@ -84,11 +85,11 @@ pub fn find_frame(scan: &Scan, index: u32) -> Result<&FrameFiles, PlanError> {
     })
 }
 
-/// A frame of a mapped scan, ready to be planned on.
+/// A frame of a scan, ready to be planned on.
 #[derive(Debug)]
 pub struct PlanFrame {
-    /// The scan and its visibility map (every frame integrated).
-    pub mapped: MappedScan,
+    /// The opened scan (its frames are read and integrated by [`PlanFrame::decide`]).
+    pub scan: Scan,
     /// The target's description (`scan.toml`'s `[target]`).
     pub target: TargetSpec,
     /// The frame's number.
@@ -138,14 +139,12 @@ fn grasp_json(g: &PlannedGrasp) -> Value {
 }
 
 impl PlanFrame {
-    /// Frame `frame` of `mapped` (default: the last one, the latest view), with its
-    /// observation and masks, under `config`'s vision settings.
-    pub fn prepare(
-        mapped: MappedScan,
-        frame: Option<u32>,
-        config: &RunConfig,
-    ) -> Result<Self, PlanError> {
-        let scan = &mapped.scan;
+    /// Frame `frame` of `scan` (default: the last one, the latest view), with its
+    /// observation (refused when it can only give garbage) and masks, under `config`'s vision
+    /// settings. The workspace grid is checked against the byte budget of the maps the plan
+    /// allocates before anything is read.
+    pub fn prepare(scan: Scan, frame: Option<u32>, config: &RunConfig) -> Result<Self, PlanError> {
+        scan.check_grid_bytes(BYTES_PER_VOXEL.max(VisibilityMap::BYTES_PER_VOXEL))?;
         let target = scan.config.target.clone().ok_or_else(|| {
             ScanError::field(
                 &scan.root.join("scan.toml"),
@@ -155,15 +154,15 @@ impl PlanFrame {
             )
         })?;
         let index = frame.unwrap_or_else(|| scan.frames.last().map_or(0, |f| f.index));
-        let files = find_frame(scan, index)?;
-        // `map_scan` has already refused every frame that can only give garbage.
-        let observation = scan.observation(files)?;
-        let settings = VisionSettings::from_scan_over(scan, config.perception.vision())?;
+        let files = find_frame(&scan, index)?;
+        // The other frames are refused, as this one is, when the loop reads them.
+        let observation = scan.checked_observation(files)?;
+        let settings = VisionSettings::from_scan_over(&scan, config.perception.vision())?;
         let segmenter =
             DepthSegmenter::new(settings.segment.clone()).with_workspace(scan.config.workspace);
         let (masks, mask_source) = segment_frame(files, &observation, &segmenter)?;
         Ok(Self {
-            mapped,
+            scan,
             target,
             index,
             observation,
@@ -177,11 +176,10 @@ impl PlanFrame {
     /// hash goes into the document): one step of the search loop
     /// ([`crate::search::plan_step`]) on the scan's replay ([`ScanReplay`]), with FuseBot's
     /// selection and its camera kept on the frame. `g_i` is scored by the raw map quality. The
-    /// loop builds its own map from the scan's frames, the planned one last; `prepare`'s map
-    /// (every frame in the scan's order) is not used.
+    /// loop reads the scan's frames and builds the map, the planned frame last.
     pub fn decide(self, estimator: GraspEstimator, config: &RunConfig) -> Result<Plan, PlanError> {
         let Self {
-            mapped,
+            scan,
             target,
             index,
             observation,
@@ -189,7 +187,6 @@ impl PlanFrame {
             masks,
             mask_source,
         } = self;
-        let MappedScan { scan, .. } = mapped;
         let scan_root = scan.root.clone();
         let root = scan_root.display().to_string();
         let failed = |source: PolicyError| PlanError::Policy {
@@ -212,9 +209,9 @@ impl PlanFrame {
             MaskSource::External(_) => "external",
             MaskSource::Segmenter => "depth",
         };
-        // External masks are the robot's own segmentation; else the loop segments the frame
-        // itself, as `prepare` did.
-        let external = matches!(mask_source, MaskSource::External(_)).then_some(masks);
+        // The masks `prepare` made (the scan's `NNN.masks.png`, else the depth segmenter's
+        // with the settings and workspace the perceiver would use) go in as the replay's own,
+        // so the frame is not segmented twice.
         let q = config.policy;
         let perceiver = Perceiver::new(settings, estimator).with_gripper(config.gripper.clone());
         let mut search = SearchSettings::from_config(config);
@@ -225,7 +222,7 @@ impl PlanFrame {
             move_camera: false,
             ..FuseBot::default()
         });
-        let mut replay = ScanReplay::new(scan, index, observation, external, target)?;
+        let mut replay = ScanReplay::new(scan, index, observation, Some(masks), target)?;
         let step =
             plan_step(&mut replay, &mut chooser, &perceiver, &search).map_err(|e| match e {
                 SearchError::Robot(ReplayError::Scan(e)) => PlanError::Scan(e),

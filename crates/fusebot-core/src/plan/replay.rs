@@ -3,8 +3,9 @@
 //!
 //! The replay's square scan is every frame of the scan but the one planned on, in the scan's
 //! order; its overview pose is the planned frame's pose, and a look from there gives that frame
-//! (with its colour image and its external masks `frames/NNN.masks.png`, when the scan has
-//! them), so the loop integrates it last, as its latest look. The RFID reads are `rfid.csv`'s,
+//! (with its colour image, and the masks the planner gives it as the robot's own: the scan's
+//! `frames/NNN.masks.png`, or a segmentation the planner has already made), so the loop
+//! integrates it last, as its latest look. The RFID reads are `rfid.csv`'s,
 //! localized by the loop; a scan without `rfid.csv` gives its `tags.json` estimates as they are.
 //! A recording can neither move its camera elsewhere nor grasp: asking it to is an error.
 
@@ -67,8 +68,8 @@ pub struct ScanReplay {
 
 impl ScanReplay {
     /// The replay of `scan` planning on frame `planned`, whose observation is `observation`
-    /// (read from the scan) with its external `masks` when the scan has them. The catalog is
-    /// read now.
+    /// (read from the scan), with `masks` as the robot's own segmentation of it (`None`: the
+    /// perceiver segments it). The catalog is read now.
     pub fn new(
         scan: Scan,
         planned: u32,
