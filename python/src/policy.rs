@@ -152,17 +152,16 @@ fn observation_dict<'py>(
     };
     let masks = PyList::empty(py);
     for r in ratings(p, &[]) {
-        let i = r.label as usize - 1;
         let m = PyDict::new(py);
         m.set_item("label", r.label)?;
         m.set_item("pixels", r.pixels)?;
-        m.set_item("grasp_quality", r.grasp_quality)?;
-        m.set_item("feasible", p.feasible.get(i).copied().unwrap_or(false))?;
+        m.set_item("grasp_quality", p.grasp_quality(r.label))?;
+        m.set_item("feasible", p.is_feasible(r.label))?;
         m.set_item("target_pixels", r.target_pixels)?;
-        m.set_item("blockers", p.blockers.get(i).cloned().unwrap_or_default())?;
+        m.set_item("blockers", p.blockers_of(r.label).to_vec())?;
         m.set_item(
             "centroid_world_xy",
-            p.centroids.get(i).copied().flatten().map(|c| c.to_vec()),
+            p.centroid_of(r.label).map(|c| c.to_vec()),
         )?;
         let eq1 = scores
             .as_ref()

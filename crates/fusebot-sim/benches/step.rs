@@ -3,8 +3,9 @@
 //! tags), then one frame from the overview pose: integrate it, the occupancy distribution, the
 //! depth segmentation, the analytic grasp maps on the masks, GG-CNN's maps on the masks (with
 //! the weights of `shared/models`), the whole perception (the default run configuration: the
-//! shipped grasp-success model, which reads no map quality, so the maps are skipped),
-//! FuseBot's decision, and the whole step. At 640×480 and 1280×720.
+//! shipped grasp-success model, which reads no map quality, so the maps are skipped; the mask
+//! grasps evaluated on first use), the perception with every mask's grasp evaluated, FuseBot's
+//! decision, and the whole step. At 640×480 and 1280×720.
 //!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench -p fusebot-sim --bench step` (one thread), and without
 //! the variable (all threads). Results: docs/performance.md.
@@ -191,16 +192,34 @@ fn perceive(b: Bencher, size: &str) {
     b.bench_local(|| f.perceiver.perceive_for(&f.obs, &f.ready, false).unwrap());
 }
 
+/// The perception with every mask's grasp and blockers evaluated, as the step log asks for
+/// them after the decision (and as every step computed them before they were evaluated on
+/// first use).
+#[divan::bench(args = SIZES, sample_count = 20)]
+fn perceive_every_mask(b: Bencher, size: &str) {
+    let f = fixture(size);
+    b.bench_local(|| {
+        let p = f.perceiver.perceive_for(&f.obs, &f.ready, false).unwrap();
+        p.evaluate_all();
+        p
+    });
+}
+
 #[divan::bench(args = SIZES, sample_count = 20)]
 fn decide_fusebot(b: Bencher, size: &str) {
     let f = fixture(size);
     let perception = f.perceiver.perceive_for(&f.obs, &f.ready, false).unwrap();
-    let s = Step {
-        belief: &f.ready,
-        observation: &f.obs,
-        perception: &perception,
-    };
-    b.bench_local(|| FuseBot::default().decide(&s).unwrap());
+    // A fresh copy each time: the mask grasps a decision reads are evaluated in it, on first
+    // use, as in a search.
+    b.with_inputs(|| perception.clone())
+        .bench_local_refs(|perception| {
+            let s = Step {
+                belief: &f.ready,
+                observation: &f.obs,
+                perception,
+            };
+            FuseBot::default().decide(&s).unwrap()
+        });
 }
 
 #[divan::bench(args = SIZES, sample_count = 20)]

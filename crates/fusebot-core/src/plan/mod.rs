@@ -247,7 +247,8 @@ impl PlanFrame {
         let chosen_json = chosen.map(|g| {
             let r = decision.masks.iter().find(|r| Some(r.label) == g.label);
             json!({"label": g.label, "score": r.and_then(|r| r.score),
-                   "grasp_quality": r.map(|r| r.grasp_quality), "grasp": grasp_json(g)})
+                   "grasp_quality": r.map(|r| perception.grasp_quality(r.label)),
+                   "grasp": grasp_json(g)})
         });
         // Eq. 1's geometry of each mask (its voxel columns and top layer), for the record.
         let geometry = mask_scores(&perception.masks, &perception.points, dist, q.gamma)?;
@@ -258,7 +259,7 @@ impl PlanFrame {
                 let g = geometry.iter().find(|g| g.label == r.label);
                 json!({"label": r.label, "pixels": r.pixels,
                        "columns": g.map(|g| g.columns), "top_layer": g.and_then(|g| g.top_layer),
-                       "score": r.score, "grasp_quality": r.grasp_quality,
+                       "score": r.score, "grasp_quality": perception.grasp_quality(r.label),
                        "target_pixels": r.target_pixels})
             })
             .collect();

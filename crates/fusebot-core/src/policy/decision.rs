@@ -39,7 +39,8 @@ impl PlannedGrasp {
     }
 }
 
-/// How one mask was rated by a policy.
+/// How one mask was rated by a policy. Its grasp quality `g_i` (eq. 2) is the perception's
+/// ([`super::Perception::grasp_quality`]), evaluated only where the choice reads it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaskRating {
     /// The mask's label.
@@ -49,8 +50,6 @@ pub struct MaskRating {
     /// The policy's score of the mask (eq. 1 for FuseBot, X-Ray's occupancy sum, …); `None`
     /// when the policy does not score masks.
     pub score: Option<f64>,
-    /// The best grasp quality inside the mask (eq. 2).
-    pub grasp_quality: f64,
     /// Target-coloured pixels inside the mask.
     pub target_pixels: usize,
 }

@@ -1,9 +1,9 @@
 //! FuseBot's RF-Visual extraction (paper §V, Algorithm 1).
 
 use super::{
-    Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, MaskCandidate, Policy, PolicyError, Step,
+    Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, Policy, PolicyError, ScoredMask, Step,
     TargetRule, TargetSighting, TauRule, grasp_mask, grasp_target_in_sight, mask_scores,
-    ratings_by_score, select_mask_with,
+    ratings_by_score, select_mask_by,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
@@ -105,20 +105,21 @@ impl Policy for FuseBot {
         // With the memory of failed grasps on, a mask whose grasp would repeat one that just
         // lifted nothing is no candidate (unless every mask's is): the τ rule's last branch
         // would otherwise take it again.
-        let candidates: Vec<MaskCandidate> = p
+        let candidates: Vec<ScoredMask> = p
             .choosable(&rated)
             .into_iter()
-            .map(|r| MaskCandidate {
+            .map(|r| ScoredMask {
                 label: r.label,
                 score: r.score.unwrap_or(0.0),
-                grasp_quality: r.grasp_quality,
             })
             .collect();
         if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
             return Ok(d);
         }
+        // Grasps are evaluated only where the τ rule reads them.
+        let quality = |l: u16| p.grasp_quality(l);
         let blockers = |l: u16| p.blockers_of(l).to_vec();
-        match select_mask_with(&candidates, self.tau, self.tau_rule, &blockers) {
+        match select_mask_by(&candidates, self.tau, self.tau_rule, &quality, &blockers) {
             Some(s) => Ok(grasp_mask(step, s.label, s.reason.describe(), rated)),
             None => Ok(Decision::stop("no masks in this frame", rated)),
         }

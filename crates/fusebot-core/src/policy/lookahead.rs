@@ -369,7 +369,7 @@ impl Policy for Lookahead {
             .map(|r| RemovalCandidate {
                 label: r.label,
                 mass: r.score.unwrap_or(0.0),
-                success: r.grasp_quality,
+                success: p.grasp_quality(r.label),
             })
             .collect();
         let blockers = |l: u16| p.blockers_of(l).to_vec();

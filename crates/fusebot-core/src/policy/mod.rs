@@ -50,8 +50,8 @@ pub use perception::{
 };
 pub use random::RandomMask;
 pub use selection::{
-    DEFAULT_MIN_SCORE_RATIO, DEFAULT_TAU, MaskCandidate, Selection, SelectionReason, TauRule,
-    choose_mask, select_mask, select_mask_with,
+    DEFAULT_MIN_SCORE_RATIO, DEFAULT_TAU, MaskCandidate, ScoredMask, Selection, SelectionReason,
+    TauRule, choose_mask, select_mask, select_mask_by, select_mask_with,
 };
 pub use view::{
     CLUSTER_FRACTION, Region, TargetSighting, most_likely_region, region_view,
@@ -241,7 +241,6 @@ pub fn ratings(perception: &Perception, scores: &[Option<f64>]) -> Vec<MaskRatin
             label: l,
             pixels: areas[l as usize - 1],
             score: scores.get(l as usize - 1).copied().flatten(),
-            grasp_quality: perception.grasp_quality(l),
             target_pixels: perception
                 .target_pixels
                 .get(l as usize - 1)

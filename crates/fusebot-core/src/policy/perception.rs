@@ -18,9 +18,14 @@ use crate::vision::{
     VisionSettings, check_target_size, detect_target,
 };
 use crate::world_points::WorldPoints;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// The perception of one frame. Vectors indexed by mask are label − 1.
+///
+/// Each mask's grasp (its geometry, feasibility, features and `g_i`) and its blockers are
+/// evaluated when first asked for, and kept: a policy pays only for the masks its choice reads
+/// (the target, then masks in order of score), and a log that asks for every mask afterwards
+/// gets the same values. Every accessor gives the value an eager evaluation would give.
 #[derive(Debug, Clone)]
 pub struct Perception {
     /// Instance masks (label image, 0 = table or background).
@@ -30,23 +35,6 @@ pub struct Perception {
     /// whole-frame maps'); `None` when the perceiver was told no one reads them
     /// ([`Perceiver::perceive_for`]).
     pub grasps: Option<GraspMaps>,
-    /// The grasp of each mask, `None` for masks without a depth reading: its geometry is the
-    /// mask's ([`mask_grasp`]: centred on the mask, closing across its narrow side), planned in
-    /// the world; its pixel's quality is `g_i` of eq. 2 as the perception's [`GraspScoring`]
-    /// gives it: the best raw grasp-map quality inside a feasible mask (0 when infeasible), or
-    /// the calibrated probability that the grasp lifts the item.
-    pub best: Vec<Option<PlannedGrasp>>,
-    /// Whether each mask's grasp is feasible: some closing axis lets both jaws descend clear
-    /// of the surroundings with the item between them, and no neighbour lies on the item
-    /// ([`CoverGraph::covered_fraction`] under [`MAX_COVERED_FRACTION`]).
-    pub feasible: Vec<bool>,
-    /// What the robot sees of each mask's grasp (`None` without a depth reading).
-    pub features: Vec<Option<GraspFeatures>>,
-    /// For each mask, the masks that block it, nearest first: neighbours lying on it (higher
-    /// across its outline) and masks under its jaws' descent.
-    pub blockers: Vec<Vec<u16>>,
-    /// Each mask's centroid (world x, y, metres; `None` without a depth reading).
-    pub centroids: Vec<Option<[f64; 2]>>,
     /// Target-coloured pixels.
     pub detection: TargetDetection,
     /// Target-coloured pixels inside each mask.
@@ -59,6 +47,51 @@ pub struct Perception {
     /// The frame's world points, computed once: the cover graph, the mask grasps and the
     /// policies' per-pixel reads (eq. 1's columns, X-Ray's heights) share them.
     pub points: Arc<WorldPoints>,
+    /// What the per-mask evaluation reads besides the masks and points.
+    source: Arc<GraspSource>,
+    /// Each mask's grasp, evaluated on first use ([`Perception::evaluated`]).
+    grasp_of: Vec<OnceLock<MaskEvaluation>>,
+    /// Each mask's blockers, nearest first, found on first use.
+    blockers_of: Vec<OnceLock<Vec<u16>>>,
+}
+
+/// What a mask's grasp is evaluated from, besides the masks and the world points.
+#[derive(Debug)]
+struct GraspSource {
+    /// The frame's depth, intrinsics and pose (no colour).
+    frame: Observation,
+    /// The cover relations of every mask (one pass over the frame).
+    cover: CoverGraph,
+    /// Each mask's best grasp-map quality (`None` without maps; an inner `None`: the maps have
+    /// no best pixel in the mask).
+    map_quality: Option<Vec<Option<f32>>>,
+    /// How `g_i` is scored.
+    scoring: GraspScoring,
+}
+
+/// One mask's grasp as the perception evaluated it.
+#[derive(Debug, Clone)]
+struct MaskEvaluation {
+    /// The planned grasp, its pixel's quality `g_i`; `None` without a depth reading.
+    planned: Option<PlannedGrasp>,
+    /// Whether the grasp is feasible ([`Perception::is_feasible`]).
+    feasible: bool,
+    /// What the robot sees of the grasp.
+    features: Option<GraspFeatures>,
+    /// Masks under the jaws' descent.
+    jaw_blockers: Vec<u16>,
+    /// The centroid of the mask's depth points (world x, y, metres).
+    centroid: Option<[f64; 2]>,
+}
+
+impl MaskEvaluation {
+    const NONE: Self = Self {
+        planned: None,
+        feasible: false,
+        features: None,
+        jaw_blockers: Vec::new(),
+        centroid: None,
+    };
 }
 
 /// How the perception turns a mask's grasp into `g_i`, the grasp quality the policies weigh.
@@ -185,74 +218,14 @@ impl Perception {
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
-        let quality = grasps
+        let map_quality = grasps
             .as_ref()
             .map(|g| g.best_per_instance(&masks))
-            .transpose()?;
+            .transpose()?
+            .map(|q| q.into_iter().map(|g| g.map(|g| g.quality)).collect());
         let points = WorldPoints::of(obs);
         let cover = CoverGraph::with_points(obs, &points, &masks);
         let n = masks.count();
-        let mut best = Vec::with_capacity(n);
-        let mut feasible = Vec::with_capacity(n);
-        let mut features = Vec::with_capacity(n);
-        let mut jaw_blockers = Vec::with_capacity(n);
-        let mut centroids = Vec::with_capacity(n);
-        for l in 1..=n as u16 {
-            // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
-            let mg = match &quality {
-                Some(q) => q[l as usize - 1]
-                    .and_then(|g| mask_grasp_on(obs, &points, &masks, l, Some(g.quality), gripper)),
-                None => mask_grasp_on(obs, &points, &masks, l, None, gripper),
-            };
-            let Some(mg) = mg else {
-                best.push(None);
-                feasible.push(false);
-                features.push(None);
-                jaw_blockers.push(Vec::new());
-                centroids.push(None);
-                continue;
-            };
-            let mut f = mg.features;
-            f.covered_fraction = cover.covered_fraction[l as usize];
-            f.higher_neighbours = cover.covers[l as usize].len() as u32;
-            let ok = mg.clear && f.covered_fraction < MAX_COVERED_FRACTION;
-            let q = match scoring {
-                GraspScoring::RawMap if ok => mg.grasp.quality,
-                GraspScoring::RawMap => 0.0,
-                GraspScoring::Calibrated(m) => m.predict(&f) as f32,
-            };
-            best.push(Some(PlannedGrasp {
-                label: Some(l),
-                pixel: Grasp {
-                    quality: q,
-                    ..mg.grasp
-                },
-                grasp: mg.world,
-            }));
-            feasible.push(ok);
-            features.push(Some(f));
-            jaw_blockers.push(mg.jaw_blockers);
-            centroids.push(Some(mg.centroid_world));
-        }
-        let blockers = (1..=n)
-            .map(|l| {
-                let mut b: Vec<u16> = cover.covers[l].iter().map(|&(m, _)| m).collect();
-                for &m in &jaw_blockers[l - 1] {
-                    if !b.contains(&m) {
-                        b.push(m);
-                    }
-                }
-                // Nearest first (centroid to centroid), ties to the lower label.
-                if let Some(c) = centroids[l - 1] {
-                    let d = |m: u16| {
-                        centroids[m as usize - 1]
-                            .map_or(f64::INFINITY, |o| (o[0] - c[0]).hypot(o[1] - c[1]))
-                    };
-                    b.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
-                }
-                b
-            })
-            .collect();
         let detection = match target_color {
             Some(c) => {
                 let mut d = detect_target(obs, c)?;
@@ -264,20 +237,117 @@ impl Perception {
             None => TargetDetection::off(obs.depth.width(), obs.depth.height()),
         };
         let target_pixels = detection.pixels_per_instance(&masks)?;
+        let frame = Observation {
+            depth: obs.depth.clone(),
+            color: None,
+            intrinsics: obs.intrinsics.clone(),
+            pose: obs.pose,
+        };
         Ok(Self {
             masks,
             grasps,
-            best,
-            feasible,
-            features,
-            blockers,
-            centroids,
             detection,
             target_pixels,
             repeats_ruled_out: Vec::new(),
             gripper: gripper.clone(),
             points: Arc::new(points),
+            source: Arc::new(GraspSource {
+                frame,
+                cover,
+                map_quality,
+                scoring: scoring.clone(),
+            }),
+            grasp_of: (0..n).map(|_| OnceLock::new()).collect(),
+            blockers_of: (0..n).map(|_| OnceLock::new()).collect(),
         })
+    }
+
+    /// Evaluates mask `label`'s grasp ([`mask_grasp_on`]) with its cover relations and `g_i`.
+    fn evaluate(&self, label: u16) -> MaskEvaluation {
+        let src = &*self.source;
+        let (frame, points, masks) = (&src.frame, &*self.points, &self.masks);
+        let i = label as usize;
+        // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
+        let mg = match &src.map_quality {
+            Some(q) => q[i - 1]
+                .and_then(|g| mask_grasp_on(frame, points, masks, label, Some(g), &self.gripper)),
+            None => mask_grasp_on(frame, points, masks, label, None, &self.gripper),
+        };
+        let Some(mg) = mg else {
+            return MaskEvaluation::NONE;
+        };
+        let mut f = mg.features;
+        f.covered_fraction = src.cover.covered_fraction[i];
+        f.higher_neighbours = src.cover.covers[i].len() as u32;
+        let ok = mg.clear && f.covered_fraction < MAX_COVERED_FRACTION;
+        let q = match &src.scoring {
+            GraspScoring::RawMap if ok => mg.grasp.quality,
+            GraspScoring::RawMap => 0.0,
+            GraspScoring::Calibrated(m) => m.predict(&f) as f32,
+        };
+        MaskEvaluation {
+            planned: Some(PlannedGrasp {
+                label: Some(label),
+                pixel: Grasp {
+                    quality: q,
+                    ..mg.grasp
+                },
+                grasp: mg.world,
+            }),
+            feasible: ok,
+            features: Some(f),
+            jaw_blockers: mg.jaw_blockers,
+            centroid: Some(mg.centroid_world),
+        }
+    }
+
+    /// Mask `label`'s evaluation, made on first use; `None` for a label the frame has not.
+    fn evaluation(&self, label: u16) -> Option<&MaskEvaluation> {
+        let i = (label as usize).checked_sub(1)?;
+        Some(self.grasp_of.get(i)?.get_or_init(|| self.evaluate(label)))
+    }
+
+    /// Mask `label`'s evaluation for a change (forced first).
+    fn evaluation_mut(&mut self, label: u16) -> Option<&mut MaskEvaluation> {
+        self.evaluation(label)?;
+        self.grasp_of.get_mut(label as usize - 1)?.get_mut()
+    }
+
+    /// The blockers of mask `label`, nearest first (centroid to centroid), ties to the lower
+    /// label: the neighbours lying on it, then the masks under its jaws not already named.
+    fn find_blockers(&self, label: u16) -> Vec<u16> {
+        let i = label as usize;
+        let mut b: Vec<u16> = self.source.cover.covers[i]
+            .iter()
+            .map(|&(m, _)| m)
+            .collect();
+        if let Some(e) = self.evaluation(label) {
+            for &m in &e.jaw_blockers {
+                if !b.contains(&m) {
+                    b.push(m);
+                }
+            }
+        }
+        if let Some(c) = self.centroid_of(label) {
+            let d = |m: u16| {
+                self.centroid_of(m)
+                    .map_or(f64::INFINITY, |o| (o[0] - c[0]).hypot(o[1] - c[1]))
+            };
+            b.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
+        }
+        b
+    }
+
+    /// How many masks' grasps have been evaluated so far (the rest cost nothing yet).
+    pub fn evaluated(&self) -> usize {
+        self.grasp_of.iter().filter(|c| c.get().is_some()).count()
+    }
+
+    /// Evaluates every mask's grasp and blockers now (a log or a caller that reads them all).
+    pub fn evaluate_all(&self) {
+        for l in 1..=self.masks.count() as u16 {
+            self.blockers_of(l);
+        }
     }
 
     /// Marks infeasible, with `g_i` 0, every mask whose planned grasp repeats one of `failed`
@@ -285,14 +355,16 @@ impl Perception {
     /// [`Perception::repeats_ruled_out`]).
     pub fn rule_out_repeats(&mut self, failed: &FailedGrasps) -> Vec<u16> {
         let mut out = Vec::new();
-        for i in 0..self.best.len() {
-            let label = i as u16 + 1;
-            let Some(planned) = &mut self.best[i] else {
+        for label in 1..=self.masks.count() as u16 {
+            let Some(e) = self.evaluation_mut(label) else {
+                continue;
+            };
+            let Some(planned) = &mut e.planned else {
                 continue;
             };
             if failed.repeats(&planned.grasp.centre_world, planned.grasp.yaw_rad) {
                 planned.pixel.quality = 0.0;
-                self.feasible[i] = false;
+                e.feasible = false;
                 out.push(label);
             }
         }
@@ -332,33 +404,49 @@ impl Perception {
 
     /// The grasp of mask `label`, planned in the world.
     pub fn planned_grasp(&self, label: u16) -> Option<PlannedGrasp> {
-        (label as usize)
-            .checked_sub(1)
-            .and_then(|i| self.best.get(i).copied().flatten())
+        self.evaluation(label).and_then(|e| e.planned)
     }
 
-    /// Whether mask `label`'s grasp is feasible (see [`Perception::feasible`]).
+    /// Whether mask `label`'s grasp is feasible: some closing axis lets both jaws descend clear
+    /// of the surroundings with the item between them, and no neighbour lies on the item
+    /// ([`CoverGraph::covered_fraction`] under [`MAX_COVERED_FRACTION`]).
     pub fn is_feasible(&self, label: u16) -> bool {
-        (label as usize)
-            .checked_sub(1)
-            .and_then(|i| self.feasible.get(i).copied())
-            .unwrap_or(false)
+        self.evaluation(label).is_some_and(|e| e.feasible)
     }
 
-    /// The masks blocking mask `label`, nearest first (see [`Perception::blockers`]).
+    /// The masks blocking mask `label`, nearest first (centroid to centroid, ties to the lower
+    /// label): neighbours lying on it (higher across its outline) and masks under its jaws'
+    /// descent.
     pub fn blockers_of(&self, label: u16) -> &[u16] {
         (label as usize)
             .checked_sub(1)
-            .and_then(|i| self.blockers.get(i))
-            .map_or(&[], Vec::as_slice)
+            .and_then(|i| self.blockers_of.get(i))
+            .map_or(&[], |c| c.get_or_init(|| self.find_blockers(label)))
     }
 
-    /// The features of mask `label`'s grasp.
+    /// What the robot sees of mask `label`'s grasp (`None` without a depth reading).
     pub fn features_of(&self, label: u16) -> Option<&GraspFeatures> {
-        (label as usize)
-            .checked_sub(1)
-            .and_then(|i| self.features.get(i))
-            .and_then(Option::as_ref)
+        self.evaluation(label).and_then(|e| e.features.as_ref())
+    }
+
+    /// The centroid of mask `label`'s depth points (world x, y, metres; `None` without a depth
+    /// reading).
+    pub fn centroid_of(&self, label: u16) -> Option<[f64; 2]> {
+        self.evaluation(label).and_then(|e| e.centroid)
+    }
+
+    /// Sets whether mask `label`'s grasp counts as feasible (tests of the rules built on it).
+    #[cfg(test)]
+    pub(crate) fn set_feasible(&mut self, label: u16, feasible: bool) {
+        if let Some(e) = self.evaluation_mut(label) {
+            e.feasible = feasible;
+        }
+    }
+
+    /// Sets the map quality in mask `label`'s grasp features (`None` when it has none).
+    fn set_map_quality(&mut self, label: u16, quality: f64) -> Option<()> {
+        self.evaluation_mut(label)?.features.as_mut()?.map_quality = Some(quality);
+        Some(())
     }
 }
 
@@ -883,19 +971,15 @@ impl Perceiver {
         perception: &mut Perception,
         label: u16,
     ) -> Result<(), VisionError> {
-        let i = label as usize;
-        if perception.grasps.is_some()
-            || i == 0
-            || perception.features.get(i - 1).is_none_or(|f| f.is_none())
-        {
+        if perception.grasps.is_some() || perception.features_of(label).is_none() {
             return Ok(());
         }
         let labels = perception.masks.labels();
         let best = self
             .estimator
             .best_quality_where(obs, &perception.masks, |p| labels[p] == label)?;
-        if let (Some(q), Some(f)) = (best, &mut perception.features[i - 1]) {
-            f.map_quality = Some(feature_quality(q));
+        if let Some(q) = best {
+            perception.set_map_quality(label, feature_quality(q));
         }
         Ok(())
     }

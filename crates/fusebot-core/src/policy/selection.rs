@@ -124,41 +124,80 @@ pub fn select_mask_with(
     rule: TauRule,
     blockers: &dyn Fn(u16) -> Vec<u16>,
 ) -> Option<Selection> {
-    let TauRule::Bounded { min_score_ratio } = rule else {
-        return select_mask(candidates, tau);
-    };
-    let better = |b: &MaskCandidate, c: &MaskCandidate| {
-        c.score > b.score || (c.score == b.score && c.label < b.label)
-    };
-    let best = candidates
+    let scored: Vec<ScoredMask> = candidates
         .iter()
-        .fold(None::<&MaskCandidate>, |b, c| match b {
-            Some(b) if !better(b, c) => Some(b),
-            _ => Some(c),
-        })?;
-    let pick = |label, reason| Some(Selection { label, reason });
-    if best.grasp_quality > tau {
-        return pick(best.label, SelectionReason::GraspableBestScore);
-    }
-    let alternative =
+        .map(|c| ScoredMask {
+            label: c.label,
+            score: c.score,
+        })
+        .collect();
+    let quality = |l: u16| {
         candidates
             .iter()
-            .filter(|c| c.grasp_quality > tau)
-            .fold(None::<&MaskCandidate>, |b, c| match b {
-                Some(b) if !better(b, c) => Some(b),
-                _ => Some(c),
-            });
-    if let Some(a) = alternative
-        && a.score >= min_score_ratio * best.score
+            .find(|c| c.label == l)
+            .map_or(0.0, |c| c.grasp_quality)
+    };
+    select_mask_by(&scored, tau, rule, &quality, blockers)
+}
+
+/// A mask with its score `s_i`, its grasp quality still to be asked for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoredMask {
+    /// The mask's label.
+    pub label: u16,
+    /// `s_i` (eq. 1).
+    pub score: f64,
+}
+
+/// [`select_mask_with`] asking `quality(l)` for `g_l` only where the rule reads it: masks in
+/// order of score (ties to the lower label) until the choice is settled, then the best mask's
+/// blockers in order. Under [`TauRule::Bounded`] that is the best mask, the masks scoring at
+/// least ρ of it up to the first with `g > τ`, and the best mask's blockers up to the first
+/// graspable one; under [`TauRule::Paper`] the masks up to the first with `g > τ`. The choice
+/// is the one [`select_mask_with`] makes with every `g_i` known. Only labels of `scored` count
+/// as candidates (a blocker that is not one is passed over).
+pub fn select_mask_by(
+    scored: &[ScoredMask],
+    tau: f64,
+    rule: TauRule,
+    quality: &dyn Fn(u16) -> f64,
+    blockers: &dyn Fn(u16) -> Vec<u16>,
+) -> Option<Selection> {
+    let mut order: Vec<&ScoredMask> = scored.iter().collect();
+    // Highest score first (−0 as +0, as the comparisons of `select_mask` see it), ties to the
+    // lower label.
+    order.sort_by(|a, b| {
+        (b.score + 0.0)
+            .total_cmp(&(a.score + 0.0))
+            .then(a.label.cmp(&b.label))
+    });
+    let best = *order.first()?;
+    let pick = |label, reason| Some(Selection { label, reason });
+    let TauRule::Bounded { min_score_ratio } = rule else {
+        return match order.iter().find(|c| quality(c.label) > tau) {
+            Some(c) => pick(c.label, SelectionReason::GraspableBestScore),
+            None => pick(best.label, SelectionReason::BestScore),
+        };
+    };
+    if quality(best.label) > tau {
+        return pick(best.label, SelectionReason::GraspableBestScore);
+    }
+    // The best-scoring graspable mask is taken only when it scores at least ρ of the best, so
+    // the masks below that need no grasp quality.
+    let floor = min_score_ratio * best.score;
+    if let Some(a) = order
+        .iter()
+        .skip(1)
+        .take_while(|c| c.score >= floor)
+        .find(|c| quality(c.label) > tau)
     {
         return pick(a.label, SelectionReason::GraspableBestScore);
     }
-    let graspable = |l: u16| {
-        candidates
-            .iter()
-            .any(|c| c.label == l && c.grasp_quality > tau)
-    };
-    match blockers(best.label).into_iter().find(|&l| graspable(l)) {
+    let candidate = |l: u16| scored.iter().any(|c| c.label == l);
+    match blockers(best.label)
+        .into_iter()
+        .find(|&l| candidate(l) && quality(l) > tau)
+    {
         Some(l) => pick(l, SelectionReason::BlockerOfBest),
         None => pick(best.label, SelectionReason::BestDespiteQuality),
     }
@@ -267,6 +306,102 @@ mod tests {
             Some(2)
         );
         assert_eq!(select_mask_with(&[], 0.8, rule, &none), None);
+    }
+
+    /// The bounded rule as its documentation states it, with every `g_i` known.
+    fn bounded_reference(
+        masks: &[MaskCandidate],
+        tau: f64,
+        rho: f64,
+        blockers: &dyn Fn(u16) -> Vec<u16>,
+    ) -> Option<Selection> {
+        fn best_of(pool: Vec<&MaskCandidate>) -> Option<&MaskCandidate> {
+            pool.into_iter()
+                .fold(None::<&MaskCandidate>, |b, c| match b {
+                    Some(b) if b.score > c.score || (b.score == c.score && b.label < c.label) => {
+                        Some(b)
+                    }
+                    _ => Some(c),
+                })
+        }
+        let best = best_of(masks.iter().collect())?;
+        let pick = |label, reason| Some(Selection { label, reason });
+        if best.grasp_quality > tau {
+            return pick(best.label, SelectionReason::GraspableBestScore);
+        }
+        if let Some(a) = best_of(masks.iter().filter(|c| c.grasp_quality > tau).collect())
+            && a.score >= rho * best.score
+        {
+            return pick(a.label, SelectionReason::GraspableBestScore);
+        }
+        let graspable = |l| masks.iter().any(|c| c.label == l && c.grasp_quality > tau);
+        match blockers(best.label).into_iter().find(|&l| graspable(l)) {
+            Some(l) => pick(l, SelectionReason::BlockerOfBest),
+            None => pick(best.label, SelectionReason::BestDespiteQuality),
+        }
+    }
+
+    #[test]
+    fn the_lazy_rule_asks_only_for_the_grasps_that_can_win_and_chooses_as_with_all_known() {
+        use std::cell::RefCell;
+        // A small linear congruential generator: many random mask sets, scores with ties.
+        let mut state = 12345u64;
+        let mut next = move |n: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) % n
+        };
+        let mut asked_fewer = 0;
+        for _ in 0..2000 {
+            let n = 1 + next(8) as u16;
+            let masks: Vec<MaskCandidate> = (1..=n)
+                .map(|l| c(l, next(6) as f64 / 5.0, next(10) as f64 / 9.0))
+                .collect();
+            let cover: Vec<Vec<u16>> = (1..=n)
+                .map(|_| {
+                    (0..next(3))
+                        .map(|_| 1 + next(n as u64 + 1) as u16)
+                        .collect()
+                })
+                .collect();
+            let blockers = |l: u16| cover[l as usize - 1].clone();
+            let asked = RefCell::new(Vec::new());
+            let quality = |l: u16| {
+                asked.borrow_mut().push(l);
+                masks[l as usize - 1].grasp_quality
+            };
+            let scored: Vec<ScoredMask> = masks
+                .iter()
+                .map(|m| ScoredMask {
+                    label: m.label,
+                    score: m.score,
+                })
+                .collect();
+            for rule in [TauRule::default(), TauRule::Paper] {
+                asked.borrow_mut().clear();
+                let lazy = select_mask_by(&scored, 0.8, rule, &quality, &blockers);
+                let eager = match rule {
+                    TauRule::Paper => select_mask(&masks, 0.8),
+                    TauRule::Bounded { min_score_ratio } => {
+                        bounded_reference(&masks, 0.8, min_score_ratio, &blockers)
+                    }
+                };
+                assert_eq!(lazy, eager, "{masks:?} {cover:?} {rule:?}");
+                let mut distinct = asked.borrow().clone();
+                distinct.sort_unstable();
+                distinct.dedup();
+                if distinct.len() < masks.len() {
+                    asked_fewer += 1;
+                }
+                // The best-scoring mask graspable: no other grasp asked for.
+                let top = select_mask(&masks, f64::INFINITY).unwrap().label;
+                if masks[top as usize - 1].grasp_quality > 0.8 {
+                    assert_eq!(distinct, vec![top], "{masks:?} {rule:?}");
+                }
+            }
+        }
+        assert!(asked_fewer > 1000, "{asked_fewer}");
     }
 
     #[test]

@@ -97,7 +97,9 @@ fn uniform_maps(obs: &Observation) -> GraspMaps {
     }
 }
 
-fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
+/// The frame from above the middle of `scene`, and its perception (masks by colour, uniform
+/// grasp maps).
+fn frame_of(scene: &BoxScene) -> (Observation, Perception) {
     let obs = scene.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let perception = Perception::from_parts(
         &obs,
@@ -106,6 +108,11 @@ fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decisio
         &TargetColor::default(),
     )
     .unwrap();
+    (obs, perception)
+}
+
+fn decide(policy: &mut dyn Policy, scene: &BoxScene, belief: &Belief) -> Decision {
+    let (obs, perception) = frame_of(scene);
     policy
         .decide(&Step {
             belief,
@@ -148,6 +155,37 @@ fn fusebot_goes_to_the_untagged_pile_first() {
     let b = belief(&s, vec![tag("A1", -0.2, 0.0, 0.06)], None);
     let d = decide(&mut Naive::default(), &s, &b);
     assert_eq!(chosen(&d), Some(2), "{d:?}");
+}
+
+#[test]
+fn fusebot_evaluates_only_the_grasps_its_choice_reads_and_decides_as_with_all_known() {
+    let s = scene(B);
+    let b = belief(&s, tags_all_over_the_first_pile(), None);
+    let (obs, lazy) = frame_of(&s);
+    let eager = lazy.clone();
+    eager.evaluate_all();
+    assert_eq!((lazy.evaluated(), eager.evaluated()), (0, 2));
+    let step = |p| Step {
+        belief: &b,
+        observation: &obs,
+        perception: p,
+    };
+    let d = FuseBot::default().decide(&step(&lazy)).unwrap();
+    assert_eq!(chosen(&d), Some(2), "{d:?}");
+    assert!(lazy.grasp_quality(2) > DEFAULT_TAU);
+    // The best-scoring mask is graspable: the other mask's grasp was never needed.
+    assert_eq!(lazy.evaluated(), 1);
+    assert_eq!(d, FuseBot::default().decide(&step(&eager)).unwrap());
+    // Asked for afterwards, every mask's values are the eager ones.
+    for l in 1..=2 {
+        assert_eq!(lazy.planned_grasp(l), eager.planned_grasp(l));
+        assert_eq!(lazy.features_of(l), eager.features_of(l));
+        assert_eq!(lazy.is_feasible(l), eager.is_feasible(l));
+        assert_eq!(lazy.blockers_of(l), eager.blockers_of(l));
+        assert_eq!(lazy.centroid_of(l), eager.centroid_of(l));
+    }
+    assert_eq!(lazy.evaluated(), 2);
+    assert_eq!(lazy.planned_grasp(3), None);
 }
 
 #[test]
@@ -401,7 +439,7 @@ fn a_seen_but_covered_target_has_its_cover_removed_first() {
 fn a_partly_hidden_target_has_its_blocker_removed_even_when_its_grasp_looks_feasible() {
     let (_, mut p) = perceive_covered_target();
     // As if the cover's edge had not been seen as covering the target.
-    p.feasible[0] = true;
+    p.set_feasible(1, true);
     let seen = p.features_of(1).unwrap().mask_area_m2;
     // A box whose middle face is far larger than what the mask shows: partly hidden.
     let big = BoxDims::new([0.06, 0.3, 0.04]).unwrap();
@@ -438,7 +476,7 @@ fn what_lies_on_a_blocker_comes_off_before_the_blocker() {
     let masks = masks_by(&obs, &[&[RED], &[A], &[B]]);
     let p =
         Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap();
-    assert!(p.blockers_of(1).contains(&2), "{:?}", p.blockers);
+    assert!(p.blockers_of(1).contains(&2), "{:?}", p.blockers_of(1));
     assert!(!p.is_feasible(2), "the middle box has the third on it");
     assert_eq!(p.blockers_of(2), &[3]);
     assert!(p.is_feasible(3) && p.blockers_of(3).is_empty());
@@ -669,8 +707,8 @@ fn lookahead_searches_beside_a_hard_stack_where_the_greedy_score_goes_under_it()
         "eq. 1 scores {:?}",
         [score(1), score(2), score(3)]
     );
-    assert!(!p.is_feasible(3) && p.is_feasible(2), "{:?}", p.feasible);
-    assert!(p.blockers_of(1).contains(&3), "{:?}", p.blockers);
+    assert!(!p.is_feasible(3) && p.is_feasible(2));
+    assert!(p.blockers_of(1).contains(&3), "{:?}", p.blockers_of(1));
     let step = Step {
         belief: &b,
         observation: &obs,

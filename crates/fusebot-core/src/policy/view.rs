@@ -170,7 +170,7 @@ impl TargetSighting {
     /// Remembers the target's mask centroid when this frame sees the target.
     pub fn update(&mut self, perception: &super::Perception) {
         if let Some(t) = super::target_mask(perception)
-            && let Some(c) = perception.centroids.get(t as usize - 1).copied().flatten()
+            && let Some(c) = perception.centroid_of(t)
         {
             self.0 = Some(c);
         }

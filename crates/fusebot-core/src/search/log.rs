@@ -98,8 +98,10 @@ pub struct StepTimings {
     pub map_ms: f64,
     /// Segmentation, grasp maps, target detection.
     pub perceive_ms: f64,
-    /// The policy's decision (including the distribution).
+    /// The policy's decision (including the distribution and the grasps it read).
     pub decide_ms: f64,
+    /// Rating, for the log, every mask the decision did not need.
+    pub log_ms: f64,
     /// Executing the grasp and re-settling the pile.
     pub execute_ms: f64,
 }
@@ -112,6 +114,7 @@ impl StepTimings {
             map_ms: self.map_ms + o.map_ms,
             perceive_ms: self.perceive_ms + o.perceive_ms,
             decide_ms: self.decide_ms + o.decide_ms,
+            log_ms: self.log_ms + o.log_ms,
             execute_ms: self.execute_ms + o.execute_ms,
         }
     }

@@ -379,17 +379,7 @@ where
             lifted: None,
             grasp_failure: None,
             lifted_tag: None,
-            masks: decision
-                .masks
-                .iter()
-                .map(|m| LoggedMask {
-                    label: m.label,
-                    pixels: m.pixels,
-                    score: m.score,
-                    grasp_quality: m.grasp_quality,
-                    target_pixels: m.target_pixels,
-                })
-                .collect(),
+            masks: Vec::new(),
             distribution_peak: belief.distribution().ok().map(|(d, _)| {
                 let (v, p) = d.argmax();
                 let c = d.grid().spec().centre(v);
@@ -401,6 +391,21 @@ where
             depth_missing: missing_fraction(&obs),
             timings: spent,
         };
+        // The log rates every mask, after the decision: the grasps the decision did not read
+        // are evaluated here.
+        let t = Instant::now();
+        record.masks = decision
+            .masks
+            .iter()
+            .map(|m| LoggedMask {
+                label: m.label,
+                pixels: m.pixels,
+                score: m.score,
+                grasp_quality: perception.grasp_quality(m.label),
+                target_pixels: m.target_pixels,
+            })
+            .collect();
+        record.timings.log_ms = ms(t);
         let mut outcome_lifted = None;
         if let Action::Grasp(g) = &decision.action {
             // The log keeps the map quality of the mask grasped, with or without maps.

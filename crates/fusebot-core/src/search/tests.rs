@@ -509,10 +509,8 @@ fn the_perceiver_skips_the_maps_only_when_nothing_reads_them() {
     let skipped = calibrated.perceive_for(&obs, &belief, false).unwrap();
     assert!(skipped.grasps.is_none());
     assert!(
-        skipped
-            .features
-            .iter()
-            .flatten()
+        (1..=skipped.masks.count() as u16)
+            .filter_map(|l| skipped.features_of(l))
             .all(|f| f.map_quality.is_none())
     );
     assert!(
@@ -533,8 +531,8 @@ fn the_perceiver_skips_the_maps_only_when_nothing_reads_them() {
     let with = calibrated.perceive_for(&obs, &belief, true).unwrap();
     let mut filled = skipped.clone();
     calibrated.fill_map_quality(&obs, &mut filled, 1).unwrap();
-    assert_eq!(filled.features[0], with.features[0]);
-    assert!(filled.features[1].unwrap().map_quality.is_none());
+    assert_eq!(filled.features_of(1), with.features_of(1));
+    assert!(filled.features_of(2).unwrap().map_quality.is_none());
     // A policy that reads the maps says so, and refuses a perception without them.
     let mut naive = by_name("naive", 0).unwrap();
     assert!(crate::policy::Policy::reads_grasp_maps(naive.as_ref()));
