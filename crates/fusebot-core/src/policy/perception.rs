@@ -11,7 +11,9 @@ use crate::grid::GridSpec;
 use crate::gripper::GripperSpec;
 use crate::observation::Observation;
 use crate::top_down_grasp::TopDownGrasp;
-use crate::vision::grasp::{Grasp, GraspEstimator, GraspMaps, GraspModel};
+use crate::vision::grasp::{
+    AnalyticMaskQuality, AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel,
+};
 use crate::vision::segment::metres_to_pixels;
 use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
@@ -32,8 +34,9 @@ pub struct Perception {
     pub masks: InstanceMasks,
     /// Grasp maps: over the whole frame, or where the masks need them
     /// ([`GraspEstimator::grasp_maps_on_masks`]: the values of every mask pixel are the
-    /// whole-frame maps'); `None` when the perceiver was told no one reads them
-    /// ([`Perceiver::perceive_for`]).
+    /// whole-frame maps'); `None` when the perceiver was told no policy reads them
+    /// ([`Perceiver::perceive_for`]): then `g_i` needs no map quality, or, for the analytic
+    /// model, gets it mask by mask as each mask's grasp is evaluated.
     pub grasps: Option<GraspMaps>,
     /// Target-coloured pixels.
     pub detection: TargetDetection,
@@ -62,11 +65,32 @@ struct GraspSource {
     frame: Observation,
     /// The cover relations of every mask (one pass over the frame).
     cover: CoverGraph,
-    /// Each mask's best grasp-map quality (`None` without maps; an inner `None`: the maps have
-    /// no best pixel in the mask).
-    map_quality: Option<Vec<Option<f32>>>,
+    /// Where each mask's grasp-map quality comes from.
+    map_quality: MapQuality,
     /// How `g_i` is scored.
     scoring: GraspScoring,
+}
+
+/// The grasp maps a perception is made with.
+enum MapSource<'a> {
+    /// Maps computed (or given) for the masks.
+    Maps(GraspMaps),
+    /// No maps; the analytic model's quality computed mask by mask as grasps are evaluated.
+    AnalyticPerMask(&'a AnalyticParams),
+    /// No maps and no map quality.
+    None,
+}
+
+/// Where a mask's grasp-map quality comes from.
+#[derive(Debug)]
+enum MapQuality {
+    /// No maps: the masks' grasps have no map quality.
+    None,
+    /// The maps' best quality in each mask (`None`: the maps have no best pixel in the mask).
+    Maps(Vec<Option<f32>>),
+    /// The analytic model's, on one mask at a time when its grasp is evaluated
+    /// ([`AnalyticMaskQuality::best_in_mask`]: the value the maps on every mask would hold).
+    PerMask(AnalyticMaskQuality),
 }
 
 /// One mask's grasp as the perception evaluated it.
@@ -151,7 +175,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            Some(grasps),
+            MapSource::Maps(grasps),
             Some(target_color),
             scoring,
             None,
@@ -176,7 +200,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            Some(grasps),
+            MapSource::Maps(grasps),
             Some(target_color),
             scoring,
             Some((dims, workspace)),
@@ -196,7 +220,7 @@ impl Perception {
         Self::build(
             obs,
             masks,
-            Some(grasps),
+            MapSource::Maps(grasps),
             None,
             &GraspScoring::RawMap,
             None,
@@ -206,23 +230,31 @@ impl Perception {
 
     /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`,
     /// followed by the size check for a target of box `size.0` inside workspace `size.1` when
-    /// `size` is given ([`crate::vision::target_size`]). Without `grasps` the masks' grasps
-    /// have no map quality.
+    /// `size` is given ([`crate::vision::target_size`]). The masks' grasps get their map
+    /// quality from `maps`.
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
-        grasps: Option<GraspMaps>,
+        maps: MapSource<'_>,
         target_color: Option<&TargetColor>,
         scoring: &GraspScoring,
         size: Option<(&BoxDims, &GridSpec)>,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         // Fails first when the masks and the maps differ in size.
-        let map_quality = grasps
-            .as_ref()
-            .map(|g| g.best_per_instance(&masks))
-            .transpose()?
-            .map(|q| q.into_iter().map(|g| g.map(|g| g.quality)).collect());
+        let (grasps, map_quality) = match maps {
+            MapSource::Maps(g) => {
+                let best = g.best_per_instance(&masks)?;
+                let q = best.into_iter().map(|g| g.map(|g| g.quality)).collect();
+                (Some(g), MapQuality::Maps(q))
+            }
+            // Checks the sizes as the maps would, before any mask is evaluated.
+            MapSource::AnalyticPerMask(params) => (
+                None,
+                MapQuality::PerMask(AnalyticMaskQuality::new(obs, params, &masks)?),
+            ),
+            MapSource::None => (None, MapQuality::None),
+        };
         let points = WorldPoints::of(obs);
         let cover = CoverGraph::with_points(obs, &points, &masks);
         let n = masks.count();
@@ -268,10 +300,15 @@ impl Perception {
         let (frame, points, masks) = (&src.frame, &*self.points, &self.masks);
         let i = label as usize;
         // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
+        let with_quality = |q: Option<f32>| {
+            q.and_then(|g| mask_grasp_on(frame, points, masks, label, Some(g), &self.gripper))
+        };
         let mg = match &src.map_quality {
-            Some(q) => q[i - 1]
-                .and_then(|g| mask_grasp_on(frame, points, masks, label, Some(g), &self.gripper)),
-            None => mask_grasp_on(frame, points, masks, label, None, &self.gripper),
+            MapQuality::Maps(q) => with_quality(q[i - 1]),
+            MapQuality::PerMask(analytic) => {
+                with_quality(analytic.best_in_mask(frame, masks, label))
+            }
+            MapQuality::None => mask_grasp_on(frame, points, masks, label, None, &self.gripper),
         };
         let Some(mg) = mg else {
             return MaskEvaluation::NONE;
@@ -905,9 +942,10 @@ impl Perceiver {
 
     /// As [`Perceiver::perceive`]; the grasp maps are computed only when `maps_read` (the
     /// chooser reads them, [`crate::policy::Policy::reads_grasp_maps`]) or when `g_i` depends
-    /// on them ([`GraspScoring::reads_map_quality`]). Without them the masks' features have no
-    /// map quality; [`Perceiver::fill_map_quality`] adds it to the mask a grasp was chosen on.
-    /// Every decision is the same either way.
+    /// on them ([`GraspScoring::reads_map_quality`]) and the model is GG-CNN; the analytic
+    /// model's quality is then computed on each mask as its grasp is evaluated. Without either
+    /// the masks' features have no map quality; [`Perceiver::fill_map_quality`] adds it to the
+    /// mask a grasp was chosen on. Every decision is the same either way.
     pub fn perceive_for(
         &self,
         obs: &Observation,
@@ -935,10 +973,16 @@ impl Perceiver {
                 segmenter.segment(obs)?
             }
         };
-        let grasps = if maps_read || self.scoring.reads_map_quality() {
-            Some(self.estimator.grasp_maps_on_masks(obs, &masks)?)
-        } else {
-            None
+        // When only `g_i` reads the maps, the analytic model's quality is computed on the masks
+        // whose grasps are evaluated, one at a time; GG-CNN runs once over all the masks (one
+        // pass over their rectangle costs less than a pass per mask with its margin).
+        let maps = match &self.estimator {
+            _ if maps_read => MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?),
+            _ if !self.scoring.reads_map_quality() => MapSource::None,
+            GraspEstimator::Analytic(p) => MapSource::AnalyticPerMask(p),
+            GraspEstimator::GgCnn(_) => {
+                MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?)
+            }
         };
         let detection = obs.color.is_some().then(|| {
             (
@@ -949,7 +993,7 @@ impl Perceiver {
         let mut p = Perception::build(
             obs,
             masks,
-            grasps,
+            maps,
             detection.map(|d| d.0),
             &self.scoring,
             detection.map(|d| d.1),
@@ -964,14 +1008,18 @@ impl Perceiver {
     /// Adds the grasp maps' quality to the features of mask `label` of a perception of `obs`
     /// made without maps ([`Perceiver::perceive_for`]): the best map quality inside the mask,
     /// the same value the maps would have given it, computed on that mask alone. Nothing
-    /// changes when the perception has maps or the mask has no features.
+    /// changes when the perception has maps, or the mask has no features or already has its
+    /// map quality (the analytic model's, computed per mask for raw scoring).
     pub fn fill_map_quality(
         &self,
         obs: &Observation,
         perception: &mut Perception,
         label: u16,
     ) -> Result<(), VisionError> {
-        if perception.grasps.is_some() || perception.features_of(label).is_none() {
+        let has = perception
+            .features_of(label)
+            .map(|f| f.map_quality.is_some());
+        if perception.grasps.is_some() || has.is_none_or(|has| has) {
             return Ok(());
         }
         let labels = perception.masks.labels();

@@ -520,13 +520,17 @@ fn the_perceiver_skips_the_maps_only_when_nothing_reads_them() {
             .grasps
             .is_some()
     );
-    // The raw maps' quality is g_i: never skipped.
-    assert!(
-        raw.perceive_for(&obs, &belief, false)
-            .unwrap()
-            .grasps
-            .is_some()
-    );
+    // The raw maps' quality is g_i: the analytic model's is computed on each mask whose grasp
+    // is evaluated, the value the maps give.
+    let per_mask = raw.perceive_for(&obs, &belief, false).unwrap();
+    let maps = raw.perceive_for(&obs, &belief, true).unwrap();
+    assert!(per_mask.grasps.is_none() && maps.grasps.is_some());
+    assert!(maps.masks.count() >= 2);
+    for l in 1..=maps.masks.count() as u16 {
+        assert_eq!(per_mask.planned_grasp(l), maps.planned_grasp(l), "mask {l}");
+        assert_eq!(per_mask.features_of(l), maps.features_of(l), "mask {l}");
+        assert!(maps.features_of(l).is_none_or(|f| f.map_quality.is_some()));
+    }
     // Filled in for one mask, the map quality is the one the maps give.
     let with = calibrated.perceive_for(&obs, &belief, true).unwrap();
     let mut filled = skipped.clone();

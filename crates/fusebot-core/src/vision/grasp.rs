@@ -554,49 +554,105 @@ pub fn analytic_best_quality_where(
     masks: &InstanceMasks,
     keep: impl Fn(usize) -> bool,
 ) -> Result<Option<f32>, VisionError> {
-    let depth = &obs.depth;
-    let (w, h) = (depth.width(), depth.height());
-    masks_fit(masks, (w, h))?;
-    let stride = params.stride.max(1);
-    let scorer = AnalyticScorer::new(obs, params);
-    let labels = masks.labels();
-    let on_masks = squares_holding(params, w, h, |i| labels[i] != 0);
-    // The grid points whose value some kept pixel takes in the maps: its own, or its square's
-    // when it is not a grid point but could be grasped (see the end of `analytic_maps`).
-    let mut takes = vec![false; w * h];
-    let mut kept = false;
-    for i in (0..w * h).filter(|&i| keep(i)) {
-        kept = true;
-        let (u, v) = (i % w, i / w);
-        let g = (v - v % stride) * w + (u - u % stride);
-        if on_masks[g] && (i == g || scorer.scorable(u, v)) {
-            takes[g] = true;
-        }
+    let frame = AnalyticMaskQuality::new(obs, params, masks)?;
+    let (w, h) = (obs.depth.width(), obs.depth.height());
+    Ok(frame.best_among(obs, (0..w * h).filter(|&i| keep(i))))
+}
+
+/// [`analytic_best_quality_where`] for one mask at a time of one frame, with what every mask
+/// shares (the pixels' heights, the grid squares holding a mask pixel) computed once.
+#[derive(Debug, Clone)]
+pub struct AnalyticMaskQuality {
+    params: AnalyticParams,
+    /// World heights per pixel ([`heights`]).
+    z: Vec<f32>,
+    /// The grid points whose square holds a mask pixel ([`squares_holding`]).
+    on_masks: Vec<bool>,
+}
+
+impl AnalyticMaskQuality {
+    /// What the masks of `obs` share; fails when the masks, the depth image and the intrinsics
+    /// differ in size.
+    pub fn new(
+        obs: &Observation,
+        params: &AnalyticParams,
+        masks: &InstanceMasks,
+    ) -> Result<Self, VisionError> {
+        depth_fits_intrinsics(obs)?;
+        let (w, h) = (obs.depth.width(), obs.depth.height());
+        masks_fit(masks, (w, h))?;
+        let labels = masks.labels();
+        Ok(Self {
+            params: params.clone(),
+            z: heights(&obs.depth, &obs.intrinsics, &obs.pose),
+            on_masks: squares_holding(params, w, h, |i| labels[i] != 0),
+        })
     }
-    if !kept {
-        return Ok(None);
+
+    /// The best quality the analytic maps on every mask hold inside mask `label` of `masks`
+    /// (the masks and frame `obs` this was made for); `None` when the mask has no pixel.
+    pub fn best_in_mask(
+        &self,
+        obs: &Observation,
+        masks: &InstanceMasks,
+        label: u16,
+    ) -> Option<f32> {
+        let labels = masks.labels();
+        let rect = masks.bounds(label)?;
+        self.best_among(
+            obs,
+            rect.indices(masks.width()).filter(|&i| labels[i] == label),
+        )
     }
-    // Every other kept pixel holds 0, the lowest quality.
-    let mut best = 0.0f32;
-    let mut starts = Vec::with_capacity(params.pad_lines.max(1));
-    let mut last_best = None;
-    for g in (0..w * h).filter(|&g| takes[g]) {
-        let (u, v) = (g % w, g / w);
-        if !scorer.scorable(u, v) {
-            continue;
+
+    /// The best quality the maps hold at the pixels `kept` (row-major indices); `None` when
+    /// there are none.
+    fn best_among(&self, obs: &Observation, kept: impl Iterator<Item = usize>) -> Option<f32> {
+        let params = &self.params;
+        let depth = &obs.depth;
+        let w = depth.width();
+        let stride = params.stride.max(1);
+        let scorer = AnalyticScorer::new(obs, params, &self.z);
+        // The grid points whose value some kept pixel takes in the maps: its own, or its
+        // square's when it is not a grid point but could be grasped (see the end of
+        // `analytic_maps`), scored in row-major order.
+        let mut takes = Vec::new();
+        let mut any = false;
+        for i in kept {
+            any = true;
+            let (u, v) = (i % w, i / w);
+            let g = (v - v % stride) * w + (u - u % stride);
+            if self.on_masks[g] && (i == g || scorer.scorable(u, v)) {
+                takes.push(g);
+            }
         }
-        if let Some(b) = scorer.best_at::<true>((u, v), best, last_best, &mut starts) {
-            last_best = Some(b.k);
-            // `clip_quality`, as the maps have it.
-            let q = if DepthImage::is_valid(depth.at(u, v)) && !b.quality.is_nan() {
-                b.quality.clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            best = best.max(q);
+        if !any {
+            return None;
         }
+        takes.sort_unstable();
+        takes.dedup();
+        // Every other kept pixel holds 0, the lowest quality.
+        let mut best = 0.0f32;
+        let mut starts = Vec::with_capacity(params.pad_lines.max(1));
+        let mut last_best = None;
+        for g in takes {
+            let (u, v) = (g % w, g / w);
+            if !scorer.scorable(u, v) {
+                continue;
+            }
+            if let Some(b) = scorer.best_at::<true>((u, v), best, last_best, &mut starts) {
+                last_best = Some(b.k);
+                // `clip_quality`, as the maps have it.
+                let q = if DepthImage::is_valid(depth.at(u, v)) && !b.quality.is_nan() {
+                    b.quality.clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                best = best.max(q);
+            }
+        }
+        Some(best)
     }
-    Ok(Some(best))
 }
 
 /// Per pixel (row-major, `w` × `h`): whether it is a grid point of `params.stride` whose
@@ -640,7 +696,7 @@ struct AnalyticScorer<'a> {
     obs: &'a Observation,
     params: &'a AnalyticParams,
     /// World heights per pixel ([`heights`]).
-    z: Vec<f32>,
+    z: &'a [f32],
     /// Per angle index: the angle in GG-CNN's (−π/2, π/2] and the image-axis steps (du, dv).
     axes: Vec<(f32, f64, f64)>,
 }
@@ -656,7 +712,7 @@ struct PointBest {
 }
 
 impl<'a> AnalyticScorer<'a> {
-    fn new(obs: &'a Observation, params: &'a AnalyticParams) -> Self {
+    fn new(obs: &'a Observation, params: &'a AnalyticParams, z: &'a [f32]) -> Self {
         let angles = params.angles.max(1);
         let axes = (0..angles)
             .map(|k| {
@@ -673,7 +729,7 @@ impl<'a> AnalyticScorer<'a> {
         Self {
             obs,
             params,
-            z: heights(&obs.depth, &obs.intrinsics, &obs.pose),
+            z,
             axes,
         }
     }
@@ -696,7 +752,7 @@ impl<'a> AnalyticScorer<'a> {
         first: Option<usize>,
         starts: &mut Vec<(f64, f64)>,
     ) -> Option<PointBest> {
-        let (obs, params, z, axes) = (self.obs, self.params, &self.z[..], &self.axes[..]);
+        let (obs, params, z, axes) = (self.obs, self.params, self.z, &self.axes[..]);
         let depth = &obs.depth;
         let (w, h) = (depth.width(), depth.height());
         let fx = obs.intrinsics.fx;
@@ -873,7 +929,8 @@ fn analytic_maps<const PRUNE: bool>(
     let depth = &obs.depth;
     let (w, h) = (depth.width(), depth.height());
     let stride = params.stride.max(1);
-    let scorer = AnalyticScorer::new(obs, params);
+    let z = heights(&obs.depth, &obs.intrinsics, &obs.pose);
+    let scorer = AnalyticScorer::new(obs, params, &z);
     let mut quality = vec![0.0f32; w * h];
     let mut angle = vec![0.0f32; w * h];
     let mut width = vec![0.0f32; w * h];
@@ -1430,6 +1487,7 @@ pub(crate) mod tests {
                     ..Default::default()
                 };
                 let maps = analytic_grasp_maps_on_masks(&obs, &p, &masks).unwrap();
+                let per_mask = AnalyticMaskQuality::new(&obs, &p, &masks).unwrap();
                 let labels = masks.labels();
                 for label in 1..=masks.count() as u16 {
                     let keep = |i: usize| labels[i] == label;
@@ -1438,6 +1496,11 @@ pub(crate) mod tests {
                     assert_eq!(
                         direct, from_maps,
                         "seed {seed}, stride {stride}, mask {label}"
+                    );
+                    assert_eq!(
+                        per_mask.best_in_mask(&obs, &masks, label),
+                        from_maps,
+                        "seed {seed}, stride {stride}, mask {label}, one mask at a time"
                     );
                     compared += usize::from(from_maps.is_some_and(|q| q > 0.0));
                 }
@@ -1459,6 +1522,16 @@ pub(crate) mod tests {
         let small = InstanceMasks::empty(4, 4);
         let p = AnalyticParams::default();
         assert!(analytic_best_quality_where(&obs, &p, &small, |_| true).is_err());
+        assert!(AnalyticMaskQuality::new(&obs, &p, &small).is_err());
+        let masks = crate::vision::DepthSegmenter::default()
+            .segment(&obs)
+            .unwrap();
+        let per_mask = AnalyticMaskQuality::new(&obs, &p, &masks).unwrap();
+        assert_eq!(per_mask.best_in_mask(&obs, &masks, 0), None);
+        assert_eq!(
+            per_mask.best_in_mask(&obs, &masks, masks.count() as u16 + 1),
+            None
+        );
     }
 
     #[test]
