@@ -5,7 +5,8 @@
 //! the weights of `shared/models`), the whole perception (the default run configuration: the
 //! shipped grasp-success model, which reads no map quality, so the maps are skipped; the mask
 //! grasps evaluated on first use), the perception with every mask's grasp evaluated, FuseBot's
-//! decision, and the whole step. At 640×480 and 1280×720.
+//! decision, and the whole step. At 640×480 and 1280×720; the segmentation also at 2064×1544
+//! (a PhoXi-class frame, the D415's field of view: issue 12 asks for under 1 s on one core).
 //!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench -p fusebot-sim --bench step` (one thread), and without
 //! the variable (all threads). Results: docs/performance.md.
@@ -30,6 +31,11 @@ fn main() {
 
 const SIZES: [&str; 2] = ["640x480", "1280x720"];
 
+/// The segmentation's sizes: [`SIZES`] and a PhoXi-class 2064×1544 (fx = fy scaled from the
+/// D415's with the height, the same field of view). Only the segmentation runs at that size:
+/// issue 12's goal (under 1 s on one core) is about it.
+const SEGMENT_SIZES: [&str; 3] = ["640x480", "1280x720", "2064x1544"];
+
 /// The model the main job scores grasps with.
 const SHIPPED_MODEL: &str = include_str!("../../../models/grasp-success.json");
 
@@ -47,7 +53,9 @@ struct Fixture {
 fn build(size: &str) -> Fixture {
     let (w, h) = match size {
         "640x480" => (640, 480),
-        _ => (1280, 720),
+        "1280x720" => (1280, 720),
+        "2064x1544" => (2064, 1544),
+        _ => panic!("no fixture of size {size}"),
     };
     let spec = ScenarioSpec {
         seed: 3,
@@ -151,7 +159,7 @@ fn segmenter(f: &Fixture) -> DepthSegmenter {
         .with_workspace(*f.belief.workspace())
 }
 
-#[divan::bench(args = SIZES, sample_count = 20)]
+#[divan::bench(args = SEGMENT_SIZES, sample_count = 20)]
 fn segment(b: Bencher, size: &str) {
     let f = fixture(size);
     let seg = segmenter(f);
