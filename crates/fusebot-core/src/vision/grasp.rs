@@ -590,13 +590,18 @@ impl AnalyticMaskQuality {
     }
 
     /// The best quality the analytic maps on every mask hold inside mask `label` of `masks`
-    /// (the masks and frame `obs` this was made for); `None` when the mask has no pixel.
+    /// (the masks and frame `obs` this was made for); `None` when the mask has no pixel, or
+    /// when `obs` or `masks` is not the size this was made for.
     pub fn best_in_mask(
         &self,
         obs: &Observation,
         masks: &InstanceMasks,
         label: u16,
     ) -> Option<f32> {
+        let (w, h) = (obs.depth.width(), obs.depth.height());
+        if (masks.width(), masks.height()) != (w, h) || w * h != self.z.len() {
+            return None;
+        }
         let labels = masks.labels();
         let rect = masks.bounds(label)?;
         self.best_among(
@@ -1528,6 +1533,9 @@ pub(crate) mod tests {
             .unwrap();
         let per_mask = AnalyticMaskQuality::new(&obs, &p, &masks).unwrap();
         assert_eq!(per_mask.best_in_mask(&obs, &masks, 0), None);
+        // Masks of another frame's size are refused, not indexed out of bounds.
+        let other = InstanceMasks::from_labels(4, 4, vec![1; 16]).unwrap();
+        assert_eq!(per_mask.best_in_mask(&obs, &other, 1), None);
         assert_eq!(
             per_mask.best_in_mask(&obs, &masks, masks.count() as u16 + 1),
             None
