@@ -547,7 +547,7 @@ pub fn analytic_grasp_maps_on_masks(
 /// where `keep` holds (row-major index): the quality of their [`GraspMaps::best_where`],
 /// without the maps. Only the grid points whose value a kept pixel takes are scored, and an
 /// angle is dropped once it cannot beat the best found so far. `None` when no pixel is kept.
-/// Fails when the masks and the frame differ in size.
+/// Fails when the masks, the depth image and the intrinsics differ in size.
 pub fn analytic_best_quality_where(
     obs: &Observation,
     params: &AnalyticParams,
@@ -1091,10 +1091,7 @@ impl GraspEstimator {
         keep: impl Fn(usize) -> bool,
     ) -> Result<Option<f32>, VisionError> {
         match self {
-            Self::Analytic(p) => {
-                depth_fits_intrinsics(obs)?;
-                analytic_best_quality_where(obs, p, masks, keep)
-            }
+            Self::Analytic(p) => analytic_best_quality_where(obs, p, masks, keep),
             Self::GgCnn(_) => Ok(self
                 .grasp_maps_on_masks(obs, masks)?
                 .best_where(keep)
