@@ -108,6 +108,7 @@ pub(super) fn check(c: &RunConfig) -> Checked {
         PI,
     )?;
     positive(&format!("{f}normal_step_m"), s.normal_step_m)?;
+    non_negative(&format!("{f}normal_smooth_m"), s.normal_smooth_m)?;
     positive(&format!("{f}min_area_m2"), s.min_area_m2)?;
     real(
         &format!("{f}wall_angle_rad"),
@@ -118,6 +119,15 @@ pub(super) fn check(c: &RunConfig) -> Checked {
     )?;
     non_negative(&format!("{f}hole_fill_max_m2"), s.hole_fill_max_m2)?;
     non_negative(&format!("{f}fragment_border_m"), s.fragment_border_m)?;
+    real(
+        &format!("{f}fragment_angle_rad"),
+        s.fragment_angle,
+        0.0,
+        true,
+        FRAC_PI_2,
+    )?;
+    non_negative(&format!("{f}fragment_offset_m"), s.fragment_offset_m)?;
+    non_negative(&format!("{f}fragment_flatness_m"), s.fragment_flatness_m)?;
     positive(&format!("{f}plane_band_m"), s.plane_band)?;
     positive(&format!("{f}plane_inlier_m"), s.plane_inlier)?;
     count(

@@ -2,7 +2,8 @@
 //! ([`Edges`]). Two 4-neighbours are separated where their 3D points jump apart (an occluding
 //! edge, items of different heights touching) or where the surface folds at a concave crease
 //! (two items meeting at the same depth), judged from the surface normals `normal_step_m`
-//! beyond each of them.
+//! beyond each of them. The crease test reads the normals as measured; what follows (seeds,
+//! sides, step 7) reads them averaged over ±`normal_smooth_m` ([`smooth_normals`]).
 
 use super::{SegmentParams, metres_to_pixels};
 use crate::geometry::Intrinsics;
@@ -12,7 +13,8 @@ use rayon::prelude::*;
 /// vector is row-major `(v, u)` over the `w × h` image.
 pub(super) struct Edges {
     /// Unit surface normal of each pixel (world frame, towards the camera), NaN where it
-    /// cannot be measured ([`normals`]).
+    /// cannot be measured ([`normals`]), averaged over ±`normal_smooth_m` ([`smooth_normals`];
+    /// the crease test used them before averaging).
     pub normals: Vec<[f32; 3]>,
     /// `right[i]`: foreground pixel `i` and its right neighbour `i + 1` belong together.
     pub right: Vec<bool>,
@@ -47,13 +49,29 @@ pub(super) fn find_edges(
         jump: p.depth_jump as f32,
         ratio: p.depth_jump_ratio as f32,
     };
-    let normals = normals(points, fg, &steps, w, h, &jumps);
+    let raw = normals(points, fg, &steps, w, h, &jumps);
+    // The crease test reads the raw normals: averaging would blunt the angle across a crease.
     let creases = Creases {
-        normals: &normals,
+        normals: &raw,
         points,
         cos_crease: p.crease_angle.cos() as f32,
     };
     let (right, down) = join(fg, &steps, &jumps, &creases, (w, h));
+    // Seeds and step 7 read the averaged ones.
+    let normals = if p.normal_smooth_m > 0.0 {
+        let radii: Vec<u16> = (0..w * h)
+            .map(|i| {
+                if fg[i] {
+                    metres_to_pixels(p.normal_smooth_m, depth[i], k).min(u16::MAX as usize) as u16
+                } else {
+                    0
+                }
+            })
+            .collect();
+        smooth_normals(&raw, &radii, (w, h))
+    } else {
+        raw
+    };
     Edges {
         normals,
         right,
@@ -137,6 +155,100 @@ fn normals(
     n
 }
 
+/// The normals averaged over a window: each measurable normal becomes the normalized sum of
+/// the measurable normals within `radii[i]` pixels of pixel `i` (a square window, clipped to
+/// the image); NaN normals, and pixels of radius 0, are kept as they are.
+///
+/// One box filter per distinct radius (a frame's radii vary with depth: a few values), over the
+/// rows that radius needs: running sums along each row, then a running sum of those down each
+/// column.
+fn smooth_normals(normals: &[[f32; 3]], radii: &[u16], (w, h): (usize, usize)) -> Vec<[f32; 3]> {
+    let valid = |n: &[f32; 3]| !n[0].is_nan();
+    // For each radius, the first and last row of its pixels.
+    let mut bands: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    for (i, (&r, n)) in radii.iter().zip(normals).enumerate() {
+        if r > 0 && valid(n) {
+            let (r, v) = (r as usize, i / w);
+            let band = bands.entry(r).or_insert((v, v));
+            band.1 = v;
+        }
+    }
+    let mut out = normals.to_vec();
+    // The row sums of one band at a time (its rows `top..bottom`), sized for the tallest.
+    let tallest = bands
+        .iter()
+        .map(|(&r, &(first, last))| (last + r + 1).min(h) - first.saturating_sub(r))
+        .max()
+        .unwrap_or(0);
+    let mut rows = vec![[0f32; 3]; tallest * w];
+    let mut column = vec![[0f64; 3]; w];
+    let add = |acc: &mut [f64; 3], n: &[f32; 3], sign: f64| {
+        if valid(n) {
+            for c in 0..3 {
+                acc[c] += sign * n[c] as f64;
+            }
+        }
+    };
+    for (&r, &(first, last)) in &bands {
+        // Row sums over [u − r, u + r], on the rows [first − r, last + r].
+        let (top, bottom) = (first.saturating_sub(r), (last + r + 1).min(h));
+        rows[..(bottom - top) * w]
+            .par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(dv, row)| {
+                let line = &normals[(top + dv) * w..(top + dv + 1) * w];
+                let mut acc = [0f64; 3];
+                for n in &line[..r.min(w)] {
+                    add(&mut acc, n, 1.0);
+                }
+                for u in 0..w {
+                    if u + r < w {
+                        add(&mut acc, &line[u + r], 1.0);
+                    }
+                    if u > r {
+                        add(&mut acc, &line[u - r - 1], -1.0);
+                    }
+                    row[u] = acc.map(|x| x as f32);
+                }
+            });
+        // Column sums of the row sums over [v − r, v + r], sliding down from `first`.
+        column.fill([0.0; 3]);
+        let add_row = |column: &mut [[f64; 3]], v: usize, sign: f64| {
+            let dv = v - top;
+            for (acc, s) in column.iter_mut().zip(&rows[dv * w..(dv + 1) * w]) {
+                for c in 0..3 {
+                    acc[c] += sign * s[c] as f64;
+                }
+            }
+        };
+        for v in first.saturating_sub(r)..(first + r + 1).min(h) {
+            add_row(&mut column, v, 1.0);
+        }
+        for v in first..=last {
+            for (u, acc) in column.iter().enumerate() {
+                let i = v * w + u;
+                if radii[i] as usize != r || !valid(&normals[i]) {
+                    continue;
+                }
+                let len = (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]).sqrt();
+                if len > 0.0 {
+                    out[i] = acc.map(|x| (x / len) as f32);
+                }
+            }
+            if v == last {
+                break;
+            }
+            if v + r + 1 < bottom {
+                add_row(&mut column, v + r + 1, 1.0);
+            }
+            if v >= r {
+                add_row(&mut column, v - r, -1.0);
+            }
+        }
+    }
+    out
+}
+
 /// The concave-crease test between two neighbouring foreground pixels.
 struct Creases<'a> {
     normals: &'a [[f32; 3]],
@@ -200,4 +312,67 @@ fn join(
         }
     }
     (joined_right, joined_down)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn smoothed_normals_are_the_normalized_window_sums() {
+        // 23 × 17 random normals, some NaN, radii 0–3 varying by row: every output equals the
+        // brute-force sum over its clipped window.
+        let (w, h) = (23, 17);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let normals: Vec<[f32; 3]> = (0..w * h)
+            .map(|_| {
+                if rng.random::<f64>() < 0.15 {
+                    [f32::NAN; 3]
+                } else {
+                    let n: [f32; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    n.map(|x| x / len)
+                }
+            })
+            .collect();
+        // Radii by row: 0–3 in turn (bands spanning the image), then 2 on rows 3–8 only (a
+        // band ending well above the last row).
+        let by_row: [&dyn Fn(usize) -> u16; 2] = [&|v| (v % 4) as u16, &|v| {
+            if (3..=8).contains(&v) { 2 } else { 0 }
+        }];
+        for radius_of_row in by_row {
+            let radii: Vec<u16> = (0..w * h).map(|i| radius_of_row(i / w)).collect();
+            let got = smooth_normals(&normals, &radii, (w, h));
+            for i in 0..w * h {
+                let (u, v, r) = (i % w, i / w, radii[i] as usize);
+                if normals[i][0].is_nan() || r == 0 {
+                    assert_eq!(
+                        got[i].map(f32::to_bits),
+                        normals[i].map(f32::to_bits),
+                        "{i}"
+                    );
+                    continue;
+                }
+                let mut sum = [0f64; 3];
+                for vv in v.saturating_sub(r)..(v + r + 1).min(h) {
+                    for uu in u.saturating_sub(r)..(u + r + 1).min(w) {
+                        let n = normals[vv * w + uu];
+                        if !n[0].is_nan() {
+                            (0..3).for_each(|c| sum[c] += n[c] as f64);
+                        }
+                    }
+                }
+                let len = (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]).sqrt();
+                for c in 0..3 {
+                    let want = (sum[c] / len) as f32;
+                    assert!(
+                        (got[i][c] - want).abs() < 1e-4,
+                        "{i}: {:?} vs sum {sum:?}",
+                        got[i]
+                    );
+                }
+            }
+        }
+    }
 }

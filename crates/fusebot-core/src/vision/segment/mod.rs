@@ -15,16 +15,20 @@
 //!    workspace's floor (within `min_height` of its lower face);
 //! 4. neighbouring foreground pixels are separated where their 3D points jump apart (occluding
 //!    edges, items of different heights touching) and at concave creases of the surface
-//!    normal (where two items meet at the same depth);
+//!    normal (where two items meet at the same depth); the normals are then averaged over
+//!    ±`normal_smooth_m` for the steps that follow, so that a stereo camera's noise and
+//!    disparity steps do not read as tilts;
 //! 5. 4-connected components of what remains, over surfaces facing up (tilted less than
 //!    `wall_angle`, with a normal measurable over ±`normal_step_m`), are the instances;
 //!    components smaller than `min_area_m2` merge into the neighbour they share the longest
 //!    border with, or are dropped when they touch none;
 //! 6. the other foreground pixels (item sides, rims) then take the label of the nearest
 //!    instance they connect to, so that two items with flush sides do not merge through them;
-//! 7. (off by default) two instances whose non-side pixels meet across joined edges along at
-//!    least `fragment_border_m` are fragments of one surface (cut apart by a hole and the band
-//!    around it where normals cannot be measured) and merge.
+//! 7. two instances that meet across joined edges along at least `fragment_border_m` and whose
+//!    upward-facing pixels fit one plane (directions within `fragment_angle_rad`, each centroid
+//!    within `fragment_offset_m` of the other's plane, each flat within `fragment_flatness_m`)
+//!    are fragments of one surface and merge: a top that an item lying across it, or a hole and
+//!    the band around it where normals cannot be measured, cuts apart.
 //!
 //! Every threshold is metric, so the result does not depend on the image's resolution: a
 //! length `L` becomes `max(1, round(L · f / depth))` pixels at each pixel (`f` the mean focal
@@ -140,10 +144,11 @@ impl DepthSegmenter {
             count,
             (w, h),
             (&edges.right, &edges.down),
-            &fragments::not_side(&edges.normals, cos_wall),
+            &seed,
+            &points,
             depth,
             k,
-            p.fragment_border_m,
+            p,
         );
         Ok((InstanceMasks::numbered(w, h, labels, count), plane))
     }
@@ -562,13 +567,168 @@ mod tests {
     }
 
     #[test]
-    fn fragments_of_one_surface_merge_when_step_7_is_on() {
+    fn fragments_of_one_surface_merge_in_step_7() {
         let (obs, _) = box_with_a_hole();
-        // Step 7 is off by default.
-        assert_eq!(SegmentParams::default().fragment_border_m, 0.0);
-        assert_eq!(segment_with(&obs, 0.0, 0.0066), 1);
+        // Step 7 is on by default and rejoins the two halves of the top.
+        let border = SegmentParams::default().fragment_border_m;
+        assert!(border > 0.0);
+        assert_eq!(segment_with(&obs, 0.0, border), 1);
         // Their shared border (about 2 × 4 mm beside the hole) is below a 5 cm requirement.
         assert_eq!(segment_with(&obs, 0.0, 0.05), 2);
+    }
+
+    /// A camera `distance` metres from the world origin, looking at it from `tilt_deg` degrees
+    /// off vertical towards +y (the image's y axis still points away from the camera's side).
+    fn oblique_camera(tilt_deg: f64, distance: f64) -> CameraPose {
+        let t = tilt_deg.to_radians();
+        CameraPose::from_parts(
+            Vector3::new(0.0, -distance * t.sin(), distance * t.cos()),
+            nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI + t),
+        )
+    }
+
+    /// The labels under the tops of `boxes` (their centres' projections).
+    fn labels_under(masks: &InstanceMasks, obs: &Observation, boxes: &[SceneBox]) -> Vec<u16> {
+        boxes.iter().map(|b| label_under(masks, obs, b)).collect()
+    }
+
+    #[test]
+    fn a_top_cut_in_two_by_an_item_lying_across_it_is_one_mask() {
+        // Seen from 45°, a 16 × 10 × 3 cm box with a 2 cm bar lying across its top, the bar's
+        // front flush with the box's front: the top shows as two parts that meet only on the
+        // box's front face below the bar. The left and right parts are probed as boxes of
+        // their own (only their top centres are used).
+        let pose = oblique_camera(45.0, 0.7);
+        let k = Intrinsics::d415_default();
+        let base = SceneBox::from_corners([-0.08, -0.05, 0.0], [0.08, 0.05, 0.03], [200, 30, 30]);
+        let bar = SceneBox::from_corners([-0.01, -0.05, 0.03], [0.01, 0.08, 0.05], [30, 200, 30]);
+        let obs = render_boxes(&k, &pose, &[base, bar.clone()]);
+        let left = SceneBox::from_corners([-0.07, -0.04, 0.0], [-0.03, 0.04, 0.03], [0; 3]);
+        let right = SceneBox::from_corners([0.03, -0.04, 0.0], [0.07, 0.04, 0.03], [0; 3]);
+        let probes = [left, right, bar];
+        let with = |fragment_border_m: f64| {
+            let masks = DepthSegmenter::new(SegmentParams {
+                fragment_border_m,
+                ..SegmentParams::default()
+            })
+            .segment(&obs)
+            .unwrap();
+            (masks.count(), labels_under(&masks, &obs, &probes))
+        };
+        let (n, l) = with(SegmentParams::default().fragment_border_m);
+        assert_eq!(n, 2, "labels under left, right, bar: {l:?}");
+        assert!(
+            l[0] > 0 && l[0] == l[1] && l[2] > 0 && l[2] != l[0],
+            "{l:?}"
+        );
+        // Without step 7 the two parts are two masks.
+        let (n, l) = with(0.0);
+        assert_eq!(n, 3, "{l:?}");
+        assert!(l[0] != l[1], "{l:?}");
+    }
+
+    #[test]
+    fn touching_items_on_parallel_planes_stay_apart_after_step_7() {
+        // From 45°, two boxes side by side with flush fronts, one 1.5 cm taller than the
+        // other: their tops are parallel, and their fronts meet along a joined border.
+        let pose = oblique_camera(45.0, 0.7);
+        let k = Intrinsics::d415_default();
+        let boxes = [
+            SceneBox::from_corners([-0.08, -0.05, 0.0], [0.0, 0.05, 0.03], [200, 30, 30]),
+            SceneBox::from_corners([0.0, -0.05, 0.0], [0.08, 0.05, 0.045], [30, 200, 30]),
+        ];
+        let obs = render_boxes(&k, &pose, &boxes);
+        let masks = DepthSegmenter::default().segment(&obs).unwrap();
+        let l = labels_under(&masks, &obs, &boxes);
+        assert_eq!(masks.count(), 2, "{l:?}");
+        assert!(l[0] > 0 && l[1] > 0 && l[0] != l[1], "{l:?}");
+    }
+
+    /// `obs` with the depth errors of a stereo camera: noise of σ = 2.4 mm · z² (z in
+    /// metres), then quantized in steps of 0.08 px of disparity over a 55 mm baseline (1.9 mm
+    /// at 0.9 m for a D415): the simulator's D4xx-class model without its holes.
+    fn stereo_depth(mut obs: Observation) -> Observation {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let unit = Normal::new(0.0f32, 1.0).unwrap();
+        let fb = obs.intrinsics.fx as f32 * 0.055;
+        for d in obs.depth.as_mut_slice() {
+            if *d > 0.0 {
+                let noisy = *d + 0.0024 * *d * *d * unit.sample(&mut rng);
+                let disparity = (fb / noisy / 0.08).round().max(1.0) * 0.08;
+                *d = fb / disparity;
+            }
+        }
+        obs
+    }
+
+    /// `obs` with a rectangle drawn into its depth where it is nearer than what is there: the
+    /// points `origin + a · x + b · (0, cos t, sin t)`, `a` in ±`half_width`, `b` in
+    /// [0, `length`] (metres, world frame), a face rising at `t = tilt_deg` from horizontal
+    /// towards +y.
+    fn with_ramp(
+        mut obs: Observation,
+        origin: Vector3<f64>,
+        half_width: f64,
+        length: f64,
+        tilt_deg: f64,
+    ) -> Observation {
+        let t = tilt_deg.to_radians();
+        let along = Vector3::new(0.0, t.cos(), t.sin());
+        let normal = Vector3::x().cross(&along);
+        let centre = obs.pose.centre_world().coords;
+        let k = obs.intrinsics.clone();
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let far = obs
+                    .pose
+                    .camera_to_world(&k.deproject(u as f64, v as f64, 1.0));
+                let ray = far.coords - centre;
+                let s = (origin - centre).dot(&normal) / ray.dot(&normal);
+                let q = centre + s * ray - origin;
+                let (a, b) = (q.x, q.dot(&along));
+                let d = obs.depth.at(u, v);
+                let on_face = s > 0.0 && a.abs() <= half_width && (0.0..=length).contains(&b);
+                if on_face && (d <= 0.0 || (s as f32) < d) {
+                    obs.depth.set(u, v, s as f32);
+                }
+            }
+        }
+        obs
+    }
+
+    #[test]
+    fn a_steep_face_in_noisy_quantized_depth_stays_one_mask() {
+        // From 55° and 0.9 m, a 12 × 10 cm face rising at 50° (10° short of the wall angle),
+        // in stereo depth: finite differences over a few millimetres read the noise and the
+        // disparity steps as tilts of 20° and more, which turn pixels into sides and cut the
+        // face's seeds apart; the averaged normals keep it one face.
+        let pose = oblique_camera(55.0, 0.9);
+        let k = Intrinsics::d415_default();
+        let clean = with_ramp(
+            render_boxes(&k, &pose, &[]),
+            Vector3::new(0.0, -0.05, 0.015),
+            0.06,
+            0.1,
+            50.0,
+        );
+        let obs = stereo_depth(clean);
+        let count = |normal_smooth_m: f64| {
+            let masks = DepthSegmenter::new(SegmentParams {
+                normal_smooth_m,
+                fragment_border_m: 0.0,
+                ..SegmentParams::default()
+            })
+            .segment(&obs)
+            .unwrap();
+            masks.count()
+        };
+        assert_eq!(count(SegmentParams::default().normal_smooth_m), 1);
+        assert!(
+            count(0.0) > 1,
+            "without smoothing the face should fall apart"
+        );
     }
 
     #[test]

@@ -48,6 +48,14 @@ pub struct SegmentParams {
     /// pixels at each pixel's depth; also how far beyond an edge creases are judged). Default
     /// 0.0033.
     pub normal_step_m: f64,
+    /// After the crease test, each pixel's unit normal is replaced by the mean of the
+    /// measurable normals in a square window of this half-width around it (metres, converted at
+    /// the pixel's depth) for the seeds, the sides and step 7, so that a stereo camera's depth
+    /// steps (disparity quantization, a few millimetres at a metre) do not flip single pixels
+    /// between top and side; the crease test reads the normals as measured (averaging would
+    /// blunt a crease); 0 averages nothing. Default 0.00165 (half `normal_step_m`: the window
+    /// stays inside the normal's own differences).
+    pub normal_smooth_m: f64,
     /// Components smaller than this merge into a neighbour or are dropped, m² (pixel
     /// footprints, see [`super::InstanceMasks::areas_m2`]). Default 1.2e-4.
     pub min_area_m2: f64,
@@ -75,12 +83,22 @@ pub struct SegmentParams {
     /// ([`crate::vision::hole_fill`]); 0 fills nothing. Default 3e-4 (a disc of 1 cm radius:
     /// the D4xx model's holes are at most 8 mm in radius).
     pub hole_fill_max_m2: f64,
-    /// Two masks whose upward-facing (or normal-less) pixels meet across joined edges (no
-    /// jump, no crease) along at least this much border are fragments of one surface and
-    /// merge, metres; 0 merges nothing. Default 0 (off): at 0.0066 m (twice `normal_step_m`)
-    /// it also merges touching items, and `perception-eval` on calibration seeds 1000–1019
-    /// lost recall with it (plain 640×480 0.933 → 0.898, dressed 0.870 → 0.773).
+    /// Step 7: two masks that meet across joined edges (no jump, no crease) along at least
+    /// this much border, metres, and whose upward-facing pixels lie on one plane (below) are
+    /// fragments of one surface (an item's top cut apart by what lies across it, or by a sensor
+    /// hole) and merge; 0 merges nothing. Default 0.0066 (twice `normal_step_m`).
     pub fragment_border_m: f64,
+    /// Step 7: the two planes fitted to the masks' upward-facing points differ in direction by
+    /// at most this, radians. Default 10° (0.175).
+    #[serde(rename = "fragment_angle_rad")]
+    pub fragment_angle: f64,
+    /// Step 7: each mask's centroid lies within this distance of the other's plane, metres.
+    /// Default 0.005 (an item lying flat on another has its top its thickness higher: parallel
+    /// but apart).
+    pub fragment_offset_m: f64,
+    /// Step 7: each mask's points deviate from its plane by at most this RMS, metres (curved
+    /// tops never merge). Default 0.004.
+    pub fragment_flatness_m: f64,
 }
 
 impl Default for SegmentParams {
@@ -92,6 +110,7 @@ impl Default for SegmentParams {
             crease_angle: 40f64.to_radians(),
             // 3 pixels at 0.58–0.81 m from a D415 (f = 615 px), the previous fixed 3 pixels.
             normal_step_m: 0.0033,
+            normal_smooth_m: 0.00165,
             // 100 pixels at 0.67 m from a D415: about 11 mm × 11 mm.
             min_area_m2: 1.2e-4,
             wall_angle: 60f64.to_radians(),
@@ -101,7 +120,10 @@ impl Default for SegmentParams {
             plane_max_tilt: 10f64.to_radians(),
             plane_min_support: 0.5,
             hole_fill_max_m2: 3e-4,
-            fragment_border_m: 0.0,
+            fragment_border_m: 0.0066,
+            fragment_angle: 10f64.to_radians(),
+            fragment_offset_m: 0.005,
+            fragment_flatness_m: 0.004,
         }
     }
 }
