@@ -7,7 +7,8 @@
 //! `J(b, w) = (1/N) Σ_i [log(1 + e^{z_i}) − y_i z_i] + (λ/2) Σ_j w_j²`, `z_i = b + Σ_j w_j x̃_ij`,
 //!
 //! so `λ` does not grow with the number of attempts and the bias is not penalized. Every sum
-//! runs in input order: the same attempts in the same order give the same bits.
+//! runs in input order: the same attempts in the same order give the same bits. The model
+//! keeps each feature's training range, to which it clamps what it is asked about.
 
 use super::attempts::Attempt;
 use super::features::FEATURE_NAMES;
@@ -381,6 +382,13 @@ pub fn fit(attempts: &[Attempt], options: &FitOptions) -> Result<GraspSuccessMod
     }
     let mut sources = options.sources.clone();
     sources.sort();
+    let (mut lo, mut hi) = (raw[0].clone(), raw[0].clone());
+    for row in &raw {
+        for j in 0..k {
+            lo[j] = lo[j].min(row[j]);
+            hi[j] = hi[j].max(row[j]);
+        }
+    }
     Ok(GraspSuccessModel::new(
         options.features.clone(),
         mean,
@@ -394,7 +402,8 @@ pub fn fit(attempts: &[Attempt], options: &FitOptions) -> Result<GraspSuccessMod
             sources,
             command: options.command.clone(),
         },
-    )?)
+    )?
+    .with_range(lo, hi)?)
 }
 
 #[cfg(test)]
@@ -532,6 +541,28 @@ pub(crate) mod tests {
         let mut opts = options(&["jaw_clearance_m", "roundness"]);
         opts.l2 = 0.0;
         assert!(fit(&attempts, &opts).is_ok());
+    }
+
+    #[test]
+    fn the_fit_keeps_each_features_training_range_and_clamps_to_it() {
+        let attempts = synthetic(200, 5);
+        let m = fit(&attempts, &options(&["jaw_clearance_m", "roundness"])).unwrap();
+        let row = |a: &Attempt| a.features.jaw_clearance_m;
+        let lo = attempts.iter().map(row).fold(f64::INFINITY, f64::min);
+        let hi = attempts.iter().map(row).fold(f64::NEG_INFINITY, f64::max);
+        let (min, max) = m.range().expect("a fitted model has a range");
+        assert_eq!((min, max), (&[lo, 0.7][..], &[hi, 0.7][..]));
+        // Clearance carries a large positive weight: beyond the largest clearance seen, the
+        // probability stops growing; below the smallest, it stops falling.
+        let at = |c: f64| {
+            m.predict(&GraspFeatures {
+                jaw_clearance_m: c,
+                ..attempts[0].features
+            })
+        };
+        assert_eq!(at(hi + 0.05), at(hi));
+        assert_eq!(at(lo - 0.05), at(lo));
+        assert!(at(hi) > at(0.5 * (lo + hi)) && at(0.5 * (lo + hi)) > at(lo));
     }
 
     #[test]

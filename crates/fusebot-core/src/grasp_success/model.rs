@@ -33,20 +33,33 @@ pub struct TrainedOn {
 
 /// The probability that a planned grasp lifts its item:
 /// `p = σ(bias + Σ_j weights[j] · (x_j − mean[j]) / scale[j])`, with `x_j` the feature
-/// `features[j]` of a [`GraspFeatures`] (see [`GraspFeatures::value`]).
+/// `features[j]` of a [`GraspFeatures`] (see [`GraspFeatures::value`]), first clamped to the
+/// range the training attempts spanned when the model has one ([`GraspSuccessModel::range`]):
+/// a model says nothing about a value it never saw, and a feature that barely varied in
+/// training (a small `scale`) would otherwise swing the log-odds without bound on a robot's
+/// frames.
 ///
-/// The lengths agree, every number is finite and every scale is positive: kept by
-/// construction ([`GraspSuccessModel::new`], [`GraspSuccessModel::from_json_str`]).
+/// The lengths agree, every number is finite, every scale is positive and every range is
+/// ordered: kept by construction ([`GraspSuccessModel::new`],
+/// [`GraspSuccessModel::with_range`], [`GraspSuccessModel::from_json_str`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspSuccessModel {
     features: Vec<String>,
     columns: Vec<usize>,
     mean: Vec<f64>,
     scale: Vec<f64>,
+    range: Option<FeatureRange>,
     weights: Vec<f64>,
     bias: f64,
     l2: f64,
     trained_on: TrainedOn,
+}
+
+/// The smallest and largest value of each feature over the training attempts.
+#[derive(Debug, Clone, PartialEq)]
+struct FeatureRange {
+    min: Vec<f64>,
+    max: Vec<f64>,
 }
 
 /// The model file as it is written (field order is the file's order).
@@ -57,6 +70,11 @@ struct ModelFile {
     features: Vec<String>,
     mean: Vec<f64>,
     scale: Vec<f64>,
+    /// Optional (files fitted before 2026-12-25 have neither): both or neither.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    min: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    max: Option<Vec<f64>>,
     weights: Vec<f64>,
     bias: f64,
     l2: f64,
@@ -144,6 +162,8 @@ impl GraspSuccessModel {
                 features,
                 mean,
                 scale,
+                min: None,
+                max: None,
                 weights,
                 bias,
                 l2,
@@ -151,6 +171,19 @@ impl GraspSuccessModel {
             },
             Path::new("<parts>"),
         )
+    }
+
+    /// The model with the range each feature spanned in training, `min[j] ≤ max[j]`, one pair
+    /// per feature: [`GraspSuccessModel::logit`] clamps its inputs to it. `Err` names the
+    /// field at fault (file `<parts>`).
+    pub fn with_range(self, min: Vec<f64>, max: Vec<f64>) -> Result<Self, ModelError> {
+        let range = checked_range(
+            Some(min),
+            Some(max),
+            self.features.len(),
+            Path::new("<parts>"),
+        )?;
+        Ok(Self { range, ..self })
     }
 
     fn checked(m: ModelFile, file: &Path) -> Result<Self, ModelError> {
@@ -237,11 +270,13 @@ impl GraspSuccessModel {
                 "must be finite and ≥ 0",
             ));
         }
+        let range = checked_range(m.min, m.max, m.features.len(), file)?;
         Ok(Self {
             features: m.features,
             columns,
             mean: m.mean,
             scale: m.scale,
+            range,
             weights: m.weights,
             bias: m.bias,
             l2: m.l2,
@@ -279,6 +314,8 @@ impl GraspSuccessModel {
             features: self.features.clone(),
             mean: self.mean.clone(),
             scale: self.scale.clone(),
+            min: self.range.as_ref().map(|r| r.min.clone()),
+            max: self.range.as_ref().map(|r| r.max.clone()),
             weights: self.weights.clone(),
             bias: self.bias,
             l2: self.l2,
@@ -299,14 +336,27 @@ impl GraspSuccessModel {
         )?)
     }
 
-    /// The linear score `bias + Σ_j weights[j] · (x_j − mean[j]) / scale[j]` (log-odds).
+    /// The linear score `bias + Σ_j weights[j] · (x_j − mean[j]) / scale[j]` (log-odds),
+    /// each `x_j` clamped to the training range first when the model has one.
     pub fn logit(&self, f: &GraspFeatures) -> f64 {
         let row = feature_row(f);
         let mut z = self.bias;
         for (j, &c) in self.columns.iter().enumerate() {
-            z += self.weights[j] * (row[c] - self.mean[j]) / self.scale[j];
+            let x = match &self.range {
+                Some(r) => row[c].clamp(r.min[j], r.max[j]),
+                None => row[c],
+            };
+            z += self.weights[j] * (x - self.mean[j]) / self.scale[j];
         }
         z
+    }
+
+    /// The smallest and largest value of each feature over the training attempts, when the
+    /// model records them (`min`, `max` in its file).
+    pub fn range(&self) -> Option<(&[f64], &[f64])> {
+        self.range
+            .as_ref()
+            .map(|r| (r.min.as_slice(), r.max.as_slice()))
     }
 
     /// The probability, in `[0, 1]`, that the grasp lifts its item.
@@ -348,6 +398,63 @@ impl GraspSuccessModel {
     pub fn trained_on(&self) -> &TrainedOn {
         &self.trained_on
     }
+}
+
+/// The training range of a model file: both `min` and `max` or neither, one finite number per
+/// feature each, `min[j] ≤ max[j]`.
+fn checked_range(
+    min: Option<Vec<f64>>,
+    max: Option<Vec<f64>>,
+    features: usize,
+    file: &Path,
+) -> Result<Option<FeatureRange>, ModelError> {
+    let (min, max) = match (min, max) {
+        (None, None) => return Ok(None),
+        (Some(_), None) => {
+            return Err(field_error(
+                file,
+                "max".into(),
+                "missing".into(),
+                "`min` and `max` come together",
+            ));
+        }
+        (None, Some(_)) => {
+            return Err(field_error(
+                file,
+                "min".into(),
+                "missing".into(),
+                "`min` and `max` come together",
+            ));
+        }
+        (Some(min), Some(max)) => (min, max),
+    };
+    for (field, v) in [("min", &min), ("max", &max)] {
+        if v.len() != features {
+            return Err(field_error(
+                file,
+                field.into(),
+                format!("{} numbers", v.len()),
+                &format!("expected one per feature ({features})"),
+            ));
+        }
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            return Err(field_error(
+                file,
+                format!("{field}[{j}]"),
+                format!("{}", v[j]),
+                "not a finite number",
+            ));
+        }
+    }
+    if let Some(j) = (0..features).find(|&j| min[j] > max[j]) {
+        return Err(field_error(
+            file,
+            format!("min[{j}]"),
+            format!("{}", min[j]),
+            &format!("larger than max[{j}] = {}", max[j]),
+        ));
+    }
+    Ok(Some(FeatureRange { min, max }))
 }
 
 /// The logistic function `1 / (1 + e^−z)`, computed without overflow for large `|z|`.
@@ -469,6 +576,60 @@ mod tests {
         v["scale"] = serde_json::json!([1.0, 0.0]);
         let (field, value) = field_of(&v.to_string());
         assert_eq!((field.as_str(), value.as_str()), ("scale[1]", "0"));
+    }
+
+    #[test]
+    fn a_range_clamps_the_inputs_and_reads_back() {
+        let plain = model();
+        let ranged = model()
+            .with_range(vec![-0.01, 0.0], vec![0.005, 1.0])
+            .unwrap();
+        let f = sample_features();
+        // Clearance 0.012 is above the range's 0.005: read as 0.005.
+        let clamped = GraspFeatures {
+            jaw_clearance_m: 0.005,
+            ..f
+        };
+        assert_eq!(ranged.logit(&f), plain.logit(&clamped));
+        assert_ne!(ranged.logit(&f), plain.logit(&f));
+        // Inside the range nothing changes.
+        let inside = GraspFeatures {
+            jaw_clearance_m: 0.001,
+            ..f
+        };
+        assert_eq!(ranged.logit(&inside), plain.logit(&inside));
+        let text = ranged.to_json_string();
+        assert!(
+            text.contains("\"min\"") && text.contains("\"max\""),
+            "{text}"
+        );
+        assert_eq!(GraspSuccessModel::from_json_str(&text).unwrap(), ranged);
+        assert_eq!(ranged.range(), Some((&[-0.01, 0.0][..], &[0.005, 1.0][..])));
+        // A file without a range (fitted before ranges were kept) reads as one without.
+        assert!(!plain.to_json_string().contains("\"min\""));
+        assert_eq!(plain.range(), None);
+    }
+
+    #[test]
+    fn a_bad_range_is_named() {
+        let ranged = model()
+            .with_range(vec![-0.01, 0.0], vec![0.005, 1.0])
+            .unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&ranged.to_json_string()).unwrap();
+        let mut no_max = v.clone();
+        no_max.as_object_mut().unwrap().remove("max");
+        assert_eq!(
+            field_of(&no_max.to_string()),
+            ("max".into(), "missing".into())
+        );
+        v["min"] = serde_json::json!([0.01, 0.0]);
+        assert_eq!(field_of(&v.to_string()), ("min[0]".into(), "0.01".into()));
+        v["min"] = serde_json::json!([0.0]);
+        assert_eq!(field_of(&v.to_string()), ("min".into(), "1 numbers".into()));
+        assert!(matches!(
+            model().with_range(vec![0.0, 2.0], vec![1.0, 1.0]),
+            Err(ModelError::Field { field, .. }) if field == "min[1]"
+        ));
     }
 
     #[test]
