@@ -5,35 +5,26 @@ target ("before") and from it on ("after"); and over every episode the fraction 
 attempts that lifted something.
 Usage: python3 scripts/search_phases.py DIR [SUITE]   (SUITE default table1)"""
 import glob
-import json
 import statistics
 import sys
+
+from step_logs import episode, first_sighting, log_files
 
 
 def main():
     base = sys.argv[1]
     suite = sys.argv[2] if len(sys.argv) > 2 else "table1"
-    files = glob.glob(f"{base}/logs/{suite}/*/*.jsonl")
-    if not files:
-        sys.exit(f"{base}/logs/{suite}: no step logs")
-    cells = sorted({f.split("/")[-2] for f in files})
-    policies = sorted({f.rsplit("_", 1)[1][: -len(".jsonl")] for f in files})
+    _, cells, policies = log_files(base, suite)
     print("| cell | policy | solved | grasps before sighting | after | grasps that lift |")
     print("|---|---|---:|---:|---:|---:|")
     for cell in cells:
         for policy in policies:
             before, after, lifts = [], [], []
             for f in sorted(glob.glob(f"{base}/logs/{suite}/{cell}/*_{policy}.jsonl")):
-                steps, result = [], None
-                for line in open(f):
-                    d = json.loads(line)
-                    if d.get("type") == "step":
-                        steps.append(d)
-                    elif d.get("type") == "result":
-                        result = d
+                _, steps, result = episode(f)
                 lifts += [d["lifted"] not in (None, "nothing") for d in steps if d.get("grasp")]
                 if result and result["success"]:
-                    first = next((i for i, d in enumerate(steps) if d["target_in_sight"]), len(steps))
+                    first = first_sighting(steps)
                     before.append(first)
                     after.append(len(steps) - first)
             if not lifts:

@@ -7,19 +7,9 @@ scene (the oracle reads ground truth; the policies never see this). The run must
 oracle's step logs beside the policies' (e.g. `bench table1 --policies fusebot,xray,oracle`).
 Usage: python3 scripts/search_regions.py DIR [SUITE] [R]   (SUITE default table1, R 0.15)"""
 import glob
-import json
 import sys
 
-
-def episode(path):
-    steps, result = [], None
-    for line in open(path):
-        d = json.loads(line)
-        if d.get("type") == "step":
-            steps.append(d)
-        elif d.get("type") == "result":
-            result = d
-    return steps, result
+from step_logs import episode, first_sighting, log_files
 
 
 def main():
@@ -29,8 +19,7 @@ def main():
     oracles = sorted(glob.glob(f"{base}/logs/{suite}/*/*_oracle.jsonl"))
     if not oracles:
         sys.exit(f"{base}/logs/{suite}: no step logs of the oracle")
-    files = glob.glob(f"{base}/logs/{suite}/*/*.jsonl")
-    policies = sorted({f.rsplit("_", 1)[1][: -len(".jsonl")] for f in files})
+    files, _, policies = log_files(base, suite)
     cells = sorted({f.split("/")[-2] for f in oracles})
     print(f"| cell | policy | episodes | grasps before sighting within {radius} m of the target "
           "| farther | episodes with a farther one |")
@@ -39,16 +28,16 @@ def main():
         for policy in policies:
             near = far = episodes = with_far = 0
             for f in sorted(glob.glob(f"{base}/logs/{suite}/{cell}/*_oracle.jsonl")):
-                o_steps, o_result = episode(f)
+                _, o_steps, o_result = episode(f)
                 lifts = [d for d in o_steps if d["lifted"] == "target" and d.get("grasp")]
                 other = f.replace("_oracle.jsonl", f"_{policy}.jsonl")
                 if not (o_result and o_result["success"] and lifts) or other not in files:
                     continue
-                steps, result = episode(other)
+                _, steps, result = episode(other)
                 if not (result and result["success"]):
                     continue
                 tx, ty = lifts[-1]["grasp"]["position"][:2]
-                first = next((i for i, d in enumerate(steps) if d["target_in_sight"]), len(steps))
+                first = first_sighting(steps)
                 n = k = 0
                 for d in steps[:first]:
                     if not d.get("grasp"):

@@ -8,8 +8,9 @@ in how many of the grasps on the target that lifted another item the mask was la
 1.2 times the target's largest face (so not the target alone).
 Usage: python3 scripts/target_phase.py DIR [SUITE]   (SUITE default table1)"""
 import glob
-import json
 import sys
+
+from step_logs import episode, first_sighting, log_files
 
 ON_TARGET = ("target in sight", "oracle: the target is uncovered")
 
@@ -17,11 +18,7 @@ ON_TARGET = ("target in sight", "oracle: the target is uncovered")
 def main():
     base = sys.argv[1]
     suite = sys.argv[2] if len(sys.argv) > 2 else "table1"
-    files = glob.glob(f"{base}/logs/{suite}/*/*.jsonl")
-    if not files:
-        sys.exit(f"{base}/logs/{suite}: no step logs")
-    cells = sorted({f.split("/")[-2] for f in files})
-    policies = sorted({f.rsplit("_", 1)[1][: -len(".jsonl")] for f in files})
+    _, cells, policies = log_files(base, suite)
     print("| cell | policy | solved | grasps on the target: lifted it | lifted another item "
           "| lifted nothing | other grasps after the sighting | another item: mask > 1.2 × the face |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
@@ -29,20 +26,13 @@ def main():
         for policy in policies:
             n, lifted, other_item, nothing, other, large = 0, 0, 0, 0, 0, 0
             for f in sorted(glob.glob(f"{base}/logs/{suite}/{cell}/*_{policy}.jsonl")):
-                steps, result, face = [], None, None
-                for line in open(f):
-                    d = json.loads(line)
-                    if d.get("type") == "episode":
-                        sides = sorted(d["target_dims_m"], reverse=True)
-                        face = sides[0] * sides[1]
-                    elif d.get("type") == "step":
-                        steps.append(d)
-                    elif d.get("type") == "result":
-                        result = d
+                header, steps, result = episode(f)
+                sides = sorted(header["target_dims_m"], reverse=True)
+                face = sides[0] * sides[1]
                 if not (result and result["success"]):
                     continue
                 n += 1
-                first = next((i for i, d in enumerate(steps) if d["target_in_sight"]), len(steps))
+                first = first_sighting(steps)
                 for d in steps[first:]:
                     if not d.get("grasp"):
                         continue
