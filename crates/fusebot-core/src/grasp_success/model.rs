@@ -231,28 +231,7 @@ impl GraspSuccessModel {
             ("scale", &m.scale),
             ("weights", &m.weights),
         ] {
-            if v.len() != m.features.len() {
-                return Err(field_error(
-                    file,
-                    field.into(),
-                    format!("{} numbers", v.len()),
-                    &format!("expected one per feature ({})", m.features.len()),
-                ));
-            }
-            for (j, &x) in v.iter().enumerate() {
-                if !x.is_finite() || (field == "scale" && x <= 0.0) {
-                    return Err(field_error(
-                        file,
-                        format!("{field}[{j}]"),
-                        format!("{x}"),
-                        if field == "scale" {
-                            "a scale must be finite and positive"
-                        } else {
-                            "not a finite number"
-                        },
-                    ));
-                }
-            }
+            check_per_feature(file, field, v, m.features.len())?;
         }
         if !m.bias.is_finite() {
             return Err(field_error(
@@ -400,6 +379,41 @@ impl GraspSuccessModel {
     }
 }
 
+/// One number per feature in `v` (the file's field `field`), every one finite, and positive for
+/// `scale`.
+fn check_per_feature(
+    file: &Path,
+    field: &str,
+    v: &[f64],
+    features: usize,
+) -> Result<(), ModelError> {
+    if v.len() != features {
+        return Err(field_error(
+            file,
+            field.into(),
+            format!("{} numbers", v.len()),
+            &format!("expected one per feature ({features})"),
+        ));
+    }
+    let scale = field == "scale";
+    match v
+        .iter()
+        .position(|&x| !x.is_finite() || (scale && x <= 0.0))
+    {
+        None => Ok(()),
+        Some(j) => Err(field_error(
+            file,
+            format!("{field}[{j}]"),
+            format!("{}", v[j]),
+            if scale {
+                "a scale must be finite and positive"
+            } else {
+                "not a finite number"
+            },
+        )),
+    }
+}
+
 /// The training range of a model file: both `min` and `max` or neither, one finite number per
 /// feature each, `min[j] ≤ max[j]`.
 fn checked_range(
@@ -410,42 +424,19 @@ fn checked_range(
 ) -> Result<Option<FeatureRange>, ModelError> {
     let (min, max) = match (min, max) {
         (None, None) => return Ok(None),
-        (Some(_), None) => {
-            return Err(field_error(
-                file,
-                "max".into(),
-                "missing".into(),
-                "`min` and `max` come together",
-            ));
-        }
-        (None, Some(_)) => {
-            return Err(field_error(
-                file,
-                "min".into(),
-                "missing".into(),
-                "`min` and `max` come together",
-            ));
-        }
         (Some(min), Some(max)) => (min, max),
+        (min, _) => {
+            let absent = if min.is_none() { "min" } else { "max" };
+            return Err(field_error(
+                file,
+                absent.into(),
+                "missing".into(),
+                "`min` and `max` come together",
+            ));
+        }
     };
-    for (field, v) in [("min", &min), ("max", &max)] {
-        if v.len() != features {
-            return Err(field_error(
-                file,
-                field.into(),
-                format!("{} numbers", v.len()),
-                &format!("expected one per feature ({features})"),
-            ));
-        }
-        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
-            return Err(field_error(
-                file,
-                format!("{field}[{j}]"),
-                format!("{}", v[j]),
-                "not a finite number",
-            ));
-        }
-    }
+    check_per_feature(file, "min", &min, features)?;
+    check_per_feature(file, "max", &max, features)?;
     if let Some(j) = (0..features).find(|&j| min[j] > max[j]) {
         return Err(field_error(
             file,
