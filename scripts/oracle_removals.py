@@ -3,7 +3,9 @@
 successes, the median and the spread of its actions, the fraction of its grasps that lifted
 something, and what it removed besides the target. The oracle's step log names each item it
 takes by its 1-based id: the target is 1, the covers of `burial = "paper"` come next (2 to at
-most 5), the rest of the target's pile after them; ids of 9 and up are certainly not covers.
+most 5), the rest of the target's pile after them, so ids of 6 and up are not covers. (Before
+2026-12-25 the generator also leant covers against a side a scan view saw, after the pile: in
+runs of that world high ids were mostly those, docs/results.md.)
 Usage: python3 scripts/oracle_removals.py DIR [DIR ...]"""
 import glob
 import json
@@ -13,7 +15,7 @@ import sys
 
 
 def main():
-    print("| run | successes | median | actions: episodes | grasps lifted | removals | ids ≥ 9 |")
+    print("| run | successes | median | actions: episodes | grasps lifted | removals | ids ≥ 6 |")
     print("|---|---:|---:|---|---:|---:|---:|")
     for base in sys.argv[1:]:
         files = sorted(glob.glob(f"{base}/logs/*/*/*_oracle.jsonl"))
@@ -28,7 +30,7 @@ def main():
                     item = re.search(r"item (\d+)", d.get("reason") or "")
                     if d["lifted"] == "distractor" and item:
                         removals += 1
-                        late += int(item.group(1)) >= 9
+                        late += int(item.group(1)) >= 6
                 elif d.get("type") == "result" and d["success"]:
                     actions.append(d["actions"])
         counts = {a: actions.count(a) for a in sorted(set(actions))}

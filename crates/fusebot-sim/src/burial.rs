@@ -1,17 +1,19 @@
 //! How the target's pile is built for [`Burial::Paper`](crate::scenario::Burial::Paper): the
 //! way mechanical-search experiments are set up by hand. The target rests in its pile; items
-//! are laid over it one at a time (the first along its long side, each later one over the part
-//! still exposed from above) until nothing of it shows from above; the pile's other items are
-//! dropped around it (a first ring against its sides, the rest beyond), not onto it; if a scan
-//! view still sees a target pixel, the covers left are laid against the side that view sees.
-//! At most [`MAX_PAPER_COVERS`] covers in all; the scene is re-drawn when they are not enough.
-//! Items reserved for covers but not needed go around the pile's edge.
+//! are laid over it one at a time (the first along its long side, laid with care, each later
+//! one over the part still exposed from above) until nothing of it shows from above; the pile's
+//! other items are dropped around it (a first ring against its sides, the rest beyond), not
+//! onto it. If a scan view still sees the target ([`SEEN_TARGET_PX`] of its pixels), the scene
+//! is re-drawn: the covers hide it from above and the pile around hides its sides, and no
+//! item is leant over it from the side. At most [`MAX_PAPER_COVERS`] covers; the scene is
+//! re-drawn when they are not enough. Items reserved for covers but not needed go around the
+//! pile's edge.
 //!
 //! World frame, metres (z up, the table top at z = 0).
 
 use crate::physics::{Physics, STATIC_USER_DATA};
 use crate::render::{RenderItem, TablePlane};
-use crate::scenario::{MAX_PAPER_COVERS, ScenarioSpec};
+use crate::scenario::{MAX_PAPER_COVERS, SEEN_TARGET_PX, ScenarioSpec};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::sim::{Draw, SimObject, bounding_radius, drop_item, resting_rotation};
 use fusebot_core::Intrinsics;
@@ -28,9 +30,8 @@ pub(crate) struct Viewer<'a> {
 }
 
 impl Viewer<'_> {
-    /// Target pixels seen from each scan view (ground truth, scene building only), with the
-    /// view's camera centre (world x, y).
-    fn target_pixels(&self, physics: &Physics, objects: &[SimObject]) -> Vec<(usize, [f32; 2])> {
+    /// Target pixels seen from each scan view (ground truth, scene building only).
+    fn target_pixels(&self, physics: &Physics, objects: &[SimObject]) -> Vec<usize> {
         let items: Vec<RenderItem<'_>> = crate::sim::render_items_of(objects, physics, self.walls);
         let table = TablePlane {
             half_extent_m: self.spec.table.half_extent_m.map(|h| h as f32),
@@ -39,27 +40,25 @@ impl Viewer<'_> {
             .camera_poses
             .iter()
             .map(|pose| {
-                let c = pose.centre_world();
-                (
-                    crate::sim::target_pixels_among(
-                        &items,
-                        &objects[0],
-                        physics,
-                        &table,
-                        self.intrinsics,
-                        pose,
-                    ),
-                    [c.x as f32, c.y as f32],
+                crate::sim::target_pixels_among(
+                    &items,
+                    &objects[0],
+                    physics,
+                    &table,
+                    self.intrinsics,
+                    pose,
                 )
             })
             .collect()
     }
 
-    /// Whether any scan view sees a target pixel.
-    fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> bool {
+    /// The first scan view that sees the target ([`SEEN_TARGET_PX`] of its pixels or more), and
+    /// how many it sees.
+    fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> Option<(usize, usize)> {
         self.target_pixels(physics, objects)
-            .iter()
-            .any(|(n, _)| *n > 0)
+            .into_iter()
+            .enumerate()
+            .find(|&(_, n)| n >= SEEN_TARGET_PX)
     }
 }
 
@@ -192,12 +191,25 @@ fn long_side_yaw(shape: &ItemShape, rotation: Quat) -> f32 {
 pub(crate) const COVER_MAX_WIDTH_M: f64 = fusebot_core::gripper::ROBOTIQ_2F85_MAX_OPENING_M - 0.01;
 
 /// How many random distractors a cover is chosen from.
-const COVER_CANDIDATES: usize = 8;
+const COVER_CANDIDATES: usize = 16;
+
+/// How much longer than the target's two longer sides a cover's two longer sides are wanted,
+/// metres: half of it overhangs each edge. An overhang `m` above a side of the target hides
+/// that side from a scan view whose line of sight falls `s` per unit run up to `m · s` below the
+/// cover (the scan looks down at 2–4 per unit run), so a cover a little larger than the target
+/// hides its sides as well as its top.
+const COVER_OVERHANG_M: f64 = 0.01;
+
+/// How far the person laying a cover misses the aimed place, metres (each of x and y), and the
+/// aimed yaw of the first cover, radians: laid by hand, with care, along the target.
+const COVER_XY_JITTER_M: f32 = 0.005;
+const FIRST_COVER_YAW_JITTER_RAD: f32 = 0.05;
 
 /// A cover: of [`COVER_CANDIDATES`] random distractors, one the gripper can take lying on its largest face
 /// (its middle side at most [`COVER_MAX_WIDTH_M`]) when any of them is, and among those the one
-/// whose largest face best spans `over` (the target's two longer sides, metres): the largest
-/// shortfall of its two longer sides under those is smallest. It is laid on that face.
+/// whose largest face best spans `over` (the target's two longer sides, metres) with
+/// [`COVER_OVERHANG_M`] to spare: the largest shortfall of its two longer sides under those is
+/// smallest. It is laid on that face.
 fn cover_shape(
     over: [f64; 2],
     rng: &mut ChaCha8Rng,
@@ -208,7 +220,8 @@ fn cover_shape(
         d.sort_by(|a, b| b.total_cmp(a));
         d
     };
-    let shortfall = |d: [f64; 3]| (over[0] - d[0]).max(over[1] - d[1]);
+    let shortfall =
+        |d: [f64; 3]| (over[0] + COVER_OVERHANG_M - d[0]).max(over[1] + COVER_OVERHANG_M - d[1]);
     // Larger is better: graspable first, then the smaller shortfall.
     let rank = |s: &ItemShape| {
         let d = sides(s);
@@ -275,11 +288,13 @@ pub(crate) fn build_target_pile(
         // (it hides most), at a random yaw for the later ones.
         let rest = resting_rotation(&shape);
         let yaw = if used == 0 {
-            target_yaw + long_side_yaw(&shape, rest) + rng.random_range(-0.2..0.2)
+            target_yaw
+                + long_side_yaw(&shape, rest)
+                + rng.random_range(-FIRST_COVER_YAW_JITTER_RAD..FIRST_COVER_YAW_JITTER_RAD)
         } else {
             rng.random_range(0.0..2.0 * PI)
         };
-        let jitter = 0.01;
+        let jitter = COVER_XY_JITTER_M;
         let xy = [
             aim[0] + rng.random_range(-jitter..jitter),
             aim[1] + rng.random_range(-jitter..jitter),
@@ -318,31 +333,14 @@ pub(crate) fn build_target_pile(
             "settling around the target",
         )
         .map_err(|e| Draw::Reject(e.to_string()))?;
-    // Seen from a side by some scan view: the covers left go against that side, one at a time.
-    while used < reserve {
-        let views = viewer.target_pixels(physics, objects);
-        let Some(&(_, cam)) = views.iter().filter(|(n, _)| *n > 0).max_by_key(|(n, _)| *n) else {
-            break;
-        };
-        let shape = cover_shape(over, rng, draw);
-        let (dx, dy) = (cam[0] - centre[0], cam[1] - centre[1]);
-        let d = dx.hypot(dy).max(1e-3);
-        let dir = [dx / d, dy / d];
-        let r = bounding_radius(&shape.local_mesh());
-        let off = outline.reach(dir) + 0.4 * r;
-        let xy = [centre[0] + off * dir[0], centre[1] + off * dir[1]];
-        let rotation = crate::sim::random_rotation(rng);
-        drop_item(physics, objects, spec, shape, xy, rotation, 0, rng)?;
-        steps += spec.physics.steps_between_drops;
-        let bodies: Vec<_> = objects.iter().map(|o| o.body).collect();
-        steps += physics
-            .settle(&bodies, spec.physics.max_settle_steps, "settling a cover")
-            .map_err(|e| Draw::Reject(e.to_string()))?;
-        used += 1;
-    }
-    if reserve > 0 && viewer.sees_target(physics, objects) {
+    // The covers hide it from above and the pile around from the sides; a scan view that still
+    // sees it re-draws the scene (nothing is leant over it from the side).
+    if reserve > 0
+        && let Some((view, seen)) = viewer.sees_target(physics, objects)
+    {
         return Err(Draw::Reject(format!(
-            "{used} covers laid over the target still leave it visible from a scan view"
+            "{used} covers and the pile around the target leave it visible from scan view {view} \
+             ({seen} of its pixels)"
         )));
     }
     // Reserved items not needed as covers go around the pile's edge.

@@ -22,11 +22,13 @@
 //! distractors one by one, each placed just above whatever lies under its drop point, with heavy
 //! damping so the piles heap up rather than scatter (normal damping is restored afterwards).
 //! How the target is hidden is the scenario's `burial`: `paper` (the default) lays 1–4 items
-//! over it, then drops the rest of its pile around it (`burial.rs`); `deep` lays flat boxes
+//! over it until nothing of it shows from above, then drops the rest of its pile around it
+//! (`burial.rs`); `deep` lays flat boxes
 //! (≤ 7.5 cm wide, so the gripper can take them) side by side across it and drops two thirds
 //! of its pile over its footprint. Everything steps until it sleeps; items that leave the table
 //! are dropped from the scene; tags go to distractors chosen by the nearest-tag category; the
-//! scene is re-drawn (next sub-seed) until no scan view sees a target pixel.
+//! scene is re-drawn (next sub-seed) until no scan view shows [`SEEN_TARGET_PX`] pixels of
+//! the target (the robot's detector's default minimum).
 //!
 //! ```
 //! use fusebot_core::vision::grasp::Grasp;
@@ -36,10 +38,11 @@
 //! let scan = sim.square_scan().unwrap(); // 8 frames from the square scan, RFID reads along it
 //! assert_eq!(scan.observations.len(), 8);
 //! assert_eq!(sim.catalog().len(), 2);
-//! // The target is hidden from every scan view (the scenario's default).
+//! // The target is hidden from every scan view (the scenario's default): too little of it shows
+//! // for the detector to call it in sight.
 //! let truth = sim.truth(); // evaluation only
 //! for pose in &scan.plan.camera_poses {
-//!     assert_eq!(sim.target_pixels(pose), 0);
+//!     assert!(sim.target_pixels(pose) < fusebot_sim::SEEN_TARGET_PX);
 //! }
 //! // A grasp at the image centre, lifted into the world (jaws 8.5 cm open, closing 3 cm down);
 //! // the simulator's geometry decides what comes up.
@@ -85,7 +88,7 @@ pub use fault::{FaultSpec, FaultSpecError};
 pub use fusebot_core::TopDownGrasp;
 pub use grasp::{GraspFailure, GraspOutcome, Lifted};
 pub use robot::{MotionClock, ScanPlan};
-pub use scenario::{Burial, NearestTag, ScenarioSpec, ShapeKind};
+pub use scenario::{Burial, NearestTag, SEEN_TARGET_PX, ScenarioSpec, ShapeKind};
 pub use shapes::ItemShape;
 pub use sim::{ArrangedItem, ScanResult, Simulator};
 pub use truth::Truth;

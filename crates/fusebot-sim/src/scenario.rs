@@ -9,7 +9,7 @@
 //! distractors = 20         # 10 to 45
 //! tagged = 3               # tagged distractors, 0 to 10
 //! nearest_tag = "any"      # "any" | "touching" | "same_pile" | "other_piles"
-//! fully_occluded = true    # re-draw until no scan view sees the target
+//! fully_occluded = true    # re-draw until no scan view shows 50 target pixels
 //! burial = "paper"         # "paper": 1–4 items laid over the target | "deep": two thirds of its pile
 //! max_attempts = 1000      # scene draws before giving up
 //!
@@ -56,7 +56,8 @@ pub struct ScenarioSpec {
     pub tagged: usize,
     /// Where the tagged distractor nearest to the target must be.
     pub nearest_tag: NearestTag,
-    /// Re-draw scenes until the target is hidden from every scan view.
+    /// Re-draw scenes until the target is hidden from every scan view: none shows
+    /// [`SEEN_TARGET_PX`] of its pixels.
     pub fully_occluded: bool,
     /// How the target is hidden when `fully_occluded` (see [`Burial`]).
     pub burial: Burial,
@@ -108,13 +109,19 @@ impl Default for ScenarioSpec {
     }
 }
 
+/// The fewest pixels of the target, in one image of the square scan, for the target to count as
+/// seen there: the robot's detector's default (`[perception.target_color] min_area_px`), so a
+/// scene is hidden from the scan exactly when that detector cannot call the target in sight.
+pub const SEEN_TARGET_PX: usize = fusebot_core::vision::detect::DEFAULT_MIN_AREA_PX;
+
 /// How the scene generator hides the target (with `fully_occluded`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Burial {
-    /// As the paper's experiments are set up by hand: the target in its pile with the pile's
-    /// other items around it (not on it), then 1 to [`MAX_PAPER_COVERS`] items laid over it, one
-    /// at a time, until no scan view sees it.
+    /// As the paper's experiments are set up by hand: 1 to [`MAX_PAPER_COVERS`] items laid over
+    /// the target, one at a time, until nothing of it shows from above, then the rest of its
+    /// pile around it (not on it); a scene whose pile still lets a scan view see the target is
+    /// re-drawn.
     #[default]
     Paper,
     /// The generator before 2026-12-16: flat cover strips across the target and two thirds of

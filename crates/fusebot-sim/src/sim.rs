@@ -14,7 +14,7 @@ use crate::mesh::MeshLibrary;
 use crate::physics::{FALLEN_Z_M, Physics, STATIC_USER_DATA, Spawn};
 use crate::render::{Raster, RenderItem, TablePlane, Window, id_pixels_in_window, rasterize};
 use crate::robot::{MotionClock, ScanPlan};
-use crate::scenario::{Burial, NearestTag, ScenarioSpec};
+use crate::scenario::{Burial, NearestTag, SEEN_TARGET_PX, ScenarioSpec};
 use crate::sensor::{TABLE_RGB, apply_sensor, hsv_to_rgb};
 use crate::shapes::{ItemShape, LocalMesh};
 use crate::truth::{ObjectTruth, PoseTruth, TagTruth, Truth};
@@ -326,7 +326,7 @@ impl Simulator {
             // from above; tilted views (`dressing.view_tilt_deg`) may see more of it.
             for (k, pose) in ScanPlan::square(&spec.scan).camera_poses.iter().enumerate() {
                 let seen = sim.target_pixels(pose);
-                if seen > 0 {
+                if seen >= SEEN_TARGET_PX {
                     return Err(Draw::Reject(format!(
                         "{seen} target pixels visible from scan view {k}"
                     )));

@@ -3,8 +3,8 @@
 use fusebot_core::rf::Measurement;
 use fusebot_core::{CameraPose, DepthImage};
 use fusebot_sim::{
-    ArrangedItem, GraspFailure, ItemShape, Lifted, NearestTag, ScenarioSpec, Simulator,
-    TopDownGrasp,
+    ArrangedItem, GraspFailure, ItemShape, Lifted, NearestTag, SEEN_TARGET_PX, ScenarioSpec,
+    Simulator, TopDownGrasp,
 };
 use nalgebra::{Point3, Vector3};
 
@@ -56,8 +56,14 @@ fn target_is_hidden_from_every_scan_view_when_asked() {
         let target = &truth.objects[truth.target_id as usize - 1];
         assert!(target.present);
         for pose in sim.scan_plan().camera_poses {
-            assert!(sim.instances(&pose).iter().all(|&i| i != truth.target_id));
-            // Independently of the id image: no red pixel in the colour frame.
+            let shown = sim
+                .instances(&pose)
+                .iter()
+                .filter(|&&i| i == truth.target_id)
+                .count();
+            assert!(shown < SEEN_TARGET_PX, "seed {seed}: {shown} target pixels");
+            // Independently of the id image: too few red pixels in the colour frame for the
+            // detector to call the target in sight.
             let obs = sim.observe(&pose);
             let red = obs
                 .color
@@ -66,7 +72,7 @@ fn target_is_hidden_from_every_scan_view_when_asked() {
                 .chunks(3)
                 .filter(|p| p[0] > 120 && p[1] < 60 && p[2] < 60)
                 .count();
-            assert_eq!(red, 0, "seed {seed}");
+            assert!(red < SEEN_TARGET_PX, "seed {seed}: {red} red pixels");
         }
         // The target is there: seen from straight above once the items on it are gone.
         let above = CameraPose::looking_down(Vector3::new(
@@ -93,7 +99,7 @@ fn paper_burial_lays_one_to_four_covers_and_deep_burial_lays_none() {
         let covers = sim.truth().covers_laid.unwrap();
         assert!((1..=4).contains(&covers), "seed {seed}: {covers}");
         for pose in sim.scan_plan().camera_poses {
-            assert_eq!(sim.target_pixels(&pose), 0, "seed {seed}");
+            assert!(sim.target_pixels(&pose) < SEEN_TARGET_PX, "seed {seed}");
         }
     }
     let deep = Simulator::new(&ScenarioSpec {
@@ -103,6 +109,36 @@ fn paper_burial_lays_one_to_four_covers_and_deep_burial_lays_none() {
     .unwrap();
     assert_eq!(deep.truth().covers_laid, None);
     assert_eq!(deep.truth().objects.len(), 17);
+}
+
+#[test]
+fn what_lies_over_a_paper_burial_target_is_its_covers_alone() {
+    // The covers are laid first (ids 2 to 1 + covers), the rest of the pile around the target,
+    // not on it or leant over it: every vertical line through the target's outline meets the
+    // target or a cover first.
+    for seed in [3, 5, 8, 13] {
+        let sim = Simulator::new(&small_spec(seed)).unwrap();
+        let truth = sim.truth();
+        let covers = truth.covers_laid.unwrap() as u16;
+        let target = sim.target_id();
+        let outline = sim.item_vertices_world(target).unwrap();
+        let n = outline.len() as f32;
+        let c = outline
+            .iter()
+            .fold([0.0f32; 2], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
+        for p in &outline {
+            for f in [0.0f32, 0.4, 0.8] {
+                let (x, y) = (c[0] + (p[0] - c[0]) * f, c[1] + (p[1] - c[1]) * f);
+                let met = sim.first_item_below(x as f64, y as f64).unwrap();
+                assert!(
+                    met == target || (2..=1 + covers).contains(&met),
+                    "seed {seed}: item {met} lies over the target at ({x:.3}, {y:.3}); \
+                     covers are items 2 to {}",
+                    1 + covers
+                );
+            }
+        }
+    }
 }
 
 #[test]

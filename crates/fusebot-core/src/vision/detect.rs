@@ -25,10 +25,15 @@ pub struct TargetColor {
     pub min_saturation: f32,
     /// Minimum value (brightness), 0–255. Default 70.
     pub min_value: f32,
-    /// The target is "in sight" when at least this many pixels match, pixels. Default 50.
+    /// The target is "in sight" when at least this many pixels match, pixels. Default
+    /// [`DEFAULT_MIN_AREA_PX`].
     #[serde(rename = "min_area_px")]
     pub min_area: usize,
 }
+
+/// The default of [`TargetColor::min_area`]: the fewest matching pixels, in one image, that put
+/// the target in sight. The simulator calls a target hidden from a view that shows fewer.
+pub const DEFAULT_MIN_AREA_PX: usize = 50;
 
 impl Default for TargetColor {
     fn default() -> Self {
@@ -36,7 +41,7 @@ impl Default for TargetColor {
             hue_ranges: vec![[0.0, 10.0], [170.0, 180.0]],
             min_saturation: 120.0,
             min_value: 70.0,
-            min_area: 50,
+            min_area: DEFAULT_MIN_AREA_PX,
         }
     }
 }
