@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Every benchmark run behind docs/results.md's current tables (issues 11 and 15: "Every table in
-# one world"), in order. Report seeds are 0-29 (0-49 for the README's main job, Table I);
+# Every benchmark run behind docs/results.md's current tables (issues 11 and 15: "A world of
+# single covers"), in order. Report seeds are 0-29 (0-49 for the README's main job, Table I);
 # calibration seeds 1000-1059 (scenes and grasp physics, oracle only); grasp-model training
 # seeds 5000-5079, held-out grasp-model seeds 6000-6029; development seeds 7000-7011 (policy
 # variants tried before any report-seed run).
@@ -52,11 +52,11 @@ $F bench fig6a --policies fusebot,lookahead,xray $T --out "$OUT/fig6a" $J
 for s in fig6b fig6c; do
   $F bench $s --policies fusebot --rf-kernel paper $T --out "$OUT/$s-paper-kernel" $J
 done
-# Variants not in the default (docs/results.md rows G and H'; not re-run on 2026-12-25): the fit
+# Variants not in the default (docs/results.md rows G and H'; last run before 2026-12-25): the fit
 # target kernel; the memory of failed grasps (every policy that acts on grasp feasibility is
 # affected, so X-Ray runs again too).
 $F bench table1 --policies fusebot --target-kernel fit $T --out "$OUT/abl-g-fit" $J
 $F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-grasps.toml $T --out "$OUT/abl-h-memory" $J
-# Development seeds 7000-7011 (docs/results.md's development tables; not re-run on 2026-12-25).
+# Development seeds 7000-7011 (docs/results.md's development tables; last run before 2026-12-25).
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot,lookahead,xray --out "$OUT/dev" $J
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot --target-kernel fit --out "$OUT/dev-fit" $J
