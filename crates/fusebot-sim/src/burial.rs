@@ -200,9 +200,13 @@ const COVER_CANDIDATES: usize = 16;
 /// hides its sides as well as its top.
 const COVER_OVERHANG_M: f64 = 0.01;
 
-/// How far the person laying a cover misses the aimed place, metres (each of x and y), and the
-/// aimed yaw of the first cover, radians: laid by hand, with care, along the target.
+/// How far the person laying a cover misses the aimed place, metres (each of x and y): laid by
+/// hand, with care.
 const COVER_XY_JITTER_M: f32 = 0.005;
+
+/// How far the first cover's yaw misses the target's long axis, radians (at 0.2 rad, the ends
+/// of a 15 cm cover moved 1.5 cm off the target's, and a second or third cover was needed:
+/// docs/results.md, calibration variants 23–24).
 const FIRST_COVER_YAW_JITTER_RAD: f32 = 0.05;
 
 /// A cover: of [`COVER_CANDIDATES`] random distractors, one the gripper can take lying on its largest face
@@ -240,7 +244,8 @@ fn cover_shape(
 /// Builds the target's pile (pile 0) around and over the target (`objects[0]`, already
 /// settled): `n` items, of which up to [`MAX_PAPER_COVERS`] may be laid over it when the
 /// scenario wants it hidden. `draw` gives the next random distractor shape. Returns the physics
-/// steps taken and the covers laid; rejects the draw when the covers cannot hide the target.
+/// steps taken and the covers laid; rejects the draw when the covers and the pile around do
+/// not hide the target from every scan view.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn build_target_pile(
     physics: &mut Physics,
