@@ -30,8 +30,10 @@ pub(crate) struct Viewer<'a> {
 }
 
 impl Viewer<'_> {
-    /// Target pixels seen from each scan view (ground truth, scene building only).
-    fn target_pixels(&self, physics: &Physics, objects: &[SimObject]) -> Vec<usize> {
+    /// The first scan view that sees the target ([`SEEN_TARGET_PX`] of its pixels or more), and
+    /// how many it sees (ground truth, scene building only). Views after the first that sees it
+    /// are not rendered.
+    fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> Option<(usize, usize)> {
         let items: Vec<RenderItem<'_>> = crate::sim::render_items_of(objects, physics, self.walls);
         let table = TablePlane {
             half_extent_m: self.spec.table.half_extent_m.map(|h| h as f32),
@@ -49,14 +51,6 @@ impl Viewer<'_> {
                     pose,
                 )
             })
-            .collect()
-    }
-
-    /// The first scan view that sees the target ([`SEEN_TARGET_PX`] of its pixels or more), and
-    /// how many it sees.
-    fn sees_target(&self, physics: &Physics, objects: &[SimObject]) -> Option<(usize, usize)> {
-        self.target_pixels(physics, objects)
-            .into_iter()
             .enumerate()
             .find(|&(_, n)| n >= SEEN_TARGET_PX)
     }
