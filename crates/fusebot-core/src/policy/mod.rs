@@ -13,7 +13,8 @@
 //! Every policy acts on the target as soon as it is in sight, by one shared [`TargetRule`]
 //! (the end of Algorithm 1's loop): the target's mask is the one holding most target-coloured
 //! pixels ([`target_mask`]); by default it is grasped when its grasp is feasible, and what blocks
-//! it is removed first otherwise ([`target_choice`]).
+//! it is removed first otherwise ([`target_choice`]). A target in sight outside every mask has
+//! what lies on its pixels removed, and the camera goes over it ([`TargetSighting`]).
 //!
 //! A policy receives only robot-side types: images with poses, tag estimates, the catalog and
 //! the target's description. This crate has no simulator in it, so a policy cannot reach a
@@ -125,10 +126,12 @@ pub trait Policy: Send {
     }
 
     /// Whether the robot, when the frame from [`Policy::view`] was not taken at `home` and does
-    /// not show the target, also looks from `home` before acting, and acts on that frame when it
-    /// shows the target. A target partly uncovered shows its side first, which the overview
-    /// sees obliquely and a camera straight above it may not; the extra look costs camera time,
-    /// never a grasp. The default is no.
+    /// not show the target in a mask ([`Perception::target_located`]), also looks from `home`
+    /// before acting, and acts on that frame when it shows the target in a mask (or in sight
+    /// where the first did not). A target partly uncovered shows its side first, which the
+    /// overview sees obliquely and a camera straight above it may not, and a target at the
+    /// moved view's border may lie outside every mask; the extra look costs camera time, never
+    /// a grasp. The default is no.
     ///
     /// A policy that says yes has [`Policy::decide`] called twice in such a step (on the moved
     /// frame, then on the overview's) and the first decision may be the one executed, so its
@@ -297,20 +300,33 @@ fn partly_hidden(perception: &Perception, t: u16, dims: &BoxDims) -> bool {
 }
 
 /// What to grasp when the target is in sight, under `rule`, and why; `None` when it is not in
-/// sight. `target_box` is the target's box from its description (`None`: its size is unknown).
+/// sight, or (under [`TargetRule::Paper`], or with nothing seen lying on it) when it is in sight
+/// outside every mask. `target_box` is the target's box from its description (`None`: its size
+/// is unknown).
 ///
 /// Under [`TargetRule::Uncover`] the target's mask is grasped when its grasp is feasible and,
 /// if its box is known, the mask is not [partly hidden](PARTLY_HIDDEN_FRACTION) under a seen
-/// blocker. Otherwise a blocker is removed, in this order of preference, each nearest first:
-/// a blocker whose grasp is feasible and which nothing blocks; a feasible, unblocked mask
-/// blocking one of the blockers (what lies on a blocker comes off first); a feasible blocker;
-/// the nearest blocker. With no blocker in view the target is grasped.
+/// blocker. Otherwise a blocker is removed ([`removal`]). A target in sight whose pixels no
+/// mask holds has the masks lying on those pixels removed the same way
+/// ([`Perception::masks_over_unmasked_target`]).
 pub fn target_choice(
     perception: &Perception,
     rule: TargetRule,
     target_box: Option<&BoxDims>,
 ) -> Option<(u16, String)> {
-    let t = target_mask(perception)?;
+    let Some(t) = target_mask(perception) else {
+        if rule == TargetRule::Paper || !perception.detection.in_sight {
+            return None;
+        }
+        let covers = perception.masks_over_unmasked_target();
+        let (b, which) = removal(perception, &covers, None)?;
+        return Some((
+            b,
+            format!(
+                "target in sight outside every mask, under mask(s) {covers:?}: remove mask {b} ({which})"
+            ),
+        ));
+    };
     if rule == TargetRule::Paper {
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
@@ -321,9 +337,33 @@ pub fn target_choice(
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
     let why = if hidden { "partly hidden" } else { "blocked" };
-    let free =
-        |b: u16| perception.is_feasible(b) && perception.blockers_of(b).iter().all(|&c| c == t);
-    let pick = blockers
+    Some(match removal(perception, blockers, Some(t)) {
+        Some((b, which)) => (
+            b,
+            format!("target in sight in mask {t}, {why}: remove mask {b} ({which})"),
+        ),
+        None => (
+            t,
+            "target in sight, grasp not feasible and nothing seen blocking it: grasp it".to_owned(),
+        ),
+    })
+}
+
+/// Which of the target's `blockers` (nearest first) to remove, and why; `target` is the
+/// target's mask, when one holds it. In this order of preference, each nearest first: a blocker
+/// whose grasp is feasible and which nothing else blocks; a feasible, unblocked mask blocking
+/// one of the blockers (what lies on a blocker comes off first); a feasible blocker; a blocker
+/// whose grasp does not repeat one that just failed; the nearest blocker. `None` without
+/// blockers.
+fn removal(
+    perception: &Perception,
+    blockers: &[u16],
+    target: Option<u16>,
+) -> Option<(u16, String)> {
+    let free = |b: u16| {
+        perception.is_feasible(b) && perception.blockers_of(b).iter().all(|&c| Some(c) == target)
+    };
+    blockers
         .iter()
         .copied()
         .find(|&b| free(b))
@@ -334,7 +374,7 @@ pub fn target_choice(
                     .blockers_of(b)
                     .iter()
                     .copied()
-                    .find(|&c| c != t && free(c))
+                    .find(|&c| Some(c) != target && free(c))
                     .map(|c| (c, format!("it lies on blocker {b}")))
             })
         })
@@ -352,17 +392,7 @@ pub fn target_choice(
                 .find(|b| !perception.repeats_ruled_out.contains(b))
                 .or(blockers.first())
                 .map(|&b| (b, "nearest blocker".to_owned()))
-        });
-    Some(match pick {
-        Some((b, which)) => (
-            b,
-            format!("target in sight in mask {t}, {why}: remove mask {b} ({which})"),
-        ),
-        None => (
-            t,
-            "target in sight, grasp not feasible and nothing seen blocking it: grasp it".to_owned(),
-        ),
-    })
+        })
 }
 
 /// A decision to grasp mask `label` at its best grasp; a stop when the mask has no grasp with

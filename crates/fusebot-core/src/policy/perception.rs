@@ -472,6 +472,90 @@ impl Perception {
         self.evaluation(label).and_then(|e| e.centroid)
     }
 
+    /// Whether the target is in sight and some mask holds its pixels, so that the target rule
+    /// has a mask to act on ([`super::target_mask`]). A target can be in sight outside every
+    /// mask: a sliver at the image's border, or pixels the segmentation left out.
+    pub fn target_located(&self) -> bool {
+        self.detection.in_sight && self.target_pixels.iter().any(|&n| n > 0)
+    }
+
+    /// The target-coloured pixels no mask holds, when the target is in sight: row-major pixel
+    /// indices (empty when it is not in sight).
+    fn unmasked_target_pixels(&self) -> Vec<usize> {
+        if !self.detection.in_sight {
+            return Vec::new();
+        }
+        let labels = self.masks.labels();
+        (0..labels.len())
+            .filter(|&i| self.detection.mask[i] && labels[i] == 0)
+            .collect()
+    }
+
+    /// The centroid of the target's pixels with a depth reading, world x and y in metres:
+    /// those in its mask when one holds them ([`super::target_mask`]), else every target
+    /// pixel. `None` when the target is not in sight or none of its pixels has depth.
+    pub fn target_centroid(&self) -> Option<[f64; 2]> {
+        if !self.detection.in_sight {
+            return None;
+        }
+        let labels = self.masks.labels();
+        let t = super::target_mask(self);
+        let (w, _) = self.points.size();
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
+        for (i, &m) in self.detection.mask.iter().enumerate() {
+            if !m || t.is_some_and(|t| labels[i] != t) {
+                continue;
+            }
+            if let Some(p) = self.points.at(i % w, i / w) {
+                sx += p.x;
+                sy += p.y;
+                n += 1;
+            }
+        }
+        (n > 0).then(|| [sx / n as f64, sy / n as f64])
+    }
+
+    /// The masks lying on the target where it is in sight outside every mask: neighbours at
+    /// least [`COVER_STEP_M`] higher right across the outline (within [`COVER_REACH_M`]) of the
+    /// target-coloured pixels no mask holds, the test [`CoverGraph`] applies to a mask's
+    /// outline. Nearest first (mask centroid to the target's, ties to the lower label); empty
+    /// when the target is not in sight or a mask holds it.
+    pub fn masks_over_unmasked_target(&self) -> Vec<u16> {
+        if self.target_located() {
+            return Vec::new();
+        }
+        let pixels = self.unmasked_target_pixels();
+        let frame = &self.source.frame;
+        let (w, h) = (self.masks.width(), self.masks.height());
+        let labels = self.masks.labels();
+        let is_target = |j: usize| self.detection.mask[j] && labels[j] == 0;
+        let mut over: Vec<u16> = Vec::new();
+        for i in pixels {
+            let z = self.points.z(i);
+            if z.is_nan() {
+                continue;
+            }
+            let (u, v) = (i % w, i / w);
+            let reach = metres_to_pixels(COVER_REACH_M, frame.depth.at(u, v), &frame.intrinsics);
+            for j in first_outside(u, v, reach, (w, h), is_target) {
+                let l = labels[j];
+                if l != 0 && self.points.z(j) > z + COVER_STEP_M && !over.contains(&l) {
+                    over.push(l);
+                }
+            }
+        }
+        if let Some(c) = self.target_centroid() {
+            let d = |m: u16| {
+                self.centroid_of(m)
+                    .map_or(f64::INFINITY, |o| (o[0] - c[0]).hypot(o[1] - c[1]))
+            };
+            over.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
+        } else {
+            over.sort_unstable();
+        }
+        over
+    }
+
     /// Sets whether mask `label`'s grasp counts as feasible (tests of the rules built on it).
     #[cfg(test)]
     pub(crate) fn set_feasible(&mut self, label: u16, feasible: bool) {
@@ -485,6 +569,26 @@ impl Perception {
         self.evaluation_mut(label)?.features.as_mut()?.map_quality = Some(quality);
         Some(())
     }
+}
+
+/// The first pixel outside a region in each of the four image directions from pixel `(u, v)`,
+/// looking at most `reach` pixels each way in a `w` × `h` image: row-major indices, for the outline tests against higher neighbours ([`CoverGraph`]).
+fn first_outside(
+    u: usize,
+    v: usize,
+    reach: usize,
+    (w, h): (usize, usize),
+    inside: impl Fn(usize) -> bool,
+) -> impl Iterator<Item = usize> {
+    [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+        .into_iter()
+        .filter_map(move |(du, dv)| {
+            (1..=reach as i64)
+                .map(|step| (u as i64 + du * step, v as i64 + dv * step))
+                .take_while(|&(x, y)| x >= 0 && y >= 0 && x < w as i64 && y < h as i64)
+                .map(|(x, y)| y as usize * w + x as usize)
+                .find(|&j| !inside(j))
+        })
 }
 
 /// A mask whose edge runs under a higher neighbour over at least this fraction of its length is
@@ -538,21 +642,10 @@ impl CoverGraph {
                 let mut on_edge = false;
                 let mut over: Option<u16> = None;
                 let reach = metres_to_pixels(COVER_REACH_M, obs.depth.at(u, v), &obs.intrinsics);
-                for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
-                    for step in 1..=reach as i64 {
-                        let (x, y) = (u as i64 + du * step, v as i64 + dv * step);
-                        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                            break;
-                        }
-                        let j = y as usize * w + x as usize;
-                        if labels[j] == l {
-                            continue;
-                        }
-                        on_edge = true;
-                        if labels[j] != 0 && z(j) > z(i) + COVER_STEP_M && over.is_none() {
-                            over = Some(labels[j]);
-                        }
-                        break;
+                for j in first_outside(u, v, reach, (w, h), |j| labels[j] == l) {
+                    on_edge = true;
+                    if labels[j] != 0 && z(j) > z(i) + COVER_STEP_M && over.is_none() {
+                        over = Some(labels[j]);
                     }
                 }
                 if on_edge {

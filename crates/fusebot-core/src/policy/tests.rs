@@ -485,6 +485,19 @@ fn what_lies_on_a_blocker_comes_off_before_the_blocker() {
     assert!(reason.contains("it lies on blocker 2"), "{reason}");
 }
 
+/// The mask policy `name` (seed 1) grasps on the frame `obs` perceived as `p`.
+fn choice_of(name: &str, b: &Belief, obs: &Observation, p: &Perception) -> Option<u16> {
+    let d = by_name(name, 1)
+        .unwrap()
+        .decide(&Step {
+            belief: b,
+            observation: obs,
+            perception: p,
+        })
+        .unwrap();
+    chosen(&d)
+}
+
 #[test]
 fn every_policy_removes_what_covers_a_seen_target() {
     let s = covered_target_scene();
@@ -492,17 +505,65 @@ fn every_policy_removes_what_covers_a_seen_target() {
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
     let (_, p) = perceive_covered_target();
     for name in POLICY_NAMES {
-        let d = by_name(name, 1)
-            .unwrap()
-            .decide(&Step {
-                belief: &b,
-                observation: &obs,
-                perception: &p,
-            })
-            .unwrap();
         let expected = if name == "fusebot-paper" { 1 } else { 2 };
-        assert_eq!(chosen(&d), Some(expected), "{name}: {d:?}");
+        assert_eq!(choice_of(name, &b, &obs, &p), Some(expected), "{name}");
     }
+}
+
+/// The covered target's frame with the target left out of every mask: the cover is mask 1,
+/// the green box mask 2.
+fn perceive_unmasked_target() -> Perception {
+    let s = covered_target_scene();
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let masks = masks_by(&obs, &[&[A], &[B]]);
+    Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap()
+}
+
+#[test]
+fn a_target_in_sight_outside_every_mask_has_what_lies_on_it_removed() {
+    let p = perceive_unmasked_target();
+    assert!(p.detection.in_sight);
+    assert!(!p.target_located());
+    assert_eq!(target_mask(&p), None);
+    // The target's two visible ends, either side of the cover, centre on the box's middle.
+    let c = p.target_centroid().unwrap();
+    assert!((c[0] + 0.2).abs() < 0.01 && c[1].abs() < 0.01, "{c:?}");
+    assert_eq!(p.masks_over_unmasked_target(), vec![1]);
+    let (label, reason) = target_choice(&p, TargetRule::Uncover, None).unwrap();
+    assert_eq!(label, 1, "{reason}");
+    assert!(reason.contains("outside every mask"), "{reason}");
+    assert!(reason.contains("remove mask 1"), "{reason}");
+    // Algorithm 1 as written has no target mask to grasp: eq. 1 decides.
+    assert_eq!(target_choice(&p, TargetRule::Paper, None), None);
+    // Every policy with the target rule acts on the sighting; FuseBot remembers it.
+    let s = covered_target_scene();
+    let b = belief(&s, Vec::new(), None);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    for name in POLICY_NAMES.iter().filter(|&&n| n != "fusebot-paper") {
+        assert_eq!(choice_of(name, &b, &obs, &p), Some(1), "{name}");
+    }
+    let mut seen = TargetSighting::default();
+    seen.update(&p);
+    assert_eq!(seen.last_seen(), Some(c));
+}
+
+#[test]
+fn a_target_in_sight_outside_every_mask_with_nothing_on_it_leaves_the_choice_to_the_policy() {
+    // The red box stands alone at x = 0.2 m and no mask holds it.
+    let s = scene(RED);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let masks = masks_by(&obs, &[&[A]]);
+    let p =
+        Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap();
+    assert!(p.detection.in_sight && !p.target_located());
+    assert!(p.masks_over_unmasked_target().is_empty());
+    assert_eq!(target_choice(&p, TargetRule::Uncover, None), None);
+    let c = p.target_centroid().unwrap();
+    assert!((c[0] - 0.2).abs() < 0.01 && c[1].abs() < 0.01, "{c:?}");
+    // A target in a mask is located; what lies on it is then the blockers' business.
+    let (_, located) = perceive_covered_target();
+    assert!(located.target_located());
+    assert!(located.masks_over_unmasked_target().is_empty());
 }
 
 #[test]

@@ -167,11 +167,15 @@ pub fn sighting_or_region_view(
 pub struct TargetSighting(Option<[f64; 2]>);
 
 impl TargetSighting {
-    /// Remembers the target's mask centroid when this frame sees the target.
+    /// Remembers where this frame sees the target: its mask's centroid, or, when the target
+    /// is in sight outside every mask (at the image's border, say), the centroid of its pixels
+    /// ([`super::Perception::target_centroid`]), so the next view is centred on it.
     pub fn update(&mut self, perception: &super::Perception) {
-        if let Some(t) = super::target_mask(perception)
-            && let Some(c) = perception.centroid_of(t)
-        {
+        let seen = match super::target_mask(perception) {
+            Some(t) => perception.centroid_of(t),
+            None => perception.target_centroid(),
+        };
+        if let Some(c) = seen {
             self.0 = Some(c);
         }
     }

@@ -201,8 +201,10 @@ struct StepLooks {
 /// One step's looking and deciding: the chooser's view, a frame from it, the map updated,
 /// perception and the decision. A chooser that finds nothing to grasp from a moved view gets
 /// one more look from the overview pose, and so does one that asks to look for the target from
-/// there (`Policy::looks_from_home_for_target`): it acts on the overview's frame when that
-/// shows the target and gives a grasp, else on the moved view's.
+/// there (`Policy::looks_from_home_for_target`) when the moved view does not show the target in
+/// a mask (`Perception::target_located`): it acts on the overview's frame when that gives a
+/// grasp and shows the target in a mask, or in sight where the moved view did not, else on the
+/// moved view's.
 fn look_and_decide<R, C>(
     robot: &mut R,
     chooser: &mut C,
@@ -249,7 +251,7 @@ where
         spent = spent.plus(timings);
         if pose != *home {
             let has_grasp = decision.grasp().is_some();
-            if !has_grasp || (look_for_target && !perception.detection.in_sight) {
+            if !has_grasp || (look_for_target && !perception.target_located()) {
                 if has_grasp {
                     moved = Some((pose, obs, perception, decision));
                 }
@@ -257,11 +259,15 @@ where
                 continue;
             }
         }
-        // The overview's frame wins over the moved view's only when it shows the target and
-        // gives a grasp.
-        let overview_acts = perception.detection.in_sight && decision.grasp().is_some();
+        // The overview's frame wins over the moved view's only when it gives a grasp and
+        // shows the target in a mask, or in sight where the moved view did not show it.
+        let overview_acts = |first: &Perception| {
+            decision.grasp().is_some()
+                && (perception.target_located()
+                    || (perception.detection.in_sight && !first.detection.in_sight))
+        };
         let acted_on = match moved.take() {
-            Some(first) if !overview_acts => first,
+            Some(first) if !overview_acts(&first.2) => first,
             _ => (pose, obs, perception, decision),
         };
         return Ok(StepLooks {
