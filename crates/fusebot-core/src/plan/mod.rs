@@ -276,7 +276,7 @@ impl PlanFrame {
             "target_in_sight": perception.detection.in_sight,
             "target_pixels": perception.detection.pixel_count,
             "target_detection": target_detection,
-            "target_test": perception.detection.test.describe(),
+            "target_test": perception.target_test(),
             "segmentation": segmentation,
             "grasp_model": model.name(),
             "tau": q.tau,

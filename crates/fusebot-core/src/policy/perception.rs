@@ -14,6 +14,7 @@ use crate::top_down_grasp::TopDownGrasp;
 use crate::vision::grasp::{
     AnalyticMaskQuality, AnalyticParams, Grasp, GraspEstimator, GraspMaps, GraspModel,
 };
+use crate::vision::merged_target::{TargetSplit, split_merged_target};
 use crate::vision::segment::metres_to_pixels;
 use crate::vision::{
     DepthSegmenter, InstanceMasks, Segmenter, TargetColor, TargetDetection, VisionError,
@@ -42,6 +43,9 @@ pub struct Perception {
     pub detection: TargetDetection,
     /// Target-coloured pixels inside each mask.
     pub target_pixels: Vec<usize>,
+    /// The target's mask as split from what the segmenter merged into it, when it was
+    /// ([`crate::vision::merged_target`]); the masks above are the split ones.
+    pub target_split: Option<TargetSplit>,
     /// Masks whose grasp repeats a grasp that lifted nothing, ruled out
     /// ([`Perception::rule_out_repeats`]); empty unless the belief avoids repeats.
     pub repeats_ruled_out: Vec<u16>,
@@ -150,6 +154,65 @@ impl GraspScoring {
     }
 }
 
+/// A frame's target detection, with the split of the target's mask when one was made.
+struct Sighting {
+    detection: TargetDetection,
+    split: Option<TargetSplit>,
+}
+
+impl Sighting {
+    /// The target detection of `obs` with `target_color` (off if `None`), followed by the
+    /// size check for a target of box `size.0` inside workspace `size.1` when `size` is given
+    /// ([`crate::vision::target_size`]).
+    fn of(
+        obs: &Observation,
+        target_color: Option<&TargetColor>,
+        size: Option<(&BoxDims, &GridSpec)>,
+    ) -> Result<Self, VisionError> {
+        let Some(c) = target_color else {
+            return Ok(Self::off(obs));
+        };
+        let mut detection = detect_target(obs, c)?;
+        if let Some((dims, workspace)) = size {
+            check_target_size(&mut detection, obs, dims, Some(workspace), c.min_area);
+        }
+        Ok(Self {
+            detection,
+            split: None,
+        })
+    }
+
+    /// Target detection off: the target is never in sight.
+    fn off(obs: &Observation) -> Self {
+        Self {
+            detection: TargetDetection::off(obs.depth.width(), obs.depth.height()),
+            split: None,
+        }
+    }
+
+    /// `masks` with the target's mask split from what was merged into it, for a target of box
+    /// `dims`, pieces of at least `min_area_m2` ([`split_merged_target`]); unchanged when
+    /// there is nothing to split.
+    fn split(
+        self,
+        obs: &Observation,
+        masks: InstanceMasks,
+        dims: &BoxDims,
+        min_area_m2: f64,
+    ) -> (InstanceMasks, Self) {
+        match split_merged_target(&masks, &self.detection, obs, dims, min_area_m2) {
+            Some((split, report)) => (
+                split,
+                Self {
+                    split: Some(report),
+                    ..self
+                },
+            ),
+            None => (masks, self),
+        }
+    }
+}
+
 impl Perception {
     /// Computes everything from masks and maps that were made elsewhere (e.g. a robot's own
     /// segmentation network), with the raw grasp-map quality as `g_i`, for the default gripper
@@ -172,13 +235,13 @@ impl Perception {
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
         let gripper = GripperSpec::default();
+        let sighting = Sighting::of(obs, Some(target_color), None)?;
         Self::build(
             obs,
             masks,
             MapSource::Maps(grasps),
-            Some(target_color),
+            sighting,
             scoring,
-            None,
             &gripper,
         )
     }
@@ -197,13 +260,13 @@ impl Perception {
         workspace: &GridSpec,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
+        let sighting = Sighting::of(obs, Some(target_color), Some((dims, workspace)))?;
         Self::build(
             obs,
             masks,
             MapSource::Maps(grasps),
-            Some(target_color),
+            sighting,
             scoring,
-            Some((dims, workspace)),
             gripper,
         )
     }
@@ -221,26 +284,23 @@ impl Perception {
             obs,
             masks,
             MapSource::Maps(grasps),
-            None,
+            Sighting::off(obs),
             &GraspScoring::RawMap,
-            None,
             gripper,
         )
     }
 
-    /// The perception of `obs`; target detection runs with `target_color`, or is off if `None`,
-    /// followed by the size check for a target of box `size.0` inside workspace `size.1` when
-    /// `size` is given ([`crate::vision::target_size`]). The masks' grasps get their map
-    /// quality from `maps`.
+    /// The perception of `obs` with the target detection `detection` ([`Sighting::of`]) and
+    /// the masks it was split with. The masks' grasps get their map quality from `maps`.
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
         maps: MapSource<'_>,
-        target_color: Option<&TargetColor>,
+        sighting: Sighting,
         scoring: &GraspScoring,
-        size: Option<(&BoxDims, &GridSpec)>,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
+        let Sighting { detection, split } = sighting;
         // Fails first when the masks and the maps differ in size.
         let (grasps, map_quality) = match maps {
             MapSource::Maps(g) => {
@@ -258,16 +318,6 @@ impl Perception {
         let points = WorldPoints::of(obs);
         let cover = CoverGraph::with_points(obs, &points, &masks);
         let n = masks.count();
-        let detection = match target_color {
-            Some(c) => {
-                let mut d = detect_target(obs, c)?;
-                if let Some((dims, workspace)) = size {
-                    check_target_size(&mut d, obs, dims, Some(workspace), c.min_area);
-                }
-                d
-            }
-            None => TargetDetection::off(obs.depth.width(), obs.depth.height()),
-        };
         let target_pixels = detection.pixels_per_instance(&masks)?;
         let frame = Observation {
             depth: obs.depth.clone(),
@@ -280,6 +330,7 @@ impl Perception {
             grasps,
             detection,
             target_pixels,
+            target_split: split,
             repeats_ruled_out: Vec::new(),
             gripper: gripper.clone(),
             points: Arc::new(points),
@@ -470,6 +521,24 @@ impl Perception {
     /// reading).
     pub fn centroid_of(&self, label: u16) -> Option<[f64; 2]> {
         self.evaluation(label).and_then(|e| e.centroid)
+    }
+
+    /// How the target test decided, for logs ([`crate::vision::SightTest::describe`]), with
+    /// the split of the target's mask when one was made, e.g. `"colour and size: 1 blob
+    /// kept; target mask 3 (0.0104 m²) split, mask 12 split off"`.
+    pub fn target_test(&self) -> String {
+        let mut s = self.detection.test.describe();
+        if let Some(t) = &self.target_split {
+            let plural = if t.split_off.len() == 1 { "" } else { "s" };
+            let off: Vec<String> = t.split_off.iter().map(u16::to_string).collect();
+            s += &format!(
+                "; target mask {} ({:.4} m²) split, mask{plural} {} split off",
+                t.target,
+                t.area_m2,
+                off.join(", ")
+            );
+        }
+        s
     }
 
     /// Whether the target is in sight and some mask holds its pixels, so that the target rule
@@ -1069,6 +1138,23 @@ impl Perceiver {
         // When only `g_i` reads the maps, the analytic model's quality is computed on the masks
         // whose grasps are evaluated, one at a time; GG-CNN runs once over all the masks (one
         // pass over their rectangle costs less than a pass per mask with its margin).
+        let (masks, sighting) = match obs.color {
+            Some(_) => {
+                let dims = &belief.target().dims;
+                let sighting = Sighting::of(
+                    obs,
+                    Some(&self.target_color),
+                    Some((dims, belief.workspace())),
+                )?;
+                let params = &self.segmenter.params;
+                if params.split_merged_target {
+                    sighting.split(obs, masks, dims, params.min_area_m2)
+                } else {
+                    (masks, sighting)
+                }
+            }
+            None => (masks, Sighting::off(obs)),
+        };
         let maps = match &self.estimator {
             _ if maps_read => MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?),
             _ if !self.scoring.reads_map_quality() => MapSource::None,
@@ -1077,21 +1163,7 @@ impl Perceiver {
                 MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?)
             }
         };
-        let detection = obs.color.is_some().then(|| {
-            (
-                &self.target_color,
-                (&belief.target().dims, belief.workspace()),
-            )
-        });
-        let mut p = Perception::build(
-            obs,
-            masks,
-            maps,
-            detection.map(|d| d.0),
-            &self.scoring,
-            detection.map(|d| d.1),
-            &self.gripper,
-        )?;
+        let mut p = Perception::build(obs, masks, maps, sighting, &self.scoring, &self.gripper)?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(belief.failed_grasps());
         }

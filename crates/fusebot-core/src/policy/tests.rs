@@ -8,8 +8,8 @@ use crate::grid::GridSpec;
 use crate::gripper::GripperSpec;
 use crate::io::TargetSpec;
 use crate::rf::TagEstimate;
-use crate::vision::grasp::{GraspMaps, GraspModel};
-use crate::vision::{InstanceMasks, TargetColor};
+use crate::vision::grasp::{GraspEstimator, GraspMaps, GraspModel};
+use crate::vision::{InstanceMasks, TargetColor, VisionSettings};
 use nalgebra::Point3;
 
 const A: [u8; 3] = [40, 90, 200];
@@ -564,6 +564,42 @@ fn a_target_in_sight_outside_every_mask_with_nothing_on_it_leaves_the_choice_to_
     let (_, located) = perceive_covered_target();
     assert!(located.target_located());
     assert!(located.masks_over_unmasked_target().is_empty());
+}
+
+#[test]
+fn a_search_splits_the_target_from_a_box_merged_into_its_mask_when_told_to() {
+    // The red target (6 × 6 × 4 cm, the belief's target box) and a green box touching it at
+    // the same height: no depth edge between them.
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::from_corners([-0.06, -0.03, 0.0], [0.0, 0.03, 0.04], RED),
+            SceneBox::from_corners([0.0, -0.03, 0.0], [0.1, 0.03, 0.04], B),
+        ],
+        target: None,
+    };
+    let b = belief(&s, Vec::new(), None);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let perceive = |split: bool| {
+        let mut settings = VisionSettings::default();
+        settings.segment.split_merged_target = split;
+        Perceiver::new(settings, GraspEstimator::Analytic(Default::default()))
+            .perceive(&obs, &b)
+            .unwrap()
+    };
+    let merged = perceive(false);
+    assert_eq!(merged.masks.count(), 1, "the segmenter merges the two tops");
+    assert!(merged.target_split.is_none());
+    let split = perceive(true);
+    assert_eq!(split.masks.count(), 2);
+    let report = split.target_split.as_ref().unwrap();
+    assert_eq!((report.target, report.split_off.clone()), (1, vec![2]));
+    assert!(split.target_test().contains("target mask 1"), "{}", split.target_test());
+    assert_eq!(target_mask(&split), Some(1));
+    // The target's grasp is planned on the red box, not between the two.
+    let g = split.planned_grasp(1).unwrap().grasp;
+    assert!((g.centre_world.x + 0.03).abs() < 0.01, "{:?}", g.centre_world);
+    let m = merged.planned_grasp(1).unwrap().grasp;
+    assert!((m.centre_world.x + 0.03).abs() > 0.02, "{:?}", m.centre_world);
 }
 
 #[test]

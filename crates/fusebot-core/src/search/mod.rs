@@ -378,7 +378,7 @@ where
             view: LoggedPose::from(&pose),
             masks_found: perception.masks.count(),
             target_in_sight: perception.detection.in_sight,
-            target_test: perception.detection.test.describe(),
+            target_test: perception.target_test(),
             repeats_ruled_out: perception.repeats_ruled_out.clone(),
             reason: decision.reason.clone(),
             grasp: None,

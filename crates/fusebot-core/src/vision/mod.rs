@@ -8,7 +8,8 @@
 //!   a step needs by [`ggcnn_region`], its file found in a caller's places by [`weights`]) or,
 //!   without weights, from an analytic model; [`GraspModel`] says which.
 //! - [`detect`]: the "target in sight" test by HSV colour thresholds, and [`target_size`]:
-//!   the size check that keeps only blobs the target's box can show, inside the workspace.
+//!   the size check that keeps only blobs the target's box can show, inside the workspace;
+//!   [`merged_target`]: the target's mask split from a neighbour the segmenter merged into it.
 //!
 //! Images are row-major `(v, u)`; depth is metres; angles are radians.
 //!
@@ -47,6 +48,7 @@ pub mod ggcnn;
 pub mod ggcnn_region;
 pub mod grasp;
 pub mod hole_fill;
+pub mod merged_target;
 pub mod segment;
 pub mod settings;
 pub mod target_size;

@@ -99,6 +99,11 @@ pub struct SegmentParams {
     /// Step 7: each mask's points deviate from its plane by at most this RMS, metres (curved
     /// tops never merge). Default 0.004.
     pub fragment_flatness_m: f64,
+    /// After segmenting, a search splits the mask holding most target-coloured pixels, when it
+    /// is larger than the target can show, into the target's pixels and the pieces merged into
+    /// it ([`crate::vision::merged_target`]). Default false (on the development seeds it cost
+    /// FuseBot actions: docs/results.md, "The target rule at the border and in merged masks").
+    pub split_merged_target: bool,
 }
 
 impl Default for SegmentParams {
@@ -124,6 +129,7 @@ impl Default for SegmentParams {
             fragment_angle: 10f64.to_radians(),
             fragment_offset_m: 0.005,
             fragment_flatness_m: 0.004,
+            split_merged_target: false,
         }
     }
 }
