@@ -1,10 +1,11 @@
 //! What the robot knows between two actions: the visibility map built from every frame so far,
-//! the localized tags, the catalog of tagged items and the target's description. Nothing here
+//! the localized tags, the catalog of tagged items, the target's description and where the
+//! target was last seen. Nothing here
 //! comes from a simulator's ground truth: it is all built from [`Observation`]s and
 //! [`TagEstimate`]s.
 
 use super::grasp_memory::FailedGrasps;
-use super::{PlannedGrasp, PolicyError};
+use super::{PlannedGrasp, PolicyError, TargetSighting};
 use crate::catalog::{Catalog, Epc};
 use crate::grid::GridSpec;
 use crate::io::TargetSpec;
@@ -30,6 +31,7 @@ pub struct Belief {
     distribution: OnceCell<Result<(Distribution, DistributionReport), DistributionError>>,
     failed_grasps: FailedGrasps,
     avoid_repeated_grasps: bool,
+    sighting: TargetSighting,
 }
 
 impl Belief {
@@ -62,6 +64,7 @@ impl Belief {
             distribution: OnceCell::new(),
             failed_grasps: FailedGrasps::default(),
             avoid_repeated_grasps: false,
+            sighting: TargetSighting::default(),
         }
     }
 
@@ -86,6 +89,17 @@ impl Belief {
         } else {
             self.failed_grasps.record(grasp);
         }
+    }
+
+    /// Remembers where the frame perceived as `perception` shows the target, if it does
+    /// ([`TargetSighting::update`]). A search records every frame it looks at.
+    pub fn record_sighting(&mut self, perception: &super::Perception) {
+        self.sighting.update(perception);
+    }
+
+    /// Where the target was last seen in the frames recorded ([`Belief::record_sighting`]).
+    pub fn target_sighting(&self) -> &TargetSighting {
+        &self.sighting
     }
 
     /// The grasps that lifted nothing since something was last lifted.

@@ -2,8 +2,8 @@
 
 use super::{
     Belief, DEFAULT_GAMMA, DEFAULT_TAU, Decision, Policy, PolicyError, ScoredMask, Step,
-    TargetRule, TargetSighting, TauRule, grasp_mask, grasp_target_in_sight, mask_scores,
-    ratings_by_score, select_mask_by,
+    TargetRule, TauRule, grasp_mask, grasp_target_in_sight, mask_scores, ratings_by_score,
+    select_mask_by,
 };
 use crate::geometry::{CameraPose, Intrinsics};
 
@@ -26,8 +26,6 @@ pub struct FuseBot {
     pub target_rule: TargetRule,
     /// How τ enters the choice.
     pub tau_rule: TauRule,
-    /// Where the target was last seen; with [`TargetRule::Uncover`] the camera stays over it.
-    pub sighting: TargetSighting,
     /// Look from the overview too when the moved view does not show the target
     /// ([`Policy::looks_from_home_for_target`]).
     pub look_from_home: bool,
@@ -41,7 +39,6 @@ impl Default for FuseBot {
             move_camera: true,
             target_rule: TargetRule::Uncover,
             tau_rule: TauRule::default(),
-            sighting: TargetSighting::default(),
             look_from_home: true,
         }
     }
@@ -89,13 +86,13 @@ impl Policy for FuseBot {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        let follow = (self.target_rule == TargetRule::Uncover).then_some(&self.sighting);
+        // With the target rule, the camera stays over where the target was last seen.
+        let follow = (self.target_rule == TargetRule::Uncover).then_some(belief.target_sighting());
         super::sighting_or_region_view(follow, self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
-        self.sighting.update(p);
         if p.masks.areas().iter().all(|&a| a == 0) {
             return Ok(Decision::stop("no masks in this frame", Vec::new()));
         }

@@ -39,8 +39,8 @@
 //! moves as FuseBot's does.
 
 use super::{
-    Belief, DEFAULT_GAMMA, Decision, Policy, PolicyError, Step, TargetRule, TargetSighting,
-    grasp_mask, grasp_target_in_sight, ratings_by_score,
+    Belief, DEFAULT_GAMMA, Decision, Policy, PolicyError, Step, TargetRule, grasp_mask,
+    grasp_target_in_sight, ratings_by_score,
 };
 use crate::catalog::Epc;
 use crate::geometry::{CameraPose, Intrinsics};
@@ -298,8 +298,6 @@ pub struct Lookahead {
     pub move_camera: bool,
     /// What to do once the target is in sight (shared by every policy).
     pub target_rule: TargetRule,
-    /// Where the target was last seen; with [`TargetRule::Uncover`] the camera stays over it.
-    pub sighting: TargetSighting,
     /// Look from the overview too when the moved view does not show the target.
     pub look_from_home: bool,
 }
@@ -311,7 +309,6 @@ impl Default for Lookahead {
             min_success: DEFAULT_MIN_SUCCESS,
             move_camera: true,
             target_rule: TargetRule::Uncover,
-            sighting: TargetSighting::default(),
             look_from_home: true,
         }
     }
@@ -337,13 +334,13 @@ impl Policy for Lookahead {
         home: &CameraPose,
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
-        let follow = (self.target_rule == TargetRule::Uncover).then_some(&self.sighting);
+        // With the target rule, the camera stays over where the target was last seen.
+        let follow = (self.target_rule == TargetRule::Uncover).then_some(belief.target_sighting());
         super::sighting_or_region_view(follow, self.move_camera, belief, home, intrinsics)
     }
 
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
-        self.sighting.update(p);
         if p.masks.areas().iter().all(|&a| a == 0) {
             return Ok(Decision::stop("no masks in this frame", Vec::new()));
         }

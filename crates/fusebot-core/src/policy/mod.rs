@@ -417,14 +417,54 @@ pub fn grasp_mask(
     }
 }
 
+/// What to grasp when the target, out of sight in this frame, was seen before at `last_seen`
+/// (world x, y, metres), under `rule`, and why: under [`TargetRule::Uncover`] what lies over
+/// that place now (masks with a depth point within half the target's shortest side of it,
+/// [`SIGHTING_RADIUS_M`] when its box is unknown; [`Perception::masks_near`]) is removed,
+/// nearest first, by the blockers' preference. A target seen is where it was seen until
+/// something moves it, and a grasp elsewhere cannot uncover it. `None` when the target is in
+/// sight, was never seen, nothing lies over the place (the table shows there), or under
+/// [`TargetRule::Paper`].
+pub fn sighting_choice(
+    perception: &Perception,
+    rule: TargetRule,
+    last_seen: Option<[f64; 2]>,
+    target_box: Option<&BoxDims>,
+) -> Option<(u16, String)> {
+    if rule == TargetRule::Paper || perception.detection.in_sight {
+        return None;
+    }
+    let p = last_seen?;
+    let radius = target_box.map_or(SIGHTING_RADIUS_M, |d| 0.5 * d.shortest());
+    let over = perception.masks_near(p, radius);
+    let (b, which) = removal(perception, &over, None)?;
+    Some((
+        b,
+        format!(
+            "target out of sight, last seen at ({:.3}, {:.3}) m under mask(s) {over:?}: remove mask {b} ({which})",
+            p[0], p[1]
+        ),
+    ))
+}
+
+/// How near the place where the target was last seen a mask must reach to lie over it when
+/// the target's box is unknown, metres ([`sighting_choice`]).
+pub const SIGHTING_RADIUS_M: f64 = 0.02;
+
 /// The shared end of Algorithm 1's loop: when the target is in sight, act on it by `rule`
-/// ([`target_choice`]).
+/// ([`target_choice`]); when it is not but was seen before ([`Belief::target_sighting`]),
+/// remove what lies where it was seen ([`sighting_choice`]).
 pub fn grasp_target_in_sight(
     step: &Step<'_>,
     masks: &[MaskRating],
     rule: TargetRule,
 ) -> Option<Decision> {
-    target_choice(step.perception, rule, Some(&step.belief.target().dims))
+    let (p, dims) = (step.perception, Some(&step.belief.target().dims));
+    target_choice(p, rule, dims)
+        .or_else(|| {
+            let last_seen = step.belief.target_sighting().last_seen();
+            sighting_choice(p, rule, last_seen, dims)
+        })
         .map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
 }
 

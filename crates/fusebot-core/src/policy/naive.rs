@@ -21,8 +21,6 @@ pub struct Naive {
     pub radius_m: f64,
     /// Move the camera over the most likely region first, as FuseBot does.
     pub move_camera: bool,
-    /// Where the target was last seen: the camera stays over it, as FuseBot's does.
-    pub sighting: super::TargetSighting,
 }
 
 impl Default for Naive {
@@ -30,7 +28,6 @@ impl Default for Naive {
         Self {
             radius_m: NAIVE_RADIUS_M,
             move_camera: true,
-            sighting: super::TargetSighting::default(),
         }
     }
 }
@@ -52,7 +49,7 @@ impl Policy for Naive {
         intrinsics: &Intrinsics,
     ) -> Result<CameraPose, PolicyError> {
         super::sighting_or_region_view(
-            Some(&self.sighting),
+            Some(belief.target_sighting()),
             self.move_camera,
             belief,
             home,
@@ -63,7 +60,6 @@ impl Policy for Naive {
     fn decide(&mut self, step: &Step<'_>) -> Result<Decision, PolicyError> {
         let p = step.perception;
         let maps = p.grasps.as_ref().ok_or(PolicyError::NoGraspMaps("naive"))?;
-        self.sighting.update(p);
         let rated = ratings(p, &[]);
         if let Some(d) = grasp_target_in_sight(step, &rated, super::TargetRule::Uncover) {
             return Ok(d);

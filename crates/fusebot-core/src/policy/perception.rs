@@ -155,12 +155,12 @@ impl GraspScoring {
 }
 
 /// A frame's target detection, with the split of the target's mask when one was made.
-struct Sighting {
+struct TargetSeen {
     detection: TargetDetection,
     split: Option<TargetSplit>,
 }
 
-impl Sighting {
+impl TargetSeen {
     /// The target detection of `obs` with `target_color` (off if `None`), followed by the
     /// size check for a target of box `size.0` inside workspace `size.1` when `size` is given
     /// ([`crate::vision::target_size`]).
@@ -235,7 +235,7 @@ impl Perception {
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
         let gripper = GripperSpec::default();
-        let sighting = Sighting::of(obs, Some(target_color), None)?;
+        let sighting = TargetSeen::of(obs, Some(target_color), None)?;
         Self::build(
             obs,
             masks,
@@ -260,7 +260,7 @@ impl Perception {
         workspace: &GridSpec,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        let sighting = Sighting::of(obs, Some(target_color), Some((dims, workspace)))?;
+        let sighting = TargetSeen::of(obs, Some(target_color), Some((dims, workspace)))?;
         Self::build(
             obs,
             masks,
@@ -284,23 +284,23 @@ impl Perception {
             obs,
             masks,
             MapSource::Maps(grasps),
-            Sighting::off(obs),
+            TargetSeen::off(obs),
             &GraspScoring::RawMap,
             gripper,
         )
     }
 
-    /// The perception of `obs` with the target detection `detection` ([`Sighting::of`]) and
+    /// The perception of `obs` with the target detection `detection` ([`TargetSeen::of`]) and
     /// the masks it was split with. The masks' grasps get their map quality from `maps`.
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
         maps: MapSource<'_>,
-        sighting: Sighting,
+        sighting: TargetSeen,
         scoring: &GraspScoring,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        let Sighting { detection, split } = sighting;
+        let TargetSeen { detection, split } = sighting;
         // Fails first when the masks and the maps differ in size.
         let (grasps, map_quality) = match maps {
             MapSource::Maps(g) => {
@@ -539,6 +539,34 @@ impl Perception {
             );
         }
         s
+    }
+
+    /// The masks with a depth point within `radius_m` of world `(x, y)` (horizontally,
+    /// metres), nearest point first (ties to the lower label): what lies over that place.
+    pub fn masks_near(&self, [x, y]: [f64; 2], radius_m: f64) -> Vec<u16> {
+        let labels = self.masks.labels();
+        let (w, _) = self.points.size();
+        let mut nearest = vec![f64::INFINITY; self.masks.count() + 1];
+        for (i, &l) in labels.iter().enumerate() {
+            if l == 0 {
+                continue;
+            }
+            if let Some(p) = self.points.at(i % w, i / w) {
+                let d = (p.x - x).hypot(p.y - y);
+                if d <= radius_m && d < nearest[l as usize] {
+                    nearest[l as usize] = d;
+                }
+            }
+        }
+        let mut near: Vec<u16> = (1..nearest.len() as u16)
+            .filter(|&l| nearest[l as usize].is_finite())
+            .collect();
+        near.sort_by(|&a, &b| {
+            nearest[a as usize]
+                .total_cmp(&nearest[b as usize])
+                .then(a.cmp(&b))
+        });
+        near
     }
 
     /// Whether the target is in sight and some mask holds its pixels, so that the target rule
@@ -1141,7 +1169,7 @@ impl Perceiver {
         let (masks, sighting) = match obs.color {
             Some(_) => {
                 let dims = &belief.target().dims;
-                let sighting = Sighting::of(
+                let sighting = TargetSeen::of(
                     obs,
                     Some(&self.target_color),
                     Some((dims, belief.workspace())),
@@ -1153,7 +1181,7 @@ impl Perceiver {
                     (masks, sighting)
                 }
             }
-            None => (masks, Sighting::off(obs)),
+            None => (masks, TargetSeen::off(obs)),
         };
         let maps = match &self.estimator {
             _ if maps_read => MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?),

@@ -535,7 +535,7 @@ fn a_target_in_sight_outside_every_mask_has_what_lies_on_it_removed() {
     assert!(reason.contains("remove mask 1"), "{reason}");
     // Algorithm 1 as written has no target mask to grasp: eq. 1 decides.
     assert_eq!(target_choice(&p, TargetRule::Paper, None), None);
-    // Every policy with the target rule acts on the sighting; FuseBot remembers it.
+    // Every policy with the target rule acts on the sighting, which is remembered.
     let s = covered_target_scene();
     let b = belief(&s, Vec::new(), None);
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
@@ -593,13 +593,98 @@ fn a_search_splits_the_target_from_a_box_merged_into_its_mask_when_told_to() {
     assert_eq!(split.masks.count(), 2);
     let report = split.target_split.as_ref().unwrap();
     assert_eq!((report.target, report.split_off.clone()), (1, vec![2]));
-    assert!(split.target_test().contains("target mask 1"), "{}", split.target_test());
+    assert!(
+        split.target_test().contains("target mask 1"),
+        "{}",
+        split.target_test()
+    );
     assert_eq!(target_mask(&split), Some(1));
     // The target's grasp is planned on the red box, not between the two.
     let g = split.planned_grasp(1).unwrap().grasp;
-    assert!((g.centre_world.x + 0.03).abs() < 0.01, "{:?}", g.centre_world);
+    assert!(
+        (g.centre_world.x + 0.03).abs() < 0.01,
+        "{:?}",
+        g.centre_world
+    );
     let m = merged.planned_grasp(1).unwrap().grasp;
-    assert!((m.centre_world.x + 0.03).abs() > 0.02, "{:?}", m.centre_world);
+    assert!(
+        (m.centre_world.x + 0.03).abs() > 0.02,
+        "{:?}",
+        m.centre_world
+    );
+}
+
+/// The covered target's scene with a wider cover (A) that hides the red box from above.
+fn hidden_target_frame() -> (BoxScene, Observation, Perception) {
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.06, 0.06, 0.04], RED),
+            SceneBox::from_corners([-0.25, -0.05, 0.04], [-0.15, 0.05, 0.08], A),
+            SceneBox::on_table(0.2, 0.0, [0.07, 0.16, 0.081], B),
+        ],
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([-0.2, 0.0, 0.8]));
+    let masks = masks_by(&obs, &[&[A], &[B]]);
+    let p =
+        Perception::from_parts(&obs, masks, uniform_maps(&obs), &TargetColor::default()).unwrap();
+    (s, obs, p)
+}
+
+#[test]
+fn a_target_seen_before_and_now_hidden_has_what_lies_where_it_was_seen_removed() {
+    let (_, _, p) = hidden_target_frame();
+    assert!(!p.detection.in_sight);
+    let dims = BoxDims::new([0.06, 0.06, 0.04]).unwrap();
+    let seen = Some([-0.2, 0.0]);
+    assert_eq!(p.masks_near([-0.2, 0.0], 0.02), vec![1]);
+    let (label, reason) = sighting_choice(&p, TargetRule::Uncover, seen, Some(&dims)).unwrap();
+    assert_eq!(label, 1, "{reason}");
+    assert!(
+        reason.starts_with("target out of sight, last seen at (-0.200, 0.000) m"),
+        "{reason}"
+    );
+    // Never seen, seen where the table now shows, or Algorithm 1 as written: no choice.
+    assert_eq!(
+        sighting_choice(&p, TargetRule::Uncover, None, Some(&dims)),
+        None
+    );
+    assert_eq!(
+        sighting_choice(&p, TargetRule::Uncover, Some([0.0, 0.15]), Some(&dims)),
+        None
+    );
+    assert_eq!(
+        sighting_choice(&p, TargetRule::Paper, seen, Some(&dims)),
+        None
+    );
+    // A target in sight is the target rule's.
+    let (_, in_sight) = perceive_covered_target();
+    assert_eq!(
+        sighting_choice(&in_sight, TargetRule::Uncover, seen, Some(&dims)),
+        None
+    );
+}
+
+#[test]
+fn every_policy_with_the_target_rule_removes_what_hides_a_target_it_saw() {
+    let (s, obs, p) = hidden_target_frame();
+    let mut b = belief(&s, Vec::new(), None);
+    assert_eq!(b.target_sighting().last_seen(), None);
+    // An earlier frame showed the target's ends either side of a narrower cover.
+    let (_, earlier) = perceive_covered_target();
+    b.record_sighting(&earlier);
+    let c = b.target_sighting().last_seen().unwrap();
+    assert!((c[0] + 0.2).abs() < 0.01 && c[1].abs() < 0.01, "{c:?}");
+    // A frame without the target keeps the sighting.
+    b.record_sighting(&p);
+    assert_eq!(b.target_sighting().last_seen(), Some(c));
+    for name in POLICY_NAMES {
+        let choice = choice_of(name, &b, &obs, &p);
+        if name == "fusebot-paper" {
+            continue;
+        }
+        assert_eq!(choice, Some(1), "{name}");
+    }
 }
 
 #[test]

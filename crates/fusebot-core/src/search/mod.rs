@@ -239,6 +239,7 @@ where
         let t = Instant::now();
         let masks = robot.instance_masks(&obs).map_err(SearchError::Robot)?;
         let perception = perceiver.perceive_with(&obs, belief, maps_read, masks)?;
+        belief.record_sighting(&perception);
         timings.perceive_ms = ms(t);
         let t = Instant::now();
         let s = Step {
