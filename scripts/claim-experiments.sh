@@ -2,7 +2,7 @@
 # Every benchmark run behind docs/results.md's current tables (issues 11 and 15: "A world of
 # single covers"), in order. Report seeds are 0-29 (0-49 for the README's main job, Table I);
 # calibration seeds 1000-1059 (scenes and grasp physics, oracle only); grasp-model training
-# seeds 5000-5079, held-out grasp-model seeds 6000-6029; development seeds 7000-7011 (policy
+# seeds 5000-5079, held-out grasp-model seeds 6000-6029; development seeds 7000-7099 (policy
 # variants tried before any report-seed run).
 # Usage: bash scripts/claim-experiments.sh [OUT]   (default out/claim; resumable by the same
 # build: records name the commit they were made by)
@@ -60,3 +60,8 @@ $F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-
 # Development seeds 7000-7011 (docs/results.md's development tables; last run before 2026-12-25).
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot,lookahead,xray --out "$OUT/dev" $J
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot --target-kernel fit --out "$OUT/dev-fit" $J
+# Development seeds 7000-7099 (docs/results.md, "The target rule at the border and in merged
+# masks"): the defaults, and the split of merged target masks.
+$F bench table1 --trials 100 --seed 7000 --policies fusebot,xray --out "$OUT/dev100" $J
+$F bench table1 --trials 100 --seed 7000 --policies fusebot,xray \
+    --config scripts/configs/split-merged-target.toml --out "$OUT/dev100-split" $J
