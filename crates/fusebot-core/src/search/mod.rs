@@ -204,7 +204,11 @@ struct StepLooks {
 /// there (`Policy::looks_from_home_for_target`) when the moved view does not show the target in
 /// a mask (`Perception::target_located`): it acts on the overview's frame when that gives a
 /// grasp and shows the target in a mask, or in sight where the moved view did not, else on the
-/// moved view's.
+/// moved view's. A decision to grasp the target's mask where the image's border cuts it (the
+/// mask shows part of the target, and its grasp is planned on that part) gets one more look,
+/// from straight above the target's mask ([`crate::policy::TargetSighting::view`]), and the
+/// step acts on that frame when it gives a grasp, else on the cut one. Every chooser is
+/// treated alike; the extra looks cost camera time, never a grasp.
 fn look_and_decide<R, C>(
     robot: &mut R,
     chooser: &mut C,
@@ -225,6 +229,7 @@ where
     let maps_read = chooser.reads_grasp_maps();
     let mut pose = chooser.view(robot, belief, home).map_err(policy_error)?;
     let mut moved: Option<Looked> = None;
+    let mut cut: Option<Looked> = None;
     let mut looks = 0u32;
     let mut spent = StepTimings::default();
     loop {
@@ -250,6 +255,27 @@ where
         let decision = chooser.decide(robot, &s).map_err(policy_error)?;
         timings.decide_ms = ms(t);
         spent = spent.plus(timings);
+        if let Some(first) = cut.take() {
+            // The look over a target the border cut.
+            let acted_on = match decision.grasp() {
+                Some(_) => (pose, obs, perception, decision),
+                None => first,
+            };
+            return Ok(StepLooks {
+                looks,
+                spent,
+                acted_on,
+            });
+        }
+        if grasps_a_target_cut_by_the_border(&perception, &decision)
+            && let Some(over) = belief.target_sighting().view(home)
+            && over != pose
+        {
+            cut = Some((pose, obs, perception, decision));
+            moved = None;
+            pose = over;
+            continue;
+        }
         if pose != *home {
             let has_grasp = decision.grasp().is_some();
             if !has_grasp || (look_for_target && !perception.target_located()) {
@@ -277,6 +303,15 @@ where
             acted_on,
         });
     }
+}
+
+/// Whether `decision` grasps the target's mask ([`crate::policy::target_mask`]) and the
+/// image's border cuts that mask.
+fn grasps_a_target_cut_by_the_border(perception: &Perception, decision: &Decision) -> bool {
+    decision.grasp().and_then(|g| g.label).is_some_and(|l| {
+        crate::policy::target_mask(perception) == Some(l)
+            && perception.features_of(l).is_some_and(|f| f.at_image_border)
+    })
 }
 
 /// The first step of a search up to its decision, nothing executed: what a planner on a

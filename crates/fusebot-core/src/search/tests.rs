@@ -229,6 +229,31 @@ fn a_target_in_sight_is_grasped_first_and_ends_the_search() {
 }
 
 #[test]
+fn a_target_cut_by_the_images_border_is_looked_at_again_from_above_before_the_grasp() {
+    // The red target straddles the home view's far border (y = 0.22 m at the target's top).
+    let boxes = vec![
+        SceneBox::on_table(0.05, 0.21, [0.06, 0.06, 0.04], RED),
+        SceneBox::on_table(-0.12, 0.0, [0.07, 0.12, 0.06], BLUE),
+    ];
+    for policy in ["xray", "largest-first"] {
+        let mut robot = BoxRobot::new(boxes.clone(), 0, true);
+        let (r, log) = search(&mut robot, policy);
+        assert!(r.success && r.actions == 1, "{policy}: {r:?}");
+        let step = &lines(&log)[1];
+        assert_eq!(step["looks"], 2, "{policy}: {step}");
+        // The frame acted on was taken straight above the target's mask.
+        let t = &step["view"]["translation"];
+        let (x, y) = (t[0].as_f64().unwrap(), t[1].as_f64().unwrap());
+        assert!((x - 0.05).abs() < 0.02 && y > 0.17, "{policy}: {t}");
+        assert_eq!(step["reason"], "target in sight", "{policy}");
+    }
+    // In full view the target is grasped from the first look.
+    let mut robot = BoxRobot::new(open_scene(None), 0, true);
+    let (_, log) = search(&mut robot, "xray");
+    assert_eq!(lines(&log)[1]["looks"], 1);
+}
+
+#[test]
 fn grasps_that_never_lift_end_the_search_by_the_empty_grasp_rule() {
     let mut robot = BoxRobot::new(open_scene(None), 0, false);
     let (r, log) = search(&mut robot, "fusebot");
