@@ -60,8 +60,8 @@ $F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-
 # Development seeds 7000-7011 (docs/results.md's development tables; last run before 2026-12-25).
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot,lookahead,xray --out "$OUT/dev" $J
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot --target-kernel fit --out "$OUT/dev-fit" $J
-# Development seeds 7000-7099 (docs/results.md, "The target rule at the border and in merged
-# masks"): the defaults, and the split of merged target masks.
+# Development seeds 7000-7099 (docs/results.md, "The target rule after a sighting, at the
+# image's border and in merged masks"): the defaults, and the split of merged target masks.
 $F bench table1 --trials 100 --seed 7000 --policies fusebot,xray --out "$OUT/dev100" $J
 $F bench table1 --trials 100 --seed 7000 --policies fusebot,xray \
     --config scripts/configs/split-merged-target.toml --out "$OUT/dev100-split" $J

@@ -102,7 +102,8 @@ pub struct SegmentParams {
     /// After segmenting, a search splits the mask holding most target-coloured pixels, when it
     /// is larger than the target can show, into the target's pixels and the pieces merged into
     /// it ([`crate::vision::merged_target`]). Default false (on the development seeds it cost
-    /// FuseBot actions: docs/results.md, "The target rule at the border and in merged masks").
+    /// FuseBot actions: docs/results.md, "The target rule after a sighting, at the image's
+    /// border and in merged masks").
     pub split_merged_target: bool,
 }
 
