@@ -1,8 +1,7 @@
 //! What the robot knows between two actions: the visibility map built from every frame so far,
 //! the localized tags, the catalog of tagged items, the target's description and where the
-//! target was last seen. Nothing here
-//! comes from a simulator's ground truth: it is all built from [`Observation`]s and
-//! [`TagEstimate`]s.
+//! target was last seen. Nothing here comes from a simulator's ground truth: it is all built
+//! from [`Observation`]s, [`TagEstimate`]s and their perception.
 
 use super::grasp_memory::FailedGrasps;
 use super::{PlannedGrasp, PolicyError, TargetSighting};

@@ -14,7 +14,9 @@
 //! (the end of Algorithm 1's loop): the target's mask is the one holding most target-coloured
 //! pixels ([`target_mask`]); by default it is grasped when its grasp is feasible, and what blocks
 //! it is removed first otherwise ([`target_choice`]). A target in sight outside every mask has
-//! what lies on its pixels removed, and the camera goes over it ([`TargetSighting`]).
+//! what lies on its pixels removed, and the camera goes over it ([`TargetSighting`]); a target
+//! seen before and out of sight now has what lies where it was last seen removed
+//! ([`sighting_choice`], the sighting the belief's: [`Belief::target_sighting`]).
 //!
 //! A policy receives only robot-side types: images with poses, tag estimates, the catalog and
 //! the target's description. This crate has no simulator in it, so a policy cannot reach a
@@ -306,8 +308,12 @@ fn partly_hidden(perception: &Perception, t: u16, dims: &BoxDims) -> bool {
 ///
 /// Under [`TargetRule::Uncover`] the target's mask is grasped when its grasp is feasible and,
 /// if its box is known, the mask is not [partly hidden](PARTLY_HIDDEN_FRACTION) under a seen
-/// blocker. Otherwise a blocker is removed ([`removal`]). A target in sight whose pixels no
-/// mask holds has the masks lying on those pixels removed the same way
+/// blocker. Otherwise a blocker is removed, in this order of preference, each nearest first: a
+/// blocker whose grasp is feasible and which nothing else blocks; a feasible, unblocked mask
+/// blocking one of the blockers (what lies on a blocker comes off first); a feasible blocker; a
+/// blocker whose grasp does not repeat one that just failed; the nearest blocker. With no
+/// blocker in view the target is grasped. A target in sight whose pixels no mask holds has the
+/// masks lying on those pixels removed the same way
 /// ([`Perception::masks_over_unmasked_target`]).
 pub fn target_choice(
     perception: &Perception,

@@ -613,7 +613,7 @@ impl Perception {
     }
 
     /// The masks lying on the target where it is in sight outside every mask: neighbours at
-    /// least [`COVER_STEP_M`] higher right across the outline (within [`COVER_REACH_M`]) of the
+    /// least [`COVER_STEP_M`] higher right across the outline (within `COVER_REACH_M`) of the
     /// target-coloured pixels no mask holds, the test [`CoverGraph`] applies to a mask's
     /// outline. Nearest first (mask centroid to the target's, ties to the lower label); empty
     /// when the target is not in sight or a mask holds it.
