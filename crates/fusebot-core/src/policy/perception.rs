@@ -235,15 +235,8 @@ impl Perception {
         scoring: &GraspScoring,
     ) -> Result<Self, VisionError> {
         let gripper = GripperSpec::default();
-        let sighting = TargetSeen::of(obs, Some(target_color), None)?;
-        Self::build(
-            obs,
-            masks,
-            MapSource::Maps(grasps),
-            sighting,
-            scoring,
-            &gripper,
-        )
+        let seen = TargetSeen::of(obs, Some(target_color), None)?;
+        Self::build(obs, masks, MapSource::Maps(grasps), seen, scoring, &gripper)
     }
 
     /// As [`Perception::from_parts_scored`] for `gripper`, with the target's size check
@@ -260,15 +253,8 @@ impl Perception {
         workspace: &GridSpec,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        let sighting = TargetSeen::of(obs, Some(target_color), Some((dims, workspace)))?;
-        Self::build(
-            obs,
-            masks,
-            MapSource::Maps(grasps),
-            sighting,
-            scoring,
-            gripper,
-        )
+        let seen = TargetSeen::of(obs, Some(target_color), Some((dims, workspace)))?;
+        Self::build(obs, masks, MapSource::Maps(grasps), seen, scoring, gripper)
     }
 
     /// As [`Perception::from_parts`] for `gripper` with target detection off: no pixel is the
@@ -290,17 +276,18 @@ impl Perception {
         )
     }
 
-    /// The perception of `obs` with the target detection `detection` ([`TargetSeen::of`]) and
-    /// the masks it was split with. The masks' grasps get their map quality from `maps`.
+    /// The perception of `obs` on `masks` with the target detection `seen` ([`TargetSeen::of`],
+    /// and the split of the target's mask when `masks` were split by it). The masks' grasps get
+    /// their map quality from `maps`.
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
         maps: MapSource<'_>,
-        sighting: TargetSeen,
+        seen: TargetSeen,
         scoring: &GraspScoring,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        let TargetSeen { detection, split } = sighting;
+        let TargetSeen { detection, split } = seen;
         // Fails first when the masks and the maps differ in size.
         let (grasps, map_quality) = match maps {
             MapSource::Maps(g) => {
@@ -1166,19 +1153,19 @@ impl Perceiver {
         // When only `g_i` reads the maps, the analytic model's quality is computed on the masks
         // whose grasps are evaluated, one at a time; GG-CNN runs once over all the masks (one
         // pass over their rectangle costs less than a pass per mask with its margin).
-        let (masks, sighting) = match obs.color {
+        let (masks, seen) = match obs.color {
             Some(_) => {
                 let dims = &belief.target().dims;
-                let sighting = TargetSeen::of(
+                let seen = TargetSeen::of(
                     obs,
                     Some(&self.target_color),
                     Some((dims, belief.workspace())),
                 )?;
                 let params = &self.segmenter.params;
                 if params.split_merged_target {
-                    sighting.split(obs, masks, dims, params.min_area_m2)
+                    seen.split(obs, masks, dims, params.min_area_m2)
                 } else {
-                    (masks, sighting)
+                    (masks, seen)
                 }
             }
             None => (masks, TargetSeen::off(obs)),
@@ -1191,7 +1178,7 @@ impl Perceiver {
                 MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?)
             }
         };
-        let mut p = Perception::build(obs, masks, maps, sighting, &self.scoring, &self.gripper)?;
+        let mut p = Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper)?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(belief.failed_grasps());
         }
