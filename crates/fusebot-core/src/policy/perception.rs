@@ -560,7 +560,7 @@ impl Perception {
     /// has a mask to act on ([`super::target_mask`]). A target can be in sight outside every
     /// mask: a sliver at the image's border, or pixels the segmentation left out.
     pub fn target_located(&self) -> bool {
-        self.detection.in_sight && self.target_pixels.iter().any(|&n| n > 0)
+        super::target_mask(self).is_some()
     }
 
     /// The target-coloured pixels no mask holds, when the target is in sight: row-major pixel

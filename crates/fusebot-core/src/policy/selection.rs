@@ -211,18 +211,11 @@ pub fn choose_mask(
     target_pixels: &[usize],
     tau: f64,
 ) -> Option<Selection> {
-    let target = target_pixels
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| **n > 0)
-        .fold(None::<(usize, usize)>, |b, (i, &n)| match b {
-            Some((_, bn)) if bn >= n => b,
-            _ => Some((i, n)),
-        })
+    let target = crate::vision::detect::mask_with_most_target_pixels(target_pixels)
         .filter(|_| target_in_sight);
     match target {
-        Some((i, _)) => Some(Selection {
-            label: i as u16 + 1,
+        Some(label) => Some(Selection {
+            label,
             reason: SelectionReason::TargetInSight,
         }),
         None => select_mask(candidates, tau),

@@ -46,6 +46,21 @@ impl Default for TargetColor {
     }
 }
 
+/// The label of the mask holding most target-coloured pixels, ties to the lower label, from
+/// the counts of [`TargetDetection::pixels_per_instance`] (element `i` is label `i + 1`);
+/// `None` when no mask holds any.
+pub fn mask_with_most_target_pixels(counts: &[usize]) -> Option<u16> {
+    counts
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .fold(None::<(usize, usize)>, |b, (i, &n)| match b {
+            Some((_, bn)) if bn >= n => b,
+            _ => Some((i, n)),
+        })
+        .map(|(i, _)| i as u16 + 1)
+}
+
 /// The pixels of the target's colour in one image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetDetection {

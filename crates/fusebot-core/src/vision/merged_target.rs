@@ -11,7 +11,7 @@
 //! segmenter's smallest mask becomes a mask of its own, and smaller pieces stay with the
 //! target. A mask the target can fill is left as it is.
 
-use super::detect::TargetDetection;
+use super::detect::{TargetDetection, mask_with_most_target_pixels};
 use super::segment::{InstanceMasks, metres_to_pixels, pixel_area_m2};
 use super::target_size::SizeLimits;
 use crate::catalog::BoxDims;
@@ -54,16 +54,9 @@ pub fn split_merged_target(
         return None;
     }
     let counts = detection.pixels_per_instance(masks).ok()?;
-    // The mask holding most target pixels, ties to the lower label (the target rule's).
-    let (i, _) = counts.iter().enumerate().filter(|(_, n)| **n > 0).fold(
-        None::<(usize, usize)>,
-        |b, (i, &n)| match b {
-            Some((_, bn)) if bn >= n => b,
-            _ => Some((i, n)),
-        },
-    )?;
-    let t = i as u16 + 1;
-    let area_m2 = masks.areas_m2(&obs.depth, &obs.intrinsics)[i];
+    // The target rule's target mask.
+    let t = mask_with_most_target_pixels(&counts)?;
+    let area_m2 = masks.areas_m2(&obs.depth, &obs.intrinsics)[t as usize - 1];
     if area_m2 <= SizeLimits::of(dims).max_area_m2 {
         return None;
     }
