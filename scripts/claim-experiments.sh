@@ -33,6 +33,10 @@ $F bench table1 --policies fusebot,lookahead,xray,oracle --out "$OUT/main" $J
 $F bench table3 --policies random,largest-first,oracle --grasp-scoring raw $T --seed 6000 --out "$OUT/grasp-heldout" $J
 $F grasp-model eval models/grasp-success.json "$OUT/grasp-heldout/logs" --out "$OUT/grasp-heldout/eval"
 $F grasp-model eval models/grasp-success.json "$OUT/main/logs" --out "$OUT/main/grasp-eval"
+# The same held out in the deep scenes (burial = "deep"; the model is fitted on paper burials
+# only), and on the attempts of the deep suite's run below.
+$F bench table3 --burial deep --policies random,largest-first,oracle --grasp-scoring raw $T --seed 6000 --out "$OUT/grasp-heldout-deep" $J
+$F grasp-model eval models/grasp-success.json "$OUT/grasp-heldout-deep/logs" --out "$OUT/grasp-heldout-deep/eval"
 # Ablation on the same scenes: each row adds one change (row F is the main job's fusebot).
 $F bench table1 --policies fusebot-paper --grasp-scoring raw --rf-kernel paper $T --out "$OUT/abl-a-paper" $J
 $F bench table1 --policies fusebot-target --grasp-scoring raw --rf-kernel paper $T --out "$OUT/abl-b-target" $J
@@ -48,6 +52,7 @@ for s in fig6b fig6c; do
   $F bench $s --policies fusebot,lookahead,xray $T --out "$OUT/$s" $J
 done
 $F bench table1 --burial deep --policies fusebot,lookahead,xray $T --out "$OUT/deep" $J
+$F grasp-model eval models/grasp-success.json "$OUT/deep/logs" --out "$OUT/deep/grasp-eval"
 $F bench fig6a --policies fusebot,lookahead,xray $T --out "$OUT/fig6a" $J
 for s in fig6b fig6c; do
   $F bench $s --policies fusebot --rf-kernel paper $T --out "$OUT/$s-paper-kernel" $J

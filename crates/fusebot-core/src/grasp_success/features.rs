@@ -42,8 +42,15 @@ pub struct GraspFeatures {
     pub at_image_border: bool,
 }
 
-/// The names of the numeric inputs [`GraspFeatures::values`] gives, in order.
-pub const FEATURE_NAMES: [&str; 13] = [
+/// The names of the numeric inputs [`GraspFeatures::values`] gives, in order. Three are derived
+/// from the fields rather than stored: `has_map_quality` (1 when `map_quality` is present),
+/// `jaw_blocked` (1 when `jaw_clearance_m` is negative: a jaw would land on something higher
+/// than the grasp height) and `over_opening_m` (how far the chord exceeds the opening,
+/// `max(0, −width_margin_m)`). A parallel-jaw grasp has hard limits, a jaw landing on a
+/// neighbour or a chord wider than the jaws open, that a weight on the raw clearance or margin
+/// can only approximate: over the clear grasps' range the clearance barely matters, past 0 it
+/// decides.
+pub const FEATURE_NAMES: [&str; 15] = [
     "map_quality",
     "has_map_quality",
     "jaw_clearance_m",
@@ -57,12 +64,14 @@ pub const FEATURE_NAMES: [&str; 13] = [
     "centre_offset_m",
     "roundness",
     "valid_depth_fraction",
+    "jaw_blocked",
+    "over_opening_m",
 ];
 
 impl GraspFeatures {
     /// The features as numbers, in [`FEATURE_NAMES`] order (`at_image_border` is read by
     /// [`GraspFeatures::value`] as `"at_image_border"`).
-    pub fn values(&self) -> [f64; 13] {
+    pub fn values(&self) -> [f64; 15] {
         [
             self.map_quality.unwrap_or(0.0),
             f64::from(u8::from(self.map_quality.is_some())),
@@ -77,6 +86,8 @@ impl GraspFeatures {
             self.centre_offset_m,
             self.roundness,
             self.valid_depth_fraction,
+            f64::from(u8::from(self.jaw_clearance_m < 0.0)),
+            (-self.width_margin_m).max(0.0),
         ]
     }
 
@@ -88,5 +99,37 @@ impl GraspFeatures {
         }
         let i = FEATURE_NAMES.iter().position(|n| *n == name)?;
         Some(self.values()[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grasp_success::fit::tests::random_features;
+    use rand::SeedableRng;
+
+    fn features(jaw_clearance_m: f64, width_margin_m: f64) -> GraspFeatures {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        GraspFeatures {
+            map_quality: None,
+            jaw_clearance_m,
+            width_margin_m,
+            ..random_features(&mut rng)
+        }
+    }
+
+    #[test]
+    fn the_derived_inputs_mark_a_blocked_jaw_and_a_chord_past_the_opening() {
+        let clear = features(0.004, 0.01);
+        assert_eq!(clear.value("jaw_blocked"), Some(0.0));
+        assert_eq!(clear.value("over_opening_m"), Some(0.0));
+        assert_eq!(clear.value("has_map_quality"), Some(0.0));
+        let blocked = features(-0.004, -0.02);
+        assert_eq!(blocked.value("jaw_blocked"), Some(1.0));
+        assert_eq!(blocked.value("over_opening_m"), Some(0.02));
+        // Exactly at the jaws' depth a jaw lands on nothing higher than the grasp.
+        assert_eq!(features(0.0, 0.0).value("jaw_blocked"), Some(0.0));
+        assert_eq!(FEATURE_NAMES.len(), blocked.values().len());
+        assert_eq!(blocked.value("jaw_width"), None);
     }
 }

@@ -480,6 +480,44 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_blocked_jaw_is_learned_as_the_step_it_is() {
+        // The world's rule: a jaw landing on something fails (5 % lift), a clear grasp lifts
+        // in 80 % whatever its clearance. A weight on the raw clearance alone can only tilt a
+        // line through the step; the derived `jaw_blocked` input takes it whole.
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let attempts: Vec<Attempt> = (0..3000)
+            .map(|_| {
+                let features = random_features(&mut rng);
+                let p = if features.jaw_clearance_m < 0.0 {
+                    0.05
+                } else {
+                    0.8
+                };
+                let lifted = rng.random_bool(p);
+                Attempt { features, lifted }
+            })
+            .collect();
+        let with = fit(&attempts, &options(&["jaw_clearance_m", "jaw_blocked"])).unwrap();
+        let without = fit(&attempts, &options(&["jaw_clearance_m"])).unwrap();
+        assert!(with.weights()[1] < -1.0, "{:?}", with.weights());
+        let at = |m: &GraspSuccessModel, c: f64| {
+            m.predict(&GraspFeatures {
+                jaw_clearance_m: c,
+                ..attempts[0].features
+            })
+        };
+        // Just past the step and far from it, the step model is near the world's rates.
+        for (c, p) in [(-0.002, 0.05), (-0.025, 0.05), (0.002, 0.8), (0.025, 0.8)] {
+            assert!((at(&with, c) - p).abs() < 0.06, "{c}: {}", at(&with, c));
+        }
+        // The line misses by far more just past the step on one side or the other.
+        let miss = (at(&without, -0.002) - 0.05)
+            .abs()
+            .max((at(&without, 0.002) - 0.8).abs());
+        assert!(miss > 0.15, "{miss}");
+    }
+
+    #[test]
     fn the_same_attempts_give_the_same_bytes() {
         let attempts = synthetic(300, 5);
         let opts = FitOptions {
