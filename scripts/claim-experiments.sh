@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Every benchmark run behind docs/results.md's current tables (issues 11 and 15: "A world of
-# single covers"), in order. Report seeds are 0-29 (0-49 for the README's main job, Table I);
+# Every benchmark run behind docs/results.md's current tables (issues 11 and 15), in order.
+# Report seeds are 0-29 (0-49 for the README's main job, Table I, and 0-199 for its larger run);
 # calibration seeds 1000-1059 (scenes and grasp physics, oracle only); grasp-model training
 # seeds 5000-5079, held-out grasp-model seeds 6000-6029; development seeds 7000-7099 (policy
 # variants tried before any report-seed run).
@@ -28,6 +28,9 @@ git diff --exit-code -- models/grasp-success.json
 # Table I: the README's main job (FuseBot, X-Ray, the oracle; 50 scenes per cell) with the
 # lookahead planner beside them on the same scenes.
 $F bench table1 --policies fusebot,lookahead,xray,oracle --out "$OUT/main" $J
+# The same on 200 report scenes per cell (seeds 0-199; the first 50 are the main job's): the
+# intervals of 50 scenes do not tell FuseBot and X-Ray apart without the tag.
+$F bench table1 --trials 200 --seed 0 --policies fusebot,lookahead,xray,oracle --out "$OUT/main200" $J
 # The grasp model held out: policies not under test on seeds 6000-6029, GG-CNN maps; then on
 # the main job's attempts.
 $F bench table3 --policies random,largest-first,oracle --grasp-scoring raw $T --seed 6000 --out "$OUT/grasp-heldout" $J
