@@ -21,7 +21,7 @@ pub enum Contender {
 }
 
 /// Every contender name: the policies of `fusebot_core::policy` and `"oracle"`.
-pub const CONTENDER_NAMES: [&str; 10] = [
+pub const CONTENDER_NAMES: [&str; 11] = [
     POLICY_NAMES[0],
     POLICY_NAMES[1],
     POLICY_NAMES[2],
@@ -31,6 +31,7 @@ pub const CONTENDER_NAMES: [&str; 10] = [
     POLICY_NAMES[6],
     POLICY_NAMES[7],
     POLICY_NAMES[8],
+    POLICY_NAMES[9],
     Oracle::NAME,
 ];
 

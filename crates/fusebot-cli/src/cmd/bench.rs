@@ -64,7 +64,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub shard: Option<String>,
     /// Replace each cell's policies, comma-separated (fusebot, fusebot-paper, fusebot-target,
-    /// fusebot-one-view, xray, naive, largest-first, random, lookahead, oracle).
+    /// fusebot-one-view, xray, naive, largest-first, random, lookahead, lookahead-shared-uncover,
+    /// oracle).
     #[arg(long, value_delimiter = ',')]
     pub policies: Option<Vec<String>>,
     /// The run configuration, and the options that override it: perception, RF kernel, τ

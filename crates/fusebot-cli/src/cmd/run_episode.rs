@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long)]
     pub seed: Option<u64>,
     /// The policy: fusebot, fusebot-paper, fusebot-target, fusebot-one-view, xray, naive,
-    /// largest-first, random, lookahead, or oracle (ground truth).
+    /// largest-first, random, lookahead, lookahead-shared-uncover, or oracle (ground truth).
     #[arg(long, default_value = "fusebot")]
     pub policy: String,
     /// Output directory (log.jsonl, step_NN.png, scenario.toml, config.toml).

@@ -39,8 +39,8 @@
 //! moves as FuseBot's does.
 
 use super::{
-    Belief, DEFAULT_GAMMA, Decision, Policy, PolicyError, Step, TargetRule, grasp_mask,
-    grasp_target_in_sight, ratings_by_score,
+    Belief, DEFAULT_GAMMA, Decision, MaskRating, Perception, Policy, PolicyError, Step, TargetRule,
+    grasp_mask, grasp_target_in_sight, grasp_target_in_sight_by, ratings_by_score,
 };
 use crate::catalog::Epc;
 use crate::geometry::{CameraPose, Intrinsics};
@@ -85,6 +85,17 @@ pub struct RemovalPlan {
 }
 
 impl RemovalPlan {
+    /// The plan that removes `stack` in order (non-empty) to search under `under`.
+    fn chain(under: u16, stack: Vec<u16>, mass: f64, expected_actions: f64) -> Self {
+        Self {
+            grasp: stack[0],
+            under,
+            stack,
+            mass,
+            expected_actions,
+        }
+    }
+
     /// Mass revealed per expected action, the plan's index.
     pub fn index(&self) -> f64 {
         self.mass / self.expected_actions
@@ -105,7 +116,27 @@ struct Frame<'a> {
     free_success: f64,
 }
 
-impl Frame<'_> {
+impl<'a> Frame<'a> {
+    /// The frame of `candidates`, with the best success of a grasp that nothing blocks.
+    fn new(
+        candidates: &'a [RemovalCandidate],
+        blockers: &'a dyn Fn(u16) -> Vec<u16>,
+        min_success: f64,
+    ) -> Self {
+        let mut frame = Frame {
+            candidates,
+            blockers,
+            min_success,
+            free_success: 0.0,
+        };
+        frame.free_success = candidates
+            .iter()
+            .filter(|c| frame.blocking(c.label, &[]).is_empty())
+            .map(|c| frame.success(c.label))
+            .fold(0.0, f64::max);
+        frame
+    }
+
     fn get(&self, label: u16) -> Option<&RemovalCandidate> {
         self.candidates.iter().find(|c| c.label == label)
     }
@@ -192,17 +223,7 @@ pub fn plan_removal(
     blockers: &dyn Fn(u16) -> Vec<u16>,
     min_success: f64,
 ) -> Option<RemovalPlan> {
-    let mut frame = Frame {
-        candidates,
-        blockers,
-        min_success,
-        free_success: 0.0,
-    };
-    frame.free_success = candidates
-        .iter()
-        .filter(|c| frame.blocking(c.label, &[]).is_empty())
-        .map(|c| frame.success(c.label))
-        .fold(0.0, f64::max);
+    let frame = Frame::new(candidates, blockers, min_success);
     let mut best: Option<RemovalPlan> = None;
     let mut consider = |plan: RemovalPlan| {
         let better = match &best {
@@ -228,13 +249,40 @@ pub fn plan_removal(
         }
         let mut order = Vec::new();
         let (cost, mass) = frame.free_first(l, &blocking, PLAN_DEPTH, &mut order, &mut Vec::new());
-        consider(RemovalPlan {
-            grasp: order[0],
-            under: l,
-            stack: order,
-            mass,
-            expected_actions: cost,
-        });
+        consider(RemovalPlan::chain(l, order, mass, cost));
+    }
+    best
+}
+
+/// The removal of one of `targets` (masks that must come off, nearest first) with the fewest
+/// expected actions: each priced the cheapest way, at once or after its own blockers within
+/// [`PLAN_DEPTH`] levels, as [`plan_removal`] prices the stacks over a mask; masks in `keep`
+/// (the target's own) are never part of a plan. Ties go to the earlier of `targets`. `None`
+/// without targets.
+///
+/// **Why the fewest actions.** Once the target is seen, the mass is all under its blockers: the
+/// target is taken when they are gone, so each removal has the same worth and Smith's ratio
+/// rule orders them by cost alone, cheapest first. Each removal may also free the target early
+/// (the frame is perceived again after it), which favours the cheap ones further.
+pub fn cheapest_removal(
+    candidates: &[RemovalCandidate],
+    blockers: &dyn Fn(u16) -> Vec<u16>,
+    min_success: f64,
+    targets: &[u16],
+    keep: &[u16],
+) -> Option<RemovalPlan> {
+    let frame = Frame::new(candidates, blockers, min_success);
+    let mut best: Option<RemovalPlan> = None;
+    for &t in targets {
+        let (mut order, mut path) = (Vec::new(), keep.to_vec());
+        let (cost, mass) = frame.cheapest(t, PLAN_DEPTH, &mut order, &mut path);
+        let plan = RemovalPlan::chain(t, order, mass, cost);
+        if best
+            .as_ref()
+            .is_none_or(|b| plan.expected_actions < b.expected_actions * (1.0 - 1e-12))
+        {
+            best = Some(plan);
+        }
     }
     best
 }
@@ -298,6 +346,10 @@ pub struct Lookahead {
     pub move_camera: bool,
     /// What to do once the target is in sight (shared by every policy).
     pub target_rule: TargetRule,
+    /// Once the target is seen (or remembered), choose which of what blocks it to remove by
+    /// expected actions ([`cheapest_removal`]) rather than by the shared blockers' preference;
+    /// whether to take the target or uncover it stays the shared rule's.
+    pub plan_uncovering: bool,
     /// Look from the overview too when the moved view does not show the target.
     pub look_from_home: bool,
 }
@@ -309,14 +361,33 @@ impl Default for Lookahead {
             min_success: DEFAULT_MIN_SUCCESS,
             move_camera: true,
             target_rule: TargetRule::Uncover,
+            plan_uncovering: true,
             look_from_home: true,
         }
     }
 }
 
+impl Lookahead {
+    /// The planner's view of every mask a policy may choose: its eq. 1 mass and its `g_i`.
+    fn candidates(&self, p: &Perception, rated: &[MaskRating]) -> Vec<RemovalCandidate> {
+        p.choosable(rated)
+            .into_iter()
+            .map(|r| RemovalCandidate {
+                label: r.label,
+                mass: r.score.unwrap_or(0.0),
+                success: p.grasp_quality(r.label),
+            })
+            .collect()
+    }
+}
+
 impl Policy for Lookahead {
     fn name(&self) -> &'static str {
-        "lookahead"
+        if self.plan_uncovering {
+            "lookahead"
+        } else {
+            "lookahead-shared-uncover"
+        }
     }
 
     /// It reads eq. 1 masses and the masks' grasps, never the per-pixel grasp maps.
@@ -357,19 +428,29 @@ impl Policy for Lookahead {
         let scores =
             super::mask_score::mask_scores_below(&p.masks, &p.points, dist, self.gamma, &occupied)?;
         let rated = ratings_by_score(p, &scores);
-        if let Some(d) = grasp_target_in_sight(step, &rated, self.target_rule) {
+        let blockers = |l: u16| p.blockers_of(l).to_vec();
+        let seen = if self.plan_uncovering {
+            let (candidates, min_success) = (self.candidates(p, &rated), self.min_success);
+            let choose = |_: &Perception, must_go: &[u16], target: Option<u16>| {
+                let keep: Vec<u16> = target.into_iter().collect();
+                let plan = cheapest_removal(&candidates, &blockers, min_success, must_go, &keep)?;
+                let mut why = format!(
+                    "lookahead: the cheapest, {:.2} expected actions",
+                    plan.expected_actions
+                );
+                if plan.grasp != plan.under {
+                    why.push_str(&format!(", to free mask {}", plan.under));
+                }
+                Some((plan.grasp, why))
+            };
+            grasp_target_in_sight_by(step, &rated, self.target_rule, &choose)
+        } else {
+            grasp_target_in_sight(step, &rated, self.target_rule)
+        };
+        if let Some(d) = seen {
             return Ok(d);
         }
-        let candidates: Vec<RemovalCandidate> = p
-            .choosable(&rated)
-            .into_iter()
-            .map(|r| RemovalCandidate {
-                label: r.label,
-                mass: r.score.unwrap_or(0.0),
-                success: p.grasp_quality(r.label),
-            })
-            .collect();
-        let blockers = |l: u16| p.blockers_of(l).to_vec();
+        let candidates = self.candidates(p, &rated);
         let Some(plan) = plan_removal(&candidates, &blockers, self.min_success) else {
             return Ok(Decision::stop("no masks in this frame", rated));
         };
@@ -442,6 +523,40 @@ mod tests {
         assert_eq!(plan.stack, vec![3, 2, 1]);
         assert!((plan.expected_actions - 3.0 / 0.9).abs() < 1e-9, "{plan:?}");
         assert!((plan.mass - 0.7).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_cheapest_blocker_of_a_seen_target_comes_off_first() {
+        // The target, mask 1, is blocked by masks 2 (nearest, hard to grasp) and 3 (easy);
+        // mask 4 lies on mask 2 and lifts well; mask 5 lies on mask 3.
+        let c: Vec<_> = (1..)
+            .zip([0.8, 0.2, 0.9, 0.9, 0.9])
+            .map(|(l, q)| cand(l, 0.0, q))
+            .collect();
+        let blockers = |l: u16| match l {
+            1 => vec![2, 3],
+            2 => vec![4, 1],
+            3 => vec![5],
+            _ => vec![],
+        };
+        // Mask 3 at once (1/0.9) is cheaper than mask 2 at once (5) or freed through mask 4
+        // (1/0.9 + 1/0.9); the target is never part of a plan.
+        let plan = cheapest_removal(&c, &blockers, DEFAULT_MIN_SUCCESS, &[2, 3], &[1]).unwrap();
+        assert_eq!((plan.grasp, plan.under), (3, 3), "{plan:?}");
+        assert!((plan.expected_actions - 1.0 / 0.9).abs() < 1e-9, "{plan:?}");
+        // Mask 2 alone must go: through mask 4, whatever the order of its blockers says.
+        let plan = cheapest_removal(&c, &blockers, DEFAULT_MIN_SUCCESS, &[2], &[1]).unwrap();
+        assert_eq!((plan.grasp, plan.under), (4, 2), "{plan:?}");
+        assert_eq!(plan.stack, vec![4, 2]);
+        // Equal costs go to the nearer (earlier) one; nothing to remove, no plan.
+        let even = [cand(2, 0.0, 0.5), cand(3, 0.0, 0.5)];
+        let none = |_: u16| Vec::new();
+        let plan = cheapest_removal(&even, &none, DEFAULT_MIN_SUCCESS, &[3, 2], &[]).unwrap();
+        assert_eq!(plan.grasp, 3);
+        assert_eq!(
+            cheapest_removal(&even, &none, DEFAULT_MIN_SUCCESS, &[], &[]),
+            None
+        );
     }
 
     #[test]

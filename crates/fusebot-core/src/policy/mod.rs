@@ -43,7 +43,7 @@ pub use fusebot::FuseBot;
 pub use largest_first::LargestFirst;
 pub use lookahead::{
     DEFAULT_MIN_SUCCESS, Lookahead, PLAN_DEPTH, RemovalCandidate, RemovalPlan, TAG_MATCH_MARGIN_M,
-    identify_tagged_masks, plan_removal,
+    cheapest_removal, identify_tagged_masks, plan_removal,
 };
 pub use mask_score::{DEFAULT_GAMMA, MaskScore, mask_scores, mask_scores_below};
 pub use naive::{NAIVE_RADIUS_M, Naive};
@@ -152,7 +152,7 @@ pub trait Policy: Send {
 }
 
 /// The names [`by_name`] knows.
-pub const POLICY_NAMES: [&str; 9] = [
+pub const POLICY_NAMES: [&str; 10] = [
     "fusebot",
     "fusebot-paper",
     "fusebot-target",
@@ -162,6 +162,7 @@ pub const POLICY_NAMES: [&str; 9] = [
     "largest-first",
     "random",
     "lookahead",
+    "lookahead-shared-uncover",
 ];
 
 /// Settings shared by the policies that use them.
@@ -218,10 +219,11 @@ pub fn by_name_with(name: &str, seed: u64, settings: &PolicySettings) -> Option<
         }),
         "largest-first" => Box::new(LargestFirst),
         "random" => Box::new(RandomMask::new(seed)),
-        "lookahead" => Box::new(Lookahead {
+        "lookahead" | "lookahead-shared-uncover" => Box::new(Lookahead {
             gamma: settings.gamma,
             min_success: settings.lookahead_min_success,
             move_camera: settings.move_camera,
+            plan_uncovering: name == "lookahead",
             ..Lookahead::default()
         }),
         _ => return None,
@@ -320,12 +322,32 @@ pub fn target_choice(
     rule: TargetRule,
     target_box: Option<&BoxDims>,
 ) -> Option<(u16, String)> {
+    target_choice_by(perception, rule, target_box, &removal)
+}
+
+/// Which of a seen or remembered target's blockers to remove, and why: called with the
+/// perception, the blockers (nearest first, never empty) and the target's mask when one holds
+/// it; `None` leaves the target rule to its own end (the target itself, or eq. 1). The shared
+/// choice is the blockers' preference of [`target_choice`]; `lookahead` prices the blockers
+/// instead ([`cheapest_removal`]).
+pub type BlockerChoice<'a> = &'a dyn Fn(&Perception, &[u16], Option<u16>) -> Option<(u16, String)>;
+
+/// [`target_choice`] with the blockers chosen by `choose` instead of the shared preference.
+pub fn target_choice_by(
+    perception: &Perception,
+    rule: TargetRule,
+    target_box: Option<&BoxDims>,
+    choose: BlockerChoice<'_>,
+) -> Option<(u16, String)> {
     let Some(t) = target_mask(perception) else {
         if rule == TargetRule::Paper || !perception.detection.in_sight {
             return None;
         }
         let covers = perception.masks_over_unmasked_target();
-        let (b, which) = removal(perception, &covers, None)?;
+        if covers.is_empty() {
+            return None;
+        }
+        let (b, which) = choose(perception, &covers, None)?;
         return Some((
             b,
             format!(
@@ -343,7 +365,10 @@ pub fn target_choice(
         return Some((t, SelectionReason::TargetInSight.describe().to_owned()));
     }
     let why = if hidden { "partly hidden" } else { "blocked" };
-    Some(match removal(perception, blockers, Some(t)) {
+    let chosen = (!blockers.is_empty())
+        .then(|| choose(perception, blockers, Some(t)))
+        .flatten();
+    Some(match chosen {
         Some((b, which)) => (
             b,
             format!("target in sight in mask {t}, {why}: remove mask {b} ({which})"),
@@ -437,13 +462,27 @@ pub fn sighting_choice(
     last_seen: Option<[f64; 2]>,
     target_box: Option<&BoxDims>,
 ) -> Option<(u16, String)> {
+    sighting_choice_by(perception, rule, last_seen, target_box, &removal)
+}
+
+/// [`sighting_choice`] with the masks over the sighting chosen by `choose`.
+pub fn sighting_choice_by(
+    perception: &Perception,
+    rule: TargetRule,
+    last_seen: Option<[f64; 2]>,
+    target_box: Option<&BoxDims>,
+    choose: BlockerChoice<'_>,
+) -> Option<(u16, String)> {
     if rule == TargetRule::Paper || perception.detection.in_sight {
         return None;
     }
     let p = last_seen?;
     let radius = target_box.map_or(SIGHTING_RADIUS_M, |d| 0.5 * d.shortest());
     let over = perception.masks_near(p, radius);
-    let (b, which) = removal(perception, &over, None)?;
+    if over.is_empty() {
+        return None;
+    }
+    let (b, which) = choose(perception, &over, None)?;
     Some((
         b,
         format!(
@@ -465,11 +504,21 @@ pub fn grasp_target_in_sight(
     masks: &[MaskRating],
     rule: TargetRule,
 ) -> Option<Decision> {
+    grasp_target_in_sight_by(step, masks, rule, &removal)
+}
+
+/// [`grasp_target_in_sight`] with the blockers chosen by `choose` ([`BlockerChoice`]).
+pub fn grasp_target_in_sight_by(
+    step: &Step<'_>,
+    masks: &[MaskRating],
+    rule: TargetRule,
+    choose: BlockerChoice<'_>,
+) -> Option<Decision> {
     let (p, dims) = (step.perception, Some(&step.belief.target().dims));
-    target_choice(p, rule, dims)
+    target_choice_by(p, rule, dims, choose)
         .or_else(|| {
             let last_seen = step.belief.target_sighting().last_seen();
-            sighting_choice(p, rule, last_seen, dims)
+            sighting_choice_by(p, rule, last_seen, dims, choose)
         })
         .map(|(l, reason)| grasp_mask(step, l, reason, masks.to_vec()))
 }

@@ -924,3 +924,74 @@ fn lookahead_takes_its_settings() {
     let d = p.decide(&step).unwrap();
     assert_eq!(chosen(&d), Some(3), "{}", d.reason);
 }
+
+/// A grasp-success model for tests: small masks lift (0.9), large ones seldom (0.2).
+#[derive(Debug)]
+struct AreaModel;
+
+impl crate::grasp_success::SuccessPredictor for AreaModel {
+    fn predict(&self, f: &crate::grasp_success::GraspFeatures) -> f64 {
+        if f.mask_area_m2 > 0.004 { 0.2 } else { 0.9 }
+    }
+
+    fn name(&self) -> String {
+        "area".into()
+    }
+}
+
+#[test]
+fn lookahead_uncovers_a_seen_target_by_its_cheapest_blocker_where_the_shared_rule_takes_the_nearest()
+ {
+    // The target with a large box across its middle (nearest, lifting in 0.2 by the model) and
+    // a small one on its end (lifting in 0.9).
+    let s = BoxScene {
+        boxes: vec![
+            SceneBox::on_table(-0.2, 0.0, [0.06, 0.14, 0.04], RED),
+            SceneBox::from_corners([-0.26, -0.03, 0.04], [-0.14, 0.03, 0.08], A),
+            SceneBox::from_corners([-0.22, 0.055, 0.04], [-0.18, 0.095, 0.08], B),
+        ],
+        target: None,
+    };
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let masks = masks_by(&obs, &[&[RED], &[A], &[B]]);
+    let scoring = GraspScoring::Calibrated(std::sync::Arc::new(AreaModel));
+    let p = Perception::from_parts_scored(
+        &obs,
+        masks,
+        uniform_maps(&obs),
+        &TargetColor::default(),
+        &scoring,
+    )
+    .unwrap();
+    assert_eq!(p.blockers_of(1), &[2, 3]);
+    assert!(p.blockers_of(2).is_empty() && p.blockers_of(3).is_empty());
+    assert!(p.is_feasible(2) && p.is_feasible(3));
+    assert!(p.grasp_quality(2) < 0.3 && p.grasp_quality(3) > 0.8);
+    let b = belief(&s, Vec::new(), None);
+    let step = Step {
+        belief: &b,
+        observation: &obs,
+        perception: &p,
+    };
+    let shared = by_name("lookahead-shared-uncover", 0)
+        .unwrap()
+        .decide(&step)
+        .unwrap();
+    assert_eq!(chosen(&shared), Some(2), "{}", shared.reason);
+    assert!(
+        shared.reason.contains("nearest blocker"),
+        "{}",
+        shared.reason
+    );
+    let planned = by_name("lookahead", 0).unwrap().decide(&step).unwrap();
+    assert_eq!(chosen(&planned), Some(3), "{}", planned.reason);
+    assert!(
+        planned
+            .reason
+            .contains("remove mask 3 (lookahead: the cheapest, 1.11 expected actions)"),
+        "{}",
+        planned.reason
+    );
+    // FuseBot keeps the shared preference.
+    assert_eq!(choice_of("fusebot", &b, &obs, &p), Some(2));
+}
