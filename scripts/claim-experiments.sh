@@ -30,7 +30,7 @@ git diff --exit-code -- models/grasp-success.json
 $F bench table1 --policies fusebot,lookahead,xray,oracle --out "$OUT/main" $J
 # The same on 200 report scenes per cell (seeds 0-199; the first 50 are the main job's): the
 # intervals of 50 scenes do not tell FuseBot and X-Ray apart without the tag.
-$F bench table1 --trials 200 --seed 0 --policies fusebot,lookahead,xray,oracle --out "$OUT/main200" $J
+$F bench table1 --trials 200 --seed 0 --policies fusebot,lookahead,lookahead-shared-uncover,xray,oracle --out "$OUT/main200" $J
 # The grasp model held out: policies not under test on seeds 6000-6029, GG-CNN maps; then on
 # the main job's attempts.
 $F bench table3 --policies random,largest-first,oracle --grasp-scoring raw $T --seed 6000 --out "$OUT/grasp-heldout" $J
@@ -54,7 +54,7 @@ $F bench table3 --policies fusebot,lookahead,naive $T --out "$OUT/table3" $J
 for s in fig6b fig6c; do
   $F bench $s --policies fusebot,lookahead,xray $T --out "$OUT/$s" $J
 done
-$F bench table1 --burial deep --policies fusebot,lookahead,xray $T --out "$OUT/deep" $J
+$F bench table1 --burial deep --policies fusebot,lookahead,lookahead-shared-uncover,xray $T --out "$OUT/deep" $J
 $F grasp-model eval models/grasp-success.json "$OUT/deep/logs" --out "$OUT/deep/grasp-eval"
 $F bench fig6a --policies fusebot,lookahead,xray $T --out "$OUT/fig6a" $J
 for s in fig6b fig6c; do
@@ -69,7 +69,10 @@ $F bench table1 --policies fusebot,xray --config scripts/configs/avoid-repeated-
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot,lookahead,xray --out "$OUT/dev" $J
 $F bench table1 --trials 12 --seed 7000 --policies fusebot-one-view,fusebot --target-kernel fit --out "$OUT/dev-fit" $J
 # Development seeds 7000-7099 (docs/results.md, "The target rule after a sighting, at the
-# image's border and in merged masks"): the defaults, and the split of merged target masks.
-$F bench table1 --trials 100 --seed 7000 --policies fusebot,xray --out "$OUT/dev100" $J
+# image's border and in merged masks", and "A grasp model that knows the jaws' hard limits"):
+# the defaults, lookahead with and without its own uncovering order, and the split of merged
+# target masks; and the deep scenes of seeds 7000-7039.
+$F bench table1 --trials 100 --seed 7000 --policies fusebot,lookahead,lookahead-shared-uncover,xray --out "$OUT/dev100" $J
+$F bench table1 --burial deep --trials 40 --seed 7000 --policies fusebot,lookahead,lookahead-shared-uncover,xray --out "$OUT/dev-deep40" $J
 $F bench table1 --trials 100 --seed 7000 --policies fusebot,xray \
     --config scripts/configs/split-merged-target.toml --out "$OUT/dev100-split" $J
