@@ -35,8 +35,10 @@
 //! change with a removal, clearing a region reveals a target under it, attempts succeed
 //! independently with probability `q`, and a failed attempt disturbs nothing.
 //!
-//! Once the target is in sight the shared [`TargetRule`] acts, as for every policy; the camera
-//! moves as FuseBot's does.
+//! Once the target is in sight (or was seen where something now lies), the shared
+//! [`TargetRule`] decides, as for every policy, whether to take it or uncover it; which of its
+//! blockers comes off first is the planner's: the one with the fewest expected actions
+//! ([`cheapest_removal`]). The camera moves as FuseBot's does.
 
 use super::{
     Belief, DEFAULT_GAMMA, Decision, MaskRating, Perception, Policy, PolicyError, Step, TargetRule,
@@ -429,8 +431,9 @@ impl Policy for Lookahead {
             super::mask_score::mask_scores_below(&p.masks, &p.points, dist, self.gamma, &occupied)?;
         let rated = ratings_by_score(p, &scores);
         let blockers = |l: u16| p.blockers_of(l).to_vec();
+        let candidates = self.candidates(p, &rated);
         let seen = if self.plan_uncovering {
-            let (candidates, min_success) = (self.candidates(p, &rated), self.min_success);
+            let min_success = self.min_success;
             let choose = |_: &Perception, must_go: &[u16], target: Option<u16>| {
                 let keep: Vec<u16> = target.into_iter().collect();
                 let plan = cheapest_removal(&candidates, &blockers, min_success, must_go, &keep)?;
@@ -450,7 +453,6 @@ impl Policy for Lookahead {
         if let Some(d) = seen {
             return Ok(d);
         }
-        let candidates = self.candidates(p, &rated);
         let Some(plan) = plan_removal(&candidates, &blockers, self.min_success) else {
             return Ok(Decision::stop("no masks in this frame", rated));
         };
