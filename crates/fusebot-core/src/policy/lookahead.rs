@@ -431,12 +431,14 @@ impl Policy for Lookahead {
             super::mask_score::mask_scores_below(&p.masks, &p.points, dist, self.gamma, &occupied)?;
         let rated = ratings_by_score(p, &scores);
         let blockers = |l: u16| p.blockers_of(l).to_vec();
-        let candidates = self.candidates(p, &rated);
+        // Made on first use: a step that grasps the seen target needs no grasp but its own.
+        let candidates = std::cell::OnceCell::new();
+        let candidates = || candidates.get_or_init(|| self.candidates(p, &rated));
         let seen = if self.plan_uncovering {
             let min_success = self.min_success;
             let choose = |_: &Perception, must_go: &[u16], target: Option<u16>| {
                 let keep: Vec<u16> = target.into_iter().collect();
-                let plan = cheapest_removal(&candidates, &blockers, min_success, must_go, &keep)?;
+                let plan = cheapest_removal(candidates(), &blockers, min_success, must_go, &keep)?;
                 let mut why = format!(
                     "lookahead: the cheapest, {:.2} expected actions",
                     plan.expected_actions
@@ -453,7 +455,7 @@ impl Policy for Lookahead {
         if let Some(d) = seen {
             return Ok(d);
         }
-        let Some(plan) = plan_removal(&candidates, &blockers, self.min_success) else {
+        let Some(plan) = plan_removal(candidates(), &blockers, self.min_success) else {
             return Ok(Decision::stop("no masks in this frame", rated));
         };
         let mut reason = format!(
