@@ -1,6 +1,7 @@
 //! What the robot sees of one planned top-down grasp, as numbers a grasp-success model can
 //! weigh. Every feature is computed from the frame the grasp was planned on (depth, pose,
-//! intrinsics, the instance masks and the grasp maps): nothing here needs a simulator.
+//! intrinsics, the instance masks and the grasp maps), and one from the robot's memory of its
+//! own grasps (`repeats_failure`): nothing here needs a simulator.
 //!
 //! Lengths are metres, heights are world z (the table top at z = 0), areas m².
 
@@ -40,6 +41,11 @@ pub struct GraspFeatures {
     pub valid_depth_fraction: f64,
     /// Whether the mask touches the image border (the item may continue out of view).
     pub at_image_border: bool,
+    /// Whether the grasp repeats one that lifted nothing since the robot last lifted anything
+    /// (centre and closing axis alike, [`crate::policy::grasp_memory`]). Optional in a file
+    /// (absent: `false`).
+    #[serde(default)]
+    pub repeats_failure: bool,
 }
 
 /// The names of the numeric inputs [`GraspFeatures::values`] gives, in order. Three are derived
@@ -49,8 +55,10 @@ pub struct GraspFeatures {
 /// `max(0, −width_margin_m)`). A parallel-jaw grasp has hard limits, a jaw landing on a
 /// neighbour or a chord wider than the jaws open, that a weight on the raw clearance or margin
 /// can only approximate: over the clear grasps' range the clearance barely matters, past 0 it
-/// decides.
-pub const FEATURE_NAMES: [&str; 15] = [
+/// decides. The last, `repeats_failure`, is the stored flag as 0 or 1: a grasp that failed on a
+/// pile that has not changed since mostly fails again the same way (the item is held down by
+/// the same load, the jaws meet the same neighbour), which nothing in one frame shows.
+pub const FEATURE_NAMES: [&str; 16] = [
     "map_quality",
     "has_map_quality",
     "jaw_clearance_m",
@@ -66,12 +74,13 @@ pub const FEATURE_NAMES: [&str; 15] = [
     "valid_depth_fraction",
     "jaw_blocked",
     "over_opening_m",
+    "repeats_failure",
 ];
 
 impl GraspFeatures {
     /// The features as numbers, in [`FEATURE_NAMES`] order (`at_image_border` is read by
     /// [`GraspFeatures::value`] as `"at_image_border"`).
-    pub fn values(&self) -> [f64; 15] {
+    pub fn values(&self) -> [f64; 16] {
         [
             self.map_quality.unwrap_or(0.0),
             f64::from(u8::from(self.map_quality.is_some())),
@@ -88,6 +97,7 @@ impl GraspFeatures {
             self.valid_depth_fraction,
             f64::from(u8::from(self.jaw_clearance_m < 0.0)),
             (-self.width_margin_m).max(0.0),
+            f64::from(u8::from(self.repeats_failure)),
         ]
     }
 
@@ -131,5 +141,21 @@ mod tests {
         assert_eq!(features(0.0, 0.0).value("jaw_blocked"), Some(0.0));
         assert_eq!(FEATURE_NAMES.len(), blocked.values().len());
         assert_eq!(blocked.value("jaw_width"), None);
+        assert_eq!(blocked.value("repeats_failure"), Some(0.0));
+        let again = GraspFeatures {
+            repeats_failure: true,
+            ..blocked
+        };
+        assert_eq!(again.value("repeats_failure"), Some(1.0));
+    }
+
+    #[test]
+    fn a_file_without_the_repeat_flag_reads_as_a_first_attempt() {
+        let f = features(0.01, 0.02);
+        let mut json = serde_json::to_value(f).unwrap();
+        assert_eq!(json["repeats_failure"], serde_json::json!(false));
+        json.as_object_mut().unwrap().remove("repeats_failure");
+        let back: GraspFeatures = serde_json::from_value(json).unwrap();
+        assert_eq!(back, f);
     }
 }

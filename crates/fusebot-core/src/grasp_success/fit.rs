@@ -429,6 +429,7 @@ pub(crate) mod tests {
             roundness: 0.7,
             valid_depth_fraction: 1.0,
             at_image_border: rng.random_bool(0.3),
+            repeats_failure: false,
         }
     }
 
@@ -555,6 +556,7 @@ pub(crate) mod tests {
                         roundness: rng.random_range(0.05..1.0),
                         valid_depth_fraction: rng.random_range(0.5..1.0),
                         at_image_border: rng.random_bool(0.2),
+                        repeats_failure: rng.random_bool(0.1),
                     };
                     let z = 1.0 + 20.0 * features.jaw_clearance_m - 1.5 * features.covered_fraction;
                     let lifted = rng.random_bool(sigmoid(z));

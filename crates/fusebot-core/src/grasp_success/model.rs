@@ -477,6 +477,7 @@ mod tests {
             roundness: 0.6,
             valid_depth_fraction: 0.97,
             at_image_border: true,
+            repeats_failure: false,
         }
     }
 

@@ -73,6 +73,9 @@ struct GraspSource {
     map_quality: MapQuality,
     /// How `g_i` is scored.
     scoring: GraspScoring,
+    /// The robot's grasps that lifted nothing since it last lifted anything: a mask's grasp
+    /// repeating one of them has [`GraspFeatures::repeats_failure`] set.
+    failed: FailedGrasps,
 }
 
 /// The grasp maps a perception is made with.
@@ -236,7 +239,21 @@ impl Perception {
     ) -> Result<Self, VisionError> {
         let gripper = GripperSpec::default();
         let seen = TargetSeen::of(obs, Some(target_color), None)?;
-        Self::build(obs, masks, MapSource::Maps(grasps), seen, scoring, &gripper)
+        Self::from_maps(obs, masks, grasps, seen, scoring, &gripper)
+    }
+
+    /// [`Perception::build`] on the grasp maps `grasps`, with no failed grasp remembered.
+    fn from_maps(
+        obs: &Observation,
+        masks: InstanceMasks,
+        grasps: GraspMaps,
+        seen: TargetSeen,
+        scoring: &GraspScoring,
+        gripper: &GripperSpec,
+    ) -> Result<Self, VisionError> {
+        let none = FailedGrasps::default();
+        let maps = MapSource::Maps(grasps);
+        Self::build(obs, masks, maps, seen, scoring, gripper, &none)
     }
 
     /// As [`Perception::from_parts_scored`] for `gripper`, with the target's size check
@@ -254,7 +271,7 @@ impl Perception {
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
         let seen = TargetSeen::of(obs, Some(target_color), Some((dims, workspace)))?;
-        Self::build(obs, masks, MapSource::Maps(grasps), seen, scoring, gripper)
+        Self::from_maps(obs, masks, grasps, seen, scoring, gripper)
     }
 
     /// As [`Perception::from_parts`] for `gripper` with target detection off: no pixel is the
@@ -266,14 +283,8 @@ impl Perception {
         grasps: GraspMaps,
         gripper: &GripperSpec,
     ) -> Result<Self, VisionError> {
-        Self::build(
-            obs,
-            masks,
-            MapSource::Maps(grasps),
-            TargetSeen::off(obs),
-            &GraspScoring::RawMap,
-            gripper,
-        )
+        let seen = TargetSeen::off(obs);
+        Self::from_maps(obs, masks, grasps, seen, &GraspScoring::RawMap, gripper)
     }
 
     /// The perception of `obs` on `masks` with the target detection `seen` ([`TargetSeen::of`],
@@ -286,6 +297,7 @@ impl Perception {
         seen: TargetSeen,
         scoring: &GraspScoring,
         gripper: &GripperSpec,
+        failed: &FailedGrasps,
     ) -> Result<Self, VisionError> {
         let TargetSeen { detection, split } = seen;
         // Fails first when the masks and the maps differ in size.
@@ -326,6 +338,7 @@ impl Perception {
                 cover,
                 map_quality,
                 scoring: scoring.clone(),
+                failed: failed.clone(),
             }),
             grasp_of: (0..n).map(|_| OnceLock::new()).collect(),
             blockers_of: (0..n).map(|_| OnceLock::new()).collect(),
@@ -354,6 +367,7 @@ impl Perception {
         let mut f = mg.features;
         f.covered_fraction = src.cover.covered_fraction[i];
         f.higher_neighbours = src.cover.covers[i].len() as u32;
+        f.repeats_failure = src.failed.repeats(&mg.world.centre_world, mg.world.yaw_rad);
         let ok = mg.clear && f.covered_fraction < MAX_COVERED_FRACTION;
         let q = match &src.scoring {
             GraspScoring::RawMap if ok => mg.grasp.quality,
@@ -1030,6 +1044,7 @@ pub fn mask_grasp_on(
         roundness,
         valid_depth_fraction: pts.len() as f64 / mask_pixels as f64,
         at_image_border: at_border,
+        repeats_failure: false,
     };
     Some(MaskGrasp {
         world: TopDownGrasp::new(c_world, phi, gripper.max_opening_m, gripper.grasp_depth_m),
@@ -1178,7 +1193,9 @@ impl Perceiver {
                 MapSource::Maps(self.estimator.grasp_maps_on_masks(obs, &masks)?)
             }
         };
-        let mut p = Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper)?;
+        let failed = belief.failed_grasps();
+        let mut p =
+            Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper, failed)?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(belief.failed_grasps());
         }

@@ -802,6 +802,61 @@ fn a_failed_grasp_is_not_repeated_until_something_is_lifted() {
     assert!(perceive(&b).repeats_ruled_out.is_empty());
 }
 
+/// A grasp-success model for tests that reads only the repeat flag: a first attempt lifts in
+/// 0.8, a repeat of a failure in 0.1.
+#[derive(Debug)]
+struct RepeatModel;
+
+impl crate::grasp_success::SuccessPredictor for RepeatModel {
+    fn predict(&self, f: &crate::grasp_success::GraspFeatures) -> f64 {
+        if f.repeats_failure { 0.1 } else { 0.8 }
+    }
+
+    fn name(&self) -> String {
+        "repeat".into()
+    }
+}
+
+/// The robot's memory of its failed grasps reaches the grasp model whether or not repeats are
+/// ruled out: a mask whose grasp repeats a failure has `repeats_failure` set, and a calibrated
+/// `g_i` that reads it; lifting anything forgets it.
+#[test]
+fn a_grasp_that_repeats_a_failure_is_marked_for_the_grasp_model() {
+    let s = scene(B);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let perceiver = Perceiver::new(
+        VisionSettings::default(),
+        GraspEstimator::Analytic(Default::default()),
+    )
+    .with_scoring(GraspScoring::Calibrated(std::sync::Arc::new(RepeatModel)));
+    let mut b = belief(&s, Vec::new(), None);
+    let p = perceiver.perceive(&obs, &b).unwrap();
+    let labels: Vec<u16> = (1..=p.masks.count() as u16).collect();
+    assert!(labels.len() >= 2, "{labels:?}");
+    assert!(
+        labels
+            .iter()
+            .all(|&l| !p.features_of(l).unwrap().repeats_failure)
+    );
+    let g = p.planned_grasp(labels[0]).unwrap();
+    assert!((p.grasp_quality(labels[0]) - 0.8).abs() < 1e-6);
+    b.record_grasp_outcome(&g, false);
+    let p = perceiver.perceive(&obs, &b).unwrap();
+    let repeated: Vec<u16> = labels
+        .iter()
+        .copied()
+        .filter(|&l| p.features_of(l).unwrap().repeats_failure)
+        .collect();
+    assert_eq!(repeated, vec![labels[0]]);
+    assert!((p.grasp_quality(labels[0]) - 0.1).abs() < 1e-6);
+    assert!((p.grasp_quality(labels[1]) - 0.8).abs() < 1e-6);
+    // Nothing is ruled out: the memory only informs the model here.
+    assert!(p.repeats_ruled_out.is_empty());
+    b.record_grasp_outcome(&g, true);
+    let p = perceiver.perceive(&obs, &b).unwrap();
+    assert!(!p.features_of(labels[0]).unwrap().repeats_failure);
+}
+
 #[test]
 fn a_tagged_item_in_a_mask_is_recognised_as_that_item() {
     let s = scene(B);
