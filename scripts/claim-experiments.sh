@@ -18,14 +18,12 @@ T="--trials 30"
 # so the segmenter's changes leave this run as it is.
 $F bench table3 --policies oracle --trials 60 --seed 1000 --grasp-scoring raw --analytic --out "$OUT/calibration" $J
 # The grasp-success model: attempts of policies not under test on training seeds 5000-5079,
-# in both burials, fitted; the fit reproduces the shipped model byte for byte (the file names
-# its sources, so the training runs go to out/grasp-train and out/grasp-train-deep whatever
-# OUT is). After a change to the world (the physics, the scenes, or the segmenter, whose masks
-# the features are measured on) the diff fails: the model is then refitted by these three
-# commands and committed.
+# fitted; the fit reproduces the shipped model byte for byte (the file names its sources, so
+# the training run goes to out/grasp-train whatever OUT is). After a change to the world (the
+# physics, the scenes, or the segmenter, whose masks the features are measured on) the diff
+# fails: the model is then refitted by these two commands and committed.
 $F bench table3 --policies random,largest-first,oracle --trials 80 --seed 5000 --grasp-scoring raw --analytic --out out/grasp-train $J
-$F bench table3 --burial deep --policies random,largest-first,oracle --trials 80 --seed 5000 --grasp-scoring raw --analytic --out out/grasp-train-deep $J
-$F grasp-model fit out/grasp-train/logs out/grasp-train-deep/logs --out models/grasp-success.json
+$F grasp-model fit out/grasp-train/logs --out models/grasp-success.json
 git diff --exit-code -- models/grasp-success.json
 # Table I: the README's main job (FuseBot, X-Ray, the oracle; 50 scenes per cell) with the
 # lookahead planner beside them on the same scenes.

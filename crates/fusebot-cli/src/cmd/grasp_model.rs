@@ -42,8 +42,8 @@ struct FitArgs {
     /// The L2 penalty on the standardized weights.
     #[arg(long, default_value_t = DEFAULT_L2)]
     l2: f64,
-    /// Comma-separated feature names (default: every feature but map_quality and
-    /// has_map_quality, plus at_image_border).
+    /// Comma-separated feature names (default: every feature but map_quality,
+    /// has_map_quality and repeats_failure, plus at_image_border).
     #[arg(long, value_delimiter = ',')]
     features: Option<Vec<String>>,
 }

@@ -55,9 +55,11 @@ pub struct GraspFeatures {
 /// `max(0, −width_margin_m)`). A parallel-jaw grasp has hard limits, a jaw landing on a
 /// neighbour or a chord wider than the jaws open, that a weight on the raw clearance or margin
 /// can only approximate: over the clear grasps' range the clearance barely matters, past 0 it
-/// decides. The last, `repeats_failure`, is the stored flag as 0 or 1: a grasp that failed on a
-/// pile that has not changed since mostly fails again the same way (the item is held down by
-/// the same load, the jaws meet the same neighbour), which nothing in one frame shows.
+/// decides. The last, `repeats_failure`, is the stored flag as 0 or 1, which nothing in one
+/// frame shows: a grasp that failed for a reason that stays (the jaws met a neighbour, a load
+/// holds the item down) mostly fails again on the unchanged pile, one that slipped mostly does
+/// not, and the flag does not say which (so it is not a default feature,
+/// [`super::default_features`]).
 pub const FEATURE_NAMES: [&str; 16] = [
     "map_quality",
     "has_map_quality",

@@ -21,11 +21,16 @@ use nalgebra::{DMatrix, DVector};
 pub const DEFAULT_L2: f64 = 1e-2;
 
 /// The default feature set: every name of [`FEATURE_NAMES`] except `map_quality` and
-/// `has_map_quality` (so a model needs no grasp-map network), plus `at_image_border`.
+/// `has_map_quality` (so a model needs no grasp-map network) and `repeats_failure`, plus
+/// `at_image_border`. `repeats_failure` is left out because what a repeat of a failed grasp
+/// does depends on why the first one failed, which the flag does not say: fitted with it, the
+/// model learnt the repeats of the training policies (which fail again) and under-predicted
+/// the repeats of the policies that act on it (which mostly repeat a grasp that slipped, and
+/// lift as often as a first attempt); `docs/results.md`, fifth session. `--features` takes it.
 pub fn default_features() -> Vec<String> {
     FEATURE_NAMES
         .iter()
-        .filter(|n| !matches!(**n, "map_quality" | "has_map_quality"))
+        .filter(|n| !matches!(**n, "map_quality" | "has_map_quality" | "repeats_failure"))
         .map(|n| n.to_string())
         .chain(std::iter::once(AT_IMAGE_BORDER.to_string()))
         .collect()
@@ -516,6 +521,33 @@ pub(crate) mod tests {
             .abs()
             .max((at(&without, 0.002) - 0.8).abs());
         assert!(miss > 0.15, "{miss}");
+    }
+
+    #[test]
+    fn the_repeat_flag_is_fitted_when_asked_for_and_is_not_a_default() {
+        assert!(!default_features().iter().any(|f| f == "repeats_failure"));
+        // Repeats of a failure lift in 20 %, first attempts in 75 %.
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let attempts: Vec<Attempt> = (0..2000)
+            .map(|_| {
+                let features = GraspFeatures {
+                    repeats_failure: rng.random_bool(0.2),
+                    ..random_features(&mut rng)
+                };
+                let p = if features.repeats_failure { 0.2 } else { 0.75 };
+                let lifted = rng.random_bool(p);
+                Attempt { features, lifted }
+            })
+            .collect();
+        let m = fit(&attempts, &options(&["repeats_failure"])).unwrap();
+        let at = |repeats_failure: bool| {
+            m.predict(&GraspFeatures {
+                repeats_failure,
+                ..attempts[0].features
+            })
+        };
+        assert!((at(true) - 0.2).abs() < 0.05, "{}", at(true));
+        assert!((at(false) - 0.75).abs() < 0.05, "{}", at(false));
     }
 
     #[test]
