@@ -10,7 +10,8 @@ run's calibrated probability when the run scored grasps with a model); and how m
 oracle (which plans its grasps from the simulator's ground truth), the repeats by how the
 latest failure they repeat failed (the log's `grasp_failure`, its parenthesis dropped) and the
 fraction that lifted. With --out DIR, writes DIR/first.jsonl
-and DIR/repeat.jsonl as attempt records (docs/formats.md), for
+and DIR/repeat.jsonl as attempt records (docs/formats.md), and DIR/unheld.jsonl and
+DIR/other.jsonl: the attempts whose logged `repeats_unheld_failure` is true, and the rest; for
 `fusebot grasp-model eval MODEL DIR/repeat.jsonl --out EVAL`.
 Usage: python3 scripts/repeat_attempts.py LOGDIR... [--out DIR]"""
 import glob
@@ -42,7 +43,7 @@ def main():
         sys.exit(__doc__)
     stats = defaultdict(lambda: [0, 0, 0.0])
     by_kind = defaultdict(lambda: [0, 0])
-    records = {"first": [], "repeat": []}
+    records = {"first": [], "repeat": [], "unheld": [], "other": []}
     disagree = 0
     for base in args:
         files = sorted(glob.glob(f"{base}/**/*.jsonl", recursive=True))
@@ -69,7 +70,10 @@ def main():
                     flag = features.get("repeats_failure")
                     if flag is not None and flag != (kind == "repeat"):
                         disagree += 1
-                    records[kind].append({"type": "attempt", "lifted": lifted, "features": features})
+                    attempt = {"type": "attempt", "lifted": lifted, "features": features}
+                    records[kind].append(attempt)
+                    unheld = features.get("repeats_unheld_failure", False)
+                    records["unheld" if unheld else "other"].append(attempt)
                 for key in ((policy, kind), ("all", kind)):
                     s = stats[key]
                     s[0] += 1

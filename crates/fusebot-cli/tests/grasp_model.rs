@@ -43,6 +43,7 @@ fn write_log(path: &Path, n: usize, seed: u64) {
             valid_depth_fraction: 1.0,
             at_image_border: rng.next() < 0.2,
             repeats_failure: false,
+            repeats_unheld_failure: false,
         };
         let z = 0.2 + 80.0 * clearance - 2.0 * covered;
         let lifted = rng.next() < 1.0 / (1.0 + (-z).exp());

@@ -47,6 +47,7 @@ impl Robot for Simulator {
         let outcome = Simulator::execute(self, grasp)?;
         Ok(GraspReport {
             lifted: outcome.lifted,
+            held: outcome.failure.map(|f| f.held()),
             failure: outcome.failure.map(failure_name),
             tag: outcome.lifted_tag,
         })
@@ -160,5 +161,21 @@ mod tests {
         ] {
             assert_eq!(named(f), (name.to_owned(), name));
         }
+    }
+
+    #[test]
+    fn the_gripper_held_the_item_when_it_slipped_or_was_held_down_only() {
+        let held: Vec<bool> = [
+            GraspFailure::NothingThere,
+            GraspFailure::TooWide { width_m: 0.1 },
+            GraspFailure::OffCentre,
+            GraspFailure::JawBlocked,
+            GraspFailure::Buried { load_ratio: 2.0 },
+            GraspFailure::Slipped,
+        ]
+        .iter()
+        .map(GraspFailure::held)
+        .collect();
+        assert_eq!(held, [false, false, false, false, true, true]);
     }
 }

@@ -100,6 +100,14 @@ impl GraspFailure {
             Self::Slipped => "slipped",
         }
     }
+
+    /// Whether a gripper that failed this way had closed on an item, as its object detection
+    /// tells: it held the item and lost it on the way up when it slipped or a load held the
+    /// item down; it closed on nothing when nothing was there, a jaw landed on the item or on
+    /// a neighbour, or the item was wider than the opening.
+    pub fn held(&self) -> bool {
+        matches!(self, Self::Slipped | Self::Buried { .. })
+    }
 }
 
 /// The result of [`Simulator::execute`].

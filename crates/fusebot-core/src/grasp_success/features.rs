@@ -46,6 +46,12 @@ pub struct GraspFeatures {
     /// (absent: `false`).
     #[serde(default)]
     pub repeats_failure: bool,
+    /// Whether the grasp repeats, in the same sense, a failure in which the gripper had closed
+    /// on nothing ([`crate::search::GraspReport::held`] `Some(false)`): a jaw landed on
+    /// something or the item was wider than the opening, which a repeat meets again. Optional
+    /// in a file (absent: `false`).
+    #[serde(default)]
+    pub repeats_unheld_failure: bool,
 }
 
 /// The names of the numeric inputs [`GraspFeatures::values`] gives, in order. Three are derived
@@ -55,12 +61,13 @@ pub struct GraspFeatures {
 /// `max(0, −width_margin_m)`). A parallel-jaw grasp has hard limits, a jaw landing on a
 /// neighbour or a chord wider than the jaws open, that a weight on the raw clearance or margin
 /// can only approximate: over the clear grasps' range the clearance barely matters, past 0 it
-/// decides. The last, `repeats_failure`, is the stored flag as 0 or 1, which nothing in one
-/// frame shows: a grasp that failed for a reason that stays (the jaws met a neighbour, a load
-/// holds the item down) mostly fails again on the unchanged pile, one that slipped mostly does
-/// not, and the flag does not say which (so it is not a default feature,
-/// [`super::default_features`]).
-pub const FEATURE_NAMES: [&str; 16] = [
+/// decides. The last two, `repeats_failure` and `repeats_unheld_failure`, are the stored flags
+/// as 0 or 1, which nothing in one frame shows: a grasp that failed for a reason that stays
+/// (the jaws met a neighbour, the item is too wide) mostly fails again on the unchanged pile,
+/// one that slipped mostly does not. The first flag does not say which; the second marks the
+/// repeats of failures in which the gripper closed on nothing. Neither is a default feature
+/// yet ([`super::default_features`]).
+pub const FEATURE_NAMES: [&str; 17] = [
     "map_quality",
     "has_map_quality",
     "jaw_clearance_m",
@@ -77,12 +84,13 @@ pub const FEATURE_NAMES: [&str; 16] = [
     "jaw_blocked",
     "over_opening_m",
     "repeats_failure",
+    "repeats_unheld_failure",
 ];
 
 impl GraspFeatures {
     /// The features as numbers, in [`FEATURE_NAMES`] order (`at_image_border` is read by
     /// [`GraspFeatures::value`] as `"at_image_border"`).
-    pub fn values(&self) -> [f64; 16] {
+    pub fn values(&self) -> [f64; 17] {
         [
             self.map_quality.unwrap_or(0.0),
             f64::from(u8::from(self.map_quality.is_some())),
@@ -100,6 +108,7 @@ impl GraspFeatures {
             f64::from(u8::from(self.jaw_clearance_m < 0.0)),
             (-self.width_margin_m).max(0.0),
             f64::from(u8::from(self.repeats_failure)),
+            f64::from(u8::from(self.repeats_unheld_failure)),
         ]
     }
 
@@ -149,6 +158,7 @@ mod tests {
             ..blocked
         };
         assert_eq!(again.value("repeats_failure"), Some(1.0));
+        assert_eq!(again.value("repeats_unheld_failure"), Some(0.0));
     }
 
     #[test]
@@ -157,6 +167,9 @@ mod tests {
         let mut json = serde_json::to_value(f).unwrap();
         assert_eq!(json["repeats_failure"], serde_json::json!(false));
         json.as_object_mut().unwrap().remove("repeats_failure");
+        json.as_object_mut()
+            .unwrap()
+            .remove("repeats_unheld_failure");
         let back: GraspFeatures = serde_json::from_value(json).unwrap();
         assert_eq!(back, f);
     }

@@ -27,10 +27,17 @@ pub const DEFAULT_L2: f64 = 1e-2;
 /// model learnt the repeats of the training policies (which fail again) and under-predicted
 /// the repeats of the policies that act on it (which mostly repeat a grasp that slipped, and
 /// lift as often as a first attempt); `docs/results.md`, fifth session. `--features` takes it.
+/// `repeats_unheld_failure` (the repeats of failures in which the gripper held nothing) is
+/// left out until a model with it has been run through the report tables.
 pub fn default_features() -> Vec<String> {
     FEATURE_NAMES
         .iter()
-        .filter(|n| !matches!(**n, "map_quality" | "has_map_quality" | "repeats_failure"))
+        .filter(|n| {
+            !matches!(
+                **n,
+                "map_quality" | "has_map_quality" | "repeats_failure" | "repeats_unheld_failure"
+            )
+        })
         .map(|n| n.to_string())
         .chain(std::iter::once(AT_IMAGE_BORDER.to_string()))
         .collect()
@@ -435,6 +442,7 @@ pub(crate) mod tests {
             valid_depth_fraction: 1.0,
             at_image_border: rng.random_bool(0.3),
             repeats_failure: false,
+            repeats_unheld_failure: false,
         }
     }
 
@@ -525,7 +533,11 @@ pub(crate) mod tests {
 
     #[test]
     fn the_repeat_flag_is_fitted_when_asked_for_and_is_not_a_default() {
-        assert!(!default_features().iter().any(|f| f == "repeats_failure"));
+        assert!(
+            !default_features()
+                .iter()
+                .any(|f| f == "repeats_failure" || f == "repeats_unheld_failure")
+        );
         // Repeats of a failure lift in 20 %, first attempts in 75 %.
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         let attempts: Vec<Attempt> = (0..2000)
@@ -589,6 +601,7 @@ pub(crate) mod tests {
                         valid_depth_fraction: rng.random_range(0.5..1.0),
                         at_image_border: rng.random_bool(0.2),
                         repeats_failure: rng.random_bool(0.1),
+                        repeats_unheld_failure: rng.random_bool(0.05),
                     };
                     let z = 1.0 + 20.0 * features.jaw_clearance_m - 1.5 * features.covered_fraction;
                     let lifted = rng.random_bool(sigmoid(z));

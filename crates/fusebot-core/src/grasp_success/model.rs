@@ -478,6 +478,7 @@ mod tests {
             valid_depth_fraction: 0.97,
             at_image_border: true,
             repeats_failure: false,
+            repeats_unheld_failure: false,
         }
     }
 

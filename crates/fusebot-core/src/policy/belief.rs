@@ -83,10 +83,21 @@ impl Belief {
     /// Records an executed grasp's outcome: a grasp that lifted nothing is remembered; lifting
     /// anything forgets every remembered failure (the pile has changed).
     pub fn record_grasp_outcome(&mut self, grasp: &PlannedGrasp, lifted_something: bool) {
+        self.record_grasp_report(grasp, lifted_something, None);
+    }
+
+    /// [`Belief::record_grasp_outcome`] with whether the gripper had closed on an item when the
+    /// grasp lifted nothing ([`crate::search::GraspReport::held`]; `None`: it cannot tell).
+    pub fn record_grasp_report(
+        &mut self,
+        grasp: &PlannedGrasp,
+        lifted_something: bool,
+        held: Option<bool>,
+    ) {
         if lifted_something {
             self.failed_grasps.clear();
         } else {
-            self.failed_grasps.record(grasp);
+            self.failed_grasps.record_held(grasp, held);
         }
     }
 

@@ -7,8 +7,13 @@
 //! infeasible masks apply (remove what blocks it, or take another mask). Lifting anything
 //! changes the pile, and the memory is cleared.
 //!
-//! World frame, metres and radians. The memory holds only what the robot did and whether its
-//! gripper came up empty: no simulator state.
+//! The memory also feeds the grasp-success model, whether or not repeats are ruled out: a
+//! grasp that repeats a failure (`repeats_failure`), and one that repeats a failure in which
+//! the gripper closed on nothing (`repeats_unheld_failure`: the failures that stay, a jaw on a
+//! neighbour or an item wider than the opening; a slip, held and lost, is drawn again).
+//!
+//! World frame, metres and radians. The memory holds only what the robot did, whether its
+//! gripper came up empty and whether it had closed on something: no simulator state.
 
 use super::PlannedGrasp;
 use crate::geometry::PointWorld;
@@ -26,6 +31,8 @@ pub struct FailedGrasp {
     pub position_world: PointWorld,
     /// The closing axis's angle about world +z from world +x, radians.
     pub yaw_rad: f64,
+    /// Whether the gripper had closed on an item (`None`: the robot cannot tell).
+    pub held: Option<bool>,
 }
 
 /// The grasps that lifted nothing since something was last lifted.
@@ -37,9 +44,15 @@ pub struct FailedGrasps {
 impl FailedGrasps {
     /// Remembers a grasp that lifted nothing.
     pub fn record(&mut self, grasp: &PlannedGrasp) {
+        self.record_held(grasp, None);
+    }
+
+    /// Remembers a grasp that lifted nothing, with whether the gripper had closed on an item.
+    pub fn record_held(&mut self, grasp: &PlannedGrasp, held: Option<bool>) {
         self.attempts.push(FailedGrasp {
             position_world: grasp.grasp.centre_world,
             yaw_rad: grasp.grasp.yaw_rad,
+            held,
         });
     }
 
@@ -56,13 +69,31 @@ impl FailedGrasps {
     /// Whether a grasp centred at `position_world` with closing-axis angle `yaw_rad` repeats a
     /// remembered failure.
     pub fn repeats(&self, position_world: &PointWorld, yaw_rad: f64) -> bool {
-        self.attempts.iter().any(|f| {
-            let d = (f.position_world.x - position_world.x)
-                .hypot(f.position_world.y - position_world.y);
-            // The closing axis is a line: angles a half turn apart are the same axis.
-            let dy = (f.yaw_rad - yaw_rad).rem_euclid(PI);
-            d < REPEAT_RADIUS_M && dy.min(PI - dy) < REPEAT_YAW_RAD
-        })
+        self.attempts
+            .iter()
+            .any(|f| f.is_repeated_by(position_world, yaw_rad))
+    }
+
+    /// Whether a grasp centred at `position_world` with closing-axis angle `yaw_rad` repeats a
+    /// remembered failure in which the gripper closed on nothing (`held` is `Some(false)`): the
+    /// failures that stay (a jaw on a neighbour, an item wider than the opening), unlike a
+    /// slip, which a repeat draws again.
+    pub fn repeats_unheld(&self, position_world: &PointWorld, yaw_rad: f64) -> bool {
+        self.attempts
+            .iter()
+            .any(|f| f.held == Some(false) && f.is_repeated_by(position_world, yaw_rad))
+    }
+}
+
+impl FailedGrasp {
+    /// Whether a grasp centred at `position_world` with closing-axis angle `yaw_rad` is this
+    /// one again ([`REPEAT_RADIUS_M`], [`REPEAT_YAW_RAD`]).
+    fn is_repeated_by(&self, position_world: &PointWorld, yaw_rad: f64) -> bool {
+        let d = (self.position_world.x - position_world.x)
+            .hypot(self.position_world.y - position_world.y);
+        // The closing axis is a line: angles a half turn apart are the same axis.
+        let dy = (self.yaw_rad - yaw_rad).rem_euclid(PI);
+        d < REPEAT_RADIUS_M && dy.min(PI - dy) < REPEAT_YAW_RAD
     }
 }
 
@@ -78,6 +109,7 @@ mod tests {
         m.attempts.push(FailedGrasp {
             position_world: p,
             yaw_rad: 0.3,
+            held: None,
         });
         // 1.5 cm away and 10° off, at another height: the same grasp.
         let near = PointWorld::new(0.112, 0.209, 0.09);
@@ -88,8 +120,30 @@ mod tests {
         // 3 cm away, or the axis 45° off: another grasp.
         assert!(!m.repeats(&PointWorld::new(0.13, 0.20, 0.05), 0.3));
         assert!(!m.repeats(&p, 0.3 + 45f64.to_radians()));
+        // Whether the gripper held something is not known: no unheld failure to repeat.
+        assert!(!m.repeats_unheld(&p, 0.3));
         m.clear();
         assert!(!m.repeats(&p, 0.3));
         assert!(m.attempts().is_empty());
+    }
+
+    #[test]
+    fn only_a_failure_that_held_nothing_counts_as_an_unheld_repeat() {
+        let mut m = FailedGrasps::default();
+        let (a, b) = (
+            PointWorld::new(0.1, 0.0, 0.05),
+            PointWorld::new(-0.1, 0.0, 0.05),
+        );
+        for (p, held) in [(a, Some(true)), (b, Some(false))] {
+            m.attempts.push(FailedGrasp {
+                position_world: p,
+                yaw_rad: 0.0,
+                held,
+            });
+        }
+        assert!(m.repeats(&a, 0.0) && m.repeats(&b, 0.0));
+        assert!(!m.repeats_unheld(&a, 0.0), "a slip is drawn again");
+        assert!(m.repeats_unheld(&b, 0.0));
+        assert!(!m.repeats_unheld(&b, 1.0), "another axis is another grasp");
     }
 }

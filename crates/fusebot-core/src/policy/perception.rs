@@ -367,7 +367,9 @@ impl Perception {
         let mut f = mg.features;
         f.covered_fraction = src.cover.covered_fraction[i];
         f.higher_neighbours = src.cover.covers[i].len() as u32;
-        f.repeats_failure = src.failed.repeats(&mg.world.centre_world, mg.world.yaw_rad);
+        let (centre, yaw) = (&mg.world.centre_world, mg.world.yaw_rad);
+        f.repeats_failure = src.failed.repeats(centre, yaw);
+        f.repeats_unheld_failure = src.failed.repeats_unheld(centre, yaw);
         let ok = mg.clear && f.covered_fraction < MAX_COVERED_FRACTION;
         let q = match &src.scoring {
             GraspScoring::RawMap if ok => mg.grasp.quality,
@@ -1045,6 +1047,7 @@ pub fn mask_grasp_on(
         valid_depth_fraction: pts.len() as f64 / mask_pixels as f64,
         at_image_border: at_border,
         repeats_failure: false,
+        repeats_unheld_failure: false,
     };
     Some(MaskGrasp {
         world: TopDownGrasp::new(c_world, phi, gripper.max_opening_m, gripper.grasp_depth_m),

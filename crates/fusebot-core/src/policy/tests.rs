@@ -852,9 +852,24 @@ fn a_grasp_that_repeats_a_failure_is_marked_for_the_grasp_model() {
     assert!((p.grasp_quality(labels[1]) - 0.8).abs() < 1e-6);
     // Nothing is ruled out: the memory only informs the model here.
     assert!(p.repeats_ruled_out.is_empty());
+    // Not knowing whether the gripper held anything, the repeat is not an unheld one.
+    assert!(!p.features_of(labels[0]).unwrap().repeats_unheld_failure);
     b.record_grasp_outcome(&g, true);
     let p = perceiver.perceive(&obs, &b).unwrap();
     assert!(!p.features_of(labels[0]).unwrap().repeats_failure);
+    // A failure in which the gripper closed on nothing is repeated as an unheld one; a slip
+    // (held, then lost) is not.
+    for (held, unheld) in [(Some(false), true), (Some(true), false)] {
+        let mut b = belief(&s, Vec::new(), None);
+        b.record_grasp_report(&g, false, held);
+        let f = *perceiver
+            .perceive(&obs, &b)
+            .unwrap()
+            .features_of(labels[0])
+            .unwrap();
+        assert!(f.repeats_failure, "{held:?}");
+        assert_eq!(f.repeats_unheld_failure, unheld, "{held:?}");
+    }
 }
 
 #[test]

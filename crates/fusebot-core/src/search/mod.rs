@@ -480,7 +480,7 @@ where
             if let Some(epc) = &report.tag {
                 belief.remove_tag(epc);
             }
-            belief.record_grasp_outcome(g, report.lifted != Lifted::Nothing);
+            belief.record_grasp_report(g, report.lifted != Lifted::Nothing, report.held);
             outcome_lifted = Some(report.lifted);
         }
         record.robot_time_s = robot.elapsed_s();

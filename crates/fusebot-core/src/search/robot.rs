@@ -69,6 +69,13 @@ pub struct GraspReport {
     pub failure: Option<String>,
     /// The EPC the wrist antenna read from the lifted item, if it carries a readable tag.
     pub tag: Option<Epc>,
+    /// On a grasp that lifted nothing, whether the gripper had closed on an item (its object
+    /// detection): `Some(true)` when it held something and lost it on the way up (a slip, or a
+    /// load it could not lift), `Some(false)` when it closed on nothing or could not close
+    /// around the item (a jaw landed on something, the item was too wide); `None` when
+    /// something came up or the robot cannot tell. The belief remembers it with the failure
+    /// ([`crate::policy::grasp_memory`]).
+    pub held: Option<bool>,
 }
 
 /// A robot with a wrist RGB-D camera, a wrist RFID antenna and a top-down parallel-jaw

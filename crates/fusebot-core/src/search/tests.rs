@@ -113,6 +113,7 @@ impl Robot for BoxRobot {
                 lifted: Lifted::Nothing,
                 failure: Some("slipped".into()),
                 tag: None,
+                held: Some(true),
             });
         };
         let b = self.scene.boxes.remove(i);
@@ -131,6 +132,7 @@ impl Robot for BoxRobot {
             lifted,
             failure: None,
             tag: b.tag.map(|(e, _)| e),
+            held: None,
         })
     }
 
