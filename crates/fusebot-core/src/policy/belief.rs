@@ -97,7 +97,7 @@ impl Belief {
         if lifted_something {
             self.failed_grasps.clear();
         } else {
-            self.failed_grasps.record_held(grasp, held);
+            self.failed_grasps.record(grasp, held);
         }
     }
 

@@ -42,13 +42,9 @@ pub struct FailedGrasps {
 }
 
 impl FailedGrasps {
-    /// Remembers a grasp that lifted nothing.
-    pub fn record(&mut self, grasp: &PlannedGrasp) {
-        self.record_held(grasp, None);
-    }
-
-    /// Remembers a grasp that lifted nothing, with whether the gripper had closed on an item.
-    pub fn record_held(&mut self, grasp: &PlannedGrasp, held: Option<bool>) {
+    /// Remembers a grasp that lifted nothing, with whether the gripper had closed on an item
+    /// (`None`: the robot cannot tell).
+    pub fn record(&mut self, grasp: &PlannedGrasp, held: Option<bool>) {
         self.attempts.push(FailedGrasp {
             position_world: grasp.grasp.centre_world,
             yaw_rad: grasp.grasp.yaw_rad,

@@ -1200,7 +1200,7 @@ impl Perceiver {
         let mut p =
             Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper, failed)?;
         if belief.avoids_repeated_grasps() {
-            p.rule_out_repeats(belief.failed_grasps());
+            p.rule_out_repeats(failed);
         }
         Ok(p)
     }
