@@ -43,7 +43,7 @@ struct FitArgs {
     #[arg(long, default_value_t = DEFAULT_L2)]
     l2: f64,
     /// Comma-separated feature names (default: every feature but map_quality,
-    /// has_map_quality, repeats_failure and repeats_unheld_failure, plus at_image_border).
+    /// has_map_quality and repeats_failure, plus at_image_border).
     #[arg(long, value_delimiter = ',')]
     features: Option<Vec<String>>,
 }

@@ -64,9 +64,9 @@ pub struct GraspFeatures {
 /// decides. The last two, `repeats_failure` and `repeats_unheld_failure`, are the stored flags
 /// as 0 or 1, which nothing in one frame shows: a grasp that failed for a reason that stays
 /// (the jaws met a neighbour, the item is too wide) mostly fails again on the unchanged pile,
-/// one that slipped mostly does not. The first flag does not say which; the second marks the
-/// repeats of failures in which the gripper closed on nothing. Neither is a default feature
-/// yet ([`super::default_features`]).
+/// one that slipped mostly does not. The first flag does not say which, and is not a default
+/// feature; the second marks the repeats of failures in which the gripper closed on nothing,
+/// and is ([`super::default_features`]).
 pub const FEATURE_NAMES: [&str; 17] = [
     "map_quality",
     "has_map_quality",

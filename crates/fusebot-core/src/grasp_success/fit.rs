@@ -22,22 +22,17 @@ pub const DEFAULT_L2: f64 = 1e-2;
 
 /// The default feature set: every name of [`FEATURE_NAMES`] except `map_quality` and
 /// `has_map_quality` (so a model needs no grasp-map network) and `repeats_failure`, plus
-/// `at_image_border`. `repeats_failure` is left out because what a repeat of a failed grasp
+/// `at_image_border`; `repeats_unheld_failure` is in it. `repeats_failure` is left out because what a repeat of a failed grasp
 /// does depends on why the first one failed, which the flag does not say: fitted with it, the
 /// model learnt the repeats of the training policies (which fail again) and under-predicted
 /// the repeats of the policies that act on it (which mostly repeat a grasp that slipped, and
 /// lift as often as a first attempt); `docs/results.md`, fifth session. `--features` takes it.
-/// `repeats_unheld_failure` (the repeats of failures in which the gripper held nothing) is
-/// left out until a model with it has been run through the report tables.
+/// `repeats_unheld_failure` (the repeats of failures in which the gripper held nothing) says
+/// what `repeats_failure` does not, and is calibrated on the acting policies' repeats too.
 pub fn default_features() -> Vec<String> {
     FEATURE_NAMES
         .iter()
-        .filter(|n| {
-            !matches!(
-                **n,
-                "map_quality" | "has_map_quality" | "repeats_failure" | "repeats_unheld_failure"
-            )
-        })
+        .filter(|n| !matches!(**n, "map_quality" | "has_map_quality" | "repeats_failure"))
         .map(|n| n.to_string())
         .chain(std::iter::once(AT_IMAGE_BORDER.to_string()))
         .collect()
@@ -533,10 +528,11 @@ pub(crate) mod tests {
 
     #[test]
     fn the_repeat_flag_is_fitted_when_asked_for_and_is_not_a_default() {
+        assert!(!default_features().iter().any(|f| f == "repeats_failure"));
         assert!(
-            !default_features()
+            default_features()
                 .iter()
-                .any(|f| f == "repeats_failure" || f == "repeats_unheld_failure")
+                .any(|f| f == "repeats_unheld_failure")
         );
         // Repeats of a failure lift in 20 %, first attempts in 75 %.
         let mut rng = ChaCha8Rng::seed_from_u64(23);
