@@ -22,13 +22,15 @@ pub const DEFAULT_L2: f64 = 1e-2;
 
 /// The default feature set: every name of [`FEATURE_NAMES`] except `map_quality` and
 /// `has_map_quality` (so a model needs no grasp-map network) and `repeats_failure`, plus
-/// `at_image_border`; `repeats_unheld_failure` is in it. `repeats_failure` is left out because what a repeat of a failed grasp
-/// does depends on why the first one failed, which the flag does not say: fitted with it, the
-/// model learnt the repeats of the training policies (which fail again) and under-predicted
-/// the repeats of the policies that act on it (which mostly repeat a grasp that slipped, and
-/// lift as often as a first attempt); `docs/results.md`, fifth session. `--features` takes it.
-/// `repeats_unheld_failure` (the repeats of failures in which the gripper held nothing) says
-/// what `repeats_failure` does not, and is calibrated on the acting policies' repeats too.
+/// `at_image_border`; `repeats_unheld_failure` is in it. `repeats_failure` is left out
+/// because what a repeat of a failed grasp does depends on why the first one failed, which
+/// the flag does not say: fitted with it, the model learnt the repeats of the training
+/// policies (which fail again) and under-predicted the repeats of the policies that act on it
+/// (which mostly repeat a grasp that slipped, and lift as often as a first attempt);
+/// `docs/results.md`, fifth session. `--features` takes it. `repeats_unheld_failure` (the
+/// repeats of failures in which the gripper held nothing) says what `repeats_failure` does
+/// not, and is calibrated on the acting policies' repeats too (`docs/results.md`, sixth
+/// session).
 pub fn default_features() -> Vec<String> {
     FEATURE_NAMES
         .iter()
