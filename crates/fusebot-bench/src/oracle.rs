@@ -100,8 +100,15 @@ impl Oracle {
                 continue;
             };
             // The quality only goes into the log; it is filled in for the grasp chosen.
-            let Some(mg) = mask_grasp_on(obs, &points, &truth_masks, 1, Some(0.0), sim.gripper())
-            else {
+            let Some(mg) = mask_grasp_on(
+                obs,
+                &points,
+                &truth_masks,
+                1,
+                Some(0.0),
+                sim.gripper(),
+                None,
+            ) else {
                 continue;
             };
             let (g, clear) = (mg.grasp, mg.clear);

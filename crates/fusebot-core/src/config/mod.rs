@@ -225,6 +225,12 @@ pub struct EpisodeRules {
     /// lifted (`policy::grasp_memory`: such a mask's grasp counts as infeasible, for every
     /// policy). Default `false` (Algorithm 1 has no such memory).
     pub avoid_repeated_grasps: bool,
+    /// Whether the grasp planner, on a mask whose best grasp repeats a grasp that lifted
+    /// nothing and in which the gripper held nothing (`GraspReport::held` false; centre within
+    /// 2 cm, closing axis within 20°, since something was last lifted), plans the mask's best
+    /// grasp that repeats no such failure (`policy::mask_grasp_on`; feasible grasps
+    /// still first), for every policy. Default `false`.
+    pub replan_unheld_repeats: bool,
 }
 
 impl Default for EpisodeRules {
@@ -233,6 +239,7 @@ impl Default for EpisodeRules {
             max_actions: 15,
             max_empty_grasps: 5,
             avoid_repeated_grasps: false,
+            replan_unheld_repeats: false,
         }
     }
 }

@@ -37,7 +37,8 @@ fn values_are_read() {
         "[perception]\ngrasp_model = \"analytic\"\ngrasp_scoring = \"raw\"\n\
          [policy]\ntau = 0.5\nrf_kernel = \"paper\"\n\
          [localize.range]\nloss = { kind = \"huber\", scale = 0.02 }\n\
-         [episode]\nmax_actions = 9\navoid_repeated_grasps = true\n",
+         [episode]\nmax_actions = 9\navoid_repeated_grasps = true\n\
+         replan_unheld_repeats = true\n",
     )
     .unwrap();
     assert_eq!(c.perception.grasp_model, GraspModel::Analytic);
@@ -51,6 +52,8 @@ fn values_are_read() {
     assert_eq!(c.episode.max_actions, 9);
     assert!(c.episode.avoid_repeated_grasps);
     assert!(!RunConfig::default().episode.avoid_repeated_grasps);
+    assert!(c.episode.replan_unheld_repeats);
+    assert!(!RunConfig::default().episode.replan_unheld_repeats);
     assert_ne!(c.hash(), RunConfig::default().hash());
 }
 

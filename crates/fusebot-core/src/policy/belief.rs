@@ -30,6 +30,7 @@ pub struct Belief {
     distribution: OnceCell<Result<(Distribution, DistributionReport), DistributionError>>,
     failed_grasps: FailedGrasps,
     avoid_repeated_grasps: bool,
+    replan_unheld_repeats: bool,
     sighting: TargetSighting,
 }
 
@@ -63,6 +64,7 @@ impl Belief {
             distribution: OnceCell::new(),
             failed_grasps: FailedGrasps::default(),
             avoid_repeated_grasps: false,
+            replan_unheld_repeats: false,
             sighting: TargetSighting::default(),
         }
     }
@@ -78,6 +80,21 @@ impl Belief {
     /// Whether repeats of failed grasps are avoided ([`Belief::with_repeat_avoidance`]).
     pub fn avoids_repeated_grasps(&self) -> bool {
         self.avoid_repeated_grasps
+    }
+
+    /// The same belief that, when `on`, makes perception plan each mask's grasp past the
+    /// remembered failures in which the gripper held nothing
+    /// ([`super::mask_grasp_on`]): the mask stays choosable, with another
+    /// grasp. Default off.
+    pub fn with_unheld_replanning(mut self, on: bool) -> Self {
+        self.replan_unheld_repeats = on;
+        self
+    }
+
+    /// Whether grasps are planned past failures that held nothing
+    /// ([`Belief::with_unheld_replanning`]).
+    pub fn replans_unheld_repeats(&self) -> bool {
+        self.replan_unheld_repeats
     }
 
     /// Records an executed grasp's outcome: a grasp that lifted nothing is remembered; lifting

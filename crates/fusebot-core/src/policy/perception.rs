@@ -76,6 +76,9 @@ struct GraspSource {
     /// The robot's grasps that lifted nothing since it last lifted anything: a mask's grasp
     /// repeating one of them has [`GraspFeatures::repeats_failure`] set.
     failed: FailedGrasps,
+    /// Whether a mask's grasp is planned past the failures of `failed` in which the gripper
+    /// held nothing ([`mask_grasp_on`], [`Belief::replans_unheld_repeats`]).
+    replan_unheld: bool,
 }
 
 /// The grasp maps a perception is made with.
@@ -253,7 +256,7 @@ impl Perception {
     ) -> Result<Self, VisionError> {
         let none = FailedGrasps::default();
         let maps = MapSource::Maps(grasps);
-        Self::build(obs, masks, maps, seen, scoring, gripper, &none)
+        Self::build(obs, masks, maps, seen, scoring, gripper, (&none, false))
     }
 
     /// As [`Perception::from_parts_scored`] for `gripper`, with the target's size check
@@ -289,7 +292,9 @@ impl Perception {
 
     /// The perception of `obs` on `masks` with the target detection `seen` ([`TargetSeen::of`],
     /// and the split of the target's mask when `masks` were split by it). The masks' grasps get
-    /// their map quality from `maps`.
+    /// their map quality from `maps`; `(failed, replan_unheld)` are the robot's failed grasps
+    /// and whether the masks' grasps are planned past those that held nothing
+    /// ([`GraspSource::replan_unheld`]).
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
@@ -297,7 +302,7 @@ impl Perception {
         seen: TargetSeen,
         scoring: &GraspScoring,
         gripper: &GripperSpec,
-        failed: &FailedGrasps,
+        (failed, replan_unheld): (&FailedGrasps, bool),
     ) -> Result<Self, VisionError> {
         let TargetSeen { detection, split } = seen;
         // Fails first when the masks and the maps differ in size.
@@ -339,6 +344,7 @@ impl Perception {
                 map_quality,
                 scoring: scoring.clone(),
                 failed: failed.clone(),
+                replan_unheld,
             }),
             grasp_of: (0..n).map(|_| OnceLock::new()).collect(),
             blockers_of: (0..n).map(|_| OnceLock::new()).collect(),
@@ -350,16 +356,16 @@ impl Perception {
         let src = &*self.source;
         let (frame, points, masks) = (&src.frame, &*self.points, &self.masks);
         let i = label as usize;
+        let avoid = src.replan_unheld.then_some(&src.failed);
+        let plan =
+            |q: Option<f32>| mask_grasp_on(frame, points, masks, label, q, &self.gripper, avoid);
         // With maps, a mask without a best pixel is empty; without, `mask_grasp` tells.
-        let with_quality = |q: Option<f32>| {
-            q.and_then(|g| mask_grasp_on(frame, points, masks, label, Some(g), &self.gripper))
-        };
         let mg = match &src.map_quality {
-            MapQuality::Maps(q) => with_quality(q[i - 1]),
-            MapQuality::PerMask(analytic) => {
-                with_quality(analytic.best_in_mask(frame, masks, label))
-            }
-            MapQuality::None => mask_grasp_on(frame, points, masks, label, None, &self.gripper),
+            MapQuality::Maps(q) => q[i - 1].and_then(|g| plan(Some(g))),
+            MapQuality::PerMask(analytic) => analytic
+                .best_in_mask(frame, masks, label)
+                .and_then(|g| plan(Some(g))),
+            MapQuality::None => plan(None),
         };
         let Some(mg) = mg else {
             return MaskEvaluation::NONE;
@@ -839,11 +845,20 @@ pub fn mask_grasp(
         label,
         map_quality,
         gripper,
+        None,
     )
 }
 
 /// [`mask_grasp`] on the frame `obs` whose world points ([`WorldPoints::of`]) are already
-/// computed: the same grasp, each pixel deprojected once for all the frame's masks.
+/// computed (each pixel deprojected once for all the frame's masks), passing over the candidate
+/// grasps that repeat a failure of `avoid` in which the gripper held nothing
+/// ([`FailedGrasps::repeats_unheld`]): among candidates equally feasible, one that repeats no
+/// such failure wins, then the ranking of [`mask_grasp`]. A failure of that kind (a jaw on a
+/// neighbour, an item wider than the opening, nothing between the jaws) stays on the unchanged
+/// pile, so the same grasp would meet it again; a slip is a draw of the hold and is not
+/// avoided. The test is on a candidate's chord centre, the grasp's centre on the nearest mask
+/// pixel. With `avoid` `None` (or a memory without such a failure near the mask), the grasp of
+/// [`mask_grasp`].
 pub fn mask_grasp_on(
     obs: &Observation,
     points: &WorldPoints,
@@ -851,6 +866,7 @@ pub fn mask_grasp_on(
     label: u16,
     map_quality: Option<f32>,
     gripper: &GripperSpec,
+    avoid: Option<&FailedGrasps>,
 ) -> Option<MaskGrasp> {
     let jaw_depth = gripper.jaw_clearance_m();
     let jaw_half_width = gripper.pad_half_width_m();
@@ -933,8 +949,9 @@ pub fn mask_grasp_on(
         let off = if f < 0.0 { -f * mlo } else { f * mhi };
         centres.push((off.abs(), [cx + off * mx, cy + off * my]));
     }
-    // (blocked or too wide, distance from the centroid, width): smaller is better.
-    type Rank = (bool, f64, f64);
+    // (blocked or too wide, repeats a failure that held nothing, distance from the centroid,
+    // width): smaller is better.
+    type Rank = (bool, bool, f64, f64);
     let mut best: Option<(Rank, f64, [f64; 2], f64)> = None;
     let reach = gripper.open_jaw_offset_m();
     let jaw_points = |centre: [f64; 2], ax: f64, ay: f64| {
@@ -969,13 +986,19 @@ pub fn mask_grasp_on(
             let too_wide = width > gripper.max_opening_m - OPENING_MARGIN_M;
             let blocked = jaw_points(centre, ax, ay)
                 .any(|(x, y)| surface(x, y).is_some_and(|(z, _)| z > top - jaw_depth));
-            let key = (blocked || too_wide, offset, width);
+            let repeats = avoid.is_some_and(|f| {
+                f.repeats_unheld(
+                    &crate::geometry::PointWorld::new(centre[0], centre[1], top),
+                    phi,
+                )
+            });
+            let key = (blocked || too_wide, repeats, offset, width);
             if best.is_none_or(|(b, ..)| key.partial_cmp(&b) == Some(std::cmp::Ordering::Less)) {
                 best = Some((key, phi, centre, width));
             }
         }
     }
-    let ((infeasible, _, _), phi, centre, width) = best?;
+    let ((infeasible, ..), phi, centre, width) = best?;
     // What the chosen axis's jaws meet.
     let (ax, ay) = (phi.cos(), phi.sin());
     let mut clearance = 0.1f64;
@@ -1197,8 +1220,9 @@ impl Perceiver {
             }
         };
         let failed = belief.failed_grasps();
+        let memory = (failed, belief.replans_unheld_repeats());
         let mut p =
-            Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper, failed)?;
+            Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper, memory)?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(failed);
         }

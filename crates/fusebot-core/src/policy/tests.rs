@@ -872,6 +872,51 @@ fn a_grasp_that_repeats_a_failure_is_marked_for_the_grasp_model() {
     }
 }
 
+/// With replanning on, a mask whose grasp closed on nothing is given another grasp of the
+/// same mask, one that repeats no such failure; a slip is tried again as it was, and with
+/// replanning off every grasp is planned as before.
+#[test]
+fn a_grasp_that_held_nothing_is_replanned_on_the_same_mask() {
+    let s = scene(B);
+    let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
+    let perceiver = Perceiver::new(
+        VisionSettings::default(),
+        GraspEstimator::Analytic(Default::default()),
+    );
+    let fresh = perceiver
+        .perceive(&obs, &belief(&s, Vec::new(), None))
+        .unwrap();
+    let labels: Vec<u16> = (1..=fresh.masks.count() as u16).collect();
+    assert!(labels.len() >= 2, "{labels:?}");
+    let failed = fresh.planned_grasp(labels[0]).unwrap();
+    let other = fresh.planned_grasp(labels[1]).unwrap();
+    let planned = |held: Option<bool>, replan: bool| {
+        let mut b = belief(&s, Vec::new(), None).with_unheld_replanning(replan);
+        assert_eq!(b.replans_unheld_repeats(), replan);
+        b.record_grasp_report(&failed, false, held);
+        let p = perceiver.perceive(&obs, &b).unwrap();
+        let f = *p.features_of(labels[0]).unwrap();
+        let g = p.planned_grasp(labels[0]).unwrap();
+        assert_eq!(p.planned_grasp(labels[1]).unwrap().grasp, other.grasp);
+        (g, f, p.is_feasible(labels[0]), b)
+    };
+    let (g, f, feasible, b) = planned(Some(false), true);
+    let memory = b.failed_grasps();
+    assert!(!memory.repeats_unheld(&g.grasp.centre_world, g.grasp.yaw_rad));
+    assert!(memory.repeats_unheld(&failed.grasp.centre_world, failed.grasp.yaw_rad));
+    assert_ne!(g.grasp, failed.grasp);
+    assert_eq!(g.label, Some(labels[0]));
+    assert!(feasible, "the box can be taken another way");
+    assert!(!f.repeats_unheld_failure);
+    // A slip, or replanning off: the same grasp, marked as the repeat it is.
+    for (held, replan, unheld) in [(Some(true), true, false), (Some(false), false, true)] {
+        let (g, f, ..) = planned(held, replan);
+        assert_eq!(g.grasp, failed.grasp, "{held:?} {replan}");
+        assert!(f.repeats_failure);
+        assert_eq!(f.repeats_unheld_failure, unheld, "{held:?} {replan}");
+    }
+}
+
 #[test]
 fn a_tagged_item_in_a_mask_is_recognised_as_that_item() {
     let s = scene(B);

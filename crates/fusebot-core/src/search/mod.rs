@@ -126,7 +126,8 @@ where
     )
     .with_rf_kernel(settings.rf_kernel)
     .with_target_kernel(settings.target_kernel)
-    .with_repeat_avoidance(settings.rules.avoid_repeated_grasps);
+    .with_repeat_avoidance(settings.rules.avoid_repeated_grasps)
+    .with_unheld_replanning(settings.rules.replan_unheld_repeats);
     for obs in &scan.observations {
         belief.integrate(obs);
     }
