@@ -228,8 +228,9 @@ pub struct EpisodeRules {
     /// Whether the grasp planner, on a mask whose best grasp repeats a grasp that lifted
     /// nothing and in which the gripper held nothing (`GraspReport::held` false; centre within
     /// 2 cm, closing axis within 20°, since something was last lifted), plans the mask's best
-    /// grasp that repeats no such failure (`policy::mask_grasp_on`; feasible grasps
-    /// still first), for every policy. Default `false`.
+    /// grasp that repeats no such failure (`policy::mask_grasp_on`; feasible grasps still
+    /// first), for every policy that perceives through `policy::Perceiver`. Default `false`
+    /// (tried on development seeds, docs/results.md, 2026-12-25's sixth session).
     pub replan_unheld_repeats: bool,
 }
 

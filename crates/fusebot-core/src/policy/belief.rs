@@ -83,9 +83,8 @@ impl Belief {
     }
 
     /// The same belief that, when `on`, makes perception plan each mask's grasp past the
-    /// remembered failures in which the gripper held nothing
-    /// ([`super::mask_grasp_on`]): the mask stays choosable, with another
-    /// grasp. Default off.
+    /// remembered failures in which the gripper held nothing ([`super::mask_grasp_on`]): the
+    /// mask stays choosable, with another grasp. Default off.
     pub fn with_unheld_replanning(mut self, on: bool) -> Self {
         self.replan_unheld_repeats = on;
         self
