@@ -802,6 +802,14 @@ fn a_failed_grasp_is_not_repeated_until_something_is_lifted() {
     assert!(perceive(&b).repeats_ruled_out.is_empty());
 }
 
+/// The default perception pipeline with the analytic grasp maps (no network weights).
+fn analytic_perceiver() -> Perceiver {
+    Perceiver::new(
+        VisionSettings::default(),
+        GraspEstimator::Analytic(Default::default()),
+    )
+}
+
 /// A grasp-success model for tests that reads only the repeat flag: a first attempt lifts in
 /// 0.8, a repeat of a failure in 0.1.
 #[derive(Debug)]
@@ -824,11 +832,8 @@ impl crate::grasp_success::SuccessPredictor for RepeatModel {
 fn a_grasp_that_repeats_a_failure_is_marked_for_the_grasp_model() {
     let s = scene(B);
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    let perceiver = Perceiver::new(
-        VisionSettings::default(),
-        GraspEstimator::Analytic(Default::default()),
-    )
-    .with_scoring(GraspScoring::Calibrated(std::sync::Arc::new(RepeatModel)));
+    let perceiver = analytic_perceiver()
+        .with_scoring(GraspScoring::Calibrated(std::sync::Arc::new(RepeatModel)));
     let mut b = belief(&s, Vec::new(), None);
     let p = perceiver.perceive(&obs, &b).unwrap();
     let labels: Vec<u16> = (1..=p.masks.count() as u16).collect();
@@ -879,10 +884,7 @@ fn a_grasp_that_repeats_a_failure_is_marked_for_the_grasp_model() {
 fn a_grasp_that_held_nothing_is_replanned_on_the_same_mask() {
     let s = scene(B);
     let obs = s.render(&k(), &camera_above([0.0, 0.0, 0.8]));
-    let perceiver = Perceiver::new(
-        VisionSettings::default(),
-        GraspEstimator::Analytic(Default::default()),
-    );
+    let perceiver = analytic_perceiver();
     let fresh = perceiver
         .perceive(&obs, &belief(&s, Vec::new(), None))
         .unwrap();
