@@ -256,7 +256,7 @@ impl Perception {
     ) -> Result<Self, VisionError> {
         let none = FailedGrasps::default();
         let maps = MapSource::Maps(grasps);
-        Self::build(obs, masks, maps, seen, scoring, gripper, (&none, false))
+        Self::build(obs, masks, maps, seen, scoring, gripper, &none, false)
     }
 
     /// As [`Perception::from_parts_scored`] for `gripper`, with the target's size check
@@ -292,9 +292,10 @@ impl Perception {
 
     /// The perception of `obs` on `masks` with the target detection `seen` ([`TargetSeen::of`],
     /// and the split of the target's mask when `masks` were split by it). The masks' grasps get
-    /// their map quality from `maps`; `(failed, replan_unheld)` are the robot's failed grasps
-    /// and whether the masks' grasps are planned past those that held nothing
+    /// their map quality from `maps`; `failed` are the robot's failed grasps, and
+    /// `replan_unheld` whether the masks' grasps are planned past those that held nothing
     /// ([`GraspSource::replan_unheld`]).
+    #[allow(clippy::too_many_arguments)]
     fn build(
         obs: &Observation,
         masks: InstanceMasks,
@@ -302,7 +303,8 @@ impl Perception {
         seen: TargetSeen,
         scoring: &GraspScoring,
         gripper: &GripperSpec,
-        (failed, replan_unheld): (&FailedGrasps, bool),
+        failed: &FailedGrasps,
+        replan_unheld: bool,
     ) -> Result<Self, VisionError> {
         let TargetSeen { detection, split } = seen;
         // Fails first when the masks and the maps differ in size.
@@ -1220,9 +1222,17 @@ impl Perceiver {
             }
         };
         let failed = belief.failed_grasps();
-        let memory = (failed, belief.replans_unheld_repeats());
-        let mut p =
-            Perception::build(obs, masks, maps, seen, &self.scoring, &self.gripper, memory)?;
+        let replan = belief.replans_unheld_repeats();
+        let mut p = Perception::build(
+            obs,
+            masks,
+            maps,
+            seen,
+            &self.scoring,
+            &self.gripper,
+            failed,
+            replan,
+        )?;
         if belief.avoids_repeated_grasps() {
             p.rule_out_repeats(failed);
         }
